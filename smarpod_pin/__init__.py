@@ -1,0 +1,42 @@
+"""smarpod-pin: kinematic model of the SmarAct SmarPod 6-DoF parallel micropositioner on Pinocchio.
+
+Example:
+    >>> from smarpod_pin import SmarPod, Pose
+    >>> robot = SmarPod.nominal()
+    >>> q = robot.igm(Pose.from_mm_deg(z=-2.0))   # (3, 3) [m]: legs A, B, C x radial, tangential, passive
+"""
+
+from .exceptions import (
+    ConvergenceError,
+    GeometryFileError,
+    InvalidInputError,
+    LimitError,
+    LimitViolation,
+    NoAssemblyError,
+    NonFiniteInputError,
+    ShapeError,
+    SmarPodError,
+    UnknownOptionError,
+)
+from .geometry import Geometry
+from .pose import Pose
+from .robot import SmarPod
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "ConvergenceError",
+    "Geometry",
+    "GeometryFileError",
+    "InvalidInputError",
+    "LimitError",
+    "LimitViolation",
+    "NoAssemblyError",
+    "NonFiniteInputError",
+    "Pose",
+    "ShapeError",
+    "SmarPod",
+    "SmarPodError",
+    "UnknownOptionError",
+    "__version__",
+]

@@ -1,0 +1,271 @@
+r"""Closed-chain SmarPod in Pinocchio: one leg URDF placed three times, a platform, three closures.
+
+Tree (an open kinematic tree, as Pinocchio wants it):
+
+- the universe carries the base plate;
+- three copies of the leg URDF, its names prefixed ``A_``, ``B_``, ``C_``; the copy of
+  leg :math:`i` has its root frame ``L_i`` at :math:`{}^B M_{L_i} = (R_z(\varphi_i), m_i)`;
+- the platform: a free-flyer joint ``platform`` placed at :math:`E_0 = (0, 0, h_E)`,
+  so its configuration is the identity at home (``pin.neutral`` is home).
+
+The mount :math:`m_i` is computed, not written: with :math:`\rho` the leg's rotule
+centre in ``L`` at :math:`q = 0` (read from the URDF),
+:math:`m_i = E_0 + e\, r_i - R_z(\varphi_i)\, \rho`, so that every rotule is at home
+on the platform's rotule point :math:`E_0 + e\, r_i`.
+
+Loop closure :math:`i` is a :class:`pinocchio.PointAnchorConstraintModel` between the
+leg's rotule frame (joint ``X_passive``) and the platform point :math:`e\, r_i` (joint
+``platform``), wrapped in :class:`pinocchio.ConstraintModel`. Its residual
+``constraint_position_error`` (3,) [m] is zero when the chain is closed and its
+Jacobian from :func:`pinocchio.getConstraintsJacobian` is ``+d(residual)/dv``.
+
+Configuration layout: ``q_pin = [A_radial, A_tangential, A_passive, B_..., C_...,
+x, y, z, qx, qy, qz, qw]`` (nq = 16, nv = 15); the platform's part is the
+free-flyer relative to its home placement.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import coal
+import numpy as np
+import pinocchio as pin
+from numpy.typing import NDArray
+
+from .exceptions import GeometryFileError
+from .geometry import Geometry
+
+JOINTS: tuple[str, ...] = ("radial", "tangential", "passive")
+ROTULE_FRAME = "rotule"
+LEG_ROOT_FRAME = "leg_mount"
+PLATFORM = "platform"
+BASE_PLATE = "base_plate"
+PLATFORM_DISC = "platform_disc"
+_PRISMATIC = ("JointModelPX", "JointModelPY", "JointModelPZ", "JointModelPrismaticUnaligned")
+
+
+@dataclass(frozen=True)
+class LegIndices:
+    """Where one leg sits in the assembled Pinocchio model.
+
+    Attributes:
+        name: Leg name (``"A"``...).
+        joint_ids: Joint indices of radial, tangential, passive.
+        idx_q: Their indices in ``q_pin`` (prismatic: also in the tangent space).
+        idx_v: Their indices in the velocity vector.
+        rotule_frame_id: Frame ``<name>_rotule``.
+        mount_frame_id: Frame ``<name>_leg_mount`` (the leg frame ``L``).
+        platform_point_frame_id: Frame ``platform_rotule_<name>`` on the platform.
+    """
+
+    name: str
+    joint_ids: tuple[int, int, int]
+    idx_q: tuple[int, int, int]
+    idx_v: tuple[int, int, int]
+    rotule_frame_id: int
+    mount_frame_id: int
+    platform_point_frame_id: int
+
+
+@dataclass
+class Assembly:
+    """The Pinocchio side of a SmarPod: models, names and constraints.
+
+    Attributes:
+        model: Kinematic tree (legs and free-flyer platform).
+        collision_model: Collision geometry (coal shapes).
+        visual_model: Visual geometry (the URDF's visuals, platform and base).
+        constraint_models: Three loop closures, rows A, B, C (``pin.ConstraintModel``).
+        legs: Indices of each leg.
+        platform_joint_id: The free-flyer joint of the platform.
+        platform_frame_id: Frame ``platform`` (the platform frame ``P``, origin ``E``).
+        platform_idx_q: First index of the free-flyer in ``q_pin``.
+        platform_idx_v: First index of the free-flyer in the velocity vector.
+        home_placement: SE3 of ``P`` in ``B`` at home.
+    """
+
+    model: pin.Model
+    collision_model: pin.GeometryModel
+    visual_model: pin.GeometryModel
+    constraint_models: list[pin.ConstraintModel]
+    legs: tuple[LegIndices, LegIndices, LegIndices]
+    platform_joint_id: int
+    platform_frame_id: int
+    platform_idx_q: int
+    platform_idx_v: int
+    home_placement: pin.SE3
+
+    def constraint_vectors(self) -> tuple[pin.StdVec_ConstraintModel, pin.StdVec_ConstraintData]:
+        """New ``(models, datas)`` vectors of the closures, as Pinocchio's algorithms take them."""
+        cms = pin.StdVec_ConstraintModel()
+        cds = pin.StdVec_ConstraintData()
+        for cm in self.constraint_models:
+            cms.append(cm)
+            cds.append(cm.createData())
+        return cms, cds
+
+
+def _rot_z(phi: float) -> NDArray:
+    c, s = math.cos(phi), math.sin(phi)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def load_leg(urdf: str | Path) -> tuple[pin.Model, pin.GeometryModel, pin.GeometryModel]:
+    """Parse and check the one-leg URDF.
+
+    Raises:
+        GeometryFileError: the file does not parse, or lacks the prismatic chain
+            ``radial -> tangential -> passive`` or the ``rotule`` frame on ``passive``.
+    """
+    path = Path(urdf)
+    if not path.is_file():
+        raise GeometryFileError(path, "", "URDF file not found")
+    try:
+        model, collision, visual = pin.buildModelsFromUrdf(str(path))
+    except (RuntimeError, ValueError) as exc:
+        raise GeometryFileError(path, "", f"URDF does not parse: {exc}") from exc
+    names = list(model.names)[1:]
+    if names != list(JOINTS):
+        raise GeometryFileError(
+            path, "joint", f"expected the joint chain {list(JOINTS)}, found {names}"
+        )
+    for j, name in enumerate(JOINTS, start=1):
+        kind = model.joints[j].shortname()
+        if kind not in _PRISMATIC:
+            raise GeometryFileError(path, f"joint {name}", f"must be prismatic, is {kind}")
+        if model.parents[j] != j - 1:
+            raise GeometryFileError(path, f"joint {name}", "joints must form the chain radial -> tangential -> passive")
+    if not model.existFrame(ROTULE_FRAME, pin.BODY):
+        raise GeometryFileError(path, "link rotule", "missing link 'rotule' (the rotule centre)")
+    fid = model.getFrameId(ROTULE_FRAME, pin.BODY)
+    if model.frames[fid].parentJoint != len(JOINTS):
+        raise GeometryFileError(path, "link rotule", "the rotule must be carried by the passive slide")
+    return model, collision, visual
+
+
+def _prefixed(
+    model: pin.Model, collision: pin.GeometryModel, visual: pin.GeometryModel, prefix: str
+) -> tuple[pin.Model, pin.GeometryModel, pin.GeometryModel]:
+    """Copies of a leg with every joint, frame and geometry name prefixed."""
+    m = model.copy()
+    for j in range(1, m.njoints):
+        m.names[j] = prefix + m.names[j]
+    for i in range(1, m.nframes):
+        f = m.frames[i]
+        f.name = prefix + f.name
+        m.frames[i] = f
+    out = []
+    for geom in (collision, visual):
+        g = geom.copy()
+        for k in range(g.ngeoms):
+            g.geometryObjects[k].name = prefix + g.geometryObjects[k].name
+        out.append(g)
+    return m, out[0], out[1]
+
+
+def _append_geometry_object(
+    collision: pin.GeometryModel,
+    visual: pin.GeometryModel,
+    name: str,
+    joint: int,
+    frame: int,
+    placement: pin.SE3,
+    make_shape: type,
+    dims: tuple[float, ...],
+    rgba: tuple[float, float, float, float],
+) -> None:
+    for gm in (collision, visual):
+        go = pin.GeometryObject(name, joint, frame, placement, make_shape(*dims))
+        go.meshColor = np.array(rgba)
+        gm.addGeometryObject(go)
+
+
+def build_assembly(geometry: Geometry, urdf: str | Path) -> Assembly:
+    """Assemble the closed-chain SmarPod from a geometry and the one-leg URDF."""
+    leg_model, leg_collision, leg_visual = load_leg(urdf)
+    leg_data = leg_model.createData()
+    pin.framesForwardKinematics(leg_model, leg_data, pin.neutral(leg_model))
+    rho = leg_data.oMf[leg_model.getFrameId(ROTULE_FRAME, pin.BODY)].translation.copy()
+
+    E0 = geometry.home_position
+    e = geometry.rotule_circumradius
+    radial = geometry.radial_units()
+
+    model = pin.Model()
+    model.name = "smarpod"
+    collision = pin.GeometryModel()
+    visual = pin.GeometryModel()
+    bx, by, bz = geometry.value("body.base_size")
+    _append_geometry_object(
+        collision, visual, BASE_PLATE, 0, 0, pin.SE3(np.eye(3), np.array([0.0, 0.0, -bz / 2])),
+        coal.Box, (bx, by, bz), (0.35, 0.36, 0.40, 1.0),
+    )
+
+    for name, phi, r in zip(geometry.leg_names, geometry.leg_azimuths, radial):
+        Rz = _rot_z(float(phi))
+        mount = pin.SE3(Rz, E0 + e * r - Rz @ rho)
+        m, c, v = _prefixed(leg_model, leg_collision, leg_visual, f"{name}_")
+        # appendModel returns a new model each call; both calls build the same tree.
+        _, visual = pin.appendModel(model, m, visual, v, 0, mount)
+        model, collision = pin.appendModel(model, m, collision, c, 0, mount)
+
+    home = pin.SE3(np.eye(3), E0.copy())
+    jp = model.addJoint(0, pin.JointModelFreeFlyer(), home, PLATFORM)
+    mass = float(geometry.value("datasheet.mass")) * 0.1  # platform: a tenth of the robot (assumed)
+    radius = float(geometry.value("body.platform_radius"))
+    thick = float(geometry.value("body.platform_thickness"))
+    clear = float(geometry.value("body.platform_clearance"))
+    centre = np.array([0.0, 0.0, clear + thick / 2])
+    model.appendBodyToJoint(
+        jp, pin.Inertia.FromCylinder(mass, radius, thick).se3Action(pin.SE3(np.eye(3), centre)),
+        pin.SE3.Identity(),
+    )
+    fp = model.addBodyFrame(PLATFORM, jp, pin.SE3.Identity(), 0)
+    point_frames = []
+    for name, r in zip(geometry.leg_names, radial):
+        point_frames.append(
+            model.addFrame(pin.Frame(f"platform_rotule_{name}", jp, fp, pin.SE3(np.eye(3), e * r), pin.OP_FRAME), False)
+        )
+    _append_geometry_object(
+        collision, visual, PLATFORM_DISC, jp, fp, pin.SE3(np.eye(3), centre),
+        coal.Cylinder, (radius, thick), (0.85, 0.70, 0.25, 1.0),
+    )
+
+    legs = []
+    constraints = []
+    for name, fpt in zip(geometry.leg_names, point_frames):
+        jids = tuple(model.getJointId(f"{name}_{j}") for j in JOINTS)
+        fr = model.getFrameId(f"{name}_{ROTULE_FRAME}", pin.BODY)
+        fm = model.getFrameId(f"{name}_{LEG_ROOT_FRAME}", pin.BODY)
+        legs.append(
+            LegIndices(
+                name=name,
+                joint_ids=jids,  # type: ignore[arg-type]
+                idx_q=tuple(model.joints[j].idx_q for j in jids),  # type: ignore[arg-type]
+                idx_v=tuple(model.joints[j].idx_v for j in jids),  # type: ignore[arg-type]
+                rotule_frame_id=fr,
+                mount_frame_id=fm,
+                platform_point_frame_id=fpt,
+            )
+        )
+        anchor = pin.PointAnchorConstraintModel(
+            model, jids[2], model.frames[fr].placement, jp, model.frames[fpt].placement
+        )
+        anchor.name = f"closure_{name}"
+        constraints.append(pin.ConstraintModel(anchor))
+
+    return Assembly(
+        model=model,
+        collision_model=collision,
+        visual_model=visual,
+        constraint_models=constraints,
+        legs=tuple(legs),  # type: ignore[arg-type]
+        platform_joint_id=jp,
+        platform_frame_id=fp,
+        platform_idx_q=model.joints[jp].idx_q,
+        platform_idx_v=model.joints[jp].idx_v,
+        home_placement=home,
+    )

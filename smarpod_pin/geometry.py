@@ -1,0 +1,273 @@
+"""Geometry file (TOML): how three legs of the URDF make a SmarPod.
+
+The file holds the assembly (leg azimuths, rotule circumradius ``e``, home height
+``h_E`` of the platform centre ``E``), the limits the URDF cannot say (rotule
+tilt), the shapes of the platform and base, and the datasheet figures. Every
+quantity is a table ``{value, unit, source}``; values are converted to SI here
+(metres, radians, seconds, kilograms) and nowhere else.
+
+The leg's own geometry (joint axes, hence the slide inclination ``alpha``, and the
+travels) is the URDF's: see :mod:`smarpod_pin.assembly`.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass, field
+from functools import lru_cache
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from . import resources
+from .exceptions import GeometryFileError
+
+#: Unit name -> factor to SI.
+UNITS: dict[str, float] = {
+    "": 1.0,
+    "m": 1.0,
+    "mm": 1e-3,
+    "um": 1e-6,
+    "nm": 1e-9,
+    "rad": 1.0,
+    "deg": math.pi / 180.0,
+    "urad": 1e-6,
+    "m/s": 1.0,
+    "mm/s": 1e-3,
+    "kg": 1.0,
+    "g": 1e-3,
+}
+
+#: Dimension expected for each key: the units it may be written in.
+_LENGTH = ("m", "mm", "um", "nm")
+_ANGLE = ("rad", "deg", "urad")
+_SPEED = ("m/s", "mm/s")
+_MASS = ("kg", "g")
+
+# (section, key, allowed units, expected length or None for a scalar)
+_SCHEMA: tuple[tuple[str, str, tuple[str, ...], int | None], ...] = (
+    ("assembly", "leg_azimuths", _ANGLE, 3),
+    ("assembly", "rotule_circumradius", _LENGTH, None),
+    ("assembly", "home_height", _LENGTH, None),
+    ("limits", "rotule_tilt_max", _ANGLE, None),
+    ("body", "platform_radius", _LENGTH, None),
+    ("body", "platform_thickness", _LENGTH, None),
+    ("body", "platform_clearance", _LENGTH, None),
+    ("body", "base_size", _LENGTH, 3),
+    ("datasheet", "footprint", _LENGTH, 3),
+    ("datasheet", "mass", _MASS, None),
+    ("datasheet", "full_travel_translation", _LENGTH, 3),
+    ("datasheet", "full_travel_rotation", _ANGLE, 3),
+    ("datasheet", "resolution_translation", _LENGTH, None),
+    ("datasheet", "resolution_rotation", _ANGLE, None),
+    ("datasheet", "repeatability_translation", _LENGTH, None),
+    ("datasheet", "repeatability_rotation", _ANGLE, None),
+    ("datasheet", "actuator_step_width", _LENGTH, 2),
+    ("datasheet", "actuator_sensor_resolution", _LENGTH, None),
+    ("datasheet", "actuator_max_speed", _SPEED, None),
+)
+
+_POSITIVE = {
+    "rotule_circumradius",
+    "home_height",
+    "rotule_tilt_max",
+    "platform_radius",
+    "platform_thickness",
+    "base_size",
+}
+
+SCHEMA_VERSION = 1
+
+
+@dataclass(frozen=True)
+class Quantity:
+    """A value of the geometry file, in SI, with its unit as written and its source."""
+
+    value: float | tuple[float, ...]
+    unit: str
+    source: str
+
+
+@dataclass(frozen=True)
+class Geometry:
+    """Assembly geometry of a SmarPod, in SI units.
+
+    Attributes:
+        path: File it was read from.
+        name: Free-text name of the geometry.
+        leg_names: Leg names, e.g. ``("A", "B", "C")``.
+        quantities: Every ``section.key`` as a :class:`Quantity` (SI value, unit written, source).
+    """
+
+    path: str
+    name: str
+    leg_names: tuple[str, ...]
+    quantities: dict[str, Quantity] = field(repr=False)
+
+    # -- loading -----------------------------------------------------------------------
+    @classmethod
+    def nominal(cls) -> Geometry:
+        """The packaged nominal SmarPod 115.25 geometry."""
+        return _nominal()
+
+    @classmethod
+    def from_file(cls, path: str | Path) -> Geometry:
+        """Read and check a geometry TOML file.
+
+        Raises:
+            GeometryFileError: missing file, TOML syntax error, missing key, unknown or
+                wrong-dimension unit, wrong length, non-finite or non-positive value.
+        """
+        p = Path(path)
+        try:
+            text = p.read_text(encoding="utf-8")
+        except OSError as exc:
+            raise GeometryFileError(p, "", f"cannot read file: {exc.strerror or exc}") from exc
+        try:
+            data = tomllib.loads(text)
+        except tomllib.TOMLDecodeError as exc:
+            raise GeometryFileError(p, "", f"not valid TOML: {exc}") from exc
+        return cls.from_dict(data, path=str(p))
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any], path: str = "<dict>") -> Geometry:
+        """Build from the parsed TOML mapping (see :meth:`from_file`)."""
+        schema = data.get("schema")
+        if schema != SCHEMA_VERSION:
+            raise GeometryFileError(path, "schema", f"expected schema = {SCHEMA_VERSION}, got {schema!r}")
+        name = data.get("name", "")
+        if not isinstance(name, str):
+            raise GeometryFileError(path, "name", f"must be a string, got {name!r}")
+        names = _entry(data, path, "assembly", "leg_names")["value"]
+        if (
+            not isinstance(names, list)
+            or len(names) != 3
+            or not all(isinstance(n, str) and n for n in names)
+            or len(set(names)) != 3
+        ):
+            raise GeometryFileError(
+                path, "assembly.leg_names", f"must be 3 distinct non-empty strings, got {names!r}"
+            )
+        quantities: dict[str, Quantity] = {}
+        for section, key, units, length in _SCHEMA:
+            quantities[f"{section}.{key}"] = _quantity(data, path, section, key, units, length)
+        return cls(path=path, name=name, leg_names=tuple(names), quantities=quantities)
+
+    # -- values ------------------------------------------------------------------------
+    def value(self, key: str) -> Any:
+        """SI value of ``section.key`` (float or array)."""
+        return self.quantities[key].value
+
+    def source(self, key: str) -> str:
+        """Source of ``section.key`` as written in the file."""
+        return self.quantities[key].source
+
+    @property
+    def leg_azimuths(self) -> NDArray:
+        """Leg azimuths about ``z`` from ``x`` (3,) [rad]."""
+        return np.array(self.value("assembly.leg_azimuths"))
+
+    @property
+    def rotule_circumradius(self) -> float:
+        """``e = EA = EB = EC`` [m]."""
+        return float(self.value("assembly.rotule_circumradius"))
+
+    @property
+    def home_height(self) -> float:
+        """``h_E``: height of ``E`` above ``O`` at home [m]."""
+        return float(self.value("assembly.home_height"))
+
+    @property
+    def home_position(self) -> NDArray:
+        """``E`` at home in ``B``: ``(0, 0, h_E)`` [m]."""
+        return np.array([0.0, 0.0, self.home_height])
+
+    @property
+    def rotule_tilt_max(self) -> float:
+        """Largest angle between the platform normal and ``z`` the rotules allow [rad]."""
+        return float(self.value("limits.rotule_tilt_max"))
+
+    def radial_units(self) -> NDArray:
+        """Radial unit vectors ``r`` of the legs (3, 3), rows A, B, C, in ``B``."""
+        phi = self.leg_azimuths
+        return np.stack([np.cos(phi), np.sin(phi), np.zeros(3)], axis=1)
+
+    def rotule_points_home(self) -> NDArray:
+        """Rotule centres at home in ``B`` (3, 3) [m]: ``E0 + e r``, rows A, B, C."""
+        return self.home_position + self.rotule_circumradius * self.radial_units()
+
+    def to_toml(self) -> str:
+        """The geometry as TOML text that :meth:`from_file` reads back to an equal geometry."""
+        lines = ["# smarpod-pin geometry file", f"schema = {SCHEMA_VERSION}", f"name = {_toml_str(self.name)}"]
+        sections: dict[str, list[str]] = {}
+        names = ", ".join(_toml_str(n) for n in self.leg_names)
+        sections.setdefault("assembly", []).append(
+            f'leg_names = {{ value = [{names}], unit = "", source = "" }}'
+        )
+        for key, q in self.quantities.items():
+            section, k = key.split(".")
+            factor = UNITS[q.unit]
+            v = np.asarray(q.value) / factor
+            val = repr(float(v)) if v.ndim == 0 else "[" + ", ".join(repr(float(x)) for x in v) + "]"
+            sections.setdefault(section, []).append(
+                f"{k} = {{ value = {val}, unit = {_toml_str(q.unit)}, source = {_toml_str(q.source)} }}"
+            )
+        for section, entries in sections.items():
+            lines += ["", f"[{section}]", *entries]
+        return "\n".join(lines) + "\n"
+
+
+def _toml_str(s: str) -> str:
+    return '"' + s.replace("\\", "\\\\").replace('"', '\\"') + '"'
+
+
+def _entry(data: dict[str, Any], path: str, section: str, key: str) -> dict[str, Any]:
+    sec = data.get(section)
+    if not isinstance(sec, dict):
+        raise GeometryFileError(path, section, "missing section")
+    entry = sec.get(key)
+    if entry is None:
+        raise GeometryFileError(path, f"{section}.{key}", "missing key")
+    if not isinstance(entry, dict) or "value" not in entry:
+        raise GeometryFileError(
+            path, f"{section}.{key}", f"must be a table {{value, unit, source}}, got {entry!r}"
+        )
+    return entry
+
+
+def _quantity(
+    data: dict[str, Any], path: str, section: str, key: str, units: tuple[str, ...], length: int | None
+) -> Quantity:
+    full = f"{section}.{key}"
+    entry = _entry(data, path, section, key)
+    unit = entry.get("unit")
+    if unit not in units:
+        raise GeometryFileError(path, full, f"unit must be one of {', '.join(units)}, got {unit!r}")
+    source = entry.get("source", "")
+    if not isinstance(source, str):
+        raise GeometryFileError(path, full, f"source must be a string, got {source!r}")
+    raw = entry["value"]
+    try:
+        arr = np.asarray(raw, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise GeometryFileError(path, full, f"value must be numeric, got {raw!r}") from exc
+    if length is None and arr.ndim != 0:
+        raise GeometryFileError(path, full, f"value must be a number, got {raw!r}")
+    if length is not None and arr.shape != (length,):
+        raise GeometryFileError(path, full, f"value must be a list of {length} numbers, got {raw!r}")
+    if not np.isfinite(arr).all():
+        raise GeometryFileError(path, full, f"value must be finite, got {raw!r} {unit}")
+    if key in _POSITIVE and not (arr > 0).all():
+        raise GeometryFileError(path, full, f"value must be positive, got {raw!r} {unit}")
+    si = arr * UNITS[unit]
+    return Quantity(
+        value=float(si) if si.ndim == 0 else tuple(si.tolist()), unit=unit, source=source
+    )
+
+
+@lru_cache(maxsize=1)
+def _nominal() -> Geometry:
+    return Geometry.from_file(resources.nominal_geometry_path())

@@ -1,0 +1,218 @@
+r"""Platform pose: the displacement of the platform from home, as the controller gives it.
+
+A pose is ``(x, y, z, rx, ry, rz)`` [m, rad] with an orientation convention
+(:mod:`smarpod_pin.rotations`) and a pivot. With rotation :math:`R`,
+translation :math:`t = (x, y, z)` and pivot :math:`c` (a point given in the base
+frame ``B`` at home), a platform point :math:`v` (in ``B`` at home) goes to
+
+- relative pivot (fixed to the platform, the default):
+  :math:`v \mapsto R (v - c) + c + t`
+- fixed pivot (fixed in ``B``): :math:`v \mapsto R (v - c + t) + c`
+
+so both are the rigid motion :math:`v \mapsto R v + p` with
+:math:`p = c + t - R c` (relative) or :math:`p = R (t - c) + c` (fixed).
+The default pivot (``pivot=None``) is the platform centre ``E`` at home.
+
+The pose converts to and from :class:`pinocchio.SE3` of the platform frame ``P``
+in ``B``: rotation :math:`R`, translation :math:`R\,E_0 + p` where :math:`E_0`
+is ``E`` at home.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from functools import lru_cache
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import ArrayLike, NDArray
+
+from . import rotations
+from ._validate import finite_array, option
+from .exceptions import NonFiniteInputError
+
+PIVOT_MODES: tuple[str, ...] = ("relative", "fixed")
+MM = 1e-3
+DEG = math.pi / 180.0
+
+
+@lru_cache(maxsize=1)
+def _nominal_home() -> tuple[float, float, float]:
+    from .geometry import Geometry
+
+    return tuple(Geometry.nominal().home_position)  # type: ignore[return-value]
+
+
+def _home(e_home: ArrayLike | None) -> NDArray:
+    if e_home is None:
+        return np.array(_nominal_home())
+    return finite_array("e_home", e_home, (3,), "(3,) [m]")
+
+
+@dataclass(frozen=True)
+class Pose:
+    """Platform displacement from home.
+
+    Attributes:
+        x, y, z: Translation [m], in the base frame ``B``.
+        rx, ry, rz: Rotation angles [rad] in ``convention``.
+        convention: ``"thesis"`` (R = Rx Ry Rz) or ``"smaract"`` (R = Rz Ry Rx).
+        pivot: Centre of rotation [m], a point given in ``B`` at home; ``None`` is
+            the platform centre ``E``.
+        pivot_mode: ``"relative"`` (pivot moves with the platform) or ``"fixed"``
+            (pivot fixed in ``B``).
+
+    Example:
+        >>> Pose.from_mm_deg(z=-2.0).z
+        -0.002
+    """
+
+    x: float = 0.0
+    y: float = 0.0
+    z: float = 0.0
+    rx: float = 0.0
+    ry: float = 0.0
+    rz: float = 0.0
+    convention: str = "thesis"
+    pivot: tuple[float, float, float] | None = None
+    pivot_mode: str = "relative"
+    _R: NDArray = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        for name in ("x", "y", "z", "rx", "ry", "rz"):
+            v = getattr(self, name)
+            try:
+                fv = float(v)
+            except (TypeError, ValueError) as exc:
+                raise NonFiniteInputError(name, v) from exc
+            if not math.isfinite(fv):
+                raise NonFiniteInputError(name, v)
+            object.__setattr__(self, name, fv)
+        rotations.check_convention(self.convention)
+        option("pivot_mode", self.pivot_mode, PIVOT_MODES)
+        if self.pivot is not None:
+            c = finite_array("pivot", self.pivot, (3,), "(3,) [m]")
+            object.__setattr__(self, "pivot", (float(c[0]), float(c[1]), float(c[2])))
+        object.__setattr__(self, "_R", rotations.matrix(self.rx, self.ry, self.rz, self.convention))
+
+    # -- construction ------------------------------------------------------------------
+    @classmethod
+    def from_mm_deg(
+        cls,
+        x: float = 0.0,
+        y: float = 0.0,
+        z: float = 0.0,
+        rx: float = 0.0,
+        ry: float = 0.0,
+        rz: float = 0.0,
+        convention: str = "thesis",
+        pivot_mm: ArrayLike | None = None,
+        pivot_mode: str = "relative",
+    ) -> Pose:
+        """Pose from the controller's units: translations [mm], angles [deg], pivot [mm]."""
+        pivot = None if pivot_mm is None else tuple(np.asarray(pivot_mm, dtype=float) * MM)
+        return cls(
+            x * MM, y * MM, z * MM, rx * DEG, ry * DEG, rz * DEG, convention, pivot, pivot_mode
+        )
+
+    @classmethod
+    def from_array(cls, values: ArrayLike, **kwargs: object) -> Pose:
+        """Pose from ``(x, y, z, rx, ry, rz)`` [m, rad]; keyword arguments as the constructor."""
+        v = finite_array("pose", values, (6,), "(6,) [m, m, m, rad, rad, rad]")
+        return cls(*v.tolist(), **kwargs)  # type: ignore[arg-type]
+
+    @classmethod
+    def from_se3(
+        cls,
+        placement: pin.SE3,
+        e_home: ArrayLike | None = None,
+        convention: str = "thesis",
+        pivot: ArrayLike | None = None,
+        pivot_mode: str = "relative",
+    ) -> Pose:
+        """Pose whose platform frame ``P`` is at ``placement`` in ``B``.
+
+        Args:
+            placement: SE3 of ``P`` in ``B`` [m].
+            e_home: ``E`` at home in ``B`` [m]; default: the nominal SmarPod 115.25
+                (pass ``robot.home_position`` for another geometry).
+            convention, pivot, pivot_mode: as the constructor.
+        """
+        E0 = _home(e_home)
+        R = np.asarray(placement.rotation)
+        p = np.asarray(placement.translation) - R @ E0
+        c = E0 if pivot is None else finite_array("pivot", pivot, (3,), "(3,) [m]")
+        option("pivot_mode", pivot_mode, PIVOT_MODES)
+        t = p - c + R @ c if pivot_mode == "relative" else R.T @ (p - c) + c
+        ang = rotations.angles(R, convention)
+        piv = None if pivot is None else tuple(c.tolist())
+        return cls(*t.tolist(), *ang.tolist(), convention, piv, pivot_mode)  # type: ignore[arg-type]
+
+    # -- views -------------------------------------------------------------------------
+    @property
+    def translation(self) -> NDArray:
+        """``(x, y, z)`` [m]."""
+        return np.array([self.x, self.y, self.z])
+
+    @property
+    def angles(self) -> NDArray:
+        """``(rx, ry, rz)`` [rad]."""
+        return np.array([self.rx, self.ry, self.rz])
+
+    @property
+    def rotation(self) -> NDArray:
+        """Rotation matrix (3, 3) of the platform, from ``B`` at home to ``B``."""
+        return self._R.copy()
+
+    def as_array(self) -> NDArray:
+        """``(x, y, z, rx, ry, rz)`` [m, rad]."""
+        return np.array([self.x, self.y, self.z, self.rx, self.ry, self.rz])
+
+    def to_mm_deg(self) -> NDArray:
+        """``(x, y, z, rx, ry, rz)`` [mm, deg]."""
+        return self.as_array() / np.array([MM, MM, MM, DEG, DEG, DEG])
+
+    def rigid_motion(self, e_home: ArrayLike | None = None) -> tuple[NDArray, NDArray]:
+        """``(R, p)`` such that a platform point ``v`` (in ``B`` at home) goes to ``R v + p`` [m]."""
+        c = _home(e_home) if self.pivot is None else np.array(self.pivot)
+        R = self._R
+        t = self.translation
+        p = c + t - R @ c if self.pivot_mode == "relative" else R @ (t - c) + c
+        return R, p
+
+    def to_se3(self, e_home: ArrayLike | None = None) -> pin.SE3:
+        """SE3 of the platform frame ``P`` in ``B``; ``e_home`` as in :meth:`from_se3`."""
+        E0 = _home(e_home)
+        R, p = self.rigid_motion(E0)
+        return pin.SE3(R.copy(), R @ E0 + p)
+
+
+def poses_array(poses: ArrayLike, name: str = "poses") -> NDArray:
+    """Check a batch of poses ``(N, 6)`` [m, rad] and return it as float64."""
+    return finite_array(name, poses, (None, 6), "(N, 6) [x, y, z in m; rx, ry, rz in rad]")
+
+
+def rigid_motions(
+    poses: ArrayLike,
+    e_home: ArrayLike,
+    convention: str = "thesis",
+    pivot: ArrayLike | None = None,
+    pivot_mode: str = "relative",
+) -> tuple[NDArray, NDArray]:
+    """Vectorised :meth:`Pose.rigid_motion` over ``poses`` (N, 6) [m, rad].
+
+    Returns:
+        ``R`` (N, 3, 3) and ``p`` (N, 3) [m] with ``v -> R v + p``.
+    """
+    P = poses_array(poses)
+    option("pivot_mode", pivot_mode, PIVOT_MODES)
+    E0 = finite_array("e_home", e_home, (3,), "(3,) [m]")
+    c = E0 if pivot is None else finite_array("pivot", pivot, (3,), "(3,) [m]")
+    R = rotations.matrices(P[:, 3:], convention)
+    t = P[:, :3]
+    if pivot_mode == "relative":
+        p = (c + t) - R @ c
+    else:
+        p = np.einsum("nij,nj->ni", R, t - c) + c
+    return R, p
