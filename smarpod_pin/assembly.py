@@ -137,7 +137,9 @@ def load_leg(urdf: str | Path) -> tuple[pin.Model, pin.GeometryModel, pin.Geomet
         if kind not in _PRISMATIC:
             raise GeometryFileError(path, f"joint {name}", f"must be prismatic, is {kind}")
         if model.parents[j] != j - 1:
-            raise GeometryFileError(path, f"joint {name}", "joints must form the chain radial -> tangential -> passive")
+            raise GeometryFileError(
+                path, f"joint {name}", "joints must form the chain radial -> tangential -> passive"
+            )
     if not model.existFrame(ROTULE_FRAME, pin.BODY):
         raise GeometryFileError(path, "link rotule", "missing link 'rotule' (the rotule centre)")
     fid = model.getFrameId(ROTULE_FRAME, pin.BODY)
@@ -227,7 +229,9 @@ def build_assembly(geometry: Geometry, urdf: str | Path) -> Assembly:
     point_frames = []
     for name, r in zip(geometry.leg_names, radial):
         point_frames.append(
-            model.addFrame(pin.Frame(f"platform_rotule_{name}", jp, fp, pin.SE3(np.eye(3), e * r), pin.OP_FRAME), False)
+            model.addFrame(
+                pin.Frame(f"platform_rotule_{name}", jp, fp, pin.SE3(np.eye(3), e * r), pin.OP_FRAME), False
+            )
         )
     _append_geometry_object(
         collision, visual, PLATFORM_DISC, jp, fp, pin.SE3(np.eye(3), centre),

@@ -106,7 +106,8 @@ class LimitViolation:
     def __str__(self) -> str:
         who = f"leg {self.leg} {self.joint}" if self.leg else self.joint
         rel = "below" if self.side == "lower" else "above"
-        return f"{who} = {self.value:.9g} {self.unit} is {rel} its {self.side} limit {self.limit:.9g} {self.unit}"
+        u = self.unit
+        return f"{who} = {self.value:.9g} {u} is {rel} its {self.side} limit {self.limit:.9g} {u}"
 
 
 class LimitError(SmarPodError):

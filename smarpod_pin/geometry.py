@@ -13,13 +13,13 @@ travels) is the URDF's: see :mod:`smarpod_pin.assembly`.
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+import tomllib
 from numpy.typing import NDArray
 
 from . import resources
@@ -201,7 +201,11 @@ class Geometry:
 
     def to_toml(self) -> str:
         """The geometry as TOML text that :meth:`from_file` reads back to an equal geometry."""
-        lines = ["# smarpod-pin geometry file", f"schema = {SCHEMA_VERSION}", f"name = {_toml_str(self.name)}"]
+        lines = [
+            "# smarpod-pin geometry file",
+            f"schema = {SCHEMA_VERSION}",
+            f"name = {_toml_str(self.name)}",
+        ]
         sections: dict[str, list[str]] = {}
         names = ", ".join(_toml_str(n) for n in self.leg_names)
         sections.setdefault("assembly", []).append(

@@ -46,6 +46,7 @@ class LegAffineMaps:
         p0: Rotule centres at home in ``B`` (3, 3) [m], rows legs.
         axes: Joint axes in ``B`` (3, 3, 3): ``axes[i][:, k]`` is joint ``k`` of leg ``i``.
         axes_inv: ``inv(axes[i])`` (3, 3, 3).
+        block_inv: Block-diagonal (9, 9) of ``axes_inv`` (single-pose IGM).
         W, G, b: Batched IGM :math:`Q = \\mathrm{vec}(R) W + p G + b`, shapes (9, 9), (3, 9), (9,).
     """
 
@@ -55,6 +56,7 @@ class LegAffineMaps:
     W: NDArray
     G: NDArray
     b: NDArray
+    block_inv: NDArray
 
     @classmethod
     def from_assembly(cls, asm: Assembly) -> LegAffineMaps:
@@ -75,12 +77,16 @@ class LegAffineMaps:
         W = np.einsum("iaj,ik->jkia", axes_inv, p0).reshape(9, 9)
         G = np.einsum("iaj->jia", axes_inv).reshape(3, 9)
         b = -np.einsum("iaj,ij->ia", axes_inv, p0).reshape(9)
-        return cls(p0=p0, axes=axes, axes_inv=axes_inv, W=W, G=G, b=b)
+        block_inv = np.zeros((9, 9))
+        for i in range(3):
+            block_inv[3 * i : 3 * i + 3, 3 * i : 3 * i + 3] = axes_inv[i]
+        return cls(p0=p0, axes=axes, axes_inv=axes_inv, W=W, G=G, b=b, block_inv=block_inv)
 
     def joints(self, R: NDArray, p: NDArray) -> NDArray:
         """Joint values (3, 3) [m] for one rigid motion ``v -> R v + p``."""
-        X = (R - np.eye(3)) @ self.p0.T + p[:, None]  # (3 xyz, 3 legs)
-        return np.einsum("iaj,ji->ia", self.axes_inv, X)
+        D = self.p0 @ R.T  # (3 legs, 3 xyz): R v_i
+        D += p - self.p0  # rotule displacements from home
+        return (self.block_inv @ D.reshape(9)).reshape(3, 3)
 
     def joints_batch(self, R: NDArray, p: NDArray) -> NDArray:
         """Joint values (N, 3, 3) [m] for rigid motions ``R`` (N, 3, 3), ``p`` (N, 3)."""

@@ -53,10 +53,11 @@ class Limits:
             for k, col in enumerate(columns):
                 v = float(q[leg, k])
                 lo, hi = float(self.lower[leg, col]), float(self.upper[leg, col])
+                who = (self.leg_names[leg], self.joint_names[col])
                 if v < lo:
-                    out.append(LimitViolation(self.leg_names[leg], self.joint_names[col], v, lo, "lower", "m"))
+                    out.append(LimitViolation(*who, v, lo, "lower", "m"))
                 elif v > hi:
-                    out.append(LimitViolation(self.leg_names[leg], self.joint_names[col], v, hi, "upper", "m"))
+                    out.append(LimitViolation(*who, v, hi, "upper", "m"))
         return out
 
     def tilt_violations(self, rotation: NDArray) -> list[LimitViolation]:

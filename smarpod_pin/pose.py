@@ -175,7 +175,11 @@ class Pose:
 
     def rigid_motion(self, e_home: ArrayLike | None = None) -> tuple[NDArray, NDArray]:
         """``(R, p)`` such that a platform point ``v`` (in ``B`` at home) goes to ``R v + p`` [m]."""
-        c = _home(e_home) if self.pivot is None else np.array(self.pivot)
+        return self._motion(_home(e_home))
+
+    def _motion(self, E0: NDArray) -> tuple[NDArray, NDArray]:
+        """:meth:`rigid_motion` for a checked ``E0`` (3,) [m] (the hot path of the IGM)."""
+        c = E0 if self.pivot is None else np.array(self.pivot)
         R = self._R
         t = self.translation
         p = c + t - R @ c if self.pivot_mode == "relative" else R @ (t - c) + c
@@ -212,7 +216,8 @@ def rigid_motions(
     R = rotations.matrices(P[:, 3:], convention)
     t = P[:, :3]
     if pivot_mode == "relative":
-        p = (c + t) - R @ c
+        # R c as one matrix product: (R c)_j = sum_k vec(R)_{3j+k} c_k
+        p = (c + t) - R.reshape(-1, 9) @ np.kron(np.eye(3), c).T
     else:
         p = np.einsum("nij,nj->ni", R, t - c) + c
     return R, p

@@ -139,7 +139,7 @@ class SmarPod:
         """
         if not isinstance(pose, Pose):
             raise InvalidInputError(f"pose must be a smarpod_pin.Pose, got {type(pose).__name__}")
-        R, p = pose.rigid_motion(self._E0)
+        R, p = pose._motion(self._E0)
         q = self.maps.joints(R, p)
         if strict:
             self.limits.check(q, R, strict=True, context=f"IGM of {pose}")
@@ -213,3 +213,11 @@ class SmarPod:
         qj = finite_array("q", q, (3, 3), "(3, 3) [m]")
         R = None if pose is None else pose.rotation
         return self.limits.check(qj, R, strict=strict)
+
+    # -- direct geometric model (issue 3: smarpod_pin/dgm*.py) ------------------------
+
+    # -- velocity kinematics, singularities, accuracy (issue 4) -----------------------
+
+    # -- workspace, collisions, reachability (issue 5) --------------------------------
+
+    # -- previews (issue 6) ------------------------------------------------------------

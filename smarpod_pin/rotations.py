@@ -60,38 +60,45 @@ def matrix(rx: float, ry: float, rz: float, convention: str = "thesis") -> NDArr
 
 
 def matrices(angles: NDArray, convention: str = "thesis") -> NDArray:
-    """Rotation matrices (N, 3, 3) of N orientations given as ``angles`` (N, 3) [rad], vectorised."""
+    """Rotation matrices (N, 3, 3) of N orientations given as ``angles`` (N, 3) [rad], vectorised.
+
+    The entries are computed into a (9, N) buffer (contiguous writes) and returned as a
+    strided (N, 3, 3) view of it; ``R.reshape(N, 9)`` is then a view too.
+    """
     check_convention(convention)
-    c = np.cos(angles)
-    s = np.sin(angles)
-    cx, cy, cz = c[:, 0], c[:, 1], c[:, 2]
-    sx, sy, sz = s[:, 0], s[:, 1], s[:, 2]
-    R = np.empty((angles.shape[0], 3, 3))
+    A = np.ascontiguousarray(np.asarray(angles, dtype=float).T)  # (3, N)
+    c = np.cos(A)
+    s = np.sin(A)
+    cx, cy, cz = c
+    sx, sy, sz = s
+    out = np.empty((9, A.shape[1]))
     if convention == "thesis":
         sxsy = sx * sy
         cxsy = cx * sy
-        R[:, 0, 0] = cy * cz
-        R[:, 0, 1] = -cy * sz
-        R[:, 0, 2] = sy
-        R[:, 1, 0] = cx * sz + sxsy * cz
-        R[:, 1, 1] = cx * cz - sxsy * sz
-        R[:, 1, 2] = -sx * cy
-        R[:, 2, 0] = sx * sz - cxsy * cz
-        R[:, 2, 1] = sx * cz + cxsy * sz
-        R[:, 2, 2] = cx * cy
+        np.multiply(cy, cz, out=out[0])
+        np.multiply(cy, sz, out=out[1])
+        np.negative(out[1], out=out[1])
+        out[2] = sy
+        out[3] = cx * sz + sxsy * cz
+        out[4] = cx * cz - sxsy * sz
+        np.multiply(sx, cy, out=out[5])
+        np.negative(out[5], out=out[5])
+        out[6] = sx * sz - cxsy * cz
+        out[7] = sx * cz + cxsy * sz
+        np.multiply(cx, cy, out=out[8])
     else:
         czsy = cz * sy
         szsy = sz * sy
-        R[:, 0, 0] = cz * cy
-        R[:, 0, 1] = czsy * sx - sz * cx
-        R[:, 0, 2] = czsy * cx + sz * sx
-        R[:, 1, 0] = sz * cy
-        R[:, 1, 1] = szsy * sx + cz * cx
-        R[:, 1, 2] = szsy * cx - cz * sx
-        R[:, 2, 0] = -sy
-        R[:, 2, 1] = cy * sx
-        R[:, 2, 2] = cy * cx
-    return R
+        np.multiply(cz, cy, out=out[0])
+        out[1] = czsy * sx - sz * cx
+        out[2] = czsy * cx + sz * sx
+        np.multiply(sz, cy, out=out[3])
+        out[4] = szsy * sx + cz * cx
+        out[5] = szsy * cx - cz * sx
+        np.negative(sy, out=out[6])
+        np.multiply(cy, sx, out=out[7])
+        np.multiply(cy, cx, out=out[8])
+    return out.T.reshape(-1, 3, 3)
 
 
 def angles(R: NDArray, convention: str = "thesis") -> NDArray:
