@@ -13,6 +13,13 @@ centre in ``L`` at :math:`q = 0` (read from the URDF),
 :math:`m_i = E_0 + e\, r_i - R_z(\varphi_i)\, \rho`, so that every rotule is at home
 on the platform's rotule point :math:`E_0 + e\, r_i`.
 
+Geometric errors (:class:`~smarpod_pin.geometry.LegDeviation`, from the geometry file's
+``[deviations.<leg>]``) are applied to the model itself: the mount shifts by the zero
+offset, each joint becomes a ``JointModelPrismaticUnaligned`` with its tilted axis
+(actuators: of length :math:`1 + k`, so a sensor value :math:`q` moves
+:math:`(1 + k)\, q`), and the platform's rotule point shifts. So every algorithm
+that reads the model sees the calibrated geometry.
+
 Loop closure :math:`i` is a :class:`pinocchio.PointAnchorConstraintModel` between the
 leg's rotule frame (joint ``X_passive``) and the platform point :math:`e\, r_i` (joint
 ``platform``), wrapped in :class:`pinocchio.ConstraintModel`. Its residual
@@ -36,7 +43,7 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from .exceptions import GeometryFileError
-from .geometry import Geometry
+from .geometry import Geometry, LegDeviation
 
 JOINTS: tuple[str, ...] = ("radial", "tangential", "passive")
 ROTULE_FRAME = "rotule"
@@ -168,6 +175,50 @@ def _prefixed(
     return m, out[0], out[1]
 
 
+def _prismatic_axis(jm: pin.JointModel) -> NDArray:
+    """Axis of a prismatic joint model, in its joint frame."""
+    kind = jm.shortname()
+    if kind == "JointModelPrismaticUnaligned":
+        return np.array(jm.extract().axis, dtype=float)
+    return np.eye(3)["XYZ".index(kind[-1])]
+
+
+def tilted_axis(a: NDArray, up: NDArray, tilt: NDArray) -> NDArray:
+    r"""Axis ``a`` (unit) tilted by ``tilt = (theta_1, theta_2)`` [rad] (see :class:`LegDeviation`).
+
+    :math:`n_1 = up \times a / |up \times a|`, :math:`n_2 = a \times n_1`,
+    :math:`a' = \cos|\theta|\, a + \sin|\theta|\, (\theta_1 n_1 + \theta_2 n_2) / |\theta|`.
+    """
+    n1 = np.cross(up, a)
+    if np.linalg.norm(n1) < 1e-9:  # axis along up: use the joint frame's x
+        n1 = np.cross(a, np.cross(np.array([1.0, 0.0, 0.0]), a))
+    n1 /= np.linalg.norm(n1)
+    n2 = np.cross(a, n1)
+    th = float(np.hypot(tilt[0], tilt[1]))
+    if th == 0.0:
+        return a.copy()
+    return np.cos(th) * a + np.sin(th) * (tilt[0] * n1 + tilt[1] * n2) / th
+
+
+def _deviated(model: pin.Model, dev: LegDeviation) -> pin.Model:
+    """The leg model with its axes tilted and its actuators scaled (non-unit axes)."""
+    if dev.is_zero:
+        return model
+    m = model.copy()
+    d = m.createData()
+    pin.forwardKinematics(m, d, pin.neutral(m))
+    for j in range(1, m.njoints):
+        a = _prismatic_axis(m.joints[j])
+        up = d.oMi[j].rotation.T @ np.array([0.0, 0.0, 1.0])  # leg z in the joint frame
+        axis = tilted_axis(a / np.linalg.norm(a), up, np.asarray(dev.axis_tilt[j - 1]))
+        if j - 1 < len(dev.scale):
+            axis = axis * (np.linalg.norm(a) * (1.0 + dev.scale[j - 1]))
+        jm = pin.JointModelPrismaticUnaligned(axis)
+        jm.setIndexes(j, m.joints[j].idx_q, m.joints[j].idx_v)
+        m.joints[j] = jm
+    return m
+
+
 def _append_geometry_object(
     collision: pin.GeometryModel,
     visual: pin.GeometryModel,
@@ -206,10 +257,10 @@ def build_assembly(geometry: Geometry, urdf: str | Path) -> Assembly:
         coal.Box, (bx, by, bz), (0.35, 0.36, 0.40, 1.0),
     )
 
-    for name, phi, r in zip(geometry.leg_names, geometry.leg_azimuths, radial):
+    for name, phi, r, dev in zip(geometry.leg_names, geometry.leg_azimuths, radial, geometry.deviations):
         Rz = _rot_z(float(phi))
-        mount = pin.SE3(Rz, E0 + e * r - Rz @ rho)
-        m, c, v = _prefixed(leg_model, leg_collision, leg_visual, f"{name}_")
+        mount = pin.SE3(Rz, E0 + e * r - Rz @ rho + np.asarray(dev.zero_offset))
+        m, c, v = _prefixed(_deviated(leg_model, dev), leg_collision, leg_visual, f"{name}_")
         # appendModel returns a new model each call; both calls build the same tree.
         _, visual = pin.appendModel(model, m, visual, v, 0, mount)
         model, collision = pin.appendModel(model, m, collision, c, 0, mount)
@@ -227,10 +278,11 @@ def build_assembly(geometry: Geometry, urdf: str | Path) -> Assembly:
     )
     fp = model.addBodyFrame(PLATFORM, jp, pin.SE3.Identity(), 0)
     point_frames = []
-    for name, r in zip(geometry.leg_names, radial):
+    for name, r, dev in zip(geometry.leg_names, radial, geometry.deviations):
+        point = e * r + np.asarray(dev.platform_point)
         point_frames.append(
             model.addFrame(
-                pin.Frame(f"platform_rotule_{name}", jp, fp, pin.SE3(np.eye(3), e * r), pin.OP_FRAME), False
+                pin.Frame(f"platform_rotule_{name}", jp, fp, pin.SE3(np.eye(3), point), pin.OP_FRAME), False
             )
         )
     _append_geometry_object(

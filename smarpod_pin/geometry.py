@@ -13,7 +13,7 @@ travels) is the URDF's: see :mod:`smarpod_pin.assembly`.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import lru_cache
 from pathlib import Path
 from typing import Any
@@ -91,6 +91,61 @@ class Quantity:
     source: str
 
 
+#: Deviation keys of one leg: (key, allowed units, shape).
+_DEVIATION_SCHEMA: tuple[tuple[str, tuple[str, ...], tuple[int, ...]], ...] = (
+    ("zero_offset", _LENGTH, (3,)),
+    ("axis_tilt_radial", _ANGLE, (2,)),
+    ("axis_tilt_tangential", _ANGLE, (2,)),
+    ("axis_tilt_passive", _ANGLE, (2,)),
+    ("scale", ("",), (2,)),
+    ("platform_point", _LENGTH, (3,)),
+)
+
+
+@dataclass(frozen=True)
+class LegDeviation:
+    r"""Geometric errors of one leg, applied to the Pinocchio model (all zero: nominal).
+
+    Attributes:
+        zero_offset: Shift of the whole leg in ``B`` (3,) [m]: the rotule centre at
+            :math:`q = 0` moves from its nominal place by this vector.
+        axis_tilt: Tilts of the radial, tangential and passive axes (3, 2) [rad]. With
+            :math:`a` a nominal axis in the leg frame, :math:`n_1 = z \times a / |z \times a|`,
+            :math:`n_2 = a \times n_1` and :math:`\theta = (\theta_1, \theta_2)`, the axis becomes
+            :math:`a' = \cos|\theta|\, a + \sin|\theta|\, (\theta_1 n_1 + \theta_2 n_2)/|\theta|`.
+        scale: Relative scale errors of the radial and tangential actuators (2,) [-]: a
+            sensor value :math:`q` is a displacement :math:`(1 + k)\, q` along the axis.
+        platform_point: Shift of the rotule point on the platform, in ``P`` (3,) [m].
+    """
+
+    zero_offset: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    axis_tilt: tuple[tuple[float, float], ...] = ((0.0, 0.0), (0.0, 0.0), (0.0, 0.0))
+    scale: tuple[float, float] = (0.0, 0.0)
+    platform_point: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+    @property
+    def is_zero(self) -> bool:
+        """True when the leg is nominal."""
+        return not any(np.any(np.asarray(getattr(self, f))) for f in (
+            "zero_offset", "axis_tilt", "scale", "platform_point"))
+
+    def as_vector(self) -> NDArray:
+        """The 14 deviations ``[zero_offset(3), axis_tilt(6), scale(2), platform_point(3)]`` [m, rad, -]."""
+        return np.concatenate([self.zero_offset, np.ravel(self.axis_tilt), self.scale, self.platform_point])
+
+    @classmethod
+    def from_vector(cls, x: NDArray) -> LegDeviation:
+        """Inverse of :meth:`as_vector`."""
+        x = np.asarray(x, dtype=float)
+        t = x[3:9].reshape(3, 2)
+        return cls(
+            zero_offset=tuple(x[0:3].tolist()),  # type: ignore[arg-type]
+            axis_tilt=tuple(tuple(r) for r in t.tolist()),  # type: ignore[arg-type]
+            scale=tuple(x[9:11].tolist()),  # type: ignore[arg-type]
+            platform_point=tuple(x[11:14].tolist()),  # type: ignore[arg-type]
+        )
+
+
 @dataclass(frozen=True)
 class Geometry:
     """Assembly geometry of a SmarPod, in SI units.
@@ -100,12 +155,17 @@ class Geometry:
         name: Free-text name of the geometry.
         leg_names: Leg names, e.g. ``("A", "B", "C")``.
         quantities: Every ``section.key`` as a :class:`Quantity` (SI value, unit written, source).
+        deviations: Geometric errors of each leg (optional section ``[deviations.<leg>]``;
+            absent: nominal), rows in ``leg_names`` order.
     """
 
     path: str
     name: str
     leg_names: tuple[str, ...]
     quantities: dict[str, Quantity] = field(repr=False)
+    deviations: tuple[LegDeviation, LegDeviation, LegDeviation] = field(
+        default=(LegDeviation(), LegDeviation(), LegDeviation()), repr=False
+    )
 
     # -- loading -----------------------------------------------------------------------
     @classmethod
@@ -154,7 +214,12 @@ class Geometry:
         quantities: dict[str, Quantity] = {}
         for section, key, units, length in _SCHEMA:
             quantities[f"{section}.{key}"] = _quantity(data, path, section, key, units, length)
-        return cls(path=path, name=name, leg_names=tuple(names), quantities=quantities)
+        deviations = _deviations(data, path, names)
+        return cls(path=path, name=name, leg_names=tuple(names), quantities=quantities, deviations=deviations)
+
+    def with_deviations(self, deviations: tuple[LegDeviation, ...], name: str | None = None) -> Geometry:
+        """A copy with other leg deviations (and optionally another name)."""
+        return replace(self, deviations=tuple(deviations), name=self.name if name is None else name)
 
     # -- values ------------------------------------------------------------------------
     def value(self, key: str) -> Any:
@@ -211,42 +276,85 @@ class Geometry:
         sections.setdefault("assembly", []).append(
             f'leg_names = {{ value = [{names}], unit = "", source = "" }}'
         )
-        for key, q in self.quantities.items():
-            section, k = key.split(".")
-            factor = UNITS[q.unit]
-            v = np.asarray(q.value) / factor
-            val = repr(float(v)) if v.ndim == 0 else "[" + ", ".join(repr(float(x)) for x in v) + "]"
-            sections.setdefault(section, []).append(
-                f"{k} = {{ value = {val}, unit = {_toml_str(q.unit)}, source = {_toml_str(q.source)} }}"
-            )
+        # Values are written in SI (repr of the float), so reading them back is exact.
+        for (section, k, units, _), q in zip(_SCHEMA, self.quantities.values()):
+            sections.setdefault(section, []).append(_toml_entry(k, q.value, units[0], q.source))
+        for leg, dev in zip(self.leg_names, self.deviations):
+            if dev.is_zero:
+                continue
+            entries = sections.setdefault(f"deviations.{leg}", [])
+            values = (dev.zero_offset, *dev.axis_tilt, dev.scale, dev.platform_point)
+            for (k, units, _), v in zip(_DEVIATION_SCHEMA, values):
+                entries.append(_toml_entry(k, v, units[0], "calibration"))
         for section, entries in sections.items():
             lines += ["", f"[{section}]", *entries]
         return "\n".join(lines) + "\n"
+
+
+def _toml_entry(key: str, value: object, unit: str, source: str) -> str:
+    v = np.asarray(value, dtype=float)
+    val = repr(float(v)) if v.ndim == 0 else "[" + ", ".join(repr(float(x)) for x in v) + "]"
+    return f"{key} = {{ value = {val}, unit = {_toml_str(unit)}, source = {_toml_str(source)} }}"
+
+
+def _deviations(data: dict[str, Any], path: str, names: list[str]) -> tuple[LegDeviation, ...]:
+    sec = data.get("deviations", {})
+    if not isinstance(sec, dict):
+        raise GeometryFileError(path, "deviations", "must be a table of legs")
+    unknown = set(sec) - set(names)
+    if unknown:
+        raise GeometryFileError(path, "deviations", f"unknown legs {sorted(unknown)}; legs are {names}")
+    out = []
+    for leg in names:
+        table = sec.get(leg, {})
+        extra = set(table) - {k for k, _, _ in _DEVIATION_SCHEMA}
+        if extra:
+            raise GeometryFileError(path, f"deviations.{leg}", f"unknown keys {sorted(extra)}")
+        vals = {}
+        for key, units, shape in _DEVIATION_SCHEMA:
+            if key in table:
+                q = _quantity(data["deviations"], path, leg, key, units, shape[0], prefix="deviations.")
+                vals[key] = q.value
+            else:
+                vals[key] = (0.0,) * shape[0]
+        out.append(LegDeviation(
+            zero_offset=vals["zero_offset"],
+            axis_tilt=(vals["axis_tilt_radial"], vals["axis_tilt_tangential"], vals["axis_tilt_passive"]),
+            scale=vals["scale"],
+            platform_point=vals["platform_point"],
+        ))
+    return tuple(out)
 
 
 def _toml_str(s: str) -> str:
     return '"' + s.replace("\\", "\\\\").replace('"', '\\"') + '"'
 
 
-def _entry(data: dict[str, Any], path: str, section: str, key: str) -> dict[str, Any]:
+def _entry(data: dict[str, Any], path: str, section: str, key: str, prefix: str = "") -> dict[str, Any]:
     sec = data.get(section)
     if not isinstance(sec, dict):
-        raise GeometryFileError(path, section, "missing section")
+        raise GeometryFileError(path, prefix + section, "missing section")
     entry = sec.get(key)
     if entry is None:
-        raise GeometryFileError(path, f"{section}.{key}", "missing key")
+        raise GeometryFileError(path, f"{prefix}{section}.{key}", "missing key")
     if not isinstance(entry, dict) or "value" not in entry:
         raise GeometryFileError(
-            path, f"{section}.{key}", f"must be a table {{value, unit, source}}, got {entry!r}"
+            path, f"{prefix}{section}.{key}", f"must be a table {{value, unit, source}}, got {entry!r}"
         )
     return entry
 
 
 def _quantity(
-    data: dict[str, Any], path: str, section: str, key: str, units: tuple[str, ...], length: int | None
+    data: dict[str, Any],
+    path: str,
+    section: str,
+    key: str,
+    units: tuple[str, ...],
+    length: int | None,
+    prefix: str = "",
 ) -> Quantity:
-    full = f"{section}.{key}"
-    entry = _entry(data, path, section, key)
+    full = f"{prefix}{section}.{key}"
+    entry = _entry(data, path, section, key, prefix)
     unit = entry.get("unit")
     if unit not in units:
         raise GeometryFileError(path, full, f"unit must be one of {', '.join(units)}, got {unit!r}")
@@ -264,7 +372,7 @@ def _quantity(
         raise GeometryFileError(path, full, f"value must be a list of {length} numbers, got {raw!r}")
     if not np.isfinite(arr).all():
         raise GeometryFileError(path, full, f"value must be finite, got {raw!r} {unit}")
-    if key in _POSITIVE and not (arr > 0).all():
+    if not prefix and key in _POSITIVE and not (arr > 0).all():
         raise GeometryFileError(path, full, f"value must be positive, got {raw!r} {unit}")
     si = arr * UNITS[unit]
     return Quantity(

@@ -3,15 +3,17 @@ r"""Inverse geometric model: platform pose -> the nine joint values.
 Closed form
 -----------
 Each leg is three prismatic joints in series, so its rotule centre is affine in
-its joints: with :math:`p_{0,i}` the rotule at home and :math:`M_i = [a_r\ a_t\ a_p]`
-the joint axes in ``B`` (read from the Pinocchio model at :math:`q = 0`),
+its joints: with :math:`p_{0,i}` the rotule at :math:`q = 0` and
+:math:`M_i = [a_r\ a_t\ a_p]` the joint axes in ``B`` (both read from the Pinocchio
+model at :math:`q = 0`),
 
 .. math:: p_i(q_i) = p_{0,i} + M_i\, q_i .
 
-A pose moves the platform point :math:`v_i = p_{0,i}` to :math:`R v_i + p`
+A pose moves the platform's rotule point :math:`v_i` (in ``B`` at home, read from the
+model; :math:`v_i = p_{0,i}` for the nominal geometry) to :math:`R v_i + p`
 (:mod:`smarpod_pin.pose`), hence the exact IGM
 
-.. math:: q_i = M_i^{-1} \big( (R - I)\, v_i + p \big),
+.. math:: q_i = M_i^{-1} \big( R\, v_i + p - p_{0,i} \big),
 
 valid for any geometry the model holds (calibrated axes included). Batched, with
 :math:`R` flattened row-major to :math:`\mathrm{vec}(R)` (N, 9), the whole map is
@@ -43,7 +45,8 @@ class LegAffineMaps:
     """The legs' affine maps, read once from the model.
 
     Attributes:
-        p0: Rotule centres at home in ``B`` (3, 3) [m], rows legs.
+        p0: Rotule centres at :math:`q = 0` in ``B`` (3, 3) [m], rows legs.
+        v: The platform's rotule points in ``B`` with the platform at home (3, 3) [m].
         axes: Joint axes in ``B`` (3, 3, 3): ``axes[i][:, k]`` is joint ``k`` of leg ``i``.
         axes_inv: ``inv(axes[i])`` (3, 3, 3).
         block_inv: Block-diagonal (9, 9) of ``axes_inv`` (single-pose IGM).
@@ -51,6 +54,7 @@ class LegAffineMaps:
     """
 
     p0: NDArray
+    v: NDArray
     axes: NDArray
     axes_inv: NDArray
     W: NDArray
@@ -67,25 +71,27 @@ class LegAffineMaps:
         pin.computeJointJacobians(model, data, q)
         pin.framesForwardKinematics(model, data, q)
         p0 = np.empty((3, 3))
+        v = np.empty((3, 3))
         axes = np.empty((3, 3, 3))
         for i, leg in enumerate(asm.legs):
             p0[i] = data.oMf[leg.rotule_frame_id].translation
+            v[i] = data.oMf[leg.platform_point_frame_id].translation
             J = pin.getFrameJacobian(model, data, leg.rotule_frame_id, pin.LOCAL_WORLD_ALIGNED)
             axes[i] = J[:3, list(leg.idx_v)]
         axes_inv = np.linalg.inv(axes)
-        # Q[n, 3i + a] = sum_{jk} R[n, j, k] Minv[i, a, j] v[i, k] + sum_j Minv[i, a, j] (p[n, j] - v[i, j])
-        W = np.einsum("iaj,ik->jkia", axes_inv, p0).reshape(9, 9)
+        # Q[n, 3i + a] = sum_{jk} R[n, j, k] Minv[i, a, j] v[i, k] + sum_j Minv[i, a, j] (p[n, j] - p0[i, j])
+        W = np.einsum("iaj,ik->jkia", axes_inv, v).reshape(9, 9)
         G = np.einsum("iaj->jia", axes_inv).reshape(3, 9)
         b = -np.einsum("iaj,ij->ia", axes_inv, p0).reshape(9)
         block_inv = np.zeros((9, 9))
         for i in range(3):
             block_inv[3 * i : 3 * i + 3, 3 * i : 3 * i + 3] = axes_inv[i]
-        return cls(p0=p0, axes=axes, axes_inv=axes_inv, W=W, G=G, b=b, block_inv=block_inv)
+        return cls(p0=p0, v=v, axes=axes, axes_inv=axes_inv, W=W, G=G, b=b, block_inv=block_inv)
 
     def joints(self, R: NDArray, p: NDArray) -> NDArray:
         """Joint values (3, 3) [m] for one rigid motion ``v -> R v + p``."""
-        D = self.p0 @ R.T  # (3 legs, 3 xyz): R v_i
-        D += p - self.p0  # rotule displacements from home
+        D = self.v @ R.T  # (3 legs, 3 xyz): R v_i
+        D += p - self.p0  # rotule displacements from q = 0
         return (self.block_inv @ D.reshape(9)).reshape(3, 3)
 
     def joints_batch(self, R: NDArray, p: NDArray) -> NDArray:

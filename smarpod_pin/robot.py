@@ -126,7 +126,7 @@ class SmarPod:
     def rotule_points(self, pose: Pose) -> NDArray:
         """Rotule centres (3, 3) [m] in ``B`` at ``pose``, rows legs."""
         R, p = pose.rigid_motion(self._E0)
-        return self.maps.p0 @ R.T + p
+        return self.maps.v @ R.T + p
 
     # -- inverse geometric model -------------------------------------------------------
     def igm(self, pose: Pose, strict: bool = False) -> NDArray:

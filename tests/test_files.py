@@ -49,7 +49,11 @@ def test_geometry_round_trips_through_toml(tmp_path):
     p = tmp_path / "copy.toml"
     p.write_text(g.to_toml())
     back = Geometry.from_file(p)
-    assert back.quantities == g.quantities and back.leg_names == g.leg_names and back.name == g.name
+    # written in SI (repr of each float): values come back bit for bit, sources too
+    assert {k: (q.value, q.source) for k, q in back.quantities.items()} == {
+        k: (q.value, q.source) for k, q in g.quantities.items()
+    }
+    assert back.leg_names == g.leg_names and back.name == g.name and back.deviations == g.deviations
     r1, r2 = SmarPod(g), SmarPod.from_files(p)
     np.testing.assert_array_equal(r1.maps.p0, r2.maps.p0)
 

@@ -40,7 +40,8 @@ def test_configuration_closes_every_loop(robot):
 
 
 def test_configuration_at_home_is_neutral(robot):
-    np.testing.assert_allclose(robot.configuration(Pose()), pin.neutral(robot.model), atol=0)
+    # exact up to the two forward-kinematics paths' rounding (see test_home_is_zero)
+    np.testing.assert_allclose(robot.configuration(Pose()), pin.neutral(robot.model), atol=1e-17)
 
 
 def _fd_jacobian(robot, solver, q, h=1e-7):

@@ -82,4 +82,6 @@ def test_unit_vectors_follow_the_conventions(robot):
 
 @pytest.mark.parametrize("convention", ["thesis", "smaract"])
 def test_home_is_zero(robot, convention):
-    np.testing.assert_array_equal(robot.igm(Pose(convention=convention)), np.zeros((3, 3)))
+    # the rotule frames and the platform points are two forward-kinematics paths to the same
+    # points (|p| ~ 3e-2 m): they agree to a few eps |p| ~ 1e-17 m
+    np.testing.assert_allclose(robot.igm(Pose(convention=convention)), np.zeros((3, 3)), atol=1e-17)
