@@ -1,21 +1,30 @@
 #!/usr/bin/env bash
-# Install Debian's Chromium (and the fonts it renders with) for the browser test
-# tests/test_browser.py, non-interactively, on a fresh Debian machine (run as root).
-# Idempotent: does nothing when /usr/bin/chromium already runs.
+# Install what tests/test_browser.py needs from Debian, non-interactively, on a fresh machine:
+#   chromium          the browser, at /usr/bin/chromium (it brings SwiftShader, the CPU WebGL
+#                     renderer the headless test draws with: no GPU is needed);
+#   fonts-liberation  a font for the viewer's controls;
+#   ca-certificates   kept current for apt itself.
+# The Python side (playwright, which drives this chromium; no browser download) comes from
+# the project's test extra. Idempotent: installs only what is missing. Run as root (or with sudo).
 set -euo pipefail
 
-if [ -x /usr/bin/chromium ] && /usr/bin/chromium --version >/dev/null 2>&1; then
-    echo "install_browser: $(/usr/bin/chromium --version) already installed"
-    exit 0
+PACKAGES=(chromium fonts-liberation ca-certificates)
+
+missing=()
+for pkg in "${PACKAGES[@]}"; do
+    if [ "$(dpkg-query -W -f='${Status}' "$pkg" 2>/dev/null)" != "install ok installed" ]; then
+        missing+=("$pkg")
+    fi
+done
+
+if [ "${#missing[@]}" -gt 0 ]; then
+    SUDO=""
+    if [ "$(id -u)" -ne 0 ]; then
+        SUDO="sudo"
+    fi
+    export DEBIAN_FRONTEND=noninteractive
+    $SUDO apt-get update -qq
+    $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
 fi
 
-SUDO=""
-if [ "$(id -u)" -ne 0 ]; then
-    SUDO="sudo"
-fi
-export DEBIAN_FRONTEND=noninteractive
-$SUDO apt-get update -qq
-# chromium: the browser (its package brings SwiftShader, the CPU WebGL renderer the test uses);
-# fonts-liberation: a font so pages do not render with missing glyphs.
-$SUDO apt-get install -y -qq --no-install-recommends chromium fonts-liberation ca-certificates
-echo "install_browser: $(/usr/bin/chromium --version) installed"
+/usr/bin/chromium --version

@@ -15,6 +15,7 @@ from .exceptions import (
     NoAssemblyError,
     NonFiniteInputError,
     ShapeError,
+    SingularPoseError,
     SmarPodError,
     UnknownOptionError,
 )
@@ -35,6 +36,7 @@ __all__ = [
     "NonFiniteInputError",
     "Pose",
     "ShapeError",
+    "SingularPoseError",
     "SmarPod",
     "SmarPodError",
     "UnknownOptionError",

@@ -157,3 +157,145 @@ class NoAssemblyError(SmarPodError):
         self.q_active = q_active
         self.reason = reason
         super().__init__(f"no real assembly for actuator values {q_active!r} [m]: {reason}")
+
+
+# -- direct geometric model (issue 3) ------------------------------------------------------
+class ActuatorLimitError(LimitError):
+    """Actuator values given to the DGM are out of travel.
+
+    Attributes:
+        violations: Every actuator out of travel (value, limit, side, unit ``"m"``).
+        q_active: The actuator values (3, 2) [m].
+        sample: Index of the offending sample in a batch (``None`` for a single call).
+    """
+
+    def __init__(self, violations: Sequence[LimitViolation], q_active: Any, sample: int | None = None) -> None:
+        self.q_active = q_active
+        self.sample = sample
+        where = "" if sample is None else f" (sample {sample})"
+        super().__init__(violations, f"DGM actuator values{where}")
+
+
+class NoFeasibleAssemblyError(NoAssemblyError):
+    """Real assembly modes exist, but none is inside the limits.
+
+    Attributes:
+        q_active: The actuator values (3, 2) [m].
+        reason: The violated limits of each mode.
+        modes: The real modes found (``DGMResult``), none feasible.
+    """
+
+    def __init__(self, q_active: Any, modes: Sequence[Any]) -> None:
+        self.modes = tuple(modes)
+        parts = [
+            f"mode {m.mode}: " + ", ".join(str(v) for v in m.violations) for m in self.modes
+        ]
+        super().__init__(q_active, f"{len(self.modes)} real mode(s), none inside the limits ({'; '.join(parts)})")
+
+
+# -- previews (issue 6) ------------------------------------------------------------------
+class ClosureError(InvalidInputError):
+    """Joint values that do not close the three loops (no platform placement fits them).
+
+    Attributes:
+        q: The joint values (3, 3) [m].
+        residual: Largest distance from a rotule to the best-fitting platform's rotule point [m].
+        tolerance: The largest residual accepted [m].
+    """
+
+    def __init__(self, q: Any, residual: float, tolerance: float) -> None:
+        self.q = q
+        self.residual = float(residual)
+        self.tolerance = float(tolerance)
+        super().__init__(
+            f"joint values {q!r} [m] do not close the loops: rotule residual {self.residual:.3e} m "
+            f"> tolerance {self.tolerance:.1e} m"
+        )
+
+
+class PreviewError(SmarPodError):
+    """The meshcat server behind the previews could not be started or did not answer."""
+
+
+class SingularPoseError(SmarPodError):
+    """A velocity map is asked for at a (numerically) singular pose.
+
+    Attributes:
+        matrix: Which matrix is singular (and which singularity type that means).
+        rcond: Its reciprocal condition number (1-norm, length-scaled) [-].
+        limit: The smallest accepted reciprocal condition number [-].
+        index: Index of the first singular pose in a batch (0 for a single pose).
+    """
+
+    def __init__(self, matrix: str, rcond: float, limit: float, index: int = 0) -> None:
+        self.matrix = matrix
+        self.rcond = float(rcond)
+        self.limit = float(limit)
+        self.index = int(index)
+        super().__init__(
+            f"{matrix} is singular at pose {self.index}: reciprocal condition number "
+            f"{self.rcond:.3e} (dimensionless) < limit {self.limit:.1e}"
+        )
+
+
+class EmptyWorkspaceError(SmarPodError):
+    """A workspace query needs a non-empty set, and this one is empty (issue 5).
+
+    Attributes:
+        angles: Orientation ``(rx, ry, rz)`` [rad] of the workspace, or ``None``.
+        reason: What is empty.
+    """
+
+    def __init__(self, angles: Any, reason: str) -> None:
+        self.angles = None if angles is None else tuple(float(a) for a in angles)
+        self.reason = reason
+        at = "" if self.angles is None else f" at (rx, ry, rz) = {self.angles} rad"
+        super().__init__(f"empty workspace{at}: {reason}")
+
+
+class UnreachablePoseError(SmarPodError):
+    """A pose that must be reachable is not (issue 5).
+
+    Attributes:
+        pose: The pose (as given).
+        reasons: Every violated limit and colliding pair.
+    """
+
+    def __init__(self, pose: Any, reasons: Sequence[Any], context: str = "") -> None:
+        self.pose = pose
+        self.reasons = tuple(reasons)
+        head = f"{context}: " if context else ""
+        body = "; ".join(str(r) for r in self.reasons)
+        super().__init__(f"{head}pose {pose} is not reachable: {body}")
+
+
+# -- calibration (issue 7) ---------------------------------------------------------------
+class MeasurementFileError(SmarPodError):
+    """A calibration measurement file is missing, malformed or inconsistent.
+
+    Attributes:
+        path: The file concerned.
+        field: Where in the file (e.g. ``"poses.rows[3].q_active_mm[2]"`` or ``"line 12, column 5"``).
+        value: The offending value (``None`` when there is none).
+        reason: What is wrong.
+    """
+
+    def __init__(self, path: Any, field: str, reason: str, value: Any = None) -> None:
+        self.path = str(path)
+        self.field = field
+        self.reason = reason
+        self.value = value
+        where = f": {field}" if field else ""
+        super().__init__(f"{self.path}{where}: {reason}")
+
+
+class CalibrationError(SmarPodError):
+    """Calibration cannot proceed: no or too few measurements, nothing identifiable, a bad parameter name.
+
+    Attributes:
+        reason: What is wrong.
+    """
+
+    def __init__(self, reason: str) -> None:
+        self.reason = reason
+        super().__init__(reason)

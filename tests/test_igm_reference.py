@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from smarpod_pin import Pose
+from smarpod_pin.thesis import sa_igm_translation, to_thesis_signs
 
 MM = 1e-3
 
@@ -35,25 +36,12 @@ def test_rz_plus_1deg_table_4_7(robot):
     assert abs(abs(q[0, 1]) - 0.2787 * MM) < 0.2e-6
 
 
-def sa_igm_translation(d: np.ndarray, delta: float, alpha: float) -> np.ndarray:
-    """The thesis' SA-IGM for a translation d (chapter 3, appendix A), thesis signs, rows A, B, C."""
-    dx, dy, dz = d
-    cot = 1.0 / math.tan(alpha)
-    qa = [dx * math.cos(delta) + dy * math.sin(delta) + dz * cot,
-          dx * math.sin(delta) - dy * math.cos(delta), dz / math.sin(alpha)]
-    qb = [-dx * math.cos(delta) + dy * math.sin(delta) + dz * cot,
-          dx * math.sin(delta) + dy * math.cos(delta), dz / math.sin(alpha)]
-    qc = [-dy + dz * cot, dx, dz / math.sin(alpha)]
-    return np.array([qa, qb, qc])
-
-
 def test_sa_igm_translations_independent_check(robot):
     rng = np.random.default_rng(3)
     delta = math.radians(30.0)
     alpha = math.radians(30.0)
     for d in rng.uniform(-3e-3, 3e-3, (200, 3)):
-        thesis = sa_igm_translation(d, delta, alpha)
-        thesis[2, 1] = -thesis[2, 1]  # q8_thesis = -q[C, tangential] (conventions)
+        thesis = to_thesis_signs(sa_igm_translation(d, delta, alpha))  # q8_thesis = -q[C, tangential]
         q = robot.igm(Pose(*d))
         # Both are exact linear maps of d: agreement to rounding (|q| ~ 1e-2 m, eps ~ 2e-16).
         np.testing.assert_allclose(q, thesis, atol=1e-15, rtol=0)

@@ -1,0 +1,56 @@
+"""Meshcat previews of the SmarPod, saved as standalone HTML pages.
+
+A :class:`Preview` shows the robot (the Pinocchio visual model: the URDF's
+visuals, the platform disc and the base plate) in one configuration, or animated
+along a trajectory, with overlays drawn from plain arrays (point clouds, meshes,
+convex hulls, polylines, in the base frame ``B`` [m]), and a camera framed on the
+robot. Make one with :meth:`SmarPod.preview <smarpod_pin.robot.SmarPod.preview>`
+or :meth:`SmarPod.preview_trajectory <smarpod_pin.robot.SmarPod.preview_trajectory>`,
+save it with :meth:`Preview.save_html`.
+
+Modules:
+
+- :mod:`~smarpod_pin.preview.targets`: poses, joint values, configurations -> ``q_pin``;
+- :mod:`~smarpod_pin.preview.overlays`: point clouds, meshes, polylines;
+- :mod:`~smarpod_pin.preview.camera`: framing and meshcat's camera rig;
+- :mod:`~smarpod_pin.preview.scene`: :class:`Preview`;
+- :mod:`~smarpod_pin.preview.server`: the process's one meshcat server.
+
+Example:
+    >>> from smarpod_pin import SmarPod, Pose
+    >>> robot = SmarPod.nominal()
+    >>> robot.preview(Pose.from_mm_deg(z=-2.0, rx=5.0)).save_html("pose.html")  # doctest: +SKIP
+"""
+
+from .camera import Camera
+from .overlays import (
+    Mesh,
+    PointCloud,
+    Polyline,
+    colours_from_values,
+    convex_hull,
+    mesh,
+    point_cloud,
+    polyline,
+)
+from .scene import Preview
+from .server import close_server, server_pid
+from .targets import configuration_of, placement_from_joints, trajectory_configurations
+
+__all__ = [
+    "Camera",
+    "Mesh",
+    "PointCloud",
+    "Polyline",
+    "Preview",
+    "close_server",
+    "colours_from_values",
+    "configuration_of",
+    "convex_hull",
+    "mesh",
+    "placement_from_joints",
+    "point_cloud",
+    "polyline",
+    "server_pid",
+    "trajectory_configurations",
+]

@@ -1,0 +1,351 @@
+"""A preview: the robot in one configuration or animated along a trajectory, overlays, a camera.
+
+:class:`Preview` describes a scene; nothing is sent anywhere until it is
+rendered. Rendering (:meth:`Preview.html`, :meth:`Preview.save_html`,
+:meth:`Preview.url`) draws it in the process's one meshcat server
+(:mod:`smarpod_pin.preview.server`) through
+:class:`pinocchio.visualize.MeshcatVisualizer`, which loads the robot's visual
+model (the URDF's visuals, the platform disc and the base plate) or its collision
+model, and places every geometry object from the configuration. A trajectory
+becomes a meshcat :class:`~meshcat.animation.Animation`: one key per frame and
+geometry object, at ``fps`` frames per second, played when the page opens.
+
+:meth:`Preview.html` returns meshcat's standalone page (``static_html``): one
+HTML file holding the viewer's JavaScript and every drawing command, animation
+included, that any browser opens without a server or a network.
+"""
+
+from __future__ import annotations
+
+import html as html_lib
+import math
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import meshcat
+import meshcat.animation
+import numpy as np
+import pinocchio as pin
+from numpy.typing import ArrayLike, NDArray
+from pinocchio.visualize import MeshcatVisualizer
+
+from .._validate import finite_array
+from ..exceptions import InvalidInputError
+from . import overlays as ov
+from . import server
+from .camera import Camera
+
+if TYPE_CHECKING:
+    from ..robot import SmarPod
+
+ROOT = "smarpod"
+"""meshcat node of the robot: ``/meshcat/smarpod/visuals/...`` and ``.../collisions/...``."""
+OVERLAYS = "overlays"
+"""meshcat node of the overlays: ``/meshcat/overlays/<name>``."""
+GRID_SCALE = 0.02
+"""Scale of meshcat's 20 m grid (0.5 m cells): 0.4 m with 10 mm cells."""
+AXES_SCALE = 0.04
+"""Scale of meshcat's 0.5 m axes of ``B`` at ``O``: 20 mm."""
+
+
+class Preview:
+    """The robot shown in one configuration, or animated along a trajectory.
+
+    Build it with :meth:`SmarPod.preview` or :meth:`SmarPod.preview_trajectory`;
+    add overlays; save it. Every ``add_*`` method returns the preview, so calls chain.
+
+    Args:
+        robot: The SmarPod.
+        configurations: Full configurations (F, nq), one per frame (F = 1: a still).
+        fps: Frames per second of the animation, > 0.
+        loop: Repeat the animation forever (else play it once and stay on the last frame).
+        collisions: Show the collision model (coal shapes) instead of the visual model.
+        opacity: Opacity of the robot's bodies in [0, 1]; lower it to see overlays
+            inside the robot (a workspace of ``E`` lies under the platform disc).
+
+    Example:
+        >>> from smarpod_pin import SmarPod, Pose
+        >>> robot = SmarPod.nominal()
+        >>> p = robot.preview(Pose.from_mm_deg(z=-2.0, rz=5.0))
+        >>> p.add_points([[0.0, 0.0, 0.03]], size=1e-3).save_html("pose.html")  # doctest: +SKIP
+    """
+
+    def __init__(
+        self,
+        robot: SmarPod,
+        configurations: ArrayLike,
+        fps: float = 30.0,
+        loop: bool = True,
+        collisions: bool = False,
+        opacity: float = 1.0,
+    ) -> None:
+        nq = robot.model.nq
+        Q = np.array(finite_array("configurations", configurations, (None, nq), f"(F, {nq})"))
+        if len(Q) == 0:
+            raise InvalidInputError("a preview needs at least one configuration")
+        f = float(fps)
+        if not (math.isfinite(f) and f > 0.0):
+            raise InvalidInputError(f"fps must be a finite positive rate [1/s], got {fps!r}")
+        op = float(opacity)
+        if not 0.0 <= op <= 1.0:
+            raise InvalidInputError(f"opacity must be in [0, 1], got {opacity!r}")
+        self.robot = robot
+        self.opacity = op
+        self._Q = Q
+        self._Q.flags.writeable = False
+        self.fps = f
+        self.loop = bool(loop)
+        self._collisions = bool(collisions)
+        self._robot_box: NDArray | None = None
+        self._overlays: dict[str, ov.Overlay] = {}
+        self._camera: Camera | None = None
+        self._framing: dict[str, float] = {}
+        self._count = 0
+
+    def __repr__(self) -> str:
+        what = "still" if self.n_frames == 1 else f"{self.n_frames} frames at {self.fps:g} fps"
+        return f"<Preview of {self.robot.geometry.name!r}: {what}, {len(self._overlays)} overlay(s)>"
+
+    # -- what is shown -------------------------------------------------------------------
+    @property
+    def configurations(self) -> NDArray:
+        """The frames' configurations (F, nq), read-only."""
+        return self._Q
+
+    @property
+    def n_frames(self) -> int:
+        """Number of frames F."""
+        return len(self._Q)
+
+    @property
+    def is_animated(self) -> bool:
+        """Whether the preview is an animation (more than one frame)."""
+        return self.n_frames > 1
+
+    @property
+    def duration(self) -> float:
+        """Length of the animation [s], ``(F - 1) / fps`` (0 for a still)."""
+        return (self.n_frames - 1) / self.fps
+
+    @property
+    def overlays(self) -> dict[str, ov.Overlay]:
+        """The overlays by name (a copy)."""
+        return dict(self._overlays)
+
+    @property
+    def collisions(self) -> bool:
+        """Whether the collision model is shown instead of the visual model."""
+        return self._collisions
+
+    @property
+    def geometry_model(self) -> pin.GeometryModel:
+        """The geometry model shown (visual, or collision when ``collisions``)."""
+        return self.robot.collision_model if self.collisions else self.robot.visual_model
+
+    # -- overlays ------------------------------------------------------------------------
+    def add(self, overlay: ov.Overlay, name: str | None = None) -> Preview:
+        """Add an overlay built by :mod:`smarpod_pin.preview.overlays` (same name: replaced)."""
+        if not isinstance(overlay, ov.PointCloud | ov.Mesh | ov.Polyline):
+            raise InvalidInputError(f"not an overlay: {type(overlay).__name__}")
+        if name is None:
+            name = f"{type(overlay).__name__.lower()}_{self._count}"
+        if not isinstance(name, str) or not name or "/" in name:
+            raise InvalidInputError(f"overlay name must be a non-empty string without '/', got {name!r}")
+        self._count += 1
+        self._overlays[name] = overlay
+        return self
+
+    def add_points(
+        self,
+        points: ArrayLike,
+        colours: ArrayLike | None = None,
+        *,
+        values: ArrayLike | None = None,
+        cmap: str = "viridis",
+        vmin: float | None = None,
+        vmax: float | None = None,
+        size: float = 4e-4,
+        name: str | None = None,
+    ) -> Preview:
+        """Add a point cloud: ``points`` (N, 3) [m] in ``B`` (a workspace or singularity map).
+
+        Colour it with ``colours`` (one RGB or (N, 3), in [0, 1]) or with scalar
+        ``values`` (N,) through the matplotlib map ``cmap`` over ``[vmin, vmax]``;
+        ``size`` is each point's side [m]. See :func:`~smarpod_pin.preview.overlays.point_cloud`.
+        """
+        return self.add(ov.point_cloud(points, colours, values, cmap, vmin, vmax, size), name)
+
+    def add_mesh(
+        self,
+        vertices: ArrayLike,
+        faces: ArrayLike,
+        *,
+        colour: ArrayLike = (0.12, 0.47, 0.71),
+        vertex_colours: ArrayLike | None = None,
+        opacity: float = 0.35,
+        wireframe: bool = False,
+        name: str | None = None,
+    ) -> Preview:
+        """Add a triangle mesh: ``vertices`` (V, 3) [m] in ``B``, ``faces`` (F, 3) indices."""
+        return self.add(ov.mesh(vertices, faces, colour, vertex_colours, opacity, wireframe), name)
+
+    def add_hull(
+        self,
+        points: ArrayLike,
+        *,
+        colour: ArrayLike = (0.12, 0.47, 0.71),
+        opacity: float = 0.35,
+        wireframe: bool = False,
+        name: str | None = None,
+    ) -> Preview:
+        """Add the convex hull of ``points`` (N, 3) [m] in ``B`` (e.g. a workspace polytope's vertices)."""
+        return self.add(ov.convex_hull(points, colour=colour, opacity=opacity, wireframe=wireframe), name)
+
+    def add_path(
+        self, points: ArrayLike, *, colour: ArrayLike = (0.85, 0.1, 0.1), name: str | None = None
+    ) -> Preview:
+        """Add a polyline through ``points`` (N, 3) [m] in ``B``."""
+        return self.add(ov.polyline(points, colour), name)
+
+    def remove(self, name: str) -> Preview:
+        """Remove the overlay ``name``."""
+        if name not in self._overlays:
+            raise InvalidInputError(f"no overlay {name!r}; overlays: {sorted(self._overlays)}")
+        del self._overlays[name]
+        return self
+
+    # -- camera --------------------------------------------------------------------------
+    def look_at(
+        self, target: ArrayLike, position: ArrayLike, fov: float = math.radians(45.0)
+    ) -> Preview:
+        """Fix the camera: look at ``target`` from ``position`` (3,) [m] in ``B``; ``fov`` [rad]."""
+        t = finite_array("target", target, (3,), "(3,) [m]")
+        p = finite_array("position", position, (3,), "(3,) [m]")
+        d = float(np.linalg.norm(p - t))
+        self._camera = Camera(t, p, fov, near=d / 100, far=100 * d)
+        return self
+
+    def frame(
+        self,
+        azimuth: float = math.radians(-60.0),
+        elevation: float = math.radians(25.0),
+        fov: float = math.radians(45.0),
+        margin: float = 1.1,
+    ) -> Preview:
+        """Frame the whole scene (robot over every frame, and the overlays), the default.
+
+        Arguments as :meth:`~smarpod_pin.preview.camera.Camera.framing` [rad].
+        """
+        self._framing = {"azimuth": azimuth, "elevation": elevation, "fov": fov, "margin": margin}
+        Camera.framing(*self.bounds(), **self._framing)  # check the arguments now
+        self._camera = None
+        return self
+
+    @property
+    def camera(self) -> Camera:
+        """The camera the page opens with: fixed by :meth:`look_at`, else framing :meth:`bounds`."""
+        return self._camera if self._camera is not None else Camera.framing(*self.bounds(), **self._framing)
+
+    def bounds(self) -> tuple[NDArray, NDArray]:
+        """Axis-aligned box ``(lower, upper)`` (3,) [m] in ``B`` holding the scene.
+
+        The shown geometry objects' bounding boxes (coal's local AABB, placed) over
+        every frame, and every overlay's points.
+        """
+        if self._robot_box is None:
+            self._robot_box = self._geometry_box()
+        pts = [self._robot_box]
+        for o in self._overlays.values():
+            pts.append(o.vertices if isinstance(o, ov.Mesh) else o.points)
+        P = np.concatenate(pts)
+        return P.min(axis=0), P.max(axis=0)
+
+    def _geometry_box(self) -> NDArray:
+        """Corners (2, 3) [m] of the box holding every shown geometry object over every frame."""
+        model, gm = self.robot.model, self.geometry_model
+        data, gdata = model.createData(), gm.createData()
+        local = []
+        for go in gm.geometryObjects:
+            go.geometry.computeLocalAABB()
+            bb = go.geometry.aabb_local
+            lo, hi = np.array(bb.min_), np.array(bb.max_)
+            corners = np.array([[(lo, hi)[k >> j & 1][j] for j in range(3)] for k in range(8)])
+            local.append(corners * np.asarray(go.meshScale))
+        C = np.array(local)  # (G, 8, 3) in each geometry object's frame
+        lo, hi = np.full(3, np.inf), np.full(3, -np.inf)
+        for q in self._Q:
+            pin.forwardKinematics(model, data, q)
+            pin.updateGeometryPlacements(model, data, gm, gdata)
+            R = np.array([M.rotation for M in gdata.oMg])  # (G, 3, 3)
+            t = np.array([M.translation for M in gdata.oMg])  # (G, 3)
+            P = np.einsum("gij,gkj->gki", R, C) + t[:, None, :]  # (G, 8, 3) in B
+            lo = np.minimum(lo, P.min(axis=(0, 1)))
+            hi = np.maximum(hi, P.max(axis=(0, 1)))
+        return np.array([lo, hi])
+
+    # -- rendering -----------------------------------------------------------------------
+    def render(self, vis: meshcat.Visualizer) -> None:
+        """Draw the scene into the (emptied) meshcat visualizer ``vis``."""
+        translucent = self.opacity < 1.0
+        viz = MeshcatVisualizer(
+            self.robot.model, self.robot.collision_model, self.robot.visual_model, copy_models=translucent
+        )
+        if translucent:  # on the visualizer's copies of the geometry models
+            for gm in (viz.visual_model, viz.collision_model):
+                for go in gm.geometryObjects:
+                    go.meshColor = np.array([*go.meshColor[:3], go.meshColor[3] * self.opacity])
+        viz.initViewer(viewer=vis)
+        viz.loadViewerModel(rootNodeName=ROOT)
+        viz.displayCollisions(self.collisions)
+        viz.displayVisuals(not self.collisions)
+        viz.display(self._Q[0])
+        if self.is_animated:
+            anim = meshcat.animation.Animation(default_framerate=self.fps)
+            try:
+                for k, q in enumerate(self._Q):
+                    with anim.at_frame(vis, k) as frame:
+                        # The visualizer places every shown geometry object through
+                        # self.viewer[name].set_transform: pointed at the animation
+                        # frame, it records the frame's keys instead.
+                        viz.viewer = frame
+                        viz.display(q)
+            finally:
+                viz.viewer = vis
+            vis.set_animation(anim, play=True, repetitions=math.inf if self.loop else 1)
+        for name, o in self._overlays.items():
+            vis[f"{OVERLAYS}/{name}"].set_object(o.meshcat_object())
+        lower, _ = self.bounds()
+        grid = np.diag([GRID_SCALE, GRID_SCALE, GRID_SCALE, 1.0])
+        grid[2, 3] = lower[2] - 1e-4  # just below the lowest body, clear of the base plate
+        vis["/Grid"].set_transform(grid)
+        vis["/Axes"].set_transform(np.diag([AXES_SCALE, AXES_SCALE, AXES_SCALE, 1.0]))
+        self.camera.apply(vis)
+
+    def html(self) -> str:
+        """The standalone HTML page of the scene (viewer, drawing commands and animation inline)."""
+        with server.session() as vis:
+            self.render(vis)
+            return vis.static_html()
+
+    def save_html(self, path: str | Path) -> Path:
+        """Write :meth:`html` to ``path`` (UTF-8) and return the path."""
+        out = Path(path)
+        out.write_text(self.html(), encoding="utf-8")
+        return out
+
+    def url(self) -> str:
+        """Draw the scene in the running meshcat server and return its address on ``127.0.0.1``.
+
+        The page shows this scene until the next preview is rendered.
+        """
+        with server.session() as vis:
+            self.render(vis)
+            return vis.url()
+
+    def _repr_html_(self) -> str:
+        """Inline display in Jupyter: the standalone page in an iframe."""
+        return (
+            '<div style="height: 420px; width: 100%; resize: both; overflow: hidden">'
+            f'<iframe srcdoc="{html_lib.escape(self.html(), quote=True)}" '
+            'style="width: 100%; height: 100%; border: none"></iframe></div>'
+        )

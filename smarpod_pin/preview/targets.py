@@ -1,0 +1,187 @@
+r"""What a preview shows, as full Pinocchio configurations ``q_pin`` (nq,).
+
+A preview takes a platform pose, joint values, actuator values or a configuration,
+and a trajectory is a sequence of them; everything becomes ``q_pin`` here, the
+vector :class:`pinocchio.visualize.MeshcatVisualizer` displays.
+
+Joint values to the platform placement
+--------------------------------------
+With all nine joint values ``q`` (3, 3) [m] known, each rotule centre follows from
+its own leg (three prismatic joints in series, :mod:`smarpod_pin.igm`):
+:math:`p_i = p_{0,i} + M_i\, q_i` in ``B``. The platform carries its rotule points
+:math:`v_i = p_{0,i}` (given in ``B`` at home) to :math:`R\, v_i + p`; the rigid
+motion that fits the three rotules best in least squares is Kabsch's:
+
+.. math::
+
+    \bar v = \tfrac13 \textstyle\sum_i v_i,\quad \bar p = \tfrac13 \sum_i p_i,\quad
+    H = \textstyle\sum_i (v_i - \bar v)(p_i - \bar p)^\top = U \Sigma V^\top,
+
+    R = V \operatorname{diag}\big(1, 1, \det(V U^\top)\big)\, U^\top,\qquad p = \bar p - R\, \bar v,
+
+and the platform frame ``P`` is at :math:`(R,\ R\, E_0 + p)` in ``B``. When ``q``
+closes the three loops the fit is exact; otherwise its residual
+:math:`\max_i \lVert R v_i + p - p_i \rVert` [m] says by how much they fail to close,
+and a residual above the tolerance raises
+:class:`~smarpod_pin.exceptions.ClosureError`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import ArrayLike, NDArray
+
+from .._validate import finite_array
+from ..exceptions import ClosureError, InvalidInputError, ShapeError
+from ..pose import Pose, rigid_motions
+
+if TYPE_CHECKING:
+    from ..robot import SmarPod
+
+CLOSURE_TOL = 1e-6
+"""Default largest rotule residual [m] accepted for joint values (3, 3): 1 um, a
+hundred-thousandth of the robot's size, invisible in a preview."""
+
+
+def placement_from_joints(robot: SmarPod, q: ArrayLike, tol: float = CLOSURE_TOL) -> pin.SE3:
+    """SE3 of the platform frame ``P`` in ``B`` for joint values ``q`` (3, 3) [m] (Kabsch fit).
+
+    Args:
+        robot: The SmarPod.
+        q: Joint values (3, 3) [m], rows legs A, B, C; columns radial, tangential, passive.
+        tol: Largest accepted distance [m] between a rotule and the fitted platform's point.
+
+    Raises:
+        ShapeError, NonFiniteInputError: ``q`` is not a finite (3, 3) array.
+        ClosureError: the joint values do not close the loops within ``tol``.
+    """
+    qj = finite_array("q", q, (3, 3), "(3, 3) [m]")
+    v = robot.maps.p0  # (3 legs, 3 xyz): platform points, in B at home
+    p_i = robot.maps.rotule_points(qj)  # (3 legs, 3 xyz): rotules, in B
+    v_bar, p_bar = v.mean(axis=0), p_i.mean(axis=0)
+    H = (v - v_bar).T @ (p_i - p_bar)  # (3, 3)
+    U, _, Vt = np.linalg.svd(H)
+    D = np.diag([1.0, 1.0, np.sign(np.linalg.det(Vt.T @ U.T))])
+    R = Vt.T @ D @ U.T
+    p = p_bar - R @ v_bar
+    residual = float(np.max(np.linalg.norm(v @ R.T + p - p_i, axis=1)))
+    if residual > tol:
+        raise ClosureError(qj, residual, tol)
+    return pin.SE3(R, R @ robot.home_position + p)
+
+
+def _from_actuators(
+    robot: SmarPod, q_active: NDArray, guess: Pose | None
+) -> tuple[NDArray, pin.SE3, Pose]:
+    """Joint values (3, 3) [m], platform placement and pose from actuator values, by ``robot.dgm``."""
+    dgm = getattr(robot, "dgm", None)
+    if dgm is None:
+        raise InvalidInputError(
+            "actuator values (3, 2) need the direct geometric model robot.dgm, which this "
+            f"version lacks; pass joint values (3, 3) [m] or a configuration ({robot.model.nq},)"
+        )
+    res = dgm(q_active, guess=guess)
+    return np.asarray(res.q, dtype=float), robot.pose_to_se3(res.pose), res.pose
+
+
+def configuration_of(robot: SmarPod, target: Any = None, tol: float = CLOSURE_TOL) -> NDArray:
+    """Full configuration ``q_pin`` (nq,) of what to show.
+
+    Args:
+        robot: The SmarPod.
+        target: One of
+
+            - ``None``: home;
+            - a :class:`~smarpod_pin.pose.Pose`: the legs from the IGM;
+            - joint values (3, 3) [m]: the platform from :func:`placement_from_joints`;
+            - actuator values (3, 2) [m] (rows legs; radial, tangential): the platform
+              from the direct geometric model ``robot.dgm``;
+            - a configuration (nq,), shown as it is (its quaternion normalised).
+
+            A flat (6,) array is refused: it could be a pose or actuator values.
+        tol: Closure tolerance [m] for joint values (3, 3).
+
+    Raises:
+        ShapeError: an array of none of these shapes.
+        ClosureError: joint values that do not close the loops.
+    """
+    if target is None:
+        return pin.neutral(robot.model)
+    if isinstance(target, Pose):
+        return robot.configuration(target)
+    nq = robot.model.nq
+    expected = f"a Pose, joint values (3, 3) [m], actuator values (3, 2) [m] or a configuration ({nq},)"
+    arr = finite_array("target", target, (None,) * np.ndim(target), expected)
+    if arr.shape == (3, 3):
+        return robot.configuration_from(arr, placement_from_joints(robot, arr, tol))
+    if arr.shape == (3, 2):
+        q, placement, _ = _from_actuators(robot, arr, None)
+        return robot.configuration_from(q, placement)
+    if arr.shape == (nq,):
+        return pin.normalize(robot.model, arr)
+    raise ShapeError("target", expected, arr.shape)
+
+
+def trajectory_configurations(
+    robot: SmarPod,
+    trajectory: Any,
+    tol: float = CLOSURE_TOL,
+    convention: str = "thesis",
+    pivot: ArrayLike | None = None,
+    pivot_mode: str = "relative",
+) -> NDArray:
+    """Configurations (F, nq) of a trajectory's frames.
+
+    Args:
+        robot: The SmarPod.
+        trajectory: A sequence of what :func:`configuration_of` takes (poses, joint
+            values, configurations), or one array:
+
+            - (F, 6) poses ``(x, y, z, rx, ry, rz)`` [m, rad] (``convention``, ``pivot``,
+              ``pivot_mode`` as :class:`~smarpod_pin.pose.Pose`);
+            - (F, 3, 3) joint values [m];
+            - (F, 3, 2) actuator values [m] (direct geometric model, each frame
+              warm-started from the previous pose);
+            - (F, nq) configurations.
+        tol: Closure tolerance [m] for joint values.
+        convention, pivot, pivot_mode: How to read (F, 6) poses.
+
+    Raises:
+        ShapeError: no frame, or an array of none of these shapes.
+    """
+    nq = robot.model.nq
+    expected = (
+        f"poses (F, 6) [m, rad], joint values (F, 3, 3) [m], actuator values (F, 3, 2) [m], "
+        f"configurations (F, {nq}) or a sequence of Pose"
+    )
+    if isinstance(trajectory, Sequence) and not isinstance(trajectory, str) and any(
+        isinstance(item, Pose) for item in trajectory
+    ):
+        frames = [configuration_of(robot, item, tol) for item in trajectory]
+        if not frames:
+            raise ShapeError("trajectory", "at least one frame", (0,))
+        return np.array(frames)
+    arr = finite_array("trajectory", trajectory, (None,) * np.ndim(trajectory), expected)
+    if arr.ndim < 2 or arr.shape[0] == 0:
+        raise ShapeError("trajectory", expected + ", with at least one frame", arr.shape)
+    shape = arr.shape[1:]
+    if shape == (6,):
+        Q = robot.igm_batch(arr, convention, pivot, pivot_mode)  # (F, 3, 3)
+        R, p = rigid_motions(arr, robot.home_position, convention, pivot, pivot_mode)
+        E = np.einsum("nij,j->ni", R, robot.home_position) + p  # (F, 3): E in B
+        return np.array([robot.configuration_from(Q[k], pin.SE3(R[k], E[k])) for k in range(len(arr))])
+    if shape == (3, 3):
+        return np.array([configuration_of(robot, qk, tol) for qk in arr])
+    if shape == (3, 2):
+        out, guess = [], None
+        for qa in arr:
+            q, placement, guess = _from_actuators(robot, qa, guess)
+            out.append(robot.configuration_from(q, placement))
+        return np.array(out)
+    if shape == (nq,):
+        return np.array([pin.normalize(robot.model, qk) for qk in arr])
+    raise ShapeError("trajectory", expected, arr.shape)

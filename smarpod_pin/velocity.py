@@ -1,0 +1,356 @@
+r"""Velocity kinematics: platform twist <-> joint rates, in closed form and on the Pinocchio model.
+
+Twist
+-----
+The platform twist is :math:`\nu = (v_c, \omega)` [m/s, rad/s]: :math:`v_c` the
+velocity of the platform point at the **reference point** :math:`c`, then the angular
+velocity :math:`\omega`, both expressed in the base frame ``B``. The reference point is
+the pose's pivot where it is now: for a relative pivot :math:`c_0` (fixed to the
+platform, default ``E``) it is :math:`c = c_0 + t`, for a fixed pivot it is
+:math:`c = c_0` (:func:`reference_points`).
+
+Closed form
+-----------
+Each leg is prismatic, :math:`p_i = p_{0,i} + M_i q_i` with constant axes
+:math:`M_i` (:class:`~smarpod_pin.igm.LegAffineMaps`), and the rotule
+:math:`p_i` is a platform point, so
+
+.. math::
+
+    M_i \dot q_i = \dot p_i = v_c + \omega \times \rho_i, \qquad \rho_i = p_i - c,
+
+    \dot q_{ik} = m_{ik}^\top v_c + (\rho_i \times m_{ik})^\top \omega,
+
+with :math:`m_{ik}^\top` the row :math:`k` of :math:`M_i^{-1}`. Rows :math:`k = 0, 1`
+(radial, tangential) of the three legs give the inverse kinematic Jacobian
+:math:`J` (6, 6), :math:`\dot q_a = J \nu`, rows ordered A radial, A tangential,
+B radial, ...; rows :math:`k = 2` give the passive rates :math:`\dot q_p = J_p \nu`
+(3, 6). The direct Jacobian is :math:`J^{-1}` (:math:`\nu = J^{-1} \dot q_a`).
+
+General path
+------------
+On the closed-chain Pinocchio model the closures read :math:`K v = 0` with
+:math:`K = \partial r / \partial v` (9, 15) from :func:`pinocchio.getConstraintsJacobian`,
+columns the 9 leg joints then the platform free-flyer in its **local** frame. With
+:math:`R` the platform rotation and :math:`E` its origin, the free-flyer velocity of a
+world-aligned twist about :math:`c` is
+
+.. math::
+
+    v_{ff} = T \nu, \qquad
+    T = \begin{bmatrix} R^\top & -R^\top [E - c]_\times \\ 0 & R^\top \end{bmatrix},
+
+(:math:`v_E = v_c + \omega \times (E - c)`). Splitting :math:`K = [K_a\ K_p\ K_f]`
+(actuated, passive, free-flyer) gives
+:math:`[K_a\ K_p]\,(\dot q_a, \dot q_p) = -K_f T \nu` (inverse; singular at a
+type I singularity) and :math:`[K_p\ \ K_f T]\,(\dot q_p, \nu) = -K_a \dot q_a`
+(direct; singular at a type II singularity).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import ArrayLike, NDArray
+
+from ._validate import finite_array, option
+from .assembly import Assembly
+from .exceptions import SingularPoseError
+from .igm import LegAffineMaps
+from .pose import PIVOT_MODES, Pose, poses_array, rigid_motions
+from .rotations import check_convention, matrices
+
+#: Order of the twist components (columns of the Jacobian).
+TWIST_COMPONENTS: tuple[str, ...] = ("vx", "vy", "vz", "wx", "wy", "wz")
+
+#: Smallest reciprocal condition number (1-norm, of the length-scaled matrix) taken as
+#: invertible; below it the direct Jacobian is refused as numerically singular.
+RCOND_MIN: float = 1e3 * np.finfo(float).eps
+
+
+@dataclass(frozen=True)
+class VelocityKinematics:
+    """Velocity maps at one pose (or a batch: a leading axis N on every array).
+
+    Attributes:
+        inverse: Inverse Jacobian :math:`J` (6, 6): twist -> actuator rates [m/s];
+            rows A radial, A tangential, B radial, B tangential, C radial, C tangential.
+        direct: Direct Jacobian :math:`J^{-1}` (6, 6): actuator rates -> twist.
+        passive: Passive-joint Jacobian :math:`J_p` (3, 6): twist -> passive rates
+            of legs A, B, C [m/s].
+        reference_point: Reference point ``c`` of the twist, in ``B`` (3,) [m].
+    """
+
+    inverse: NDArray
+    direct: NDArray
+    passive: NDArray
+    reference_point: NDArray
+
+    @property
+    def passive_from_actuators(self) -> NDArray:
+        """Passive rates per actuator rate, :math:`J_p J^{-1}` (3, 6) [-]."""
+        return self.passive @ self.direct
+
+
+# -- reference points and pose rates ---------------------------------------------------------
+def reference_point(pose: Pose, e_home: ArrayLike) -> NDArray:
+    """Reference point ``c`` (3,) [m] in ``B`` of the twist at ``pose``: its pivot where it is now.
+
+    Relative pivot :math:`c_0`: :math:`c = c_0 + t`; fixed pivot: :math:`c = c_0`.
+    """
+    c0 = np.asarray(e_home, dtype=float) if pose.pivot is None else np.array(pose.pivot)
+    return c0 + pose.translation if pose.pivot_mode == "relative" else c0.copy()
+
+
+def reference_points(
+    poses: ArrayLike, e_home: ArrayLike, pivot: ArrayLike | None = None, pivot_mode: str = "relative"
+) -> NDArray:
+    """Vectorised :func:`reference_point` over ``poses`` (N, 6) [m, rad]; returns (N, 3) [m]."""
+    P = poses_array(poses)
+    option("pivot_mode", pivot_mode, PIVOT_MODES)
+    E0 = finite_array("e_home", e_home, (3,), "(3,) [m]")
+    c0 = E0 if pivot is None else finite_array("pivot", pivot, (3,), "(3,) [m]")
+    if pivot_mode == "relative":
+        return c0 + P[:, :3]
+    return np.broadcast_to(c0, (P.shape[0], 3)).copy()
+
+
+def euler_rate_matrices(angles: ArrayLike, convention: str = "thesis") -> NDArray:
+    r"""Maps (N, 3, 3) from angle rates :math:`(\dot r_x, \dot r_y, \dot r_z)` to :math:`\omega` in ``B``.
+
+    .. math::
+
+        \text{thesis } (R = R_x R_y R_z):\quad
+        \omega = \dot r_x e_x + \dot r_y R_x e_y + \dot r_z R_x R_y e_z
+
+        \text{smaract } (R = R_z R_y R_x):\quad
+        \omega = \dot r_z e_z + \dot r_y R_z e_y + \dot r_x R_z R_y e_x
+
+    Args:
+        angles: ``(rx, ry, rz)`` (N, 3) [rad].
+        convention: ``"thesis"`` or ``"smaract"``.
+    """
+    check_convention(convention)
+    a = finite_array("angles", angles, (None, 3), "(N, 3) [rad]")
+    c, s = np.cos(a), np.sin(a)
+    cx, cy, cz = c[:, 0], c[:, 1], c[:, 2]
+    sx, sy, sz = s[:, 0], s[:, 1], s[:, 2]
+    E = np.zeros((a.shape[0], 3, 3))
+    if convention == "thesis":
+        E[:, 0, 0] = 1.0
+        E[:, 1, 1] = cx  # R_x e_y = (0, cx, sx)
+        E[:, 2, 1] = sx
+        E[:, 0, 2] = sy  # R_x R_y e_z = (sy, -sx cy, cx cy)
+        E[:, 1, 2] = -sx * cy
+        E[:, 2, 2] = cx * cy
+    else:
+        E[:, 2, 2] = 1.0
+        E[:, 0, 1] = -sz  # R_z e_y = (-sz, cz, 0)
+        E[:, 1, 1] = cz
+        E[:, 0, 0] = cz * cy  # R_z R_y e_x = (cz cy, sz cy, -sy)
+        E[:, 1, 0] = sz * cy
+        E[:, 2, 0] = -sy
+    return E
+
+
+def pose_rate_matrices(
+    poses: ArrayLike, convention: str = "thesis", pivot_mode: str = "relative"
+) -> NDArray:
+    r"""Maps (N, 6, 6) from pose-coordinate rates to the twist: :math:`\nu = T_{pose} \dot x`.
+
+    :math:`\dot x = (\dot x, \dot y, \dot z, \dot r_x, \dot r_y, \dot r_z)`. The reference
+    point moves with :math:`v_c = \dot t` for a relative pivot and :math:`v_c = R \dot t`
+    for a fixed one (the platform point at the fixed pivot is :math:`c_0 - t` at home);
+    :math:`\omega = E(r)\,\dot r` (:func:`euler_rate_matrices`). So
+    :math:`\partial \dot q_a / \partial \dot x = J\, T_{pose}`, the derivative of the
+    IGM with respect to the pose coordinates.
+    """
+    P = poses_array(poses)
+    option("pivot_mode", pivot_mode, PIVOT_MODES)
+    T = np.zeros((P.shape[0], 6, 6))
+    T[:, 3:, 3:] = euler_rate_matrices(P[:, 3:], convention)
+    T[:, :3, :3] = np.eye(3) if pivot_mode == "relative" else matrices(P[:, 3:], convention)
+    return T
+
+
+# -- closed form ---------------------------------------------------------------------------
+def joint_rate_matrices(maps: LegAffineMaps, rho: NDArray) -> NDArray:
+    r"""Joint rates per twist component (N, 3, 3, 6): ``[n, leg, joint, :]``.
+
+    Args:
+        maps: The legs' affine maps.
+        rho: Rotule offsets :math:`\rho_i = p_i - c` (N, 3, 3) [m] in ``B``, rows legs.
+
+    Returns:
+        :math:`[m_{ik}^\top,\ (\rho_i \times m_{ik})^\top]` [-, m].
+    """
+    n = rho.shape[0]
+    G = np.empty((n, 3, 3, 6))
+    G[..., :3] = maps.axes_inv  # (3 legs, 3 joints, 3 xyz), broadcast over N
+    G[..., 3:] = np.cross(rho[:, :, None, :], maps.axes_inv[None])
+    return G
+
+
+def rotule_offsets(maps: LegAffineMaps, R: NDArray, p: NDArray, c: NDArray) -> NDArray:
+    """Offsets ``rho`` (N, 3, 3) [m] from the reference points ``c`` (N, 3) to the rotules.
+
+    ``R`` (N, 3, 3), ``p`` (N, 3): the rigid motions ``v -> R v + p`` of the poses.
+    """
+    return np.einsum("nij,kj->nki", R, maps.p0) + (p - c)[:, None, :]
+
+
+def closed_form_batch(
+    maps: LegAffineMaps,
+    poses: ArrayLike,
+    e_home: ArrayLike,
+    convention: str = "thesis",
+    pivot: ArrayLike | None = None,
+    pivot_mode: str = "relative",
+) -> tuple[NDArray, NDArray]:
+    """Inverse (N, 6, 6) and passive (N, 3, 6) Jacobians over ``poses`` (N, 6) [m, rad], vectorised."""
+    R, p = rigid_motions(poses, e_home, convention, pivot, pivot_mode)
+    c = reference_points(poses, e_home, pivot, pivot_mode)
+    G = joint_rate_matrices(maps, rotule_offsets(maps, R, p, c))
+    return G[:, :, :2, :].reshape(-1, 6, 6), G[:, :, 2, :]
+
+
+def closed_form(maps: LegAffineMaps, pose: Pose, e_home: ArrayLike) -> tuple[NDArray, NDArray]:
+    """Inverse (6, 6) and passive (3, 6) Jacobians at one ``pose`` (the hot single-pose path)."""
+    R, p = pose.rigid_motion(e_home)
+    rho = maps.p0 @ R.T + (p - reference_point(pose, e_home))  # (3 legs, 3)
+    ai = maps.axes_inv  # (3 legs, 3 joints, 3)
+    # rho_i x m_ik, written out: cheaper than np.cross on tiny arrays
+    r0, r1, r2 = rho[:, 0:1], rho[:, 1:2], rho[:, 2:3]
+    ang = np.stack(
+        [
+            r1 * ai[..., 2] - r2 * ai[..., 1],
+            r2 * ai[..., 0] - r0 * ai[..., 2],
+            r0 * ai[..., 1] - r1 * ai[..., 0],
+        ],
+        axis=-1,
+    )
+    G = np.concatenate([ai, ang], axis=-1)  # (3, 3, 6)
+    return G[:, :2, :].reshape(6, 6), G[:, 2, :].copy()
+
+
+def length_scaled(J: NDArray, length: float) -> NDArray:
+    r"""Dimensionless inverse Jacobian :math:`J\,\mathrm{diag}(I, I/L)` (..., 6, 6) for length ``L`` [m].
+
+    It maps the normalised twist :math:`(v_c, L\,\omega)` [m/s] to actuator rates [m/s].
+    """
+    S = np.array([1.0, 1.0, 1.0, 1.0 / length, 1.0 / length, 1.0 / length])
+    return J * S
+
+
+def invert(J: NDArray, length: float, what: str = "inverse Jacobian") -> NDArray:
+    r"""Direct Jacobian :math:`J^{-1}` (..., 6, 6), refusing numerically singular ``J``.
+
+    Checks the reciprocal 1-norm condition number of the length-scaled matrix
+    :math:`J_L = J\,\mathrm{diag}(I, I/L)` against :data:`RCOND_MIN`, and inverts
+    :math:`J^{-1} = \mathrm{diag}(I, I/L)\, J_L^{-1}`.
+
+    Raises:
+        SingularPoseError: some ``J`` is numerically singular (type II singularity);
+            its ``index`` is the first such pose in the batch.
+    """
+    JL = length_scaled(J, length)
+    try:
+        JLinv = np.linalg.inv(JL)
+    except np.linalg.LinAlgError:
+        JLinv = None
+    if JLinv is None or not np.isfinite(JLinv).all():
+        rc = np.zeros(J.shape[:-2])
+    else:
+        rc = 1.0 / (np.abs(JL).sum(axis=-2).max(axis=-1) * np.abs(JLinv).sum(axis=-2).max(axis=-1))
+    bad = ~(rc >= RCOND_MIN)
+    if np.any(bad):
+        idx = int(np.argwhere(np.atleast_1d(bad))[0][0]) if np.ndim(bad) else 0
+        raise SingularPoseError(what, float(np.atleast_1d(rc)[idx]), RCOND_MIN, index=idx)
+    S = np.array([1.0, 1.0, 1.0, 1.0 / length, 1.0 / length, 1.0 / length])
+    return JLinv * S[:, None]
+
+
+# -- general path on the Pinocchio model --------------------------------------------------
+class ClosureVelocity:
+    """The general path: velocity maps from the Pinocchio closure Jacobians.
+
+    Owns a Pinocchio ``Data`` and constraint datas, reused by every call.
+
+    Args:
+        asm: The assembled model.
+        length: Characteristic length ``L`` [m] for the singularity checks of the solves.
+    """
+
+    def __init__(self, asm: Assembly, length: float) -> None:
+        self.asm = asm
+        self.model = asm.model
+        self.data = self.model.createData()
+        self.cms, self.cds = asm.constraint_vectors()
+        self.length = float(length)
+        self.idx_act = [leg.idx_v[k] for leg in asm.legs for k in (0, 1)]
+        self.idx_pas = [leg.idx_v[2] for leg in asm.legs]
+        self.idx_ff = list(range(asm.platform_idx_v, asm.platform_idx_v + 6))
+
+    def residual(self, q_pin: NDArray) -> NDArray:
+        """Closure residuals (9,) [m] (rows A, B, C; each in its rotule frame)."""
+        pin.forwardKinematics(self.model, self.data, q_pin)
+        out = []
+        for cm, cd in zip(self.cms, self.cds):
+            cm.calc(self.model, self.data, cd)
+            out.append(cd.extract().constraint_position_error)
+        return np.concatenate(out)
+
+    def constraint_jacobian(self, q_pin: NDArray) -> NDArray:
+        """:math:`K = \\partial r / \\partial v` (9, nv) at ``q_pin``, tangent space of ``pin.integrate``."""
+        pin.computeJointJacobians(self.model, self.data, q_pin)
+        for cm, cd in zip(self.cms, self.cds):
+            cm.calc(self.model, self.data, cd)
+        return pin.getConstraintsJacobian(self.model, self.data, self.cms, self.cds)
+
+    def twist_to_freeflyer(self, q_pin: NDArray, c: NDArray) -> NDArray:
+        """:math:`T` (6, 6): free-flyer local velocity of the world-aligned twist about ``c`` [m].
+
+        Uses the placement of the platform joint from the last kinematics call on ``q_pin``.
+        """
+        M = self.data.oMi[self.asm.platform_joint_id]
+        Rt = M.rotation.T
+        T = np.zeros((6, 6))
+        T[:3, :3] = Rt
+        T[:3, 3:] = -Rt @ pin.skew(M.translation - c)
+        T[3:, 3:] = Rt
+        return T
+
+    def solve(self, q_pin: NDArray, c: NDArray) -> VelocityKinematics:
+        """Inverse, direct and passive Jacobians at a closed configuration ``q_pin``, twist about ``c``.
+
+        Raises:
+            SingularPoseError: at a type I (legs) or type II (platform) singularity.
+        """
+        K = self.constraint_jacobian(q_pin)  # (9, nv)
+        T = self.twist_to_freeflyer(q_pin, c)  # (6, 6)
+        Ka = K[:, self.idx_act]  # (9, 6)
+        Kp = K[:, self.idx_pas]  # (9, 3)
+        Kf = K[:, self.idx_ff] @ T  # (9, 6) per twist component
+        legs = _solve_checked(np.hstack([Ka, Kp]), -Kf, "leg Jacobians [K_a K_p] (type I)")
+        # Unknowns (q_p [m/s], v_c [m/s], omega [rad/s]): scale the omega columns by 1/L so the
+        # conditioning check is unit-consistent, A diag(s) y_s = B, then y = diag(s) y_s.
+        s = np.r_[np.ones(6), np.full(3, 1.0 / self.length)]
+        plat = _solve_checked(np.hstack([Kp, Kf]) * s, -Ka, "platform Jacobian [K_p K_f T] (type II)")
+        plat *= s[:, None]
+        return VelocityKinematics(
+            inverse=legs[:6], direct=plat[3:], passive=legs[6:], reference_point=np.array(c, dtype=float)
+        )
+
+
+def _solve_checked(A: NDArray, B: NDArray, what: str) -> NDArray:
+    """:math:`A^{-1} B` for a square ``A``, refusing a reciprocal 1-norm condition below :data:`RCOND_MIN`."""
+    try:
+        Ainv = np.linalg.inv(A)
+    except np.linalg.LinAlgError:
+        raise SingularPoseError(what, 0.0, RCOND_MIN) from None
+    rc = 1.0 / (np.abs(A).sum(axis=0).max() * np.abs(Ainv).sum(axis=0).max())
+    if not rc >= RCOND_MIN:
+        raise SingularPoseError(what, float(rc), RCOND_MIN)
+    return Ainv @ B

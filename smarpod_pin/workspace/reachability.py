@@ -1,0 +1,321 @@
+r"""Reachability of platform poses: the vendor's ``IsPoseReachable``, with the reasons.
+
+A pose is reachable when
+
+1. every joint value of its exact IGM is within travel,
+   :math:`q_{lo} \le q(R, p) \le q_{hi}` (nine joints, 18 limits) [m];
+2. the rotule tilt :math:`\theta = \arccos(R_{zz})` is at most ``rotule_tilt_max`` [rad];
+3. no checked pair of bodies collides (:mod:`smarpod_pin.workspace.collisions`).
+
+The SmarAct controller's ``Smarpod_IsPoseReachable`` answers yes or no; here every
+violated limit (:class:`~smarpod_pin.exceptions.LimitViolation`: leg, joint, value,
+limit, side, unit) and every colliding pair
+(:class:`~smarpod_pin.workspace.collisions.Collision`: names, penetration [m]) is
+returned.
+
+Batches are vectorised over ``N`` for the limits (one matrix product for the IGM);
+the collision part runs one Pinocchio/coal pass per pose, reusing the datas.
+The result's columns (:attr:`BatchReachability.labels`) are the 18 travel limits
+(``"A radial lower"``, ``"A radial upper"``, ...), the rotule tilt
+(``"rotule_tilt upper"``) and one per checked pair (``"collision first | second"``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy.spatial.transform import Rotation
+
+from .._validate import finite_array, option
+from ..exceptions import LimitViolation
+from ..igm import LegAffineMaps
+from ..limits import Limits
+from ..pose import rigid_motions
+from .collisions import Collision, CollisionChecker
+
+#: How collisions are checked in a batch: every pose, only those within every
+#: limit (the others' collision reasons are then not known), or none.
+COLLISION_MODES: tuple[str, ...] = ("all", "feasible", "none")
+TILT_LABEL = "rotule_tilt upper"
+
+Reason = LimitViolation | Collision
+
+
+@dataclass(frozen=True)
+class Reachability:
+    """Whether one pose is reachable, and why not.
+
+    Attributes:
+        ok: ``True`` when every limit holds and no checked pair collides.
+        reasons: Every violated limit (:class:`~smarpod_pin.exceptions.LimitViolation`,
+            value and limit in ``m`` or ``rad``) and every colliding pair
+            (:class:`~smarpod_pin.workspace.collisions.Collision`, penetration in ``m``).
+        q: Joint values of the exact IGM (3, 3) [m].
+        tilt: Rotule tilt [rad].
+        collisions_checked: Whether collisions were checked.
+    """
+
+    ok: bool
+    reasons: tuple[Reason, ...]
+    q: NDArray = field(repr=False)
+    tilt: float = 0.0
+    collisions_checked: bool = True
+
+    def __bool__(self) -> bool:
+        return self.ok
+
+    @property
+    def limit_violations(self) -> tuple[LimitViolation, ...]:
+        """The violated limits."""
+        return tuple(r for r in self.reasons if isinstance(r, LimitViolation))
+
+    @property
+    def collisions(self) -> tuple[Collision, ...]:
+        """The colliding pairs."""
+        return tuple(r for r in self.reasons if isinstance(r, Collision))
+
+    def __str__(self) -> str:
+        if self.ok:
+            return "reachable" + ("" if self.collisions_checked else " (collisions not checked)")
+        return "not reachable: " + "; ".join(str(r) for r in self.reasons)
+
+
+def limit_labels(limits: Limits) -> tuple[str, ...]:
+    """Labels of the 18 travel-limit columns then the tilt column."""
+    out = [
+        f"{leg} {joint} {side}"
+        for leg in limits.leg_names
+        for joint in limits.joint_names
+        for side in ("lower", "upper")
+    ]
+    return (*out, TILT_LABEL)
+
+
+@dataclass(frozen=True)
+class BatchReachability:
+    """Reachability of ``N`` poses, with every reason as a boolean matrix.
+
+    Attributes:
+        q: Joint values (N, 3, 3) [m].
+        tilt: Rotule tilts (N,) [rad].
+        limit_violated: (N, 19) bool: columns the 18 travel limits then the tilt.
+        penetration: (N, P) [m] penetration of each checked pair; ``nan`` where it
+            does not collide or was not checked.
+        collision_checked: (N,) bool: where collisions were checked.
+        limits: The robot's limits.
+        pair_names: ``(first, second)`` of each checked pair (P).
+    """
+
+    q: NDArray
+    tilt: NDArray
+    limit_violated: NDArray
+    penetration: NDArray
+    collision_checked: NDArray
+    limits: Limits = field(repr=False)
+    pair_names: tuple[tuple[str, str], ...] = field(repr=False)
+
+    def __len__(self) -> int:
+        return int(self.q.shape[0])
+
+    @property
+    def colliding(self) -> NDArray:
+        """(N, P) bool: the pairs found colliding."""
+        return ~np.isnan(self.penetration)
+
+    @property
+    def within_limits(self) -> NDArray:
+        """(N,) bool: every travel and the tilt limit hold."""
+        return ~self.limit_violated.any(axis=1)
+
+    @property
+    def collision_free(self) -> NDArray:
+        """(N,) bool: no checked pair collides (``True`` where not checked)."""
+        return ~self.colliding.any(axis=1)
+
+    @property
+    def ok(self) -> NDArray:
+        """(N,) bool: reachable (within every limit, and collision-free where checked)."""
+        return self.within_limits & self.collision_free
+
+    @property
+    def labels(self) -> tuple[str, ...]:
+        """Column labels of :attr:`violated`."""
+        return (*limit_labels(self.limits), *(f"collision {a} | {b}" for a, b in self.pair_names))
+
+    @property
+    def violated(self) -> NDArray:
+        """(N, 19 + P) bool: every reason of exclusion, columns :attr:`labels`."""
+        return np.concatenate([self.limit_violated, self.colliding], axis=1)
+
+    def counts(self) -> dict[str, int]:
+        """Number of poses excluded by each reason (a pose may count under several)."""
+        c = self.violated.sum(axis=0)
+        return {lab: int(n) for lab, n in zip(self.labels, c) if n}
+
+    def reasons(self, k: int) -> Reachability:
+        """The :class:`Reachability` of pose ``k``, each reason with its value and limit."""
+        n = len(self)
+        if not -n <= k < n:
+            from ..exceptions import InvalidInputError
+
+            raise InvalidInputError(f"pose index {k} out of range for {n} poses")
+        lim = self.limits
+        out: list[Reason] = []
+        flags = self.limit_violated[k]
+        for i, leg in enumerate(lim.leg_names):
+            for j, joint in enumerate(lim.joint_names):
+                v = float(self.q[k, i, j])
+                if flags[6 * i + 2 * j]:
+                    out.append(LimitViolation(leg, joint, v, float(lim.lower[i, j]), "lower", "m"))
+                if flags[6 * i + 2 * j + 1]:
+                    out.append(LimitViolation(leg, joint, v, float(lim.upper[i, j]), "upper", "m"))
+        if flags[18]:
+            tilt = float(self.tilt[k])
+            out.append(LimitViolation("", "rotule_tilt", tilt, lim.rotule_tilt_max, "upper", "rad"))
+        for p in np.flatnonzero(self.colliding[k]):
+            a, b = self.pair_names[p]
+            out.append(Collision(a, b, float(self.penetration[k, p])))
+        return Reachability(
+            ok=bool(self.ok[k]),
+            reasons=tuple(out),
+            q=self.q[k].copy(),
+            tilt=float(self.tilt[k]),
+            collisions_checked=bool(self.collision_checked[k]),
+        )
+
+    @classmethod
+    def concatenate(cls, parts: Sequence[BatchReachability]) -> BatchReachability:
+        """One batch from several (same robot), in order."""
+        if not parts:
+            from ..exceptions import InvalidInputError
+
+            raise InvalidInputError("cannot concatenate an empty list of batches")
+        first = parts[0]
+        return cls(
+            q=np.concatenate([p.q for p in parts]),
+            tilt=np.concatenate([p.tilt for p in parts]),
+            limit_violated=np.concatenate([p.limit_violated for p in parts]),
+            penetration=np.concatenate([p.penetration for p in parts]),
+            collision_checked=np.concatenate([p.collision_checked for p in parts]),
+            limits=first.limits,
+            pair_names=first.pair_names,
+        )
+
+
+class PoseEvaluator:
+    """Everything needed to judge poses, without the robot object (so it pickles for Dask).
+
+    Args:
+        maps: The legs' affine maps (the exact IGM).
+        limits: Travel and tilt limits.
+        home_position: ``E`` at home in ``B`` (3,) [m].
+        home_rotation: Rotation of ``P`` in ``B`` at home (3, 3).
+        leg_idx_q: Indices (3, 3) of each leg's joints in ``q_pin``.
+        platform_idx_q: First index of the platform free-flyer in ``q_pin``.
+        checker: The collision checker.
+    """
+
+    def __init__(
+        self,
+        maps: LegAffineMaps,
+        limits: Limits,
+        home_position: NDArray,
+        home_rotation: NDArray,
+        leg_idx_q: NDArray,
+        platform_idx_q: int,
+        checker: CollisionChecker,
+    ) -> None:
+        self.maps = maps
+        self.limits = limits
+        self.E0 = np.array(home_position, dtype=float)
+        self.H = np.array(home_rotation, dtype=float)
+        self.leg_idx_q = np.asarray(leg_idx_q, dtype=int)
+        self.platform_idx_q = int(platform_idx_q)
+        self.checker = checker
+        self.nq = checker.model.nq
+
+    @property
+    def home_position(self) -> NDArray:
+        """``E`` at home in ``B`` (3,) [m]."""
+        return self.E0.copy()
+
+    @classmethod
+    def from_robot(cls, robot: object) -> PoseEvaluator:
+        """Build from a :class:`~smarpod_pin.robot.SmarPod` (uses its collision checker)."""
+        asm = robot.assembly  # type: ignore[attr-defined]
+        return cls(
+            robot.maps,  # type: ignore[attr-defined]
+            robot.limits,  # type: ignore[attr-defined]
+            asm.home_placement.translation,
+            asm.home_placement.rotation,
+            np.array([leg.idx_q for leg in asm.legs]),
+            asm.platform_idx_q,
+            robot.collision_checker,  # type: ignore[attr-defined]
+        )
+
+    def configurations(self, Q: NDArray, R: NDArray, p: NDArray) -> NDArray:
+        """Full configurations (N, nq) from joints ``Q`` (N, 3, 3) [m] and motions ``v -> R v + p``.
+
+        The platform free-flyer is the placement of ``P`` relative to its home placement
+        :math:`H`: :math:`H^{-1} (R, R E_0 + p)`.
+        """
+        n = Q.shape[0]
+        q_pin = np.zeros((n, self.nq))
+        q_pin[:, self.leg_idx_q.ravel()] = Q.reshape(n, 9)
+        k = self.platform_idx_q
+        Rrel = np.einsum("ji,njk->nik", self.H, R)  # H^T R
+        t = np.einsum("nij,j->ni", R, self.E0) + p - self.E0
+        q_pin[:, k : k + 3] = t @ self.H
+        q_pin[:, k + 3 : k + 7] = Rotation.from_matrix(Rrel).as_quat()  # (x, y, z, w) as Pinocchio
+        return q_pin
+
+    def evaluate_rigid(self, R: NDArray, p: NDArray, collisions: str = "all") -> BatchReachability:
+        """Judge the rigid motions ``v -> R v + p``: ``R`` (N, 3, 3), ``p`` (N, 3) [m]."""
+        option("collisions", collisions, COLLISION_MODES)
+        qj = self.maps.joints_batch(R, p)  # (N, 3, 3)
+        lim = self.limits
+        n = qj.shape[0]
+        viol = np.empty((n, 19), dtype=bool)
+        viol[:, :18] = np.stack([qj < lim.lower, qj > lim.upper], axis=-1).reshape(n, 18)
+        tilt = np.arccos(np.clip(R[:, 2, 2], -1.0, 1.0))
+        viol[:, 18] = tilt > lim.rotule_tilt_max
+        if collisions == "none":
+            checked = np.zeros(n, dtype=bool)
+        elif collisions == "feasible":
+            checked = ~viol.any(axis=1)
+        else:
+            checked = np.ones(n, dtype=bool)
+        if checked.any():
+            pen = self.checker.penetrations_batch(self.configurations(qj, R, p), checked)
+        else:
+            pen = np.full((n, self.checker.n_pairs), np.nan)
+        return BatchReachability(
+            q=qj,
+            tilt=tilt,
+            limit_violated=viol,
+            penetration=pen,
+            collision_checked=checked,
+            limits=lim,
+            pair_names=self.checker.pair_names,
+        )
+
+    def evaluate(
+        self,
+        poses: ArrayLike,
+        convention: str = "thesis",
+        pivot: ArrayLike | None = None,
+        pivot_mode: str = "relative",
+        collisions: str = "all",
+    ) -> BatchReachability:
+        """Judge poses (N, 6) [m, rad]; ``convention``, ``pivot``, ``pivot_mode`` as in ``Pose``."""
+        R, p = rigid_motions(poses, self.E0, convention, pivot, pivot_mode)
+        return self.evaluate_rigid(R, p, collisions)
+
+    def evaluate_one(self, R: NDArray, p: NDArray, collisions: str = "all") -> Reachability:
+        """The :class:`Reachability` of one rigid motion ``R`` (3, 3), ``p`` (3,) [m]."""
+        R = finite_array("R", R, (3, 3), "(3, 3)")
+        p = finite_array("p", p, (3,), "(3,) [m]")
+        return self.evaluate_rigid(R[None], p[None], collisions).reasons(0)
