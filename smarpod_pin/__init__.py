@@ -7,17 +7,21 @@ Example:
 """
 
 from .exceptions import (
+    ActuatorLimitError,
     ConvergenceError,
+    EmptyWorkspaceError,
     GeometryFileError,
     InvalidInputError,
     LimitError,
     LimitViolation,
     NoAssemblyError,
+    NoFeasibleAssemblyError,
     NonFiniteInputError,
     ShapeError,
     SingularPoseError,
     SmarPodError,
     UnknownOptionError,
+    UnreachablePoseError,
 )
 from .geometry import Geometry
 from .pose import Pose
@@ -26,13 +30,16 @@ from .robot import SmarPod
 __version__ = "0.1.0"
 
 __all__ = [
+    "ActuatorLimitError",
     "ConvergenceError",
+    "EmptyWorkspaceError",
     "Geometry",
     "GeometryFileError",
     "InvalidInputError",
     "LimitError",
     "LimitViolation",
     "NoAssemblyError",
+    "NoFeasibleAssemblyError",
     "NonFiniteInputError",
     "Pose",
     "ShapeError",
@@ -40,5 +47,6 @@ __all__ = [
     "SmarPod",
     "SmarPodError",
     "UnknownOptionError",
+    "UnreachablePoseError",
     "__version__",
 ]

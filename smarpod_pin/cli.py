@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from . import __version__
-from .exceptions import SmarPodError
+from .exceptions import LimitViolation, SmarPodError
 from .pose import Pose
 from .robot import SmarPod
 
@@ -129,6 +129,122 @@ def cmd_igm(args: argparse.Namespace) -> int:
     return 0
 
 
+def _q_active(args: argparse.Namespace) -> np.ndarray:
+    return np.asarray(args.q_mm, dtype=float).reshape(3, 2) * MM
+
+
+def cmd_preview(args: argparse.Namespace) -> int:
+    robot = _robot(args)
+    target = _q_active(args) if args.q_mm is not None else _pose(args)
+    preview = robot.preview(target, collisions=args.collisions)
+    path = preview.save_html(args.out)
+    if args.json:
+        print(json.dumps({"html": str(path), "bytes": path.stat().st_size}))
+    else:
+        print(f"wrote {path} ({path.stat().st_size / 1e6:.1f} MB): open it in a browser")
+    return 0
+
+
+def _reason_json(reason: object) -> dict:
+    if isinstance(reason, LimitViolation):
+        return {"kind": "limit", "leg": reason.leg, "joint": reason.joint, "value": reason.value,
+                "limit": reason.limit, "side": reason.side, "unit": reason.unit, "text": str(reason)}
+    return {"kind": "collision", "text": str(reason)}
+
+
+def _dgm_json(res: object) -> dict:
+    return {
+        "pose_mm_deg": res.pose.to_mm_deg().tolist(),  # type: ignore[attr-defined]
+        "q_mm": (res.q / MM).tolist(),  # type: ignore[attr-defined]
+        "mode": res.mode,  # type: ignore[attr-defined]
+        "feasible": res.feasible,  # type: ignore[attr-defined]
+        "residual_m": res.residual,  # type: ignore[attr-defined]
+        "iterations": res.iterations,  # type: ignore[attr-defined]
+        "violations": [str(v) for v in res.violations],  # type: ignore[attr-defined]
+    }
+
+
+def cmd_dgm(args: argparse.Namespace) -> int:
+    robot = _robot(args)
+    q_active = _q_active(args)
+    results = robot.dgm_all(q_active, convention=args.convention) if args.all else [
+        robot.dgm(q_active, convention=args.convention)
+    ]
+    rows = [_dgm_json(r) for r in results]
+    if args.json:
+        print(json.dumps({"q_active_mm": args.q_mm, "solutions": rows} if args.all else rows[0]))
+        return 0
+    for row in rows:
+        x, y, z, rx, ry, rz = row["pose_mm_deg"]
+        state = "inside every limit" if row["feasible"] else "OUTSIDE limits: " + "; ".join(row["violations"])
+        print(f"mode {row['mode']}: x={x:+.6f} y={y:+.6f} z={z:+.6f} mm, "
+              f"rx={rx:+.6f} ry={ry:+.6f} rz={rz:+.6f} deg ({args.convention}); {state}")
+        print("  passive [mm]: " + " ".join(f"{leg}={v:+.6f}" for leg, v in
+                                           zip(robot.leg_names, np.array(row["q_mm"])[:, 2])))
+        print(f"  closure residual {row['residual_m']:.1e} m after {row['iterations']} Newton iterations")
+    return 0
+
+
+def cmd_reachable(args: argparse.Namespace) -> int:
+    robot = _robot(args)
+    pose = _pose(args)
+    res = robot.reachable(pose, collisions="none" if args.no_collisions else "all")
+    if args.json:
+        print(json.dumps({"pose_mm_deg": pose.to_mm_deg().tolist(), "reachable": bool(res.ok),
+                          "reasons": [_reason_json(r) for r in res.reasons]}))
+    else:
+        print("reachable" if res.ok else "not reachable")
+        for r in res.reasons:
+            print(f"  {r}")
+    return 0 if res.ok or not args.strict else 1
+
+
+def cmd_workspace(args: argparse.Namespace) -> int:
+    robot = _robot(args)
+    DEG = np.pi / 180
+    ws = robot.constant_orientation_workspace(
+        args.rx_deg * DEG, args.ry_deg * DEG, args.rz_deg * DEG, convention=args.convention
+    )
+    ext = ws.axis_extents() / MM
+    out = {
+        "angles_deg": [args.rx_deg, args.ry_deg, args.rz_deg],
+        "volume_mm3": ws.volume / MM**3,
+        "extent_mm": {k: list(v) for k, v in zip("xyz", ext.tolist())},
+        "vertices_mm": (ws.vertices / MM).tolist(),
+        "rotule_tilt_ok": bool(ws.tilt_ok),
+    }
+    if args.ranges:
+        rows = robot.single_axis_ranges().rows
+        scale = [1 / MM] * 3 + [1 / DEG] * 3
+        out["single_axis_ranges"] = {
+            r.axis: {"datasheet": [v * f for v in r.datasheet], "reachable": [v * f for v in r.reachable],
+                     "unit": "mm" if k < 3 else "deg", "inside": bool(r.datasheet_reachable)}
+            for k, (r, f) in enumerate(zip(rows, scale))
+        }
+    if args.plot is not None:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        from .workspace.plots import plot_polytope
+
+        plot_polytope(ws).savefig(args.plot, dpi=120)
+        out["plot"] = str(args.plot)
+    if args.json:
+        print(json.dumps(out))
+        return 0
+    print(f"constant-orientation workspace at rx={args.rx_deg:g} ry={args.ry_deg:g} rz={args.rz_deg:g} deg "
+          f"({args.convention}): travel-limit polytope of {len(out['vertices_mm'])} vertices")
+    tilt = "within" if ws.tilt_ok else "BEYOND"
+    print(f"  volume {out['volume_mm3']:.3f} mm^3; rotule tilt {tilt} its limit")
+    for k, (lo, hi) in out["extent_mm"].items():
+        print(f"  {k}: {lo:+.4f} .. {hi:+.4f} mm")
+    if args.ranges:
+        print(robot.single_axis_ranges().table())
+    if args.plot is not None:
+        print(f"  plot written to {args.plot}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="smarpod-pin", description="SmarAct SmarPod kinematics on Pinocchio."
@@ -149,7 +265,46 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--strict", action="store_true", help="fail if a limit is violated")
     p.add_argument("--json", action="store_true", help="JSON output (key q_mm: 3 x 3 values)")
     p.set_defaults(func=cmd_igm)
+
+    p = sub.add_parser("dgm", help="direct geometric model: six actuator values [mm] -> pose")
+    _add_q_flag(p, required=True)
+    p.add_argument("--all", action="store_true", help="every real assembly mode, not only the robot's")
+    p.add_argument("--convention", default="thesis", help="orientation printed: thesis or smaract")
+    p.add_argument("--json", action="store_true", help="JSON output (pose_mm_deg, q_mm, mode, feasible...)")
+    p.set_defaults(func=cmd_dgm)
+
+    p = sub.add_parser("reachable", help="is a pose reachable (travel, rotule tilt, collisions), and why not")
+    _add_pose_flags(p)
+    p.add_argument("--no-collisions", action="store_true", help="check the limits only")
+    p.add_argument("--strict", action="store_true", help="exit with status 1 when not reachable")
+    p.add_argument("--json", action="store_true", help="JSON output")
+    p.set_defaults(func=cmd_reachable)
+
+    p = sub.add_parser("workspace", help="exact constant-orientation workspace (travel-limit polytope)")
+    for name in ("rx", "ry", "rz"):
+        p.add_argument(f"--{name}-deg", type=float, default=0.0, help=f"{name} angle [deg] (default 0)")
+    p.add_argument("--convention", default="thesis", help="orientation: thesis or smaract")
+    p.add_argument("--ranges", action="store_true", help="also the single-axis ranges beside the datasheet's")
+    p.add_argument("--plot", type=Path, default=None, help="write a 3-D plot of the polytope (PNG, ...)")
+    p.add_argument("--json", action="store_true", help="JSON output (mm, mm^3, deg)")
+    p.set_defaults(func=cmd_workspace)
+
+    p = sub.add_parser("preview", help="standalone meshcat HTML of the robot at a pose or actuator values")
+    _add_pose_flags(p)
+    _add_q_flag(p, required=False)
+    p.add_argument("--out", type=Path, required=True, help="HTML file to write")
+    p.add_argument("--collisions", action="store_true", help="show the collision shapes")
+    p.add_argument("--json", action="store_true", help="JSON output")
+    p.set_defaults(func=cmd_preview)
     return parser
+
+
+def _add_q_flag(p: argparse.ArgumentParser, required: bool) -> None:
+    p.add_argument(
+        "--q-mm", type=float, nargs=6, required=required, default=None,
+        metavar=("A_RAD", "A_TAN", "B_RAD", "B_TAN", "C_RAD", "C_TAN"),
+        help="actuator values [mm]: A radial, A tangential, B radial, B tangential, C radial, C tangential",
+    )
 
 
 

@@ -169,7 +169,9 @@ class ActuatorLimitError(LimitError):
         sample: Index of the offending sample in a batch (``None`` for a single call).
     """
 
-    def __init__(self, violations: Sequence[LimitViolation], q_active: Any, sample: int | None = None) -> None:
+    def __init__(
+        self, violations: Sequence[LimitViolation], q_active: Any, sample: int | None = None
+    ) -> None:
         self.q_active = q_active
         self.sample = sample
         where = "" if sample is None else f" (sample {sample})"
@@ -190,7 +192,8 @@ class NoFeasibleAssemblyError(NoAssemblyError):
         parts = [
             f"mode {m.mode}: " + ", ".join(str(v) for v in m.violations) for m in self.modes
         ]
-        super().__init__(q_active, f"{len(self.modes)} real mode(s), none inside the limits ({'; '.join(parts)})")
+        head = f"{len(self.modes)} real mode(s), none inside the limits"
+        super().__init__(q_active, f"{head} ({'; '.join(parts)})")
 
 
 # -- previews (issue 6) ------------------------------------------------------------------
@@ -299,3 +302,22 @@ class CalibrationError(SmarPodError):
     def __init__(self, reason: str) -> None:
         self.reason = reason
         super().__init__(reason)
+
+
+class IdentificationConvergenceError(ConvergenceError):
+    """The calibration's least squares stopped before its tolerance.
+
+    Attributes (as :class:`ConvergenceError`): ``residual`` is the last Gauss-Newton step's
+    Mahalanobis length and ``tolerance`` the one required, both in standard deviations [-].
+    """
+
+    def __init__(self, solver: str, residual: float, tolerance: float, iterations: int) -> None:
+        self.solver = solver
+        self.residual = float(residual)
+        self.tolerance = float(tolerance)
+        self.iterations = int(iterations)
+        SmarPodError.__init__(
+            self,
+            f"{solver} did not converge: Gauss-Newton step {self.residual:.3e} standard deviations "
+            f"> tolerance {self.tolerance:.1e} after {self.iterations} iterations",
+        )

@@ -230,6 +230,126 @@ class SmarPod:
         return self.limits.check(qj, R, strict=strict)
 
     # -- direct geometric model (issue 3: smarpod_pin/dgm*.py) ------------------------
+    @cached_property
+    def _dgm(self) -> Any:
+        from .dgm import DGMSolver
+
+        return DGMSolver(self)
+
+    @cached_property
+    def _dgm_projection(self) -> Any:
+        from .dgm_projection import DGMProjection
+
+        return DGMProjection(self)
+
+    @staticmethod
+    def _dgm_options(convention: str, pivot: ArrayLike | None, pivot_mode: str) -> Any:
+        from .dgm import DEFAULT_POSE_OPTIONS, PoseOptions
+
+        if convention == "thesis" and pivot is None and pivot_mode == "relative":
+            return DEFAULT_POSE_OPTIONS
+        return PoseOptions.make(convention, pivot, pivot_mode)
+
+    def dgm(
+        self,
+        q_active: ArrayLike,
+        guess: Any = None,
+        *,
+        select: str | None = None,
+        convention: str = "thesis",
+        pivot: ArrayLike | None = None,
+        pivot_mode: str = "relative",
+        tol: float = 1e-15,
+        check_travel: bool = True,
+    ) -> Any:
+        """Direct geometric model: platform pose from the six actuator values (:mod:`smarpod_pin.dgm`).
+
+        Args:
+            q_active: Actuator values (3, 2) [m] (rows A, B, C; radial, tangential) or (6,).
+            guess: A previous :class:`~smarpod_pin.dgm.DGMResult` or :class:`Pose`, or joint
+                values (3, 3) / passive values (3,) [m].
+            select: ``"track"`` (Newton from the guess; default with a guess),
+                ``"feasible"`` (the mode inside the limits nearest the guess or home;
+                default without), ``"nearest"`` (the mode nearest the guess).
+            convention, pivot, pivot_mode: How the result's pose is expressed.
+            tol: Newton stopping tolerance on the distance errors [m].
+            check_travel: Raise for actuator values out of travel.
+
+        Returns:
+            :class:`~smarpod_pin.dgm.DGMResult` (pose, q, residual, iterations, feasible, mode).
+        """
+        from .dgm import solve
+
+        options = self._dgm_options(convention, pivot, pivot_mode)
+        return solve(self._dgm, q_active, guess, select, options, tol, check_travel)
+
+    def dgm_projection(
+        self,
+        q_active: ArrayLike,
+        guess: Any = None,
+        *,
+        convention: str = "thesis",
+        pivot: ArrayLike | None = None,
+        pivot_mode: str = "relative",
+        tol: float = 1e-15,
+        max_iter: int = 50,
+        check_travel: bool = True,
+    ) -> Any:
+        """DGM by Newton on the Pinocchio closure Jacobians (:mod:`smarpod_pin.dgm_projection`).
+
+        Starts from ``guess`` (a :class:`Pose`, a DGM result, a full configuration, or home)
+        and converges to the assembly mode of that start.
+        """
+        return self._dgm_projection.solve(
+            q_active, guess, tol, max_iter, self._dgm_options(convention, pivot, pivot_mode), check_travel
+        )
+
+    def dgm_all(
+        self,
+        q_active: ArrayLike,
+        *,
+        convention: str = "thesis",
+        pivot: ArrayLike | None = None,
+        pivot_mode: str = "relative",
+        tol: float = 1e-15,
+        check_travel: bool = True,
+    ) -> list:
+        """Every real assembly mode (:mod:`smarpod_pin.dgm_modes`), feasible first, then by |s|."""
+        options = self._dgm_options(convention, pivot, pivot_mode)
+        return self._dgm.modes.solve(q_active, options, tol, check_travel)
+
+    def dgm_batch(
+        self,
+        Q: ArrayLike,
+        guess: Any = None,
+        *,
+        warm_start: bool = False,
+        select: str | None = None,
+        convention: str = "thesis",
+        pivot: ArrayLike | None = None,
+        pivot_mode: str = "relative",
+        tol: float = 1e-15,
+        check_travel: bool = True,
+    ) -> Any:
+        """Vectorised DGM over ``Q`` (N, 3, 2) or (N, 6) [m] (:func:`smarpod_pin.dgm.solve_batch`).
+
+        ``warm_start=True`` follows a trajectory: each sample takes the mode nearest its
+        predecessor's. Returns a :class:`~smarpod_pin.dgm.DGMBatchResult`.
+        """
+        from .dgm import solve_batch
+
+        return solve_batch(
+            self._dgm, Q, guess, warm_start, select, self._dgm_options(convention, pivot, pivot_mode), tol,
+            check_travel,
+        )
+
+    def dgm_casadi(self) -> Any:
+        """The CasADi closure equations and solvers (:class:`smarpod_pin.dgm_casadi.CasadiDGM`), cached."""
+        if "_dgm_casadi" not in self.__dict__:
+            from .dgm_casadi import CasadiDGM
+
+            self.__dict__["_dgm_casadi"] = CasadiDGM(self)
+        return self.__dict__["_dgm_casadi"]
 
     # -- velocity kinematics, singularities, accuracy (issue 4) -----------------------
     @staticmethod

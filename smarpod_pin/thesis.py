@@ -96,7 +96,9 @@ def to_thesis_signs(q: NDArray) -> NDArray:
     return out
 
 
-def sa_igm_translation(d: NDArray, delta: float = math.radians(30.0), alpha: float = math.radians(30.0)) -> NDArray:
+def sa_igm_translation(
+    d: NDArray, delta: float = math.radians(30.0), alpha: float = math.radians(30.0)
+) -> NDArray:
     """The thesis' SA-IGM for one displacement ``d`` (3,) [m] of every rotule; thesis signs, (3, 3) [m]."""
     dx, dy, dz = (float(v) for v in d)
     cot, inv_s = 1.0 / math.tan(alpha), 1.0 / math.sin(alpha)
@@ -130,7 +132,7 @@ def leg_mount_radius(robot: SmarPod) -> float:
 def a_igm(
     robot: SmarPod,
     pose: Pose,
-    l: float | None = None,
+    radius: float | None = None,
     c: float | None = None,
     a: float | None = None,
     delta: float = math.radians(30.0),
@@ -144,13 +146,13 @@ def a_igm(
 
     Args:
         robot: Supplies the rotule positions (which the thesis found right).
-        l: Radius of the local origins [m] (default: our leg-mount radius).
+        radius: Radius ``l`` of the local origins [m] (default: our leg-mount radius).
         c, a: The chain's offsets [m] (default: those making leg C zero at home).
     """
-    l = leg_mount_radius(robot) if l is None else l
-    o = np.array([[l * math.cos(delta), l * math.sin(delta), 0.0],
-                  [-l * math.cos(delta), l * math.sin(delta), 0.0],
-                  [0.0, -l, 0.0]])
+    r = leg_mount_radius(robot) if radius is None else radius
+    o = np.array([[r * math.cos(delta), r * math.sin(delta), 0.0],
+                  [-r * math.cos(delta), r * math.sin(delta), 0.0],
+                  [0.0, -r, 0.0]])
     home_c = robot.maps.v[2] - o[2]
     c = float(home_c[1]) if c is None else c
     a = float(home_c[2]) if a is None else a

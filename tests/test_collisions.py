@@ -14,6 +14,7 @@ from smarpod_pin import NonFiniteInputError, Pose, ShapeError
 from smarpod_pin.workspace.collisions import ACTIVE_CATEGORIES, CollisionChecker
 
 MM = 1e-3
+DEG = math.pi / 180
 
 
 def _tolerance(checker: CollisionChecker) -> float:
@@ -27,6 +28,26 @@ def _tolerance(checker: CollisionChecker) -> float:
 def _geom(robot, name):
     gm = robot.collision_model
     return gm.geometryObjects[gm.getGeometryId(name)]
+
+
+def _placements(robot, q_pin):
+    """The collision model's geometry placements in ``B`` at ``q_pin`` (independent of coal)."""
+    data = robot.model.createData()
+    gd = pin.GeometryData(robot.collision_model)
+    pin.updateGeometryPlacements(robot.model, data, robot.collision_model, gd, q_pin)
+    return gd
+
+
+def _box_top(robot, gd, name):
+    """Height [m] of the top face of an axis-upright box (the stages and the base plate)."""
+    k = robot.collision_model.getGeometryId(name)
+    return gd.oMg[k].translation[2] + _geom(robot, name).geometry.halfSide[2]
+
+
+def _disc_underside(robot, gd):
+    """Height [m] of the platform disc's underside while the platform is not tilted."""
+    k = robot.collision_model.getGeometryId("platform_disc")
+    return gd.oMg[k].translation[2] - _geom(robot, "platform_disc").geometry.halfLength
 
 
 def test_every_pair_is_checked_or_excluded_once(robot):
@@ -51,11 +72,16 @@ def test_excluded_pairs_are_the_construction_ones(robot):
         same_leg = a[:2] == b[:2] and a[1] == "_"
         rotule_body = "platform_disc" in (a, b) and any(k in a + b for k in ("rotule", "slide_carriage"))
         assert fixed or same_leg or rotule_body, (a, b, p.reason)
-    # the rotule balls touch the platform's underside at home, by construction (distance 0)
-    touching = [p for p in ch.excluded if "rotule" in p.first and p.second == "platform_disc"]
-    assert len(touching) == 3
-    for p in touching:
-        assert abs(p.home_distance) <= _tolerance(ch)
+    # A rotule ball is joined to the platform by its (unmodelled) socket. The disc covers
+    # the rotule (e = 15.96 mm < its radius 22 mm), so at home the ball's top is the
+    # clearance c minus the ball radius r_b below the underside: c - r_b (geometry file and
+    # URDF sphere; 5 - 1.5 = 3.5 mm nominal). GJK distance tolerance: _tolerance.
+    joined = [p for p in ch.excluded if "rotule" in p.first and p.second == "platform_disc"]
+    assert len(joined) == 3
+    clearance = robot.geometry.value("body.platform_clearance")
+    for p in joined:
+        ball = _geom(robot, p.first).geometry.radius
+        assert p.home_distance == pytest.approx(clearance - ball, abs=_tolerance(ch))
     # the rough shapes of a leg's stacked stages overlap at home: that is why a leg is not
     # checked against itself
     assert any(p.home_distance < 0 for p in ch.excluded if "same leg" in p.reason)
@@ -76,23 +102,37 @@ def test_robot_collision_model_untouched(robot):
 
 
 def test_platform_lowered_onto_the_tangential_carriages(robot):
-    """z = -2 mm: the platform's underside goes below the tangential carriages' tops; the
-    expected penetration is the vertical overlap, from the shapes' own placements."""
+    """Lowering the platform: its underside meets the three tangential carriages' tops.
+
+    At home the gap is the vertical one between the shapes' placements (by hand: the
+    carriage top is 4 + 8.5 + 4.5 = 17 mm above the leg mount frame and the rotule centre
+    4 + 8.5 + 1 + 3.2 = 16.7 mm, so the gap is c - 0.3 mm = 4.7 mm). That is more than the
+    z travel 6 mm / sqrt(3) = 3.46 mm (radial stroke sqrt(3) z, conventions.md), so the
+    contact lies beyond travel; the checker does not judge travel, and z = -5.5 mm gives
+    the vertical overlap top - underside = 0.8 mm (a horizontal way out is longer: the disc
+    reaches 0.54 mm past the carriage's inner edge at home, and the carriage has moved in by
+    sqrt(3) 5.5 = 9.5 mm). Expected values from the shapes' own placements; coal: _tolerance.
+    """
     ch = robot.collision_checker
-    pose = Pose.from_mm_deg(z=-2.0)
-    hits = ch.collisions(robot.configuration(pose))
+    gd0 = _placements(robot, robot.configuration(Pose()))
+    carriages = [p for p in ch.pairs if "tangential_carriage" in p.first and p.second == "platform_disc"]
+    assert len(carriages) == 3
+    z_travel = -robot.limits.lower[0, 0] / math.sqrt(3)  # radial q = sqrt(3) z hits -6 mm
+    clearance = robot.geometry.value("body.platform_clearance")
+    for p in carriages:
+        gap = _disc_underside(robot, gd0) - _box_top(robot, gd0, p.first)
+        assert gap == pytest.approx(clearance - 0.3 * MM, abs=1e-15)  # placements vs hand: rounding
+        assert p.home_distance == pytest.approx(gap, abs=_tolerance(ch))
+        assert gap > z_travel
+    q = robot.configuration(Pose.from_mm_deg(z=-5.5))
+    hits = ch.collisions(q)
     assert {(c.first, c.second) for c in hits} == {
         (f"{leg}_tangential_carriage_0", "platform_disc") for leg in "ABC"
     }
-    data = robot.model.createData()
-    gd = pin.GeometryData(robot.collision_model)
-    pin.updateGeometryPlacements(robot.model, data, robot.collision_model, gd, robot.configuration(pose))
-    gm = robot.collision_model
-    carriage = "A_tangential_carriage_0"
-    top = gd.oMg[gm.getGeometryId(carriage)].translation[2] + _geom(robot, carriage).geometry.halfSide[2]
-    disc = _geom(robot, "platform_disc").geometry
-    underside = gd.oMg[gm.getGeometryId("platform_disc")].translation[2] - disc.halfLength
+    gd = _placements(robot, q)
+    underside = _disc_underside(robot, gd)
     for c in hits:
+        top = _box_top(robot, gd, c.first)
         assert c.penetration == pytest.approx(top - underside, abs=_tolerance(ch))
         assert c.unit == "m" and "penetration" in str(c)
 
@@ -113,21 +153,32 @@ def test_legs_against_each_other(robot):
 
 
 def test_platform_against_base(robot):
+    """A hand-made configuration (platform alone moved): the platform's underside sunk 1 mm
+    below the base plate's top. The penetration is that vertical overlap: pushing the disc
+    (3 mm thick) down through the 3 mm plate, or sideways out of the 115 x 101.4 mm plate
+    (disc radius 22 mm), is longer. Expected value from the shapes' placements; coal: _tolerance."""
     ch = robot.collision_checker
     q = pin.neutral(robot.model)
     k = robot.assembly.platform_idx_q
-    q[k + 2] = -robot.home_position[2] - 3 * MM  # platform sunk into the base plate
-    hits = {(c.first, c.second) for c in ch.collisions(q)}
+    clearance = robot.geometry.value("body.platform_clearance")
+    q[k + 2] = -robot.home_position[2] - clearance - 1 * MM  # underside at z = -1 mm
+    hits = {(c.first, c.second): c.penetration for c in ch.collisions(q)}
     assert ("base_plate", "platform_disc") in hits
+    gd = _placements(robot, q)
+    overlap = _box_top(robot, gd, "base_plate") - _disc_underside(robot, gd)
+    assert overlap == pytest.approx(1 * MM, abs=1e-15)  # the plate's top is z = 0
+    assert hits[("base_plate", "platform_disc")] == pytest.approx(overlap, abs=_tolerance(ch))
 
 
 def test_batch_equals_single_and_mask(robot):
     ch = robot.collision_checker
-    poses = np.array([[0, 0, -2e-3, 0, 0, 0], [0, 0, 0, 0, 0, 0], [0, 0, 0, 0.1, 0, 0]])
+    # z = -5.5 mm and rx = -2, ry = 12.5 deg collide (tests above, test_reachability), home does not
+    poses = np.array([[0, 0, -5.5e-3, 0, 0, 0], [0, 0, 0, 0, 0, 0], [0, 0, 0, -2 * DEG, 12.5 * DEG, 0]])
     Q = robot.pose_evaluator.configurations(
         robot.igm_batch(poses), *__import__("smarpod_pin").pose.rigid_motions(poses, robot.home_position)
     )
     B = ch.penetrations_batch(Q)
+    assert (~np.isnan(B)).sum(axis=1).tolist() == [3, 0, 1]
     for n in range(3):
         np.testing.assert_array_equal(B[n], ch.penetrations(Q[n]))
     M = ch.penetrations_batch(Q, mask=np.array([False, True, True]))
@@ -141,8 +192,9 @@ def test_batch_equals_single_and_mask(robot):
 
 def test_pickle_and_threads(robot):
     ch = robot.collision_checker
-    q = robot.configuration(Pose.from_mm_deg(z=-2.0, rx=1.0))
+    q = robot.configuration(Pose.from_mm_deg(rx=-2.0, ry=12.5))  # hits A's tangential carriage
     ref = ch.penetrations(q)
+    assert (~np.isnan(ref)).sum() == 1
     ch2 = pickle.loads(pickle.dumps(ch))
     np.testing.assert_array_equal(ch2.penetrations(q), ref)
     datas = {}
@@ -161,23 +213,48 @@ def test_pickle_and_threads(robot):
 
 
 def test_tilted_platform_penetration_grows(robot):
-    """Past the contact, the penetration grows with the tilt (monotone on this segment)."""
+    """Tilting about y through E lowers the platform's +x side onto leg A's tangential carriage.
+
+    The lowest point of the platform is its underside's rim at azimuth 0 (the point
+    E0 + c R e_z + r R e_x), at z_low = h_E + c cos(ry) - r sin(ry) (c clearance, r disc
+    radius). While z_low is above the carriages' tops, the horizontal plane through the
+    tops separates them: no collision (ry = 12 deg). Past the contact (about 12.05 deg,
+    within the ry travel of 13.68 deg) only A's carriage is hit and the penetration grows
+    with the tilt (monotone on this segment). It is the smallest overlap over all
+    directions, so at most the vertical one, top - z_low (here the rim crosses the
+    carriage's side edge, so it is smaller, by 1.4 um at 13 deg): coal's EPA to _tolerance.
+    """
     ch = robot.collision_checker
+    h_e = robot.home_position[2]
+    c = robot.geometry.value("body.platform_clearance")
+    r = robot.geometry.value("body.platform_radius")
     pens = []
-    for ry in (4.0, 6.0, 8.0):
-        hits = ch.collisions(robot.configuration(Pose.from_mm_deg(ry=ry)))
-        pens.append(max(c.penetration for c in hits))
-    assert pens[0] < pens[1] < pens[2]
-    assert math.isfinite(pens[2])
+    for ry in (12.0, 12.5, 13.0, 13.5):
+        q = robot.configuration(Pose.from_mm_deg(ry=ry))
+        top = _box_top(robot, _placements(robot, q), "A_tangential_carriage_0")
+        vertical = top - (h_e + c * math.cos(ry * DEG) - r * math.sin(ry * DEG))
+        hits = ch.collisions(q)
+        if vertical < 0:
+            assert hits == []
+            continue
+        assert [(h.first, h.second) for h in hits] == [("A_tangential_carriage_0", "platform_disc")]
+        assert 0 < hits[0].penetration <= vertical + _tolerance(ch)
+        pens.append(hits[0].penetration)
+    assert len(pens) == 3 and pens[0] < pens[1] < pens[2]
 
 
 def test_answers_do_not_depend_on_the_previous_calls(robot):
     """coal's cached GJK guess is off: the same configuration gives bit-identical
     penetrations whatever was checked before (needed for identical chunked/Dask sweeps)."""
     ch = robot.collision_checker
-    q = robot.configuration(Pose.from_mm_deg(z=-2.0))
+    q = robot.configuration(Pose.from_mm_deg(ry=13.0))  # A's carriage, an edge contact
     ref = ch.penetrations(q)
+    assert (~np.isnan(ref)).sum() == 1
     rng = np.random.default_rng(7)
-    for _ in range(10):
-        ch.penetrations(robot.configuration(Pose.from_mm_deg(z=-rng.uniform(0, 2), rx=rng.uniform(3, 8))))
+    hit = 0
+    for _ in range(10):  # other contacts of the platform with A's carriage before each call
+        pose = Pose.from_mm_deg(rx=-rng.uniform(0, 3), ry=rng.uniform(12.3, 13.5))
+        other = ch.penetrations(robot.configuration(pose))
+        hit += int((~np.isnan(other)).any())
         np.testing.assert_array_equal(ch.penetrations(q), ref)
+    assert hit == 10

@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pinocchio as pin
 import pytest
 from conftest import random_poses_within_travel
 
@@ -23,6 +24,12 @@ MM = 1e-3
 DEG = math.pi / 180
 # The closed-form IGM is a few products of O(1) numbers with O(1e-2 m) ones: rounding < 1e-15 m.
 ROUND = 1e-15
+# coal's GJK/EPA stop on an absolute gap of 1e-6 m (gjk_tolerance, epa_tolerance): a
+# penetration depth is known to twice that.
+COAL = 2e-6
+# A pose within every limit whose platform hits leg A's tangential carriage
+# (rx = -2 deg, ry = 12.5 deg; derivation in test_collision_reasons_by_hand).
+TILT_ONTO_A = np.array([0, 0, 0, -2 * DEG, 12.5 * DEG, 0])
 
 
 def _key(r):
@@ -63,17 +70,46 @@ def test_tilt_reason_by_hand(robot):
 
 
 def test_collision_reasons_by_hand(robot):
-    """z = -2 mm is within every travel (radial -3.46, passive -4 mm), but the platform's
-    underside (1.5 mm above the rotules) sinks 0.8 mm below the tangential carriages' tops."""
-    r = robot.reachable(Pose.from_mm_deg(z=-2.0))
+    """rx = -2 deg, ry = 12.5 deg (about E) is within every travel and the tilt limit, but
+    tilts the platform down towards leg A (azimuth 30 deg) onto A's tangential carriage.
+
+    By hand: the platform normal is n = R e_z = (sin ry, -sin rx cos ry, cos rx cos ry),
+    the tilt theta = acos(n_z). The platform's lowest point is on its underside's rim
+    (clearance c above E, radius r): z_low = h_E + c cos(theta) - r sin(theta), at
+    c sin(theta) + r cos(theta) from the z axis towards n's horizontal part. The carriage
+    top is at h_E + 0.3 mm (URDF: 4 + 8.5 + 4.5 = 17 mm above the leg mount frame, the
+    rotule centre 4 + 8.5 + 1 + 3.2 = 16.7 mm). The lowest point lies over the inside of
+    that top face (checked on the carriage's placement, over 1 mm from its edges), so the
+    penetration is the vertical overlap top - z_low = 0.2418 mm: tilting the direction of
+    separation off z adds the face's extent beyond that point, and a sideways way out is
+    millimetres long.
+    """
+    pose = Pose(*TILT_ONTO_A)
+    r = robot.reachable(pose)
     assert not r.ok and r.limit_violations == ()
-    assert {(c.first, c.second) for c in r.collisions} == {
-        (f"{leg}_tangential_carriage_0", "platform_disc") for leg in "ABC"
-    }
-    for c in r.collisions:
-        assert isinstance(c, Collision) and c.unit == "m"
-        assert c.penetration == pytest.approx(0.8 * MM, abs=2e-6)  # coal's GJK/EPA tolerance 1e-6 m
-    assert robot.reachable(Pose.from_mm_deg(z=-2.0), collisions="none").ok
+    assert [(c.first, c.second) for c in r.collisions] == [("A_tangential_carriage_0", "platform_disc")]
+    h_e = robot.home_position[2]
+    c = robot.geometry.value("body.platform_clearance")
+    rad = robot.geometry.value("body.platform_radius")
+    rx, ry = pose.rx, pose.ry
+    n = np.array([math.sin(ry), -math.sin(rx) * math.cos(ry), math.cos(rx) * math.cos(ry)])
+    theta = math.acos(n[2])
+    low = np.append(n[:2] / np.linalg.norm(n[:2]) * (c * math.sin(theta) + rad * math.cos(theta)),
+                    h_e + c * math.cos(theta) - rad * math.sin(theta))
+    top = h_e + 0.3 * MM
+    gm = robot.collision_model
+    gd = pin.GeometryData(gm)
+    pin.updateGeometryPlacements(robot.model, robot.model.createData(), gm, gd, robot.configuration(pose))
+    k = gm.getGeometryId("A_tangential_carriage_0")
+    half = gm.geometryObjects[k].geometry.halfSide
+    assert gd.oMg[k].translation[2] + half[2] == pytest.approx(top, abs=ROUND)
+    assert np.all(np.abs(gd.oMg[k].actInv(low)[:2]) < half[:2] - 1 * MM)
+    for col in r.collisions:
+        assert isinstance(col, Collision) and col.unit == "m"
+        # coal gives 0.24157 mm at its default epa_tolerance (1e-6 m) and converges to the
+        # hand value (to 1e-11 m) at epa_tolerance 1e-10 m: the difference is EPA's stop
+        assert col.penetration == pytest.approx(top - low[2], abs=COAL)
+    assert robot.reachable(pose, collisions="none").ok
 
 
 def test_single_equals_limits_check(robot):
@@ -114,7 +150,7 @@ def test_batch_equals_single(robot):
 
 
 def test_counts_and_labels(robot):
-    P = np.array([[7e-3, 0, 0, 0, 0, 0], [0, 0, -2e-3, 0, 0, 0], [0, 0, 0, 0, 0, 0]])
+    P = np.array([[7e-3, 0, 0, 0, 0, 0], TILT_ONTO_A, [0, 0, 0, 0, 0, 0]])
     res = robot.reachable_batch(P)
     c = res.counts()
     assert c["A radial upper"] == 1 and c["C tangential lower"] == 1
@@ -124,12 +160,19 @@ def test_counts_and_labels(robot):
 
 
 def test_feasible_mode_checks_only_feasible(robot):
-    P = np.array([[7e-3, 0, 0, 0, 0, 0], [0, 0, -2e-3, 0, 0, 0]])
+    """Pose 0, z = -5.5 mm, is beyond the radial and passive travels of every leg
+    (sqrt(3) z = -9.53 mm, 2 z = -11 mm) and its platform sinks 0.8 mm into the three
+    tangential carriages (test_collisions); pose 1 is within every limit and collides with
+    A's carriage (test_collision_reasons_by_hand). "feasible" checks pose 1 only."""
+    P = np.array([[0, 0, -5.5e-3, 0, 0, 0], TILT_ONTO_A])
     res = robot.reachable_batch(P, collisions="feasible")
     assert res.collision_checked.tolist() == [False, True]
-    assert np.isnan(res.penetration[0]).all() and res.colliding[1].sum() == 3
+    assert res.limit_violated.sum(axis=1).tolist() == [6, 0]
+    assert np.isnan(res.penetration[0]).all() and res.colliding[1].sum() == 1
     full = robot.reachable_batch(P, collisions="all")
+    assert full.collision_checked.all() and full.colliding.sum(axis=1).tolist() == [3, 1]
     np.testing.assert_array_equal(res.ok, full.ok)  # same verdict: only reasons may be fewer
+    np.testing.assert_array_equal(res.penetration[1], full.penetration[1])
 
 
 def test_configurations_match_the_robot(robot):
@@ -199,33 +242,26 @@ def test_range_bounds_and_reasons(robot, ranges):
 def test_datasheet_travels_against_the_model(robot, ranges):
     """Datasheet single-axis full travels (thesis Table 2.2), +- half about home.
 
-    Every one lies within the model's travel and rotule-tilt limits. With collisions:
-
-    DOCUMENTED FINDING. With the assumed body shapes of the geometry file ([body]: a
-    platform disc of radius 22 mm whose underside is 1.5 mm above the rotule centres,
-    thickness 6 mm) the platform's underside is only 1.2 mm above the tangential
-    carriages' tops (URDF shapes). So the platform hits the three tangential carriages at
-    z = -1.2 mm and at tilts of about 3-4 deg, and the datasheet's Z (-2.5 mm), rx
-    (+-8.5 deg) and ry (+-10 deg) travels are not collision-free in the model, though the
-    real robot makes them: the rough shapes, not the kinematics, are wrong there. x, y and
-    rz are reachable. This test pins the finding; when the shapes are corrected it must
-    be updated.
+    Every one lies within the model's travel and rotule-tilt limits, and is collision-free
+    with the geometry file's [body] shapes (platform underside 5 mm above the rotule
+    centres: the value the file documents as chosen for that; with 1.5 mm the platform hit
+    the tangential carriages at z = -1.2 mm and tilts of 3-4 deg). The model's own ranges
+    are reported beside them; each end is set by a named limit or collision.
     """
     assert ranges.all_within_travel
-    short = {r.axis for r in ranges.rows if not r.datasheet_reachable}
-    assert short == {"z", "rx", "ry"}
+    assert {r.axis for r in ranges.rows if not r.datasheet_reachable} == set()
     for r in ranges.rows:
-        if r.axis in short:
-            ends = [b for b, lo_hi, d in ((r.beyond_lower, r.reachable[0], r.datasheet[0]),
-                                          (r.beyond_upper, r.reachable[1], r.datasheet[1]))
-                    if abs(lo_hi) < abs(d)]
-            for b in ends:
-                assert b.limit_violations == ()
-                assert b.collisions and all(c.second == "platform_disc" and "tangential_carriage" in c.first
-                                            for c in b.collisions)
-    assert ranges["z"].reachable[0] == pytest.approx(-1.2 * MM, abs=2e-6)  # 1.2 mm gap, coal tolerance
+        assert r.reachable[0] <= r.datasheet[0] and r.reachable[1] >= r.datasheet[1]
+        for b in (r.beyond_lower, r.beyond_upper):
+            assert b.limit_violations or b.collisions
+    # x, y, z and rz end at actuator travel (hand values: x +-6 mm, z +-6/sqrt(3) mm)
+    assert ranges["x"].reachable[1] == pytest.approx(6 * MM, abs=1e-9)
+    assert ranges["z"].reachable[0] == pytest.approx(-6 / np.sqrt(3) * MM, abs=1e-9)
+    # ry ends where the tangential carriages touch the platform (coal tolerance 1e-6)
+    assert all(c.second == "platform_disc" and "tangential_carriage" in c.first
+               for c in ranges["ry"].beyond_upper.collisions)
     text = ranges.table()
-    assert "NO" in text and "datasheet" in text and "deg" in text
+    assert "yes" in text and "datasheet" in text and "deg" in text
 
 
 def test_datasheet_values_are_read_from_the_geometry(robot, ranges):

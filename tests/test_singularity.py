@@ -268,3 +268,20 @@ def test_plot_search_returns_a_figure(found):
     fig = sing.plot_search(found)
     assert isinstance(fig, Figure) and len(fig.axes) == 4  # three projections and a colour bar
     assert len(fig.axes[0].collections[0].get_offsets()) == min(found.poses.shape[0], 4000)
+
+
+def test_measure_map_and_its_plot(robot):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from smarpod_pin.singularity import measure_map, plot_measure_map
+
+    _, w, sigma = measure_map(robot, ("rx", "rz"), extent=6.0, n=41)
+    assert sigma.shape == (41, 41)
+    # the centre of the grid is home
+    assert sigma[20, 20] == pytest.approx(robot.singularity_measures(np.zeros((1, 6))).parallel[0], abs=1e-15)
+    # rz = +-90 deg is type II singular (see test above): the measure dips near it
+    row = np.argmin(np.abs(np.abs(w) - np.pi / 2))
+    assert sigma[row].max() < 0.1 * sigma[20, 20]
+    fig = plot_measure_map(robot, ("rx", "ry"), extent=2.0, n=21)
+    assert len(fig.axes) == 2

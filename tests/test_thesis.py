@@ -35,8 +35,8 @@ def test_a_igm_leg_c_matches_and_legs_a_b_leave_the_travel(robot):
     home = th.a_igm(robot, Pose())
     np.testing.assert_allclose(home[2], 0.0, atol=1e-17)  # leg C: c, a chosen for it
     assert np.abs(home[:2, :2]).max() > 6 * MM  # legs A, B: out of the +-6 mm travel at home
-    e, l = robot.geometry.rotule_circumradius, th.leg_mount_radius(robot)
-    np.testing.assert_allclose(home[0, 1], (e - l) * np.cos(np.radians(30)), atol=1e-17)
+    e, radius = robot.geometry.rotule_circumradius, th.leg_mount_radius(robot)
+    np.testing.assert_allclose(home[0, 1], (e - radius) * np.cos(np.radians(30)), atol=1e-17)
     # for a z translation the A-IGM's increments have the Table 4.3 magnitudes on every leg
     dz = th.a_igm(robot, Pose.from_mm_deg(z=-2.0)) - home
     np.testing.assert_allclose(np.abs(dz) / MM, np.array(th.TABLE_4_3.values), atol=5e-4)

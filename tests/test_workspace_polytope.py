@@ -194,6 +194,21 @@ def test_fixed_pivot_is_the_rotated_relative_polytope(robot):
     assert np.array_equal(fix.contains(t)[sure], rel.contains(t @ R.T)[sure])
 
 
+def test_pivot_position_halfspaces(robot):
+    """Relative pivot c: the platform point c ends at P = c + t (checked on the rigid motion)."""
+    c = np.array([2.0, -1.0, 25.0]) * MM
+    a = ORIENTATIONS[2]
+    ws = robot.constant_orientation_workspace(*a, pivot=c)
+    H, hp = ws.pivot_position_halfspaces
+    t = _random_in_bbox(ws, 2000, seed=8)
+    R, p = ws.rotation, ws.rigid_translations(t)
+    P = c @ R.T + p  # where the platform point c goes
+    np.testing.assert_allclose(P, c + t, atol=ROUND)
+    np.testing.assert_allclose(hp - P @ H.T, ws.slack(t), atol=ROUND)
+    with pytest.raises(InvalidInputError):
+        _ = robot.constant_orientation_workspace(*a, pivot=c, pivot_mode="fixed").pivot_position_halfspaces
+
+
 def test_empty_orientation(robot):
     ws = robot.constant_orientation_workspace(0, 0, 60 * DEG)  # tangential strokes far beyond 6 mm
     assert ws.is_empty and ws.volume == 0.0 and ws.vertices.shape == (0, 3)
@@ -206,13 +221,26 @@ def test_empty_orientation(robot):
 def test_tilt_and_collisions_on_top(robot):
     ws = robot.constant_orientation_workspace(0, 33 * DEG, 0, pivot=(0, 0, 0.2))
     assert ws.tilt == pytest.approx(33 * DEG, abs=1e-15) and not ws.tilt_ok
-    ws0 = robot.constant_orientation_workspace(0, 0, 0)
-    z = np.array([[0, 0, -2 * MM], [0, 0, 1 * MM]])
-    assert ws0.contains(z).all()
-    res = ws0.check(z)
-    # z = -2 mm is within travel but the platform hits the three tangential carriages
-    assert res.ok.tolist() == [False, True]
-    assert res.colliding[0].sum() == 3
+    # The polytope is the travel limits only; collisions are checked on top. Tilted by
+    # rx = -2, ry = 12.5 deg (about E) the platform's lowest point, on its underside's rim,
+    # is at z_low = h_E + c cos(theta) - r sin(theta), theta = acos(cos rx cos ry), over A's
+    # tangential carriage whose top is at h_E + 0.3 mm (test_reachability: by hand, 0.24 mm
+    # below it). Both translations are within travel; at t = 0 the platform hits A's
+    # carriage, lifted by 0.5 mm its lowest point is above every carriage top, so the
+    # horizontal plane through the tops separates it from them.
+    rx, ry = -2 * DEG, 12.5 * DEG
+    wst = robot.constant_orientation_workspace(rx, ry, 0)
+    t = np.array([[0, 0, 0], [0, 0, 0.5 * MM]])
+    assert wst.contains(t).all()
+    theta = math.acos(math.cos(rx) * math.cos(ry))
+    c, r = robot.geometry.value("body.platform_clearance"), robot.geometry.value("body.platform_radius")
+    z_low = robot.home_position[2] + c * math.cos(theta) - r * math.sin(theta)
+    top = robot.home_position[2] + 0.3 * MM
+    assert z_low < top < z_low + t[1, 2]
+    res = wst.check(t)
+    assert res.ok.tolist() == [False, True] and res.within_limits.all()
+    hit = [robot.collision_checker.pair_names[k] for k in np.flatnonzero(res.colliding[0])]
+    assert hit == [("A_tangential_carriage_0", "platform_disc")]
 
 
 def test_clipped_and_errors(robot):

@@ -17,8 +17,8 @@ The maths:
   samples, :math:`\int V_t(\theta)\, \mathbf 1[\mathrm{tilt} \le \theta_{max}]\, d\theta`.
   Chunked, with tqdm progress, optionally on a ``dask.distributed`` cluster.
 - **Collisions** (:mod:`.collisions`) with coal through Pinocchio's geometry model:
-  legs against each other and the platform, platform against the base; pairs that
-  touch by construction excluded and listed.
+  legs against each other and the platform, platform against the base; pairs joined
+  by construction (a rotule and the platform) or fixed to each other excluded and listed.
 - **Reachability** (:mod:`.reachability`): the vendor's ``IsPoseReachable`` with the
   reasons, single and batched over (N, 6) poses.
 - **Single-axis ranges** (:mod:`.ranges`) beside the datasheet's full travels.

@@ -9,7 +9,7 @@ meet in use:
 - a leg against the platform (mount, radial and tangential stages);
 - the platform against the base plate, and a leg's moving stages against the base plate.
 
-Pairs that touch by construction, or can never move relative to each other, are
+Pairs that are joined by construction, or can never move relative to each other, are
 excluded and listed with the reason (:attr:`CollisionChecker.excluded`):
 
 - both fixed to the base (the base plate and the three leg mounts): their relative
@@ -18,8 +18,10 @@ excluded and listed with the reason (:attr:`CollisionChecker.excluded`):
   rough shapes overlap at home) and a leg cannot reach itself within its travels;
 - the rotule and the slide carriage of leg ``L`` against the platform: they are the
   rigid body joined to the platform by the rotule ``L`` (spherical joint), so they
-  touch by construction; their contact is what the rotule tilt limit
-  (:mod:`smarpod_pin.limits`) stands for.
+  never separate. The rough shapes do not model the joint's socket: the rotule ball
+  (URDF sphere, radius :math:`r_b`) sits :math:`c - r_b` below the platform's
+  underside at home, with :math:`c` the geometry file's ``platform_clearance``. Their
+  contact is what the rotule tilt limit (:mod:`smarpod_pin.limits`) stands for.
 
 A pair collides when coal's collision test says so; its penetration depth [m] is
 :math:`-d` with :math:`d` the signed distance of :func:`pinocchio.computeDistance`
@@ -129,7 +131,8 @@ def classify_pair(a: tuple[str, str], b: tuple[str, str]) -> tuple[str, str]:
         leg = la or lb
         return "excluded", (
             f"the rigid body of rotule {leg} is joined to the platform by the rotule (spherical "
-            "joint): they touch by construction; their contact is the rotule tilt limit"
+            "joint, its socket not modelled): they never separate; their contact is the rotule "
+            "tilt limit"
         )
     if "platform" in kinds and "base" in kinds:
         return "platform-base", "the platform against the base plate"

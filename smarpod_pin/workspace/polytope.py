@@ -34,6 +34,7 @@ and are checked on top, pose by pose (:meth:`ConstantOrientationWorkspace.check`
 from __future__ import annotations
 
 import itertools
+import math
 from functools import cached_property
 
 import numpy as np
@@ -42,7 +43,7 @@ from scipy.optimize import linprog
 from scipy.spatial import ConvexHull, HalfspaceIntersection, QhullError
 
 from .._validate import finite_array, option
-from ..exceptions import EmptyWorkspaceError, InvalidInputError
+from ..exceptions import ConvergenceError, EmptyWorkspaceError, InvalidInputError
 from ..limits import rotule_tilt
 from ..pose import PIVOT_MODES
 from ..rotations import check_convention, matrices, matrix
@@ -168,6 +169,20 @@ class ConstantOrientationWorkspace:
         return t @ self.S.T + (np.eye(3) - self.rotation) @ self.pivot
 
     @property
+    def pivot_position_halfspaces(self) -> tuple[NDArray, NDArray]:
+        """The polytope over the pivot's position :math:`P` in ``B`` [m]: ``(H, h + H c)``.
+
+        With a relative pivot the platform's pivot point goes from :math:`c` to
+        :math:`P = c + t`, so :math:`H t \\le h` reads :math:`H P \\le h + H c`.
+
+        Raises:
+            InvalidInputError: for a fixed pivot (it does not move; use :attr:`H`, :attr:`h`).
+        """
+        if self.pivot_mode != "relative":
+            raise InvalidInputError("a fixed pivot does not move: the polytope is over the translation t")
+        return self.H.copy(), self.h + self.H @ self.pivot
+
+    @property
     def tilt_ok(self) -> bool:
         """Whether the orientation's rotule tilt is within its limit (then it is on the whole polytope)."""
         return self.tilt <= self.tilt_max
@@ -189,8 +204,10 @@ class ConstantOrientationWorkspace:
             bounds=[(None, None)] * 3 + [(0.0, None)],
             method="highs",
         )
-        if res.status != 0:  # infeasible: empty
+        if res.status == 2:  # infeasible: empty
             return np.full(3, np.nan), 0.0
+        if res.status != 0:  # pragma: no cover - HiGHS failed (iteration limit, numerical trouble)
+            raise ConvergenceError(f"HiGHS (Chebyshev centre): {res.message}", math.nan, math.nan, res.nit)
         return res.x[:3] / _MM, float(res.x[3]) / _MM
 
     @property

@@ -60,7 +60,7 @@ class Reachability:
 
     ok: bool
     reasons: tuple[Reason, ...]
-    q: NDArray = field(repr=False)
+    q: NDArray = field(repr=False, compare=False)
     tilt: float = 0.0
     collisions_checked: bool = True
 
@@ -94,7 +94,7 @@ def limit_labels(limits: Limits) -> tuple[str, ...]:
     return (*out, TILT_LABEL)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class BatchReachability:
     """Reachability of ``N`` poses, with every reason as a boolean matrix.
 

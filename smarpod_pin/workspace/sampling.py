@@ -218,7 +218,7 @@ def _volumes_chunk(
     return volumes_batch(evaluator, angles, convention, pivot, pivot_mode, box)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class WorkspaceSample:
     """A sampled workspace: the samples, each one's verdict and reasons, and the volume.
 
@@ -384,7 +384,7 @@ def workspace_6d(
                   convention, pivot, pivot_mode, collisions, chunk_size, client, progress)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class IntegratedVolume:
     """6-D volume from exact position volumes integrated over orientation samples.
 

@@ -1,0 +1,364 @@
+"""Direct geometric model (issue 3): Newton in the passive values, pose recovery, batch.
+
+Tolerances. The Newton solvers stop when every distance error is at most
+``TOL = 1e-15`` m (or the step is at the rounding level). At the solution the
+passive values are then exact to about ``cond(J) * 1e-15`` m (cond of the 3 x 3
+Jacobian in metres: below 10 inside the travel), the rotule points likewise, and
+the rotation, recovered from points ``e = 16 mm`` apart, to ``1e-15 / 0.016``,
+about 1e-13 rad. The issue's 1e-12 m / 1e-12 rad is therefore met with a margin
+of 10 or more; where a test asserts a tighter or looser bound it says why.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from conftest import random_poses_within_travel
+
+from smarpod_pin import (
+    ActuatorLimitError,
+    InvalidInputError,
+    NoAssemblyError,
+    NoFeasibleAssemblyError,
+    NonFiniteInputError,
+    Pose,
+    ShapeError,
+    UnknownOptionError,
+)
+from smarpod_pin.dgm import TOL, DGMResult, _angles
+from smarpod_pin.rotations import angles as rot_angles
+
+ROUND_TRIP = 1e-12  # the issue's requirement [m] and [rad]; see the module docstring
+
+
+@pytest.fixture(scope="module")
+def poses(robot):
+    return random_poses_within_travel(robot, 1200, seed=11)
+
+
+def _assert_pose(actual: np.ndarray, expected: np.ndarray, tol: float = ROUND_TRIP) -> None:
+    err = np.abs(np.asarray(actual) - np.asarray(expected))
+    assert err[..., :3].max() <= tol, f"translation error {err[..., :3].max():.3e} m"
+    assert err[..., 3:].max() <= tol, f"rotation error {err[..., 3:].max():.3e} rad"
+
+
+# -- round trip ---------------------------------------------------------------------------
+def test_round_trip_batch_1000_poses(robot, poses):
+    Q = robot.igm_batch(poses)
+    for select in ("feasible", "track", "nearest"):
+        res = robot.dgm_batch(Q[:, :, :2], select=select)
+        _assert_pose(res.poses, poses)
+        np.testing.assert_allclose(res.q, Q, rtol=0, atol=ROUND_TRIP)
+        assert res.feasible.all() and (res.mode == 0).all()
+        assert res.residual.max() <= ROUND_TRIP
+
+
+def test_round_trip_single_subset(robot, poses):
+    for p in poses[:150]:
+        pose = Pose.from_array(p)
+        qa = robot.igm(pose)[:, :2]
+        cold = robot.dgm(qa)  # no guess: the mode inside the limits
+        warm = robot.dgm(qa.ravel(), guess=Pose())  # flat (6,) input, Newton from home
+        for r in (cold, warm):
+            _assert_pose(r.pose.as_array(), p)
+            assert r.residual <= ROUND_TRIP
+            assert r.feasible and r.mode == 0 and r.mode_name == "working"
+
+
+def test_round_trip_other_conventions_and_pivots(robot, poses):
+    pivot = np.array([1e-3, -2e-3, 0.02])
+    for conv in ("thesis", "smaract"):
+        for mode in ("relative", "fixed"):
+            # The same numbers in another convention/pivot are another motion: keep those in travel.
+            Q = robot.igm_batch(poses, convention=conv, pivot=pivot, pivot_mode=mode)
+            P = poses[robot.limits.within(Q)][:50]
+            assert len(P) == 50
+            for p in P[:20]:
+                pose = Pose.from_array(p, convention=conv, pivot=tuple(pivot), pivot_mode=mode)
+                qa = robot.igm(pose)[:, :2]
+                r = robot.dgm(qa, convention=conv, pivot=pivot, pivot_mode=mode)
+                _assert_pose(r.pose.as_array(), p)
+                assert r.pose.convention == conv and r.pose.pivot_mode == mode
+            Q = robot.igm_batch(P, convention=conv, pivot=pivot, pivot_mode=mode)
+            b = robot.dgm_batch(Q[:, :, :2], convention=conv, pivot=pivot, pivot_mode=mode)
+            _assert_pose(b.poses, P)
+            assert b.pose(3).convention == conv
+
+
+def test_scalar_angles_match_rotations(robot, poses):
+    for p in poses[:50]:
+        R = Pose.from_array(p).rotation
+        for conv in ("thesis", "smaract"):
+            # Same formulas in floats and in numpy: equal to rounding (a few eps).
+            np.testing.assert_allclose(_angles(R.ravel().tolist(), conv), rot_angles(R, conv), atol=1e-15)
+
+
+# -- the equations, their Jacobian and Newton ---------------------------------------------
+def test_jacobian_matches_finite_differences(robot):
+    dgm = robot._dgm
+    rng = np.random.default_rng(0)
+    for _ in range(10):
+        b = dgm.lines(rng.uniform(-5e-3, 5e-3, 6).tolist())
+        s = rng.uniform(-8e-3, 8e-3, 3)
+        J = dgm.jacobian(s, b)
+        h = 1e-6
+        cols = [(dgm.residual(s + h * e, b) - dgm.residual(s - h * e, b)) / (2 * h) for e in np.eye(3)]
+        fd = np.column_stack(cols)
+        # Central differences of a quadratic are exact up to rounding: |e| ~ 1e-2 m,
+        # so eps * 1e-2 / h ~ 2e-12; the Jacobian entries are O(1).
+        np.testing.assert_allclose(J, fd, rtol=0, atol=1e-9)
+        Jb = dgm.jacobian_batch(s[None], np.array(b).reshape(1, 3, 3))[0]
+        np.testing.assert_allclose(Jb, J, atol=1e-15)
+
+
+def test_newton_stops_below_tol_and_counts_iterations(robot, poses):
+    dgm = robot._dgm
+    q = robot.igm(Pose.from_array(poses[0]))
+    b = dgm.lines(q[:, :2].ravel().tolist())
+    x, y, z, it, err = dgm.newton(b, (0.0, 0.0, 0.0))
+    assert err <= TOL and 1 <= it <= 8
+    assert np.abs(dgm.residual((x, y, z), b)).max() <= TOL
+    x2, y2, z2, it2, _ = dgm.newton(b, (x, y, z))  # already converged: no iteration
+    assert it2 == 0 and (x2, y2, z2) == (x, y, z)
+
+
+def test_residual_is_pinocchio_closure(robot, poses):
+    for p in poses[:30]:
+        qa = robot.igm(Pose.from_array(p))[:, :2]
+        r = robot.dgm(qa)
+        q_pin = robot.configuration_from(r.q, r.placement)
+        closure = np.linalg.norm(robot.closure_residual(q_pin), axis=1).max()
+        # The reported residual is that same norm, computed in floats instead of Pinocchio:
+        # they agree to rounding (eps * 0.03 m ~ 1e-17).
+        assert closure <= ROUND_TRIP and abs(closure - r.residual) <= 1e-16
+
+
+def test_result_views(robot):
+    r = robot.dgm(np.zeros((3, 2)))
+    assert isinstance(r, DGMResult)
+    np.testing.assert_allclose(r.passive, 0.0, atol=ROUND_TRIP)
+    assert r.placement.isApprox(robot.home_placement, 1e-12)
+    assert r.violations == () and r.folded == (False, False, False)
+    assert r.q.shape == (3, 3) and r.rotation.shape == (3, 3) and r.translation.shape == (3,)
+    assert "DGMResult(pose=Pose(" in repr(r)
+
+
+# -- projection on the Pinocchio model ---------------------------------------------------
+def test_projection_agrees_with_newton(robot, poses):
+    for p in poses[:40]:
+        pose = Pose.from_array(p)
+        qa = robot.igm(pose)[:, :2]
+        fast = robot.dgm(qa)
+        for guess in (None, Pose(), fast):
+            slow = robot.dgm_projection(qa, guess)
+            # Both stop at 1e-15 m residuals (projection: Pinocchio's max-norm): the two
+            # solutions agree to ~1e-15 m in positions; the issue asks for 1e-12 m.
+            np.testing.assert_allclose(slow.q, fast.q, rtol=0, atol=ROUND_TRIP)
+            np.testing.assert_allclose(slow.translation, fast.translation, rtol=0, atol=ROUND_TRIP)
+            np.testing.assert_allclose(slow.rotation, fast.rotation, rtol=0, atol=ROUND_TRIP)
+            _assert_pose(slow.pose.as_array(), p)
+            assert slow.residual <= TOL and slow.mode == fast.mode and slow.feasible
+
+
+def test_projection_jacobian_along_integrate(robot, poses):
+    proj = robot._dgm_projection
+    q0 = robot.configuration(Pose.from_array(poses[1]))
+    q0[proj.idx_pas_q] += 1e-4  # off the closure
+    J = proj.jacobian(q0)
+    h = 1e-7
+    fd = np.empty((9, 9))
+    for k, col in enumerate(proj.unknown_v):
+        dv = np.zeros(robot.model.nv)
+        dv[col] = h
+        plus = proj.residual(pin.integrate(robot.model, q0, dv))
+        minus = proj.residual(pin.integrate(robot.model, q0, -dv))
+        fd[:, k] = (plus - minus) / (2 * h)
+    # Central differences: truncation h^2 * |r'''| ~ 1e-14 * 1e-2 and rounding
+    # eps * 3e-2 m / h ~ 7e-11; entries O(1) (m/m) and O(1e-2) (m/rad).
+    np.testing.assert_allclose(J, fd, rtol=0, atol=1e-8)
+
+
+def test_projection_follows_its_start(robot):
+    qa = np.zeros((3, 2))
+    folded = next(m for m in robot.dgm_all(qa) if m.mode == 7)
+    r = robot.dgm_projection(qa, folded)
+    np.testing.assert_allclose(r.q, folded.q, atol=ROUND_TRIP)
+    assert r.mode == 7 and not r.feasible
+
+
+# -- assembly-mode selection --------------------------------------------------------------
+def test_far_guess_still_gives_the_feasible_mode(robot, poses):
+    pose = Pose.from_array(poses[2])
+    qa = robot.igm(pose)[:, :2]
+    modes = robot.dgm_all(qa)
+    for far in [m for m in modes if not m.feasible]:
+        # Newton from a folded mode's pose tracks that mode...
+        tracked = robot.dgm(qa, guess=far.pose)
+        assert tracked.mode == far.mode and not tracked.feasible
+        np.testing.assert_allclose(tracked.q, far.q, atol=ROUND_TRIP)
+        # ...and asking for the feasible mode returns the robot's one.
+        r = robot.dgm(qa, guess=far.pose, select="feasible")
+        assert r.feasible and r.mode == 0
+        _assert_pose(r.pose.as_array(), poses[2])
+        near = robot.dgm(qa, guess=far, select="nearest")
+        assert near.mode == far.mode
+    b = robot.dgm_batch(np.broadcast_to(qa, (4, 3, 2)), guess=modes[-1].pose, select="feasible")
+    assert b.feasible.all()
+    _assert_pose(b.poses, np.broadcast_to(poses[2], (4, 6)))
+    nb = robot.dgm_batch(np.broadcast_to(qa, (2, 3, 2)), guess=modes[-1], select="nearest")
+    assert (nb.mode == modes[-1].mode).all()
+
+
+def test_guess_types(robot, poses):
+    pose = Pose.from_array(poses[3])
+    q = robot.igm(pose)
+    qa = q[:, :2]
+    for g in (pose, robot.dgm(qa), q, q[:, 2]):
+        _assert_pose(robot.dgm(qa, guess=g).pose.as_array(), poses[3])
+    with pytest.raises(ShapeError):
+        robot.dgm(qa, guess=np.zeros(4))
+
+
+def test_warm_started_trajectory_stays_on_one_mode(robot):
+    n = 10_000
+    t = np.linspace(0.0, 1.0, n)
+    traj = np.stack(
+        [
+            2e-3 * np.sin(2 * np.pi * t),
+            2e-3 * np.sin(4 * np.pi * t),
+            1e-3 * np.sin(6 * np.pi * t),
+            0.05 * np.sin(2 * np.pi * t),
+            0.05 * np.sin(6 * np.pi * t),
+            0.1 * t,
+        ],
+        axis=1,
+    )
+    Q = robot.igm_batch(traj)[:, :, :2]
+    res = robot.dgm_batch(Q, warm_start=True)
+    assert (res.mode == 0).all() and res.feasible.all()
+    _assert_pose(res.poses, traj)
+    # Steps are about 5 um: the passive values must move by as little (no jump to another mode).
+    assert np.abs(np.diff(res.q[:, :, 2], axis=0)).max() < 1e-4
+    # The same trajectory from a folded mode stays folded (warm start follows the guess).
+    folded = next(m for m in robot.dgm_all(Q[0]) if m.mode == 7)
+    res7 = robot.dgm_batch(Q, guess=folded, warm_start=True)
+    assert (res7.mode == 7).all() and not res7.feasible.any()
+    assert res7.residual.max() <= ROUND_TRIP
+    assert np.abs(np.diff(res7.q[:, :, 2], axis=0)).max() < 1e-3
+    # It equals sequential Newton, each sample warm-started from the previous result.
+    prev = folded
+    for k in range(300):
+        prev = robot.dgm(Q[k], guess=prev)
+        np.testing.assert_allclose(prev.q, res7.q[k], atol=ROUND_TRIP)
+
+
+# -- feasibility --------------------------------------------------------------------------
+def test_feasibility_flags_and_violations(robot):
+    modes = robot.dgm_all(np.zeros((3, 2)))
+    assert [m.feasible for m in modes].count(True) == 1
+    folded = next(m for m in modes if m.mode == 1)  # rotule A passed the centre: 41 mm of slide
+    joints = {(v.leg, v.joint) for v in folded.violations}
+    assert ("A", "passive") in joints and ("", "rotule_tilt") in joints
+    tilt = next(v for v in folded.violations if v.joint == "rotule_tilt")
+    assert math.isclose(tilt.value, math.acos(folded.rotation_from_home[2, 2]), abs_tol=1e-15)
+    assert tilt.limit == robot.limits.rotule_tilt_max and tilt.unit == "rad"
+    # Heights: a pure descent moves every rotule down by z (checked on the home mode).
+    low = robot.dgm(robot.igm(Pose(z=-3e-3))[:, :2])
+    heights = robot.rotule_points(low.pose)[:, 2]
+    np.testing.assert_allclose(heights, robot.home_position[2] - 3e-3, atol=ROUND_TRIP)
+    with pytest.raises(InvalidInputError):
+        robot.dgm(np.zeros(6), guess="home")
+
+
+def test_below_the_base_is_infeasible(robot):
+    # Out of travel (check_travel=False): radial stages at -40 mm lower the robot's own
+    # mode (code 0) by about 23 mm (z = -2 mm needs -3.46 mm of radial), rotules below z = 0.
+    qa = np.zeros((3, 2))
+    qa[:, 0] = -40e-3
+    r = next(m for m in robot.dgm_all(qa, check_travel=False) if m.mode == 0)
+    heights = [v for v in r.violations if v.joint == "rotule_height"]
+    assert not r.feasible and len(heights) == 3
+    assert all(v.value <= 0.0 and v.limit == 0.0 and v.side == "lower" for v in heights)
+    b = robot.dgm_batch(qa[None], guess=r, check_travel=False)
+    assert not b.feasible[0] and b.mode[0] == 0
+
+
+# -- errors -------------------------------------------------------------------------------
+def test_out_of_travel_raises_with_values(robot):
+    qa = np.zeros((3, 2))
+    qa[1, 0] = 7e-3
+    qa[2, 1] = -6.5e-3
+    with pytest.raises(ActuatorLimitError) as exc:
+        robot.dgm(qa)
+    e = exc.value
+    found = {(v.leg, v.joint, v.side) for v in e.violations}
+    assert found == {("B", "radial", "upper"), ("C", "tangential", "lower")}
+    assert {v.value for v in e.violations} == {7e-3, -6.5e-3} and e.sample is None
+    np.testing.assert_array_equal(e.q_active, qa)
+    assert "7e-3" in str(e).replace("0.007", "7e-3") and "0.006 m" in str(e)
+    for fn in (robot.dgm_all, robot.dgm_projection):
+        with pytest.raises(ActuatorLimitError):
+            fn(qa)
+    Q = np.zeros((5, 3, 2))
+    Q[3] = qa
+    with pytest.raises(ActuatorLimitError) as exc:
+        robot.dgm_batch(Q)
+    assert exc.value.sample == 3
+    assert robot.dgm(qa, select="nearest", check_travel=False).residual <= ROUND_TRIP
+
+
+def test_nan_raises_with_index(robot):
+    qa = np.zeros((3, 2))
+    qa[2, 1] = np.nan
+    with pytest.raises(NonFiniteInputError) as exc:
+        robot.dgm(qa)
+    assert exc.value.name == "q_active[2, 1]" and math.isnan(exc.value.value)
+    Q = np.zeros((4, 3, 2))
+    Q[1, 0, 0] = np.inf
+    with pytest.raises(NonFiniteInputError) as exc:
+        robot.dgm_batch(Q)
+    assert exc.value.name == "Q[1, 0, 0]" and exc.value.value == np.inf
+    with pytest.raises(ShapeError):
+        robot.dgm(np.zeros(5))
+    with pytest.raises(ShapeError):
+        robot.dgm_batch(np.zeros((3, 3)))
+    with pytest.raises(UnknownOptionError):
+        robot.dgm(np.zeros(6), select="closest")
+    with pytest.raises(UnknownOptionError):
+        robot.dgm(np.zeros(6), convention="zyx")
+
+
+def test_no_real_assembly_raises_with_values(robot):
+    # All three tangential stages at +20 mm (out of travel): the three slide lines are
+    # turned so far about z that no triangle of the platform's size spans them.
+    qa = np.zeros((3, 2))
+    qa[:, 1] = 20e-3
+    for select in ("feasible", "track", "nearest"):
+        with pytest.raises(NoAssemblyError) as exc:
+            robot.dgm(qa, select=select, check_travel=False)
+        np.testing.assert_array_equal(exc.value.q_active, qa)
+    with pytest.raises(NoAssemblyError):
+        robot.dgm_all(qa, check_travel=False)
+    Q = np.zeros((3, 3, 2))
+    Q[2] = qa
+    with pytest.raises(NoAssemblyError) as exc:
+        robot.dgm_batch(Q, check_travel=False)
+    assert "sample 2" in str(exc.value)
+
+
+def test_no_feasible_assembly_raises(robot):
+    # Corners of the actuator box where real modes exist but every one of them exceeds
+    # the passive travel (the robot's own mode needs more than 10 mm of slide).
+    qa = np.array([[6e-3, 6e-3], [-6e-3, -6e-3], [6e-3, 6e-3]])
+    modes = robot.dgm_all(qa)
+    assert modes and not any(m.feasible for m in modes)
+    with pytest.raises(NoFeasibleAssemblyError) as exc:
+        robot.dgm(qa)
+    assert len(exc.value.modes) == len(modes)
+    np.testing.assert_array_equal(exc.value.q_active, qa)
+    with pytest.raises(NoFeasibleAssemblyError):
+        robot.dgm_batch(qa[None])
+    assert robot.dgm(qa, select="nearest").mode == modes[0].mode
