@@ -143,6 +143,9 @@ def main() -> None:
     print(f"dgm warm on that step (incl. pose, {ours.iterations} iterations): {fmt_time(t_same)} -> "
           f"ratio fsolve / dgm = "
           f"{t_fs / t_same:.1f}x with Jacobian, {t_fs_nj / t_same:.1f}x without (target >= 20x)")
+    t_newton = best_of(lambda: dgm.newton(b, tuple(s0)), repeat=7, number=5000)
+    print(f"  equations only (our Newton on the same 3 equations, same start): {fmt_time(t_newton)} -> "
+          f"ratio fsolve / Newton = {t_fs / t_newton:.1f}x")
     # The same 3 equations written plainly with numpy arrays, as a user would for fsolve.
     B = np.array(b).reshape(3, 3)
     u, d2 = dgm.u, dgm.d**2

@@ -939,7 +939,10 @@ def solve(
         except ConvergenceError:
             rule = "nearest"
         else:
-            return dgm.result(qa, b, (x, y, z), it, options)
+            res = dgm.result(qa, b, (x, y, z), it, options)
+            # One result the caller will read: build its pose now (cached_property slot).
+            res.__dict__["pose"] = dgm.pose_of(res.platform[:9], res.platform[9:], options)
+            return res
     from .dgm_modes import select as pick
 
     found = dgm.modes.solve(qa, options, tol, check_travel=False)

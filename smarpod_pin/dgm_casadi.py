@@ -200,6 +200,7 @@ class CasadiDGM:
         self.layout = ParameterLayout(tuple(names), tuple(sizes), tuple(units))
         self.theta0 = np.array(theta0)
         self._jMP = model.frames[asm.platform_frame_id].placement.copy()
+        self._Mp = Mp.copy()
         self._build()
 
     # -- symbolic model -------------------------------------------------------------------
@@ -325,19 +326,20 @@ class CasadiDGM:
         k = asm.platform_idx_q
         return self.residual(qa, s, qp[k : k + 7], theta)
 
+    def _free_flyer(self, oMP: pin.SE3) -> NDArray:
+        """Free-flyer configuration (7,) of the model's platform joint with ``P`` at ``oMP``."""
+        return pin.SE3ToXYZQUAT(self._Mp.actInv(oMP * self._jMP.inverse()))
+
     def _x0(self, guess: object) -> NDArray:
         if guess is None:
             return np.array([0.0] * 6 + [0.0, 0.0, 0.0, 1.0])
         if isinstance(guess, CasadiSolution):
             return np.concatenate([guess.passive, guess.free_flyer])
         if isinstance(guess, DGMResult):
-            ff = pin.SE3ToXYZQUAT(self.robot.assembly.home_placement.actInv(guess.placement))  # type: ignore[attr-defined]
-            return np.concatenate([guess.q[:, 2], ff])
+            return np.concatenate([guess.q[:, 2], self._free_flyer(guess.placement)])
         if isinstance(guess, Pose):
             s = self.dgm.passive_of_pose(guess)
-            M = self.robot.pose_to_se3(guess)  # type: ignore[attr-defined]
-            ff = pin.SE3ToXYZQUAT(self.robot.assembly.home_placement.actInv(M))  # type: ignore[attr-defined]
-            return np.concatenate([s, ff])
+            return np.concatenate([s, self._free_flyer(self.robot.pose_to_se3(guess))])  # type: ignore[attr-defined]
         expected = "(10,): s [m], free-flyer xyz [m] + quaternion xyzw"
         return finite_array("guess", guess, (10,), expected).copy()
 

@@ -97,7 +97,7 @@ from .dgm import (
     DGMSolver,
     PoseOptions,
 )
-from .exceptions import ConvergenceError, NoAssemblyError, NoFeasibleAssemblyError
+from .exceptions import ConvergenceError, InvalidInputError, NoAssemblyError, NoFeasibleAssemblyError
 
 #: Two polished modes closer than this (max-norm of the passive values) are one [m].
 DEDUP: float = 1e-9
@@ -147,7 +147,7 @@ class ModeSolver:
         dgm: The closure equations (lines, distances, limits) of a robot.
 
     Raises:
-        ValueError: the constant blocks are singular (the geometry has modes at infinity).
+        InvalidInputError: the constant blocks are singular (the geometry has modes at infinity).
     """
 
     def __init__(self, dgm: DGMSolver) -> None:
@@ -184,7 +184,9 @@ class ModeSolver:
         for name, D in (("D22", D22), ("D33", D33), ("D44", D44)):
             sv = np.linalg.svd(D, compute_uv=False)
             if sv[-1] <= 1e-10 * sv[0]:
-                raise ValueError(f"DGM eigen method: constant block {name} is singular (modes at infinity)")
+                raise InvalidInputError(
+                    f"DGM eigen method: constant block {name} is singular (modes at infinity)"
+                )
         self._nD22i = -np.linalg.inv(D22)
         self._nD33i = -np.linalg.inv(D33)
         # Only the quartics v * xyz are needed: those rows of pinv(D44) (D44 has full column rank).

@@ -30,6 +30,9 @@ from .limits import Limits
 from .pose import Pose, rigid_motions
 
 if TYPE_CHECKING:
+    from .dgm import DGMBatchResult, DGMResult, DGMSolver, PoseOptions  # issue 3
+    from .dgm_casadi import CasadiDGM
+    from .dgm_projection import DGMProjection
     from .preview import Preview
     from .workspace import (  # issue 5
         BatchReachability,
@@ -231,19 +234,19 @@ class SmarPod:
 
     # -- direct geometric model (issue 3: smarpod_pin/dgm*.py) ------------------------
     @cached_property
-    def _dgm(self) -> Any:
+    def _dgm(self) -> DGMSolver:
         from .dgm import DGMSolver
 
         return DGMSolver(self)
 
     @cached_property
-    def _dgm_projection(self) -> Any:
+    def _dgm_projection(self) -> DGMProjection:
         from .dgm_projection import DGMProjection
 
         return DGMProjection(self)
 
     @staticmethod
-    def _dgm_options(convention: str, pivot: ArrayLike | None, pivot_mode: str) -> Any:
+    def _dgm_options(convention: str, pivot: ArrayLike | None, pivot_mode: str) -> PoseOptions:
         from .dgm import DEFAULT_POSE_OPTIONS, PoseOptions
 
         if convention == "thesis" and pivot is None and pivot_mode == "relative":
@@ -253,7 +256,7 @@ class SmarPod:
     def dgm(
         self,
         q_active: ArrayLike,
-        guess: Any = None,
+        guess: object = None,
         *,
         select: str | None = None,
         convention: str = "thesis",
@@ -261,7 +264,7 @@ class SmarPod:
         pivot_mode: str = "relative",
         tol: float = 1e-15,
         check_travel: bool = True,
-    ) -> Any:
+    ) -> DGMResult:
         """Direct geometric model: platform pose from the six actuator values (:mod:`smarpod_pin.dgm`).
 
         Args:
@@ -286,7 +289,7 @@ class SmarPod:
     def dgm_projection(
         self,
         q_active: ArrayLike,
-        guess: Any = None,
+        guess: object = None,
         *,
         convention: str = "thesis",
         pivot: ArrayLike | None = None,
@@ -294,7 +297,7 @@ class SmarPod:
         tol: float = 1e-15,
         max_iter: int = 50,
         check_travel: bool = True,
-    ) -> Any:
+    ) -> DGMResult:
         """DGM by Newton on the Pinocchio closure Jacobians (:mod:`smarpod_pin.dgm_projection`).
 
         Starts from ``guess`` (a :class:`Pose`, a DGM result, a full configuration, or home)
@@ -313,7 +316,7 @@ class SmarPod:
         pivot_mode: str = "relative",
         tol: float = 1e-15,
         check_travel: bool = True,
-    ) -> list:
+    ) -> list[DGMResult]:
         """Every real assembly mode (:mod:`smarpod_pin.dgm_modes`), feasible first, then by |s|."""
         options = self._dgm_options(convention, pivot, pivot_mode)
         return self._dgm.modes.solve(q_active, options, tol, check_travel)
@@ -321,7 +324,7 @@ class SmarPod:
     def dgm_batch(
         self,
         Q: ArrayLike,
-        guess: Any = None,
+        guess: object = None,
         *,
         warm_start: bool = False,
         select: str | None = None,
@@ -330,7 +333,7 @@ class SmarPod:
         pivot_mode: str = "relative",
         tol: float = 1e-15,
         check_travel: bool = True,
-    ) -> Any:
+    ) -> DGMBatchResult:
         """Vectorised DGM over ``Q`` (N, 3, 2) or (N, 6) [m] (:func:`smarpod_pin.dgm.solve_batch`).
 
         ``warm_start=True`` follows a trajectory: each sample takes the mode nearest its
@@ -343,7 +346,7 @@ class SmarPod:
             check_travel,
         )
 
-    def dgm_casadi(self) -> Any:
+    def dgm_casadi(self) -> CasadiDGM:
         """The CasADi closure equations and solvers (:class:`smarpod_pin.dgm_casadi.CasadiDGM`), cached."""
         if "_dgm_casadi" not in self.__dict__:
             from .dgm_casadi import CasadiDGM

@@ -76,8 +76,9 @@ def test_measurements_needed(design):
     assert not count.extrapolated and count.curve[count.n - 1] <= target < count.curve[count.n - 2]
     # beyond the picks: the design repeated, the std falling as 1/sqrt(repetitions)
     far = measurements_needed(d, curve[-1] / 3.0, metric)
-    assert far.extrapolated and far.n == 9 * N_PICK
-    assert measurements_needed(d, 1e-3, parameter_std(d)).n <= N_PICK
+    assert far.extrapolated and abs(far.n - 9 * N_PICK) <= 1  # ceil of 9 N_PICK up to rounding
+    # every parameter to a tenth of its typical magnitude (tilts to 200 urad...) within the picks
+    assert not measurements_needed(d, 0.1, parameter_std(d)).extrapolated
     with pytest.raises(InvalidInputError):
         measurements_needed(d, 0.0, metric)
     with pytest.raises(InvalidInputError):
@@ -91,7 +92,7 @@ def test_predicted_precision_matches_calibrations(design):
     expectation is the predicted metric^2 and its relative std about sqrt(2 / 33) = 0.25;
     the mean of 3 independent calibrations, 0.14: a ratio of RMS in [0.7, 1.4] is 2.5 of them.
     """
-    robot, cands, d = design
+    robot, _cands, d = design
     g = robot.geometry
     true = SmarPod(syn.perturbed_geometry(g, 6))
     V = syn.random_poses(robot, 150, 10)

@@ -56,7 +56,7 @@ def test_selection_and_geometry_round_trip():
 
 def test_parameter_errors():
     base = Geometry.nominal()
-    with pytest.raises(CalibrationError, match="matches no parameter; names are A.zero_offset.x"):
+    with pytest.raises(CalibrationError, match=r"matches no parameter; names are A\.zero_offset\.x"):
         ParameterSet.make(base, estimate=("A.offset.*",))
     with pytest.raises(CalibrationError, match="no parameter left"):
         ParameterSet.make(base, estimate=("A.scale.*",), fix=("*.scale.*",))

@@ -240,13 +240,16 @@ def test_warm_started_trajectory_stays_on_one_mode(robot):
     res = robot.dgm_batch(Q, warm_start=True)
     assert (res.mode == 0).all() and res.feasible.all()
     _assert_pose(res.poses, traj)
-    # Steps are about 5 um: the passive values must move by as little (no jump to another mode).
+    # Steps are a few um: the passive values move by about as much, never by the >= 29 mm
+    # that separates two modes.
     assert np.abs(np.diff(res.q[:, :, 2], axis=0)).max() < 1e-4
     # The same trajectory from a folded mode stays folded (warm start follows the guess).
     folded = next(m for m in robot.dgm_all(Q[0]) if m.mode == 7)
     res7 = robot.dgm_batch(Q, guess=folded, warm_start=True)
     assert (res7.mode == 7).all() and not res7.feasible.any()
     assert res7.residual.max() <= ROUND_TRIP
+    # Folded, the passive values move faster per actuator step, still far below the
+    # >= 29 mm between modes (dgm_modes docstring).
     assert np.abs(np.diff(res7.q[:, :, 2], axis=0)).max() < 1e-3
     # It equals sequential Newton, each sample warm-started from the previous result.
     prev = folded
