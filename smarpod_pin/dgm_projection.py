@@ -28,6 +28,7 @@ import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
 from ._validate import finite_array
+from .closure import ClosureEquations
 from .dgm import DEFAULT_POSE_OPTIONS, TOL, DGMResult, DGMSolver, PoseOptions
 from .exceptions import ConvergenceError
 from .pose import Pose
@@ -46,9 +47,9 @@ class DGMProjection:
         self.robot = robot
         asm = robot.assembly  # type: ignore[attr-defined]
         self.asm = asm
-        self.model = asm.model
-        self.data = self.model.createData()
-        self.cms, self.cds = asm.constraint_vectors()
+        self.closure = ClosureEquations(asm)
+        self.model = self.closure.model
+        self.data = self.closure.data
         self.dgm: DGMSolver = robot._dgm  # type: ignore[attr-defined]
         legs = asm.legs
         self.idx_act_q = np.array([leg.idx_q[k] for leg in legs for k in (0, 1)])
@@ -59,21 +60,11 @@ class DGMProjection:
 
     def residual(self, q_pin: NDArray) -> NDArray:
         """Stacked closure residuals (9,) [m] (forward kinematics included)."""
-        pin.forwardKinematics(self.model, self.data, q_pin)
-        return self._residual()
-
-    def _residual(self) -> NDArray:
-        out = np.empty(9)
-        for k, (cm, cd) in enumerate(zip(self.cms, self.cds)):
-            cm.calc(self.model, self.data, cd)
-            out[3 * k : 3 * k + 3] = cd.extract().constraint_position_error
-        return out
+        return self.closure.residual(q_pin)
 
     def jacobian(self, q_pin: NDArray) -> NDArray:
         """``d residual / d v`` restricted to the unknowns (9, 9), tangent space of ``pin.integrate``."""
-        pin.computeJointJacobians(self.model, self.data, q_pin)
-        self._residual()
-        return pin.getConstraintsJacobian(self.model, self.data, self.cms, self.cds)[:, self.unknown_v]
+        return self.closure.jacobian(q_pin)[:, self.unknown_v]
 
     def start(self, qa: list[float], guess: object = None) -> NDArray:
         """Initial configuration (nq,): the guess (or home) with the actuators set to ``qa`` [m]."""
@@ -107,20 +98,18 @@ class DGMProjection:
         """
         qa = self.dgm.actuators(q_active, check_travel)
         q = self.start(qa, guess)
-        model, data = self.model, self.data
+        model = self.model
         dv = np.zeros(model.nv)
         cols = self.unknown_v
         err = np.inf
         for it in range(max_iter + 1):
-            pin.computeJointJacobians(model, data, q)
-            r = self._residual()
+            r, J = self.closure.residual_and_jacobian(q)
             err = float(np.max(np.abs(r)))
             if err <= tol:
                 return self._result(qa, q, r, it, options)
             if it == max_iter:
                 break
-            J = pin.getConstraintsJacobian(model, data, self.cms, self.cds)[:, cols]
-            dv[cols] = -np.linalg.solve(J, r)
+            dv[cols] = -np.linalg.solve(J[:, cols], r)
             q = pin.integrate(model, q, dv)
         raise ConvergenceError("DGM projection (Pinocchio)", err, tol, max_iter)
 

@@ -37,6 +37,7 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from .assembly import Assembly
+from .closure import ClosureEquations
 from .exceptions import ConvergenceError
 
 
@@ -132,34 +133,23 @@ class ProjectionSolver:
 
     def __init__(self, asm: Assembly) -> None:
         self.asm = asm
-        self.model = asm.model
-        self.data = self.model.createData()
-        self.cms, self.cds = asm.constraint_vectors()
         anchor = pin.FrameAnchorConstraintModel(
-            self.model, asm.platform_joint_id, pin.SE3.Identity(), 0, asm.home_placement
+            asm.model, asm.platform_joint_id, pin.SE3.Identity(), 0, asm.home_placement
         )
         anchor.name = "platform_pose"
-        self.pose_constraint = pin.ConstraintModel(anchor)
-        self.cms.append(self.pose_constraint)
-        self.cds.append(self.pose_constraint.createData())
+        self.closure = ClosureEquations(asm, extra=[pin.ConstraintModel(anchor)])
+        self.model = self.closure.model
+        self.data = self.closure.data
         # The std::vector holds a copy: set the target through the element it holds.
-        self._anchor = self.cms[len(self.cms) - 1].extract()
+        self._anchor = self.closure.cms[len(self.closure.cms) - 1].extract()
 
     def residual(self, q_pin: NDArray) -> NDArray:
         """Stacked residual (15,): closures A, B, C [m], then the pose error (log6) [m, rad]."""
-        pin.forwardKinematics(self.model, self.data, q_pin)
-        out = []
-        for cm, cd in zip(self.cms, self.cds):
-            cm.calc(self.model, self.data, cd)
-            out.append(cd.extract().constraint_position_error)
-        return np.concatenate(out)
+        return self.closure.residual(q_pin)
 
     def jacobian(self, q_pin: NDArray) -> NDArray:
         """``d residual / dv`` (15, 15) at ``q_pin`` (tangent space of ``pin.integrate``)."""
-        pin.computeJointJacobians(self.model, self.data, q_pin)
-        for cm, cd in zip(self.cms, self.cds):
-            cm.calc(self.model, self.data, cd)
-        return pin.getConstraintsJacobian(self.model, self.data, self.cms, self.cds)
+        return self.closure.jacobian(q_pin)
 
     def solve(
         self,
@@ -181,14 +171,13 @@ class ProjectionSolver:
         q = pin.neutral(self.model) if q0 is None else np.array(q0, dtype=float)
         nv = self.model.nv
         for it in range(max_iter + 1):
-            r = self.residual(q)
+            r, J = self.closure.residual_and_jacobian(q)
             err = float(np.max(np.abs(r)))
             if err <= tol:
                 legs = np.array([q[list(leg.idx_q)] for leg in self.asm.legs])
                 return ProjectionResult(q=legs, q_pin=q, residual=err, iterations=it)
             if it == max_iter:
                 break
-            J = self.jacobian(q)
             dv = -np.linalg.solve(J.T @ J + damping * np.eye(nv), J.T @ r)
             q = pin.integrate(self.model, q, dv)
         raise ConvergenceError("IGM projection", err, tol, max_iter)

@@ -57,6 +57,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ._validate import finite_array, option
 from .assembly import Assembly
+from .closure import ClosureEquations
 from .exceptions import SingularPoseError
 from .igm import LegAffineMaps
 from .pose import PIVOT_MODES, Pose, poses_array, rigid_motions
@@ -285,9 +286,9 @@ class ClosureVelocity:
 
     def __init__(self, asm: Assembly, length: float) -> None:
         self.asm = asm
-        self.model = asm.model
-        self.data = self.model.createData()
-        self.cms, self.cds = asm.constraint_vectors()
+        self.closure = ClosureEquations(asm)
+        self.model = self.closure.model
+        self.data = self.closure.data
         self.length = float(length)
         self.idx_act = [leg.idx_v[k] for leg in asm.legs for k in (0, 1)]
         self.idx_pas = [leg.idx_v[2] for leg in asm.legs]
@@ -295,19 +296,11 @@ class ClosureVelocity:
 
     def residual(self, q_pin: NDArray) -> NDArray:
         """Closure residuals (9,) [m] (rows A, B, C; each in its rotule frame)."""
-        pin.forwardKinematics(self.model, self.data, q_pin)
-        out = []
-        for cm, cd in zip(self.cms, self.cds):
-            cm.calc(self.model, self.data, cd)
-            out.append(cd.extract().constraint_position_error)
-        return np.concatenate(out)
+        return self.closure.residual(q_pin)
 
     def constraint_jacobian(self, q_pin: NDArray) -> NDArray:
         """:math:`K = \\partial r / \\partial v` (9, nv) at ``q_pin``, tangent space of ``pin.integrate``."""
-        pin.computeJointJacobians(self.model, self.data, q_pin)
-        for cm, cd in zip(self.cms, self.cds):
-            cm.calc(self.model, self.data, cd)
-        return pin.getConstraintsJacobian(self.model, self.data, self.cms, self.cds)
+        return self.closure.jacobian(q_pin)
 
     def twist_to_freeflyer(self, q_pin: NDArray, c: NDArray) -> NDArray:
         """:math:`T` (6, 6): free-flyer local velocity of the world-aligned twist about ``c`` [m].
