@@ -289,6 +289,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="JSON output (mm, mm^3, deg)")
     p.set_defaults(func=cmd_workspace)
 
+    from .calibration.cli import add_subparser as add_calibrate
+
+    add_calibrate(sub)
+
     p = sub.add_parser("preview", help="standalone meshcat HTML of the robot at a pose or actuator values")
     _add_pose_flags(p)
     _add_q_flag(p, required=False)

@@ -1,0 +1,115 @@
+"""Calibration benchmark: speed of the pieces, and accuracy reached on simulated campaigns.
+
+Run: ``.venv/bin/python benchmarks/bench_calibration.py`` (about 30 s on 2 cores).
+
+Prints: the cost of a robot rebuild, of one identification Jacobian (analytic, against
+central finite differences on rebuilt robots), of a full identification and of a D-optimal
+design; the rank per measurement kind; and the validation errors of the nominal and the
+calibrated models for several campaign sizes and rotation noises (perturbed robot: offsets
+and platform points 50 um, tilts 2 mrad, scales 1 %; noise: sensors 1 nm, vision 1 um,
+interferometer 0.1 um).
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _timing import best_of, fmt_time
+
+from smarpod_pin import Geometry, SmarPod
+from smarpod_pin import calibration as cal
+from smarpod_pin.calibration import synthetic as syn
+from smarpod_pin.calibration.parameters import deviation_vector
+
+SEEDS = 4
+
+
+def main() -> None:
+    g = Geometry.nominal()
+    nominal = SmarPod(g)
+    true = SmarPod(syn.perturbed_geometry(g, seed=1))
+    params = cal.ParameterSet.make(g)
+    P60 = syn.random_poses(nominal, 60, 1)
+
+    print("== speed")
+    t_build = best_of(lambda: SmarPod(g), repeat=5, number=5)
+    print(f"SmarPod(geometry) rebuild: {fmt_time(t_build)}")
+    data = {
+        "poses (60)": cal.MeasurementSet(poses=syn.simulate_poses(true, P60, seed=2)),
+        "interferometer (300)": cal.MeasurementSet(joint_displacements=syn.simulate_joint_displacements(
+            true, *syn.interferometer_rows(P60), seed=3)),
+        "ball bar (60)": cal.MeasurementSet(distances=syn.simulate_distances(
+            true, P60, np.tile([0.0, 0.0, 5e-3], (60, 1)), np.tile([0.0, 0.0, -30e-3], (60, 1)), seed=4)),
+    }
+    theta = params.values()
+    for name, m in data.items():
+        prob = cal.Problem(m, params)
+        prob.evaluate(theta)
+        t_an = best_of(lambda prob=prob: prob.evaluate(theta), repeat=3)
+
+        def fd(prob=prob) -> None:
+            for c in range(len(theta)):
+                for h in (1e-7, -1e-7):
+                    t = theta.copy()
+                    t[c] += h
+                    prob.evaluate(t, jacobian=False)
+
+        t_fd = best_of(fd, repeat=1)
+        print(f"Jacobian, {name:<22}: analytic {fmt_time(t_an)}, finite differences {fmt_time(t_fd)} "
+              f"({t_fd / t_an:.0f} x)")
+    t_id = best_of(lambda: cal.identify(data["poses (60)"], g, progress=False), repeat=3)
+    print(f"identify, 60 poses, 42 candidates: {fmt_time(t_id)}")
+    cands = cal.pose_candidates(params, syn.random_poses(nominal, 1000, 7))
+    t_d = best_of(lambda: cal.d_optimal(cands, 60, progress=False), repeat=1)
+    print(f"D-optimal, 60 of 1000 candidates: {fmt_time(t_d)}")
+
+    print("\n== rank per measurement kind (60 random poses; 42 candidates)")
+    for name, m in data.items():
+        print(f"{name:<24} rank {cal.Problem(m, params).identifiability().rank}")
+    both = data["poses (60)"].merged(data["interferometer (300)"])
+    print(f"{'poses + interferometer':<24} rank {cal.Problem(both, params).identifiability().rank}")
+
+    print("\n== validation on 200 fresh poses (exact readings): RMS position [um] / rotation [urad],")
+    print(f"   each the RMS over {SEEDS} noise draws")
+    design = cal.d_optimal(cands, 120, progress=False)
+    val = syn.simulate_poses(true, syn.random_poses(true, 200, 99), noise=False)
+    e0 = cal.pose_prediction_errors(nominal, val)
+    print(f"nominal model: {e0.position_rms * 1e6:.2f} um / {e0.rotation_rms * 1e6:.0f} urad")
+    print(f"{'campaign':<28}{'sigma_R [urad]':>15}{'position':>12}{'rotation':>12}"
+          f"{'ratio pos':>11}{'ratio rot':>11}")
+    for n in (30, 60, 120):
+        for sr in (20e-6, 100e-6):
+            for label, poses in (("random", syn.random_poses(nominal, n, 5)), ("D-optimal", design.poses(n))):
+                ep, er = [], []
+                for seed in range(SEEDS):
+                    m = syn.simulate_poses(true, poses, 1e-6, sr, 1e-9, seed=6 + seed)
+                    res = cal.identify(cal.MeasurementSet(poses=m), g, progress=False)
+                    e = cal.pose_prediction_errors(res.robot(), val)
+                    ep.append(e.position_rms**2)
+                    er.append(e.rotation_rms**2)
+                pos, rot = np.sqrt(np.mean(ep)), np.sqrt(np.mean(er))
+                print(f"{label + f' {n} poses':<28}{sr * 1e6:>15.0f}{pos * 1e6:>12.3f}"
+                      f"{rot * 1e6:>12.2f}{e0.position_rms / pos:>11.0f}{e0.rotation_rms / rot:>11.0f}")
+
+    print("\n== interferometer campaign (q1 q2 q4 q5 q7 from home to 40 poses, 0.1 um)")
+    rows = syn.interferometer_rows(syn.random_poses(nominal, 40, 8))
+    m = syn.simulate_joint_displacements(true, *rows, seed=9)
+    res = cal.identify(cal.MeasurementSet(joint_displacements=m), g, progress=False)
+    vd = syn.simulate_joint_displacements(true, *syn.interferometer_rows(syn.random_poses(true, 100, 10)),
+                                          noise=False)
+    d0 = np.sqrt(np.mean(cal.displacement_prediction_errors(nominal, vd) ** 2))
+    d1 = np.sqrt(np.mean(cal.displacement_prediction_errors(res.robot(), vd) ** 2))
+    print(f"rank {res.identifiability.rank}; stage displacement RMS error nominal {d0 * 1e6:.2f} um, "
+          f"calibrated {d1 * 1e6:.4f} um ({d0 / d1:.0f} x)")
+    e = cal.pose_prediction_errors(res.robot(), val)
+    print(f"its pose prediction (offsets and scales unobservable, held nominal): {e.summary()}")
+    full = deviation_vector(true.geometry)
+    print(f"(the true scales are up to {np.abs(full[[9, 10, 23, 24, 37, 38]]).max() * 100:.1f} %)")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,90 @@
+r"""Calibration: identify the real SmarPod's geometry from measurements.
+
+The error model is :class:`~smarpod_pin.geometry.LegDeviation` (14 deviations per leg:
+zero offset, axis tilts, actuator scales, platform point), applied to the Pinocchio
+model itself, so a :class:`~smarpod_pin.robot.SmarPod` built from the calibrated
+geometry is the calibrated robot for every algorithm.
+
+Pipeline (one module per step):
+
+- :mod:`.parameters` -- the parameter vector :math:`\theta` (names ``A.zero_offset.x``...),
+  which entries are estimated, vector :math:`\leftrightarrow` :class:`~smarpod_pin.geometry.Geometry`;
+- :mod:`.measurements` -- typed containers and the JSON file of (a) poses at actuator
+  readings, (b) interferometer stage displacements between commanded poses, (c) distances;
+- :mod:`.sensitivity`, :mod:`.models` -- predictions :math:`h(\theta)` (IGM, DGM) and analytic
+  Jacobians :math:`\partial h/\partial\theta` (implicit function theorem through the DGM);
+- :mod:`.identifiability` -- rank of the whitened, scaled Jacobian (SVD), identifiable subset
+  (column-pivoted QR), unidentifiable combinations named;
+- :mod:`.solver`, :mod:`.identification` -- weighted Levenberg-Marquardt
+  :math:`\min \tfrac12 \sum |L^{-1}(y - h(\theta))|^2`, covariance
+  :math:`(\tilde J^\top \tilde J)^{-1}`, residual report, calibrated geometry file;
+- :mod:`.design` -- D-optimal choice of poses in the workspace, measurements needed for a precision;
+- :mod:`.validation`, :mod:`.synthetic`, :mod:`.plots`, :mod:`.cli` -- checks on fresh data,
+  simulated campaigns, figures, the ``calibrate`` subcommand.
+
+Example:
+    >>> from smarpod_pin import Geometry, SmarPod
+    >>> from smarpod_pin.calibration import MeasurementSet, identify, synthetic
+    >>> true = SmarPod(synthetic.perturbed_geometry(Geometry.nominal(), seed=1))
+    >>> poses = synthetic.random_poses(true, 60, seed=2)
+    >>> data = synthetic.simulate_poses(true, poses, seed=3)
+    >>> result = identify(MeasurementSet(poses=data), progress=False)  # doctest: +SKIP
+    >>> result.identifiability.rank  # doctest: +SKIP
+    33
+"""
+
+from .design import (
+    CandidateSet,
+    Design,
+    MeasurementCount,
+    PositionStd,
+    d_optimal,
+    distance_candidates,
+    interferometer_candidates,
+    measurements_needed,
+    parameter_std,
+    pose_candidates,
+)
+from .identifiability import Combination, Identifiability, analyse
+from .identification import CalibrationResult, Problem, ResidualReport, identify
+from .measurements import (
+    DistanceMeasurements,
+    JointDisplacementMeasurements,
+    MeasurementSet,
+    PoseMeasurements,
+    load_measurements,
+    save_measurements,
+)
+from .parameters import ParameterSet, all_names
+from .validation import PredictionErrors, displacement_prediction_errors, pose_prediction_errors
+
+__all__ = [
+    "CalibrationResult",
+    "CandidateSet",
+    "Combination",
+    "Design",
+    "DistanceMeasurements",
+    "Identifiability",
+    "JointDisplacementMeasurements",
+    "MeasurementCount",
+    "MeasurementSet",
+    "ParameterSet",
+    "PoseMeasurements",
+    "PositionStd",
+    "PredictionErrors",
+    "Problem",
+    "ResidualReport",
+    "all_names",
+    "analyse",
+    "d_optimal",
+    "displacement_prediction_errors",
+    "distance_candidates",
+    "identify",
+    "interferometer_candidates",
+    "load_measurements",
+    "measurements_needed",
+    "parameter_std",
+    "pose_candidates",
+    "pose_prediction_errors",
+    "save_measurements",
+]

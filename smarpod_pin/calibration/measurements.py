@@ -1,0 +1,568 @@
+r"""Calibration measurements: typed containers and their JSON file.
+
+Three kinds, all in SI inside the library ([m], [rad]):
+
+(a) :class:`PoseMeasurements` -- platform poses measured (vision, laser tracker) with the
+    actuators at sensor readings :math:`q_a`. The pose is ``(x, y, z, rx, ry, rz)``
+    with the default pivot (``E``, relative), so ``(x, y, z)`` is the displacement of the
+    platform origin ``E`` from its nominal home :math:`E_0`, in ``B``. The instrument
+    is taken as registered to ``B`` and its target as the platform frame ``P``: a
+    residual registration is absorbed by the deviations (the calibrated ``B`` and
+    ``P`` are then the instrument's).
+(b) :class:`JointDisplacementMeasurements` -- the thesis' interferometer protocol: the
+    displacement of one stage along its own axis [m] (physical, not the sensor
+    reading) between two commanded poses, which the controller reaches.
+(c) :class:`DistanceMeasurements` -- the distance between a platform target at one
+    actuator reading and either the same or another platform target at a second
+    reading (laser-tracker distance, free of any registration) or a point fixed in
+    ``B`` (ball bar).
+
+File format (JSON, units in every field name)
+---------------------------------------------
+.. code-block:: json
+
+    {
+      "format": "smarpod-pin calibration measurements",
+      "schema": 1,
+      "convention": "thesis",
+      "poses": {
+        "sigma_translation_um": 1.0, "sigma_rotation_urad": 20.0, "sigma_actuator_nm": 1.0,
+        "rows": [{"q_active_mm": [0.1, 0, 0, 0, 0, 0], "pose_mm_deg": [0.1, 0, 0, 0, 0, 0]}]
+      },
+      "joint_displacements": {
+        "sigma_um": 0.1,
+        "rows": [{"from_pose_mm_deg": [0, 0, 0, 0, 0, 0], "to_pose_mm_deg": [0, 0, -1, 0, 0, 0],
+                  "joint": "A.radial", "displacement_mm": -1.7320}]
+      },
+      "distances": {
+        "sigma_um": 1.0, "sigma_actuator_nm": 1.0,
+        "rows": [{"a": {"platform_point_mm": [0, 0, 5], "q_active_mm": [0, 0, 0, 0, 0, 0]},
+                  "b": {"base_point_mm": [0, 0, 0]}, "distance_mm": 21.7}]
+      }
+    }
+
+- ``q_active_mm``: six actuator readings A radial, A tangential, B radial, B tangential,
+  C radial, C tangential [mm]; ``pose_mm_deg``: ``x, y, z`` [mm], ``rx, ry, rz`` [deg] in
+  the file's ``convention`` (``"thesis"`` or ``"smaract"``).
+- ``joint``: ``"<leg>.<radial|tangential|passive>"``.
+- ``platform_point_mm``: a target in ``P`` (origin ``E``) [mm]; ``base_point_mm``: a point in ``B`` [mm].
+- The ``sigma_*`` of a block are the standard deviations of its rows; a row may override
+  any of them with the same key. Each block is optional, but the file needs one row.
+
+Every problem raises :class:`~smarpod_pin.exceptions.MeasurementFileError` naming the
+file, the field (``poses.rows[3].q_active_mm[2]``) or the line and column of a JSON
+syntax error, and the offending value; unknown fields are rejected (a misspelt unit).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from .._validate import finite_array
+from ..assembly import JOINTS
+from ..exceptions import InvalidInputError, MeasurementFileError
+from ..rotations import CONVENTIONS, check_convention
+
+FORMAT = "smarpod-pin calibration measurements"
+SCHEMA = 1
+MM = 1e-3
+UM = 1e-6
+NM = 1e-9
+URAD = 1e-6
+DEG = math.pi / 180.0
+_POSE_SCALE = np.array([MM, MM, MM, DEG, DEG, DEG])
+
+
+def _sigmas(name: str, value: ArrayLike, n: int) -> NDArray:
+    """Standard deviations (n,) from a scalar or (n,) [SI], all positive."""
+    scalar = np.ndim(value) == 0
+    s = finite_array(name, value, () if scalar else (n,), f"({n},) or a scalar")
+    s = np.broadcast_to(s, (n,))
+    if not (s > 0).all():
+        k = int(np.argmin(s > 0))
+        raise InvalidInputError(f"{name}[{k}] must be positive, got {float(s[k])!r}")
+    return np.array(s, dtype=float)
+
+
+@dataclass(frozen=True)
+class PoseMeasurements:
+    """(a) Platform poses measured with the actuators at sensor readings.
+
+    Attributes:
+        q_active: Actuator readings (N, 3, 2) [m], rows legs, columns radial, tangential.
+        poses: Measured poses (N, 6) ``(x, y, z, rx, ry, rz)`` [m, rad], pivot ``E`` (relative).
+        sigma_translation: Standard deviation of each coordinate of ``E`` (N,) [m].
+        sigma_rotation: Standard deviation of each component of the rotation error (N,) [rad].
+        sigma_actuator: Standard deviation of each actuator reading (N,) [m].
+        convention: Orientation convention of ``poses``.
+    """
+
+    q_active: NDArray
+    poses: NDArray
+    sigma_translation: NDArray
+    sigma_rotation: NDArray
+    sigma_actuator: NDArray
+    convention: str = "thesis"
+    kind: str = field(default="poses", init=False)
+
+    def __post_init__(self) -> None:
+        qa = finite_array("q_active", self.q_active, (None, 3, 2), "(N, 3, 2) [m]")
+        n = qa.shape[0]
+        object.__setattr__(self, "q_active", qa)
+        object.__setattr__(self, "poses", finite_array("poses", self.poses, (n, 6), f"({n}, 6) [m, rad]"))
+        for name in ("sigma_translation", "sigma_rotation", "sigma_actuator"):
+            object.__setattr__(self, name, _sigmas(name, getattr(self, name), n))
+        check_convention(self.convention)
+
+    def __len__(self) -> int:
+        return int(self.q_active.shape[0])
+
+    @property
+    def residual_size(self) -> int:
+        """Residuals per row (3 position, 3 rotation)."""
+        return 6
+
+    def take(self, idx: ArrayLike) -> PoseMeasurements:
+        """The rows ``idx``."""
+        i = np.asarray(idx)
+        return PoseMeasurements(self.q_active[i], self.poses[i], self.sigma_translation[i],
+                                self.sigma_rotation[i], self.sigma_actuator[i], self.convention)
+
+
+@dataclass(frozen=True)
+class JointDisplacementMeasurements:
+    """(b) Stage displacements between two commanded (and reached) poses.
+
+    Attributes:
+        pose_from: Commanded start poses (N, 6) [m, rad].
+        pose_to: Commanded end poses (N, 6) [m, rad].
+        leg: Leg index of each measured stage (N,) (0, 1, 2 = rows of ``q``).
+        joint: Joint index (N,) (0 radial, 1 tangential, 2 passive).
+        displacement: Measured displacement along the stage's axis (N,) [m].
+        sigma: Its standard deviation (N,) [m].
+        convention: Orientation convention of the poses.
+    """
+
+    pose_from: NDArray
+    pose_to: NDArray
+    leg: NDArray
+    joint: NDArray
+    displacement: NDArray
+    sigma: NDArray
+    convention: str = "thesis"
+    kind: str = field(default="joint_displacements", init=False)
+
+    def __post_init__(self) -> None:
+        a = finite_array("pose_from", self.pose_from, (None, 6), "(N, 6) [m, rad]")
+        n = a.shape[0]
+        object.__setattr__(self, "pose_from", a)
+        b = finite_array("pose_to", self.pose_to, (n, 6), f"({n}, 6) [m, rad]")
+        object.__setattr__(self, "pose_to", b)
+        for name, hi in (("leg", 3), ("joint", 3)):
+            v = np.asarray(getattr(self, name))
+            if v.shape != (n,) or not np.issubdtype(v.dtype, np.integer) or ((v < 0) | (v >= hi)).any():
+                raise InvalidInputError(f"{name} must be {n} integers in [0, {hi}), got {v!r}")
+            object.__setattr__(self, name, v.astype(int))
+        d = finite_array("displacement", self.displacement, (n,), f"({n},) [m]")
+        object.__setattr__(self, "displacement", d)
+        object.__setattr__(self, "sigma", _sigmas("sigma", self.sigma, n))
+        check_convention(self.convention)
+
+    def __len__(self) -> int:
+        return int(self.pose_from.shape[0])
+
+    @property
+    def residual_size(self) -> int:
+        """Residuals per row."""
+        return 1
+
+    def take(self, idx: ArrayLike) -> JointDisplacementMeasurements:
+        """The rows ``idx``."""
+        i = np.asarray(idx)
+        return JointDisplacementMeasurements(self.pose_from[i], self.pose_to[i], self.leg[i], self.joint[i],
+                                             self.displacement[i], self.sigma[i], self.convention)
+
+
+@dataclass(frozen=True)
+class DistanceMeasurements:
+    """(c) Distances between a platform target and a second platform target or a base point.
+
+    Attributes:
+        point_a: Target ``a`` in ``P`` (N, 3) [m] (relative to ``E``).
+        q_active_a: Actuator readings (N, 3, 2) [m] when ``a`` is measured.
+        point_b: Point ``b`` (N, 3) [m]: in ``P`` where ``b_on_platform``, else in ``B``.
+        q_active_b: Actuator readings (N, 3, 2) [m] for ``b`` (ignored for base points).
+        b_on_platform: Whether ``b`` is a platform target (N,).
+        distance: Measured distance (N,) [m].
+        sigma: Its standard deviation (N,) [m].
+        sigma_actuator: Standard deviation of each actuator reading (N,) [m].
+    """
+
+    point_a: NDArray
+    q_active_a: NDArray
+    point_b: NDArray
+    q_active_b: NDArray
+    b_on_platform: NDArray
+    distance: NDArray
+    sigma: NDArray
+    sigma_actuator: NDArray
+    kind: str = field(default="distances", init=False)
+
+    def __post_init__(self) -> None:
+        a = finite_array("point_a", self.point_a, (None, 3), "(N, 3) [m]")
+        n = a.shape[0]
+        object.__setattr__(self, "point_a", a)
+        object.__setattr__(self, "point_b", finite_array("point_b", self.point_b, (n, 3), f"({n}, 3) [m]"))
+        for name in ("q_active_a", "q_active_b"):
+            q = finite_array(name, getattr(self, name), (n, 3, 2), f"({n}, 3, 2) [m]")
+            object.__setattr__(self, name, q)
+        b = np.asarray(self.b_on_platform)
+        if b.shape != (n,) or b.dtype != bool:
+            raise InvalidInputError(f"b_on_platform must be {n} booleans, got {b!r}")
+        object.__setattr__(self, "distance", finite_array("distance", self.distance, (n,), f"({n},) [m]"))
+        if (self.distance < 0).any():
+            k = int(np.argmax(self.distance < 0))
+            raise InvalidInputError(f"distance[{k}] must be >= 0 m, got {float(self.distance[k])!r} m")
+        object.__setattr__(self, "sigma", _sigmas("sigma", self.sigma, n))
+        object.__setattr__(self, "sigma_actuator", _sigmas("sigma_actuator", self.sigma_actuator, n))
+
+    def __len__(self) -> int:
+        return int(self.point_a.shape[0])
+
+    @property
+    def residual_size(self) -> int:
+        """Residuals per row."""
+        return 1
+
+    def take(self, idx: ArrayLike) -> DistanceMeasurements:
+        """The rows ``idx``."""
+        i = np.asarray(idx)
+        return DistanceMeasurements(
+            self.point_a[i], self.q_active_a[i], self.point_b[i], self.q_active_b[i],
+            self.b_on_platform[i], self.distance[i], self.sigma[i], self.sigma_actuator[i],
+        )
+
+
+Measurements = PoseMeasurements | JointDisplacementMeasurements | DistanceMeasurements
+
+
+@dataclass(frozen=True)
+class MeasurementSet:
+    """Measurements of every kind (each may be ``None``).
+
+    Attributes:
+        poses: (a) pose measurements.
+        joint_displacements: (b) interferometer joint displacements.
+        distances: (c) point-to-point distances.
+        source: Where they were read from (for reports).
+    """
+
+    poses: PoseMeasurements | None = None
+    joint_displacements: JointDisplacementMeasurements | None = None
+    distances: DistanceMeasurements | None = None
+    source: str = ""
+
+    def blocks(self) -> list[Measurements]:
+        """The non-empty blocks, in the order poses, joint displacements, distances."""
+        return [b for b in (self.poses, self.joint_displacements, self.distances) if b is not None and len(b)]
+
+    def __len__(self) -> int:
+        return sum(len(b) for b in self.blocks())
+
+    def merged(self, other: MeasurementSet) -> MeasurementSet:
+        """Both sets' rows together (poses must share one orientation convention)."""
+
+        def cat(a: Any, b: Any) -> Any:
+            if a is None or b is None:
+                return a if b is None else b
+            if getattr(a, "convention", None) != getattr(b, "convention", None):
+                raise InvalidInputError(
+                    f"cannot merge {a.kind} in conventions {a.convention!r} and {b.convention!r}"
+                )
+            kw = {k: np.concatenate([getattr(a, k), getattr(b, k)]) for k in a.__dataclass_fields__
+                  if k not in ("kind", "convention")}
+            if hasattr(a, "convention"):
+                kw["convention"] = a.convention
+            return type(a)(**kw)
+
+        return MeasurementSet(
+            cat(self.poses, other.poses),
+            cat(self.joint_displacements, other.joint_displacements),
+            cat(self.distances, other.distances),
+            source=" + ".join(s for s in (self.source, other.source) if s),
+        )
+
+
+# -- file --------------------------------------------------------------------------------------
+class _Reader:
+    """Strict reading of the parsed JSON with field paths in every error."""
+
+    def __init__(self, path: str) -> None:
+        self.path = path
+
+    def fail(self, where: str, reason: str, value: Any = None) -> MeasurementFileError:
+        return MeasurementFileError(self.path, where, reason, value)
+
+    def table(self, obj: Any, where: str, required: Sequence[str], optional: Sequence[str] = ()) -> dict:
+        if not isinstance(obj, dict):
+            raise self.fail(where, f"must be an object {{...}}, got {_show(obj)}", obj)
+        unknown = [k for k in obj if k not in required and k not in optional]
+        if unknown:
+            valid = ", ".join([*required, *optional])
+            raise self.fail(f"{where}.{unknown[0]}" if where else unknown[0],
+                            f"unknown field {unknown[0]!r}; valid fields: {valid}", unknown[0])
+        for k in required:
+            if k not in obj:
+                raise self.fail(f"{where}.{k}" if where else k, "missing field")
+        return obj
+
+    def number(self, obj: dict, key: str, where: str, positive: bool = False) -> float:
+        v = obj[key]
+        w = f"{where}.{key}"
+        if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+            raise self.fail(w, f"must be a finite number, got {_show(v)}", v)
+        if positive and not v > 0:
+            raise self.fail(w, f"must be positive, got {_show(v)}", v)
+        return float(v)
+
+    def numbers(self, obj: dict, key: str, where: str, n: int) -> list[float]:
+        v = obj[key]
+        w = f"{where}.{key}"
+        if not isinstance(v, list) or len(v) != n:
+            raise self.fail(w, f"must be a list of {n} numbers, got {_show(v)}", v)
+        for k, x in enumerate(v):
+            if isinstance(x, bool) or not isinstance(x, int | float) or not math.isfinite(x):
+                raise self.fail(f"{w}[{k}]", f"must be a finite number, got {_show(x)}", x)
+        return [float(x) for x in v]
+
+    def rows(self, block: dict, where: str) -> list:
+        rows = block["rows"]
+        if not isinstance(rows, list):
+            raise self.fail(f"{where}.rows", f"must be a list of rows, got {_show(rows)}", rows)
+        return rows
+
+
+def _show(v: Any) -> str:
+    s = json.dumps(v) if not isinstance(v, float) or math.isfinite(v) else repr(v)
+    return s if len(s) <= 60 else s[:57] + "..."
+
+
+_POSE_SIGMAS = ("sigma_translation_um", "sigma_rotation_urad", "sigma_actuator_nm")
+_DISP_SIGMAS = ("sigma_um",)
+_DIST_SIGMAS = ("sigma_um", "sigma_actuator_nm")
+_SIGMA_UNIT = {
+    "sigma_translation_um": UM, "sigma_rotation_urad": URAD, "sigma_actuator_nm": NM, "sigma_um": UM,
+}
+
+
+def _block(rd: _Reader, top: dict, where: str, sigmas: Sequence[str]) -> dict:
+    """A block ``{sigma..., rows}``, its sigmas checked even when every row overrides them."""
+    block = rd.table(top[where], where, ("rows", *sigmas))
+    for k in sigmas:
+        rd.number(block, k, where, positive=True)
+    return block
+
+
+def _row_sigmas(rd: _Reader, block: dict, row: dict, keys: Sequence[str], where: str, w: str) -> list[float]:
+    out = []
+    for k in keys:
+        src, at = (row, w) if k in row else (block, where)
+        out.append(rd.number(src, k, at, positive=True) * _SIGMA_UNIT[k])
+    return out
+
+
+def _joint(rd: _Reader, row: dict, w: str, leg_names: Sequence[str]) -> tuple[int, int]:
+    v = row["joint"]
+    valid = [f"{leg}.{j}" for leg in leg_names for j in JOINTS]
+    if not isinstance(v, str) or v not in valid:
+        raise rd.fail(f"{w}.joint", f"must be one of {', '.join(valid)}, got {_show(v)}", v)
+    leg, joint = v.split(".")
+    return list(leg_names).index(leg), JOINTS.index(joint)
+
+
+def _endpoint(rd: _Reader, obj: Any, w: str) -> tuple[bool, list[float], list[float]]:
+    if isinstance(obj, dict) and "base_point_mm" in obj:
+        e = rd.table(obj, w, ("base_point_mm",))
+        return False, [x * MM for x in rd.numbers(e, "base_point_mm", w, 3)], [0.0] * 6
+    e = rd.table(obj, w, ("platform_point_mm", "q_active_mm"))
+    return (True, [x * MM for x in rd.numbers(e, "platform_point_mm", w, 3)],
+            [x * MM for x in rd.numbers(e, "q_active_mm", w, 6)])
+
+
+def load_measurements(path: str | Path, leg_names: Sequence[str] = ("A", "B", "C")) -> MeasurementSet:
+    """Read a measurement file (format in this module's docstring).
+
+    Args:
+        path: The JSON file.
+        leg_names: Leg names the ``joint`` fields may use.
+
+    Raises:
+        MeasurementFileError: unreadable file, JSON syntax error (line and column),
+            wrong format or schema, unknown or missing field, wrong type, count,
+            non-finite or non-positive value (field path and value), no rows at all.
+    """
+    p = Path(path)
+    rd = _Reader(str(p))
+    try:
+        text = p.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise rd.fail("", f"cannot read file: {exc.strerror or exc}") from exc
+    try:
+        data = json.loads(text, parse_constant=lambda c: _reject_constant(rd, c))
+    except json.JSONDecodeError as exc:
+        raise rd.fail(f"line {exc.lineno}, column {exc.colno}", f"not valid JSON: {exc.msg}") from exc
+    top = rd.table(data, "", ("format", "schema", "convention"),
+                   ("poses", "joint_displacements", "distances"))
+    if top["format"] != FORMAT:
+        raise rd.fail("format", f"must be {FORMAT!r}, got {_show(top['format'])}", top["format"])
+    if top["schema"] != SCHEMA or isinstance(top["schema"], bool):
+        raise rd.fail("schema", f"must be {SCHEMA}, got {_show(top['schema'])}", top["schema"])
+    conv = top["convention"]
+    if conv not in CONVENTIONS:
+        raise rd.fail("convention", f"must be one of {', '.join(CONVENTIONS)}, got {_show(conv)}", conv)
+
+    poses = disp = dist = None
+    if "poses" in top:
+        where = "poses"
+        block = _block(rd, top, where, _POSE_SIGMAS)
+        qa, ps, sig = [], [], []
+        for k, row in enumerate(rd.rows(block, where)):
+            w = f"{where}.rows[{k}]"
+            row = rd.table(row, w, ("q_active_mm", "pose_mm_deg"), _POSE_SIGMAS)
+            qa.append(np.array(rd.numbers(row, "q_active_mm", w, 6)) * MM)
+            ps.append(np.array(rd.numbers(row, "pose_mm_deg", w, 6)) * _POSE_SCALE)
+            sig.append(_row_sigmas(rd, block, row, _POSE_SIGMAS, where, w))
+        if qa:
+            s = np.array(sig)
+            poses = PoseMeasurements(np.array(qa).reshape(-1, 3, 2), np.array(ps), s[:, 0], s[:, 1],
+                                     s[:, 2], conv)
+    if "joint_displacements" in top:
+        where = "joint_displacements"
+        block = _block(rd, top, where, _DISP_SIGMAS)
+        a, b, legs, joints, d, sig = [], [], [], [], [], []
+        for k, row in enumerate(rd.rows(block, where)):
+            w = f"{where}.rows[{k}]"
+            row = rd.table(row, w, ("from_pose_mm_deg", "to_pose_mm_deg", "joint", "displacement_mm"),
+                           _DISP_SIGMAS)
+            a.append(np.array(rd.numbers(row, "from_pose_mm_deg", w, 6)) * _POSE_SCALE)
+            b.append(np.array(rd.numbers(row, "to_pose_mm_deg", w, 6)) * _POSE_SCALE)
+            i, j = _joint(rd, row, w, leg_names)
+            legs.append(i)
+            joints.append(j)
+            d.append(rd.number(row, "displacement_mm", w) * MM)
+            sig.append(_row_sigmas(rd, block, row, _DISP_SIGMAS, where, w)[0])
+        if a:
+            disp = JointDisplacementMeasurements(np.array(a), np.array(b), np.array(legs), np.array(joints),
+                                                 np.array(d), np.array(sig), conv)
+    if "distances" in top:
+        where = "distances"
+        block = _block(rd, top, where, _DIST_SIGMAS)
+        cols: dict[str, list] = {k: [] for k in ("pa", "qa", "pb", "qb", "onp", "d", "s", "sa")}
+        for k, row in enumerate(rd.rows(block, where)):
+            w = f"{where}.rows[{k}]"
+            row = rd.table(row, w, ("a", "b", "distance_mm"), _DIST_SIGMAS)
+            on_a, pa, qa_ = _endpoint(rd, row["a"], f"{w}.a")
+            on_b, pb, qb = _endpoint(rd, row["b"], f"{w}.b")
+            if not on_a and not on_b:
+                raise rd.fail(w, "both ends are base points: the distance depends on no parameter")
+            if not on_a:  # keep the platform target first
+                on_a, pa, qa_, on_b, pb, qb = on_b, pb, qb, on_a, pa, qa_
+            dval = rd.number(row, "distance_mm", w, positive=True) * MM
+            s = _row_sigmas(rd, block, row, _DIST_SIGMAS, where, w)
+            for key, val in zip(cols, (pa, qa_, pb, qb, on_b, dval, s[0], s[1])):
+                cols[key].append(val)
+        if cols["d"]:
+            dist = DistanceMeasurements(
+                np.array(cols["pa"]), np.array(cols["qa"]).reshape(-1, 3, 2), np.array(cols["pb"]),
+                np.array(cols["qb"]).reshape(-1, 3, 2), np.array(cols["onp"], dtype=bool),
+                np.array(cols["d"]), np.array(cols["s"]), np.array(cols["sa"]),
+            )
+    out = MeasurementSet(poses, disp, dist, source=str(p))
+    if not len(out):
+        raise rd.fail("", "no measurement rows (poses, joint_displacements or distances)")
+    return out
+
+
+def _reject_constant(rd: _Reader, c: str) -> float:
+    raise rd.fail("", f"not valid JSON: {c} is not a number")
+
+
+def _f(x: float) -> float:
+    return float(x)
+
+
+def to_json(mset: MeasurementSet, leg_names: Sequence[str] = ("A", "B", "C")) -> str:
+    """The measurements as JSON text in the file format (per-row sigmas, mm, deg, um, urad, nm)."""
+    conventions = {b.convention for b in (mset.poses, mset.joint_displacements) if b is not None}
+    if len(conventions) > 1:
+        raise InvalidInputError(f"one file holds one orientation convention, got {sorted(conventions)}")
+    out: dict[str, Any] = {"format": FORMAT, "schema": SCHEMA, "convention": conventions.pop() if conventions
+                           else "thesis"}
+    if mset.poses is not None:
+        m = mset.poses
+        out["poses"] = {
+            "sigma_translation_um": _f(np.median(m.sigma_translation) / UM),
+            "sigma_rotation_urad": _f(np.median(m.sigma_rotation) / URAD),
+            "sigma_actuator_nm": _f(np.median(m.sigma_actuator) / NM),
+            "rows": [
+                {"q_active_mm": (m.q_active[n].ravel() / MM).tolist(),
+                 "pose_mm_deg": (m.poses[n] / _POSE_SCALE).tolist(),
+                 "sigma_translation_um": _f(m.sigma_translation[n] / UM),
+                 "sigma_rotation_urad": _f(m.sigma_rotation[n] / URAD),
+                 "sigma_actuator_nm": _f(m.sigma_actuator[n] / NM)}
+                for n in range(len(m))
+            ],
+        }
+    if mset.joint_displacements is not None:
+        m = mset.joint_displacements
+        out["joint_displacements"] = {
+            "sigma_um": _f(np.median(m.sigma) / UM),
+            "rows": [
+                {"from_pose_mm_deg": (m.pose_from[n] / _POSE_SCALE).tolist(),
+                 "to_pose_mm_deg": (m.pose_to[n] / _POSE_SCALE).tolist(),
+                 "joint": f"{leg_names[m.leg[n]]}.{JOINTS[m.joint[n]]}",
+                 "displacement_mm": _f(m.displacement[n] / MM),
+                 "sigma_um": _f(m.sigma[n] / UM)}
+                for n in range(len(m))
+            ],
+        }
+    if mset.distances is not None:
+        m = mset.distances
+
+        def end_b(n: int) -> dict:
+            if m.b_on_platform[n]:
+                return {"platform_point_mm": (m.point_b[n] / MM).tolist(),
+                        "q_active_mm": (m.q_active_b[n].ravel() / MM).tolist()}
+            return {"base_point_mm": (m.point_b[n] / MM).tolist()}
+
+        out["distances"] = {
+            "sigma_um": _f(np.median(m.sigma) / UM),
+            "sigma_actuator_nm": _f(np.median(m.sigma_actuator) / NM),
+            "rows": [
+                {"a": {"platform_point_mm": (m.point_a[n] / MM).tolist(),
+                       "q_active_mm": (m.q_active_a[n].ravel() / MM).tolist()},
+                 "b": end_b(n),
+                 "distance_mm": _f(m.distance[n] / MM),
+                 "sigma_um": _f(m.sigma[n] / UM),
+                 "sigma_actuator_nm": _f(m.sigma_actuator[n] / NM)}
+                for n in range(len(m))
+            ],
+        }
+    return json.dumps(out, indent=1)
+
+
+def save_measurements(
+    path: str | Path, mset: MeasurementSet, leg_names: Sequence[str] = ("A", "B", "C")
+) -> Path:
+    """Write ``mset`` to ``path`` in the file format; returns the path."""
+    p = Path(path)
+    p.write_text(to_json(mset, leg_names) + "\n", encoding="utf-8")
+    return p

@@ -1,0 +1,229 @@
+r"""Synthetic calibration data: a perturbed "true" robot and noisy measurements of it.
+
+Used by the tests, the notebook and the benchmark, and to rehearse a calibration
+campaign before running it. The true robot is any :class:`~smarpod_pin.robot.SmarPod`
+(e.g. :func:`perturbed_geometry` of the nominal one); data are generated **without the
+DGM**: a true pose :math:`P` gives the true joints :math:`q = \mathrm{IGM}_{true}(P)`,
+the readings :math:`q_a + n_a` and the measured pose :math:`P \oplus n` (rotation
+noise :math:`\exp(n_R) R`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from .._validate import finite_array
+from ..exceptions import InvalidInputError
+from ..geometry import Geometry, LegDeviation
+from ..limits import rotule_tilt
+from ..pose import rigid_motions
+from ..robot import SmarPod
+from ..rotations import angles
+from .measurements import DistanceMeasurements, JointDisplacementMeasurements, PoseMeasurements
+from .so3 import exp3
+
+#: The thesis' interferometer joints (section 4.2): q1, q2, q4, q5, q7 as (leg, joint).
+THESIS_JOINTS: tuple[tuple[int, int], ...] = ((0, 0), (0, 1), (1, 0), (1, 1), (2, 0))
+
+#: Default sampling box of the poses: half the datasheet full travels,
+#: (x, y, z) [m] and (rx, ry, rz) [rad].
+DEFAULT_HALF_RANGES: tuple[float, ...] = (5e-3, 5e-3, 2.5e-3, *np.radians([8.5, 10.0, 17.5]).tolist())
+
+
+def perturbed_geometry(
+    base: Geometry,
+    seed: int = 0,
+    offset: float = 50e-6,
+    tilt: float = 2e-3,
+    scale: float = 1e-2,
+    point: float = 50e-6,
+    name: str = "perturbed",
+) -> Geometry:
+    """``base`` with random deviations, normal with these standard deviations.
+
+    Args:
+        base: Geometry to perturb (its deviations are replaced).
+        seed: Random seed.
+        offset: Zero offsets [m]; ``tilt`` axis tilts [rad]; ``scale`` actuator
+            scales [-]; ``point`` platform points [m].
+    """
+    rng = np.random.default_rng(seed)
+    devs = tuple(
+        LegDeviation.from_vector(np.concatenate([
+            rng.normal(0, offset, 3), rng.normal(0, tilt, 6), rng.normal(0, scale, 2),
+            rng.normal(0, point, 3),
+        ]))
+        for _ in range(3)
+    )
+    return base.with_deviations(devs, name=name)
+
+
+def random_poses(
+    robot: SmarPod,
+    n: int,
+    seed: int = 0,
+    half_ranges: ArrayLike = DEFAULT_HALF_RANGES,
+    convention: str = "thesis",
+) -> NDArray:
+    """``n`` random poses (n, 6) [m, rad], uniform in ``half_ranges`` (6,), kept if within every limit.
+
+    Within every joint travel of ``robot`` (:meth:`Limits.within` on :meth:`SmarPod.igm_batch`)
+    and its rotule tilt limit. Vectorised: batches of candidates, rejection.
+
+    Raises:
+        InvalidInputError: fewer than 1 % of the candidates are within the limits.
+    """
+    h = finite_array("half_ranges", half_ranges, (6,), "(6,) [m, m, m, rad, rad, rad]")
+    rng = np.random.default_rng(seed)
+    out: list[NDArray] = []
+    got, tried = 0, 0
+    while got < n:
+        m = max(64, 4 * (n - got))
+        P = rng.uniform(-1.0, 1.0, (m, 6)) * h
+        Q = robot.igm_batch(P, convention)
+        R, _ = rigid_motions(P, robot.home_position, convention)
+        ok = robot.limits.within(Q) & (rotule_tilt(R) <= robot.limits.rotule_tilt_max)
+        out.append(P[ok])
+        got += int(ok.sum())
+        tried += m
+        if tried > 100 * max(n, 64) and got < 0.01 * tried:
+            raise InvalidInputError(
+                f"only {got} of {tried} poses in half_ranges {h.tolist()} are within limits")
+    return np.concatenate(out)[:n]
+
+
+class _NoNoise:
+    """A stand-in generator whose normal draws are zeros (exact synthetic data)."""
+
+    def normal(self, loc: float = 0.0, scale: float = 1.0, size: object = None) -> NDArray:
+        return np.zeros(size) + loc  # type: ignore[arg-type]
+
+
+def _rng(seed: int, noise: bool) -> np.random.Generator:
+    return np.random.default_rng(seed) if noise else _NoNoise()  # type: ignore[return-value]
+
+
+def _noisy_rotation(R: NDArray, sigma: NDArray, rng: np.random.Generator) -> NDArray:
+    return exp3(rng.normal(size=(len(R), 3)) * sigma[:, None]) @ R
+
+
+def simulate_poses(
+    robot: SmarPod,
+    poses: ArrayLike,
+    sigma_translation: float = 1e-6,
+    sigma_rotation: float = 20e-6,
+    sigma_actuator: float = 1e-9,
+    seed: int = 0,
+    convention: str = "thesis",
+    noise: bool = True,
+) -> PoseMeasurements:
+    """(a) Pose measurements of the true ``robot`` at its true ``poses`` (N, 6) [m, rad].
+
+    Readings :math:`q_a = \\mathrm{IGM}(P)_a + n_a`; measured ``E`` with
+    :math:`\\sigma_t` per coordinate [m], rotation :math:`\\exp(n_R) R`, :math:`\\sigma_R` [rad].
+    With ``noise=False`` the data are exact (the sigmas are still stated).
+    """
+    P = finite_array("poses", poses, (None, 6), "(N, 6) [m, rad]")
+    rng = _rng(seed, noise)
+    n = len(P)
+    q = robot.igm_batch(P, convention)[:, :, :2] + rng.normal(0.0, sigma_actuator, (n, 3, 2))
+    R, p = rigid_motions(P, robot.home_position, convention)
+    E = p + R @ robot.home_position + rng.normal(0.0, sigma_translation, (n, 3))
+    Rm = _noisy_rotation(R, np.full(n, sigma_rotation), rng)
+    meas = np.concatenate([E - robot.home_position, angles(Rm, convention)], axis=1)
+    return PoseMeasurements(q, meas, np.full(n, sigma_translation), np.full(n, sigma_rotation),
+                            np.full(n, sigma_actuator), convention)
+
+
+def interferometer_rows(
+    poses: ArrayLike,
+    joints: Sequence[tuple[int, int]] = THESIS_JOINTS,
+    reference: ArrayLike | None = None,
+) -> tuple[NDArray, NDArray, NDArray, NDArray]:
+    """Rows measuring ``joints`` (leg, joint) from ``reference`` (default home) to each pose.
+
+    Returns:
+        ``(pose_from, pose_to, leg, joint)`` for :class:`JointDisplacementMeasurements`,
+        ``len(poses) * len(joints)`` rows, pose-major.
+    """
+    P = finite_array("poses", poses, (None, 6), "(N, 6) [m, rad]")
+    ref = np.zeros(6) if reference is None else finite_array("reference", reference, (6,), "(6,) [m, rad]")
+    J = np.asarray(joints, dtype=int).reshape(-1, 2)
+    k = len(J)
+    return (np.tile(ref, (len(P) * k, 1)), np.repeat(P, k, axis=0), np.tile(J[:, 0], len(P)),
+            np.tile(J[:, 1], len(P)))
+
+
+def thesis_protocol_rows() -> tuple[NDArray, NDArray, NDArray, NDArray]:
+    """The thesis' protocol (section 4.2) as rows: q1, q4, q7 from home to z = -2 mm;
+    q2, q5 from z = -2 mm to (z = -2 mm, rz = 3 deg)."""
+    z2 = np.array([0.0, 0.0, -2e-3, 0.0, 0.0, 0.0])
+    rz3 = z2 + np.array([0.0, 0.0, 0.0, 0.0, 0.0, np.radians(3.0)])
+    a = interferometer_rows(z2[None], ((0, 0), (1, 0), (2, 0)))
+    b = interferometer_rows(rz3[None], ((0, 1), (1, 1)), reference=z2)
+    return tuple(np.concatenate([x, y]) for x, y in zip(a, b))  # type: ignore[return-value]
+
+
+def simulate_joint_displacements(
+    robot: SmarPod,
+    pose_from: ArrayLike,
+    pose_to: ArrayLike,
+    leg: ArrayLike,
+    joint: ArrayLike,
+    sigma: float = 0.1e-6,
+    seed: int = 0,
+    convention: str = "thesis",
+    noise: bool = True,
+) -> JointDisplacementMeasurements:
+    """(b) Interferometer displacements [m] of the true ``robot``'s stages between commanded poses
+    (``noise=False``: exact data, sigmas still stated)."""
+    A = finite_array("pose_from", pose_from, (None, 6), "(N, 6) [m, rad]")
+    B = finite_array("pose_to", pose_to, (len(A), 6), f"({len(A)}, 6) [m, rad]")
+    legs = np.asarray(leg, dtype=int)
+    joints = np.asarray(joint, dtype=int)
+    rng = _rng(seed, noise)
+    n = np.arange(len(A))
+    dq = (robot.igm_batch(B, convention) - robot.igm_batch(A, convention))[n, legs, joints]
+    d = np.linalg.norm(robot.maps.axes[legs, :, joints], axis=1) * dq + rng.normal(0.0, sigma, len(A))
+    return JointDisplacementMeasurements(A, B, legs, joints, d, np.full(len(A), sigma), convention)
+
+
+def simulate_distances(
+    robot: SmarPod,
+    poses_a: ArrayLike,
+    points_a: ArrayLike,
+    points_b: ArrayLike,
+    poses_b: ArrayLike | None = None,
+    sigma: float = 1e-6,
+    sigma_actuator: float = 1e-9,
+    seed: int = 0,
+    convention: str = "thesis",
+    noise: bool = True,
+) -> DistanceMeasurements:
+    """(c) Distances [m] of the true ``robot``: platform targets ``points_a`` (N, 3) in ``P`` at
+    ``poses_a`` to platform targets ``points_b`` at ``poses_b``, or, with ``poses_b=None``,
+    to base points ``points_b`` (N, 3) in ``B`` (``noise=False``: exact data, sigmas still stated)."""
+    Pa = finite_array("poses_a", poses_a, (None, 6), "(N, 6) [m, rad]")
+    n = len(Pa)
+    ta = finite_array("points_a", points_a, (n, 3), f"({n}, 3) [m]")
+    tb = finite_array("points_b", points_b, (n, 3), f"({n}, 3) [m]")
+    rng = _rng(seed, noise)
+    E0 = robot.home_position
+
+    def target(P: NDArray, t: NDArray) -> tuple[NDArray, NDArray]:
+        R, p = rigid_motions(P, E0, convention)
+        x = p + R @ E0 + np.einsum("nij,nj->ni", R, t)
+        return x, robot.igm_batch(P, convention)[:, :, :2] + rng.normal(0.0, sigma_actuator, (n, 3, 2))
+
+    xa, qa = target(Pa, ta)
+    if poses_b is None:
+        xb, qb, on = tb, np.zeros((n, 3, 2)), np.zeros(n, dtype=bool)
+    else:
+        Pb = finite_array("poses_b", poses_b, (n, 6), f"({n}, 6) [m, rad]")
+        xb, qb = target(Pb, tb)
+        on = np.ones(n, dtype=bool)
+    d = np.linalg.norm(xa - xb, axis=1) + rng.normal(0.0, sigma, n)
+    return DistanceMeasurements(ta, qa, tb, qb, on, d, np.full(n, sigma), np.full(n, sigma_actuator))
