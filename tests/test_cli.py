@@ -91,3 +91,10 @@ def test_preview_writes_standalone_html(tmp_path):
     run("preview", "--z-mm", "-1", "--rx-deg", "3", "--out", str(out))
     text = out.read_text()
     assert out.stat().st_size > 100_000 and "<html" in text.lower()
+
+
+def test_usage_errors_are_one_line():
+    for args in (("preview", "--z-mm", "1"), ("igm", "--x-mm", "abc"), ("dgm", "--q-mm", "1", "2"), ("nope",)):
+        out = run(*args, check=False)
+        assert out.returncode == 2
+        assert len(out.stderr.strip().splitlines()) == 1 and "error" in out.stderr
