@@ -327,7 +327,7 @@ def _scaled_A(
     maps: LegAffineMaps, angles: NDArray, e_home: NDArray, L: float, convention: str
 ) -> NDArray:
     R = matrices(angles, convention)
-    rho = np.einsum("nij,kj->nki", R, maps.p0 - e_home)
+    rho = np.einsum("nij,kj->nki", R, maps.v - e_home)
     A, _ = gosselin_angeles(maps, rho)
     return length_scaled(A, L)
 
@@ -496,8 +496,8 @@ def travel_feasible(maps: LegAffineMaps, R: NDArray, limits: Limits) -> bool:
     r"""Whether some translation puts every joint within travel at platform rotation ``R``.
 
     The joints are affine in the translation :math:`p` of the rigid motion,
-    :math:`q_i = M_i^{-1}\big((R - I)\,p_{0,i} + p\big)`, so this is the feasibility of
-    18 linear inequalities in :math:`p` (3,), solved with ``scipy.optimize.linprog``.
+    :math:`q_i = M_i^{-1}\big(R\,v_i + p - p_{0,i}\big)` (:mod:`smarpod_pin.igm`), so this is
+    the feasibility of 18 linear inequalities in :math:`p` (3,), solved with ``scipy.optimize.linprog``.
     """
     from scipy.optimize import linprog
 
@@ -505,7 +505,7 @@ def travel_feasible(maps: LegAffineMaps, R: NDArray, limits: Limits) -> bool:
     lo = []
     hi = []
     for i in range(3):
-        d = maps.axes_inv[i] @ ((R - np.eye(3)) @ maps.p0[i])
+        d = maps.axes_inv[i] @ (R @ maps.v[i] - maps.p0[i])
         rows.append(maps.axes_inv[i])
         lo.append(limits.lower[i] - d)
         hi.append(limits.upper[i] - d)

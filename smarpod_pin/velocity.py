@@ -199,7 +199,7 @@ def rotule_offsets(maps: LegAffineMaps, R: NDArray, p: NDArray, c: NDArray) -> N
 
     ``R`` (N, 3, 3), ``p`` (N, 3): the rigid motions ``v -> R v + p`` of the poses.
     """
-    return np.einsum("nij,kj->nki", R, maps.p0) + (p - c)[:, None, :]
+    return np.einsum("nij,kj->nki", R, maps.v) + (p - c)[:, None, :]
 
 
 def closed_form_batch(
@@ -220,7 +220,7 @@ def closed_form_batch(
 def closed_form(maps: LegAffineMaps, pose: Pose, e_home: ArrayLike) -> tuple[NDArray, NDArray]:
     """Inverse (6, 6) and passive (3, 6) Jacobians at one ``pose`` (the hot single-pose path)."""
     R, p = pose.rigid_motion(e_home)
-    rho = maps.p0 @ R.T + (p - reference_point(pose, e_home))  # (3 legs, 3)
+    rho = maps.v @ R.T + (p - reference_point(pose, e_home))  # (3 legs, 3)
     ai = maps.axes_inv  # (3 legs, 3 joints, 3)
     # rho_i x m_ik, written out: cheaper than np.cross on tiny arrays
     r0, r1, r2 = rho[:, 0:1], rho[:, 1:2], rho[:, 2:3]
@@ -262,7 +262,11 @@ def invert(J: NDArray, length: float, what: str = "inverse Jacobian") -> NDArray
     except np.linalg.LinAlgError:
         JLinv = None
     if JLinv is None or not np.isfinite(JLinv).all():
-        rc = np.zeros(J.shape[:-2])
+        # some matrix is exactly singular: find which from the singular values (2-norm reciprocal
+        # condition, a lower bound up to a factor 6 of the 1-norm one) and refuse it
+        sv = np.linalg.svd(JL, compute_uv=False)
+        rc = np.where(sv[..., 0] > 0, sv[..., -1] / np.where(sv[..., 0] > 0, sv[..., 0], 1.0), 0.0)
+        rc = np.where(rc >= RCOND_MIN, rc, 0.0)
     else:
         rc = 1.0 / (np.abs(JL).sum(axis=-2).max(axis=-1) * np.abs(JLinv).sum(axis=-2).max(axis=-1))
     bad = ~(rc >= RCOND_MIN)

@@ -94,7 +94,8 @@ def test_preview_writes_standalone_html(tmp_path):
 
 
 def test_usage_errors_are_one_line():
-    for args in (("preview", "--z-mm", "1"), ("igm", "--x-mm", "abc"), ("dgm", "--q-mm", "1", "2"), ("nope",)):
+    cases = (("preview", "--z-mm", "1"), ("igm", "--x-mm", "abc"), ("dgm", "--q-mm", "1", "2"), ("nope",))
+    for args in cases:
         out = run(*args, check=False)
         assert out.returncode == 2
         assert len(out.stderr.strip().splitlines()) == 1 and "error" in out.stderr

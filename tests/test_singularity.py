@@ -202,7 +202,7 @@ def test_measure_is_scale_consistent(robot):
     poses = random_poses_within_travel(robot, 50, seed=36)
     m_si = robot.singularity_measures(poses)
     k = 1e3
-    maps_mm = dataclasses.replace(robot.maps, p0=robot.maps.p0 * k)
+    maps_mm = dataclasses.replace(robot.maps, p0=robot.maps.p0 * k, v=robot.maps.v * k)
     P_mm = poses.copy()
     P_mm[:, :3] *= k
     m_mm = sing.measures_batch(maps_mm, P_mm, robot.home_position * k, robot.characteristic_length * k)

@@ -60,7 +60,7 @@ def placement_from_joints(robot: SmarPod, q: ArrayLike, tol: float = CLOSURE_TOL
         ClosureError: the joint values do not close the loops within ``tol``.
     """
     qj = finite_array("q", q, (3, 3), "(3, 3) [m]")
-    v = robot.maps.p0  # (3 legs, 3 xyz): platform points, in B at home
+    v = robot.maps.v  # (3 legs, 3 xyz): platform points, in B at home
     p_i = robot.maps.rotule_points(qj)  # (3 legs, 3 xyz): rotules, in B
     v_bar, p_bar = v.mean(axis=0), p_i.mean(axis=0)
     H = (v - v_bar).T @ (p_i - p_bar)  # (3, 3)
