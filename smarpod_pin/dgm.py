@@ -68,13 +68,26 @@ Feasibility
 base top (:math:`z > 0` in ``B``, the base plate's top face). The actuators are
 checked on input (out of travel raises
 :class:`~smarpod_pin.exceptions.ActuatorLimitError`).
+
+Speed
+-----
+The warm call (:meth:`DGMSolver.track`: checks, lines, Newton, placement, residual,
+feasibility, mode and pose) is a few hundred float operations. When numba imports,
+they run in one compiled call of :func:`smarpod_pin._dgm_kernel.track` (the same
+operations in the same order, cached on disk after the first compilation), and
+:meth:`DGMSolver.newton` and :meth:`DGMSolver.result` (used for every assembly mode)
+call the kernel's ``newton`` and ``result``; otherwise the plain-float methods below
+run. Both paths give the same results (tested to 1e-15 m; bitwise equal on the
+nominal robot; ``DGMSolver(robot, kernel=False)`` forces the Python path). Results
+and poses of the hot path are built without re-validating what the solver computed
+itself. ``benchmarks/bench_dgm.py`` prints the figures of both paths.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from functools import cached_property
 from typing import TYPE_CHECKING
 
@@ -91,10 +104,13 @@ from .exceptions import (
     LimitViolation,
     NonFiniteInputError,
     ShapeError,
+    SmarPodError,
 )
 from .pose import PIVOT_MODES, Pose
 
 if TYPE_CHECKING:
+    from types import ModuleType
+
     from .dgm_modes import ModeSolver
 
 #: Default stopping tolerance of the Newton solvers on the distance errors [m].
@@ -264,6 +280,88 @@ class DGMBatchResult:
         return Pose(*self.poses[n].tolist(), o.convention, o.pivot, o.pivot_mode)  # type: ignore[arg-type]
 
 
+# -- trusted constructors of the hot path ------------------------------------------------
+# The solver builds its results from floats it computed itself: the dataclass __init__
+# (frozen: one object.__setattr__ per field) and Pose.__post_init__ (float and finite
+# checks of every value, option checks, rotation matrix) are skipped. The objects are
+# the same as the checked constructors give (tests/test_dgm.py compares them).
+_POSE_FIELDS = ("x", "y", "z", "rx", "ry", "rz", "convention", "pivot", "pivot_mode", "_R")
+_FAST_POSE = tuple(f.name for f in fields(Pose)) == _POSE_FIELDS
+
+
+def _new_result(
+    residual: float,
+    iterations: int,
+    feasible: bool,
+    mode: int,
+    joints: tuple[float, ...],
+    platform: tuple[float, ...],
+    options: PoseOptions,
+    solver: DGMSolver,
+) -> DGMResult:
+    """``DGMResult(...)`` without the frozen dataclass's per-field ``__setattr__``."""
+    r = object.__new__(DGMResult)
+    r.__dict__.update(
+        residual=residual, iterations=iterations, feasible=feasible, mode=mode, joints=joints,
+        platform=platform, options=options, solver=solver,
+    )
+    return r
+
+
+def _new_pose(
+    x: float, y: float, z: float, rx: float, ry: float, rz: float, options: PoseOptions, R: NDArray
+) -> Pose:
+    """``Pose(x, ..., rz, *options)`` from floats and its rotation ``R`` (3, 3), owned by the pose.
+
+    ``R`` must be :func:`smarpod_pin.rotations.matrix` of the angles (what
+    ``Pose.__post_init__`` would compute). Falls back to the checked constructor for
+    non-finite values (which raises) or if :class:`Pose` has other fields than expected.
+    """
+    if not _FAST_POSE or not math.isfinite(x + y + z + rx + ry + rz):
+        return Pose(x, y, z, rx, ry, rz, options.convention, options.pivot, options.pivot_mode)
+    p = object.__new__(Pose)
+    p.__dict__.update(
+        x=x, y=y, z=z, rx=rx, ry=ry, rz=rz, convention=options.convention, pivot=options.pivot,
+        pivot_mode=options.pivot_mode, _R=R,
+    )
+    return p
+
+
+def _matrix_entries(rx: float, ry: float, rz: float, convention: str) -> list[float]:
+    """:func:`smarpod_pin.rotations.matrix` in floats, row-major (the same operations)."""
+    cx, sx = math.cos(rx), math.sin(rx)
+    cy, sy = math.cos(ry), math.sin(ry)
+    cz, sz = math.cos(rz), math.sin(rz)
+    if convention == "thesis":
+        return [
+            cy * cz, -cy * sz, sy,
+            cx * sz + sx * sy * cz, cx * cz - sx * sy * sz, -sx * cy,
+            sx * sz - cx * sy * cz, sx * cz + cx * sy * sz, cx * cy,
+        ]
+    return [
+        cz * cy, cz * sy * sx - sz * cx, cz * sy * cx + sz * sx,
+        sz * cy, sz * sy * sx + cz * cx, sz * sy * cx - cz * sx,
+        -sy, cy * sx, cy * cx,
+    ]
+
+
+def _load_kernel(kernel: bool | None) -> ModuleType | None:
+    """The compiled kernel module, or ``None`` (``kernel=False``, or numba missing and ``kernel=None``)."""
+    if kernel is False:
+        return None
+    try:
+        from . import _dgm_kernel
+    except ImportError:
+        if kernel:
+            raise
+        return None
+    return _dgm_kernel
+
+
+#: ConvergenceError names of the kernel's Newton failure codes.
+_KERNEL_FAILURES = {3: "DGM Newton", 4: "DGM Newton (singular Jacobian)", 5: "DGM Newton (line search)"}
+
+
 def _frame(a: Sequence[float], b: Sequence[float], c: Sequence[float]) -> list[float]:
     """Orthonormal frame [e1 e2 n] of triangle ``abc``, row-major 3 x 3 (columns e1, e2, n)."""
     x0, x1, x2 = b[0] - a[0], b[1] - a[1], b[2] - a[2]
@@ -305,7 +403,14 @@ class DGMSolver:
     """Closure equations in the passive values, their Newton solver and the pose recovery.
 
     Built once from a :class:`~smarpod_pin.robot.SmarPod` (everything read from its
-    Pinocchio model); the hot calls use plain floats and allocate no Pinocchio data.
+    Pinocchio model); the hot calls use plain floats (or the compiled kernel) and
+    allocate no Pinocchio data.
+
+    Args:
+        robot: The robot whose model is read.
+        kernel: Use the compiled kernel (:mod:`smarpod_pin._dgm_kernel`, numba) in
+            :meth:`track`, :meth:`newton` and :meth:`result`: ``None`` when numba
+            imports, ``True`` always (``ImportError`` without numba), ``False`` never.
 
     Attributes:
         p0: Rotule centres at home (3, 3) [m] in ``B``.
@@ -319,9 +424,10 @@ class DGMSolver:
         actuator_lower, actuator_upper: Actuator travel (3, 2) [m].
         tilt_max: Rotule tilt limit [rad].
         base_top: Height of the base plate's top face in ``B`` [m].
+        uses_kernel: ``True`` when the compiled kernel is used.
     """
 
-    def __init__(self, robot: object) -> None:
+    def __init__(self, robot: object, kernel: bool | None = None) -> None:
         from .assembly import BASE_PLATE
 
         asm = robot.assembly  # type: ignore[attr-defined]
@@ -330,6 +436,7 @@ class DGMSolver:
         model = asm.model
         self.leg_names: tuple[str, ...] = tuple(robot.leg_names)  # type: ignore[attr-defined]
         self.p0 = np.array(maps.p0, dtype=float)
+        self.v_home = np.array(maps.v, dtype=float)  # platform points in B at home
         self.axes = np.array(maps.axes, dtype=float)
         self.u = self.axes[:, :, 2].copy()
         # Platform points: the closure anchors on the platform joint (what Pinocchio closes).
@@ -360,12 +467,19 @@ class DGMSolver:
             half = getattr(go.geometry, "halfSide", None)
             if half is not None:
                 self.base_top = float(go.placement.translation[2] + half[2])
+        self._kernel: ModuleType | None = _load_kernel(kernel)
         self._prepare()
+
+    @property
+    def uses_kernel(self) -> bool:
+        """``True`` when :meth:`track`, :meth:`newton` and :meth:`result` run the compiled kernel."""
+        return self._kernel is not None
 
     # -- constants in plain floats --------------------------------------------------------
     def _prepare(self) -> None:
         u = self.u
         self._p0f = self.p0.ravel().tolist()
+        self._vhf = self.v_home.ravel().tolist()
         self._arf = self.axes[:, :, 0].ravel().tolist()
         self._atf = self.axes[:, :, 1].ravel().tolist()
         self._uf = u.ravel().tolist()
@@ -392,6 +506,8 @@ class DGMSolver:
         self._e0f = self.e_home.tolist()
         # Rows of inv(axes[i]) giving the passive value of a rotule displacement (guesses).
         self._pinv = [np.linalg.inv(self.axes[i])[2].tolist() for i in range(3)]
+        # The same constants packed for the compiled kernel.
+        self._K = None if self._kernel is None else self._kernel.constants(self)
 
     @cached_property
     def modes(self) -> ModeSolver:
@@ -439,28 +555,42 @@ class DGMSolver:
     def lines(self, qa: Sequence[float]) -> list[float]:
         """Line origins :math:`b_i` (9 floats, row-major (3, 3)) [m] for actuators ``qa`` (6 floats)."""
         p, ar, at = self._p0f, self._arf, self._atf
-        b = [0.0] * 9
-        for i in range(3):
-            qr, qt = qa[2 * i], qa[2 * i + 1]
-            for c in range(3):
-                k = 3 * i + c
-                b[k] = p[k] + ar[k] * qr + at[k] * qt
-        return b
+        q0, q1, q2, q3, q4, q5 = qa
+        return [
+            p[0] + ar[0] * q0 + at[0] * q1, p[1] + ar[1] * q0 + at[1] * q1, p[2] + ar[2] * q0 + at[2] * q1,
+            p[3] + ar[3] * q2 + at[3] * q3, p[4] + ar[4] * q2 + at[4] * q3, p[5] + ar[5] * q2 + at[5] * q3,
+            p[6] + ar[6] * q4 + at[6] * q5, p[7] + ar[7] * q4 + at[7] * q5, p[8] + ar[8] * q4 + at[8] * q5,
+        ]
 
     def passive_of_pose(self, pose: Pose) -> tuple[float, float, float]:
         """Passive values [m] the IGM gives at ``pose`` (a guess for Newton)."""
-        R, p = pose.rigid_motion(self.e_home)
-        r = R.ravel().tolist()
-        t = p.tolist()
-        p0 = self._p0f
+        # The pose's rigid motion v -> R v + p (Pose.rigid_motion, in floats): with the
+        # pivot c (E at home if none), p = c + t - R c ("relative") or R (t - c) + c ("fixed").
+        r = pose.rotation.ravel().tolist()
+        c0, c1, c2 = self._e0f if pose.pivot is None else pose.pivot
+        if pose.pivot_mode == "relative":
+            a0, a1, a2 = c0 + pose.x, c1 + pose.y, c2 + pose.z
+            t = (
+                a0 - (r[0] * c0 + r[1] * c1 + r[2] * c2),
+                a1 - (r[3] * c0 + r[4] * c1 + r[5] * c2),
+                a2 - (r[6] * c0 + r[7] * c1 + r[8] * c2),
+            )
+        else:
+            a0, a1, a2 = pose.x - c0, pose.y - c1, pose.z - c2
+            t = (
+                r[0] * a0 + r[1] * a1 + r[2] * a2 + c0,
+                r[3] * a0 + r[4] * a1 + r[5] * a2 + c1,
+                r[6] * a0 + r[7] * a1 + r[8] * a2 + c2,
+            )
+        p0, vh = self._p0f, self._vhf
         out = []
         for i in range(3):
-            x, y, z = p0[3 * i], p0[3 * i + 1], p0[3 * i + 2]
-            w = self._pinv[i]  # s_i = inv(axes_i)[2] . ((R - I) p0_i + p)
+            x, y, z = vh[3 * i], vh[3 * i + 1], vh[3 * i + 2]
+            w = self._pinv[i]  # s_i = inv(axes_i)[2] . (R v_i + p - p0_i)  (smarpod_pin.igm)
             out.append(
-                w[0] * (r[0] * x + r[1] * y + r[2] * z - x + t[0])
-                + w[1] * (r[3] * x + r[4] * y + r[5] * z - y + t[1])
-                + w[2] * (r[6] * x + r[7] * y + r[8] * z - z + t[2])
+                w[0] * (r[0] * x + r[1] * y + r[2] * z + t[0] - p0[3 * i])
+                + w[1] * (r[3] * x + r[4] * y + r[5] * z + t[1] - p0[3 * i + 1])
+                + w[2] * (r[6] * x + r[7] * y + r[8] * z + t[2] - p0[3 * i + 2])
             )
         return out[0], out[1], out[2]
 
@@ -487,14 +617,17 @@ class DGMSolver:
     # -- equations ------------------------------------------------------------------------
     def coefficients(self, b: Sequence[float]) -> list[float]:
         r"""Per pair ``(|w|^2 - d^2, w.u_i, w.u_j)`` with :math:`w = b_i - b_j` (9 floats)."""
-        uf, d2 = self._uf, self._d2
-        out = [0.0] * 9
-        for k, (i, j) in enumerate(PAIRS):
-            w0, w1, w2 = b[3 * i] - b[3 * j], b[3 * i + 1] - b[3 * j + 1], b[3 * i + 2] - b[3 * j + 2]
-            out[3 * k] = w0 * w0 + w1 * w1 + w2 * w2 - d2[k]
-            out[3 * k + 1] = w0 * uf[3 * i] + w1 * uf[3 * i + 1] + w2 * uf[3 * i + 2]
-            out[3 * k + 2] = w0 * uf[3 * j] + w1 * uf[3 * j + 1] + w2 * uf[3 * j + 2]
-        return out
+        u0, u1, u2, u3, u4, u5, u6, u7, u8 = self._uf
+        d2 = self._d2
+        b0, b1, b2, b3, b4, b5, b6, b7, b8 = b
+        w0, w1, w2 = b0 - b3, b1 - b4, b2 - b5  # (A, B)
+        v0, v1, v2 = b3 - b6, b4 - b7, b5 - b8  # (B, C)
+        x0, x1, x2 = b6 - b0, b7 - b1, b8 - b2  # (C, A)
+        return [
+            w0 * w0 + w1 * w1 + w2 * w2 - d2[0], w0 * u0 + w1 * u1 + w2 * u2, w0 * u3 + w1 * u4 + w2 * u5,
+            v0 * v0 + v1 * v1 + v2 * v2 - d2[1], v0 * u3 + v1 * u4 + v2 * u5, v0 * u6 + v1 * u7 + v2 * u8,
+            x0 * x0 + x1 * x1 + x2 * x2 - d2[2], x0 * u6 + x1 * u7 + x2 * u8, x0 * u0 + x1 * u1 + x2 * u2,
+        ]
 
     def residual(self, s: Sequence[float], b: Sequence[float]) -> NDArray:
         """Distance errors :math:`e_{ij} = F_{ij}/(2 d_{ij})` (3,) [m] at passive values ``s``."""
@@ -530,7 +663,8 @@ class DGMSolver:
     ) -> tuple[float, float, float, int, float]:
         """Newton on the distance errors from passive values ``s`` [m].
 
-        ``cf`` may pass :meth:`coefficients` of ``b`` when already computed.
+        ``cf`` may pass :meth:`coefficients` of ``b`` when already computed (the
+        compiled kernel recomputes them from ``b``, the same values).
 
         Returns:
             ``(s_A, s_B, s_C, iterations, max |e|)``.
@@ -539,21 +673,28 @@ class DGMSolver:
             ConvergenceError: ``tol`` not reached (nor the rounding floor) in ``max_iter``
                 iterations, or a singular Jacobian.
         """
+        if self._kernel is not None:
+            knewton = self._kernel.newton
+            try:  # numba converts ints and numpy scalars itself
+                x, y, z, it, err, status = knewton(self._K, *b, s[0], s[1], s[2], tol, max_iter)
+            except TypeError:  # anything else float() takes (0-d arrays, ...)
+                x, y, z, it, err, status = knewton(
+                    self._K, *[float(v) for v in b], float(s[0]), float(s[1]), float(s[2]), float(tol),
+                    int(max_iter),
+                )
+            if status:
+                raise ConvergenceError(_KERNEL_FAILURES[status], err, tol, it)
+            return x, y, z, it, err
         c0, c1, c2, c3, c4, c5, c6, c7, c8 = self.coefficients(b) if cf is None else cf
         uA, uB, uC = self._uu
         kAB, kBC, kCA = self._uij
         iAB, iBC, iCA = self._inv2d
         floor = self._step_floor
         x, y, z = float(s[0]), float(s[1]), float(s[2])
-
-        def errors(x: float, y: float, z: float) -> tuple[float, float, float]:
-            return (
-                (c0 + 2.0 * (x * c1 - y * c2) + x * x * uA + y * y * uB - 2.0 * x * y * kAB) * iAB,
-                (c3 + 2.0 * (y * c4 - z * c5) + y * y * uB + z * z * uC - 2.0 * y * z * kBC) * iBC,
-                (c6 + 2.0 * (z * c7 - x * c8) + z * z * uC + x * x * uA - 2.0 * z * x * kCA) * iCA,
-            )
-
-        e0, e1, e2 = errors(x, y, z)
+        # The errors e_k (inlined: a local function call per evaluation costs as much).
+        e0 = (c0 + 2.0 * (x * c1 - y * c2) + x * x * uA + y * y * uB - 2.0 * x * y * kAB) * iAB
+        e1 = (c3 + 2.0 * (y * c4 - z * c5) + y * y * uB + z * z * uC - 2.0 * y * z * kBC) * iBC
+        e2 = (c6 + 2.0 * (z * c7 - x * c8) + z * z * uC + x * x * uA - 2.0 * z * x * kCA) * iCA
         err = max(abs(e0), abs(e1), abs(e2))
         it = 0
         while err > tol:
@@ -578,20 +719,24 @@ class DGMSolver:
             if max(abs(dx), abs(dy), abs(dz)) <= floor:
                 # The step is at the rounding level: converged as far as floats go.
                 x, y, z = x + dx, y + dy, z + dz
-                e0, e1, e2 = errors(x, y, z)
+                e0 = (c0 + 2.0 * (x * c1 - y * c2) + x * x * uA + y * y * uB - 2.0 * x * y * kAB) * iAB
+                e1 = (c3 + 2.0 * (y * c4 - z * c5) + y * y * uB + z * z * uC - 2.0 * y * z * kBC) * iBC
+                e2 = (c6 + 2.0 * (z * c7 - x * c8) + z * z * uC + x * x * uA - 2.0 * z * x * kCA) * iCA
                 err = max(abs(e0), abs(e1), abs(e2))
                 break
             merit = e0 * e0 + e1 * e1 + e2 * e2
             lam = 1.0
             for _ in range(30):
-                nx, ny, nz = x + lam * dx, y + lam * dy, z + lam * dz
-                f0, f1, f2 = errors(nx, ny, nz)
+                X, Y, Z = x + lam * dx, y + lam * dy, z + lam * dz
+                f0 = (c0 + 2.0 * (X * c1 - Y * c2) + X * X * uA + Y * Y * uB - 2.0 * X * Y * kAB) * iAB
+                f1 = (c3 + 2.0 * (Y * c4 - Z * c5) + Y * Y * uB + Z * Z * uC - 2.0 * Y * Z * kBC) * iBC
+                f2 = (c6 + 2.0 * (Z * c7 - X * c8) + Z * Z * uC + X * X * uA - 2.0 * Z * X * kCA) * iCA
                 if f0 * f0 + f1 * f1 + f2 * f2 <= merit:
                     break
                 lam *= 0.5
             else:
                 raise ConvergenceError("DGM Newton (line search)", err, tol, it)
-            x, y, z, e0, e1, e2 = nx, ny, nz, f0, f1, f2
+            x, y, z, e0, e1, e2 = X, Y, Z, f0, f1, f2
             err = max(abs(e0), abs(e1), abs(e2))
         return x, y, z, it, err
 
@@ -611,12 +756,21 @@ class DGMSolver:
     ) -> DGMResult:
         """DGM result at passive values ``s``: pose from the three rotules, feasibility, mode."""
         sA, sB, sC = s
+        kern = self._kernel
+        if kern is not None:
+            out = np.empty(kern.OUT_SIZE)
+            kern.result(self._K, *b, float(sA), float(sB), float(sC), out)
+            o = out.tolist()
+            return _new_result(
+                o[21], iterations, o[23] != 0.0, int(o[24]),
+                (qa[0], qa[1], sA, qa[2], qa[3], sB, qa[4], qa[5], sC), tuple(o[9:21]), options, self,
+            )
         u = self._uf
         a0, a1, a2 = b[0] + sA * u[0], b[1] + sA * u[1], b[2] + sA * u[2]
         b0, b1, b2 = b[3] + sB * u[3], b[4] + sB * u[4], b[5] + sB * u[5]
         c0, c1, c2 = b[6] + sC * u[6], b[7] + sC * u[7], b[8] + sC * u[8]
         P = (a0, a1, a2, b0, b1, b2, c0, c1, c2)
-        f00, f01, f02, f10, f11, f12, f20, f21, f22 = _frame(P[0:3], P[3:6], P[6:9])
+        f00, f01, f02, f10, f11, f12, f20, f21, f22 = _frame((a0, a1, a2), (b0, b1, b2), (c0, c1, c2))
         h00, h01, h02, h10, h11, h12, h20, h21, h22 = self._Fhf
         # R_J = Fc Fh^T (row-major), then t_J = centroid(P) - R_J centroid(v).
         r00 = f00 * h00 + f01 * h01 + f02 * h02
@@ -632,11 +786,11 @@ class DGMSolver:
         t0 = (a0 + b0 + c0) / 3.0 - (r00 * g0 + r01 * g1 + r02 * g2)
         t1 = (a1 + b1 + c1) / 3.0 - (r10 * g0 + r11 * g1 + r12 * g2)
         t2 = (a2 + b2 + c2) / 3.0 - (r20 * g0 + r21 * g1 + r22 * g2)
-        vf = self._vf
         res = 0.0
-        for i, pi in ((0, a0), (3, b0), (6, c0)):
+        vf = self._vf
+        for i in (0, 3, 6):
             x, y, z = vf[i], vf[i + 1], vf[i + 2]
-            e0 = r00 * x + r01 * y + r02 * z + t0 - pi
+            e0 = r00 * x + r01 * y + r02 * z + t0 - P[i]
             e1 = r10 * x + r11 * y + r12 * z + t1 - P[i + 1]
             e2 = r20 * x + r21 * y + r22 * z + t2 - P[i + 2]
             sq = e0 * e0 + e1 * e1 + e2 * e2
@@ -696,7 +850,7 @@ class DGMSolver:
             + 2 * ((P[3] - q0) * u[3] + (P[4] - q1) * u[4] + (P[5] - q2) * u[5] > 0.0)
             + 4 * ((P[6] - q0) * u[6] + (P[7] - q1) * u[7] + (P[8] - q2) * u[8] > 0.0)
         )
-        return DGMResult(
+        return _new_result(
             residual,
             iterations,
             bool(feasible),
@@ -727,7 +881,8 @@ class DGMSolver:
             y = m01 * d0 + m11 * d1 + m21 * d2 + k1
             z = m02 * d0 + m12 * d1 + m22 * d2 + k2
         rx, ry, rz = _angles(R, options.convention)
-        return Pose(x, y, z, rx, ry, rz, options.convention, options.pivot, options.pivot_mode)
+        Rm = np.array(_matrix_entries(rx, ry, rz, options.convention)).reshape(3, 3)
+        return _new_pose(x, y, z, rx, ry, rz, options, Rm)
 
     def violations_of(self, q: NDArray, Rzz: float) -> tuple[LimitViolation, ...]:
         """Violated limits of joint values ``q`` (3, 3) [m] with motion ``R_zz`` (passive, tilt, height)."""
@@ -764,6 +919,64 @@ class DGMSolver:
         b = self.lines(qa)
         x, y, z, it, _ = self.newton(b, s0, tol, max_iter)
         return self.result(qa, b, (x, y, z), it, options)
+
+    def track(
+        self,
+        q_active: ArrayLike,
+        s0: Sequence[float] = (0.0, 0.0, 0.0),
+        tol: float = TOL,
+        max_iter: int = MAX_ITER,
+        options: PoseOptions = DEFAULT_POSE_OPTIONS,
+        check_travel: bool = True,
+    ) -> DGMResult | None:
+        """The warm DGM: :meth:`solve` with its pose built, ``None`` when Newton fails.
+
+        One call of the compiled kernel (:func:`smarpod_pin._dgm_kernel.track`) when
+        :attr:`uses_kernel`, else :meth:`actuators`, :meth:`lines`, :meth:`newton`,
+        :meth:`result` and :meth:`pose_of` in Python.
+
+        Raises:
+            ShapeError, NonFiniteInputError, ActuatorLimitError: bad actuator values
+                (as :meth:`actuators`).
+        """
+        kern = self._kernel
+        if kern is None:
+            qa = self.actuators(q_active, check_travel)
+            b = self.lines(qa)
+            try:
+                x, y, z, it, _ = self.newton(b, s0, tol, max_iter)
+            except ConvergenceError:
+                return None
+            res = self.result(qa, b, (x, y, z), it, options)
+            # One result the caller will read: build its pose now (cached_property slot).
+            res.__dict__["pose"] = self.pose_of(res.platform[:9], res.platform[9:], options)
+            return res
+        try:
+            arr = np.asarray(q_active, dtype=float)
+        except (TypeError, ValueError):
+            arr = None
+        if arr is None or (arr.shape != (3, 2) and arr.shape != (6,)):
+            self.actuators(q_active, check_travel)  # raises the ShapeError
+        k = self._e0f if options.pivot is None else options.pivot
+        out = np.empty(kern.OUT_SIZE)  # per call (thread safety); indices below: kern.OUT_*
+        status = kern.track(
+            self._K, arr.reshape(6), float(s0[0]), float(s0[1]), float(s0[2]), tol, max_iter, check_travel,
+            kern.CONVENTIONS[options.convention], options.pivot_mode == "fixed", k[0], k[1], k[2], out,
+        )
+        if status != kern.OK:
+            if status == kern.NON_FINITE or status == kern.OUT_OF_TRAVEL:
+                # The same checks as actuators(), which raises the typed error with the values.
+                self.actuators(q_active, check_travel)
+                raise InvalidInputError(f"DGM kernel rejected q_active (status {status})")  # unreachable
+            return None
+        o = out.tolist()
+        res = _new_result(
+            o[21], int(o[22]), o[23] != 0.0, int(o[24]), tuple(o[0:9]), tuple(o[9:21]), options, self
+        )
+        # The pose's rotation is a view of this call's own buffer (never written again).
+        R = out[31:40].reshape(3, 3)
+        res.__dict__["pose"] = _new_pose(o[25], o[26], o[27], o[28], o[29], o[30], options, R)
+        return res
 
     # -- batch ----------------------------------------------------------------------------
     def actuators_batch(self, Q: ArrayLike, check_travel: bool = True) -> NDArray:
@@ -930,19 +1143,18 @@ def solve(
         bad actuator values. UnknownOptionError: unknown rule.
     """
     rule = _rule(select, guess)
+    if rule == "track":
+        try:
+            s0 = (0.0, 0.0, 0.0) if guess is None else dgm.guess_passive(guess)
+        except SmarPodError:
+            dgm.actuators(q_active, check_travel)  # a bad q_active is reported first
+            raise
+        res = dgm.track(q_active, s0, tol, MAX_ITER, options, check_travel)
+        if res is not None:
+            return res
+        rule = "nearest"  # Newton failed: the real mode nearest the guess
     qa = dgm.actuators(q_active, check_travel)
     s0 = (0.0, 0.0, 0.0) if guess is None else dgm.guess_passive(guess)
-    if rule == "track":
-        b = dgm.lines(qa)
-        try:
-            x, y, z, it, _ = dgm.newton(b, s0, tol)
-        except ConvergenceError:
-            rule = "nearest"
-        else:
-            res = dgm.result(qa, b, (x, y, z), it, options)
-            # One result the caller will read: build its pose now (cached_property slot).
-            res.__dict__["pose"] = dgm.pose_of(res.platform[:9], res.platform[9:], options)
-            return res
     from .dgm_modes import select as pick
 
     found = dgm.modes.solve(qa, options, tol, check_travel=False)

@@ -20,6 +20,7 @@ import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
 from . import accuracy as _accuracy
+from . import dgm as _dgm_module
 from . import resources, singularity, velocity
 from ._validate import finite_array
 from .assembly import JOINTS, Assembly, build_assembly
@@ -247,11 +248,9 @@ class SmarPod:
 
     @staticmethod
     def _dgm_options(convention: str, pivot: ArrayLike | None, pivot_mode: str) -> PoseOptions:
-        from .dgm import DEFAULT_POSE_OPTIONS, PoseOptions
-
         if convention == "thesis" and pivot is None and pivot_mode == "relative":
-            return DEFAULT_POSE_OPTIONS
-        return PoseOptions.make(convention, pivot, pivot_mode)
+            return _dgm_module.DEFAULT_POSE_OPTIONS
+        return _dgm_module.PoseOptions.make(convention, pivot, pivot_mode)
 
     def dgm(
         self,
@@ -281,10 +280,8 @@ class SmarPod:
         Returns:
             :class:`~smarpod_pin.dgm.DGMResult` (pose, q, residual, iterations, feasible, mode).
         """
-        from .dgm import solve
-
         options = self._dgm_options(convention, pivot, pivot_mode)
-        return solve(self._dgm, q_active, guess, select, options, tol, check_travel)
+        return _dgm_module.solve(self._dgm, q_active, guess, select, options, tol, check_travel)
 
     def dgm_projection(
         self,
@@ -339,9 +336,7 @@ class SmarPod:
         ``warm_start=True`` follows a trajectory: each sample takes the mode nearest its
         predecessor's. Returns a :class:`~smarpod_pin.dgm.DGMBatchResult`.
         """
-        from .dgm import solve_batch
-
-        return solve_batch(
+        return _dgm_module.solve_batch(
             self._dgm, Q, guess, warm_start, select, self._dgm_options(convention, pivot, pivot_mode), tol,
             check_travel,
         )

@@ -81,3 +81,10 @@ def test_singularity_measure_reads_the_platform_points(perturbed):
     JL = J @ np.diag([1, 1, 1, 1 / L, 1 / L, 1 / L])
     s = np.linalg.svd(JL, compute_uv=False)
     assert m.condition[0] == pytest.approx(s[0] / s[-1], rel=1e-9)
+
+
+def test_pose_guess_is_the_igm_on_a_calibrated_robot(perturbed):
+    pose = Pose.from_mm_deg(x=0.5, y=-0.2, z=-0.7, rx=2.0, ry=1.0, rz=-4.0)
+    s = perturbed._dgm.passive_of_pose(pose)
+    # the guess is the IGM's passive column (same affine map, another evaluation order)
+    np.testing.assert_allclose(s, perturbed.igm(pose)[:, 2], atol=1e-16)

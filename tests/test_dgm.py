@@ -12,6 +12,7 @@ of 10 or more; where a test asserts a tighter or looser bound it says why.
 from __future__ import annotations
 
 import math
+from dataclasses import fields
 
 import numpy as np
 import pinocchio as pin
@@ -26,10 +27,25 @@ from smarpod_pin import (
     NonFiniteInputError,
     Pose,
     ShapeError,
+    SmarPod,
     UnknownOptionError,
 )
-from smarpod_pin.dgm import TOL, DGMResult, _angles
+from smarpod_pin.dgm import (
+    DEFAULT_POSE_OPTIONS,
+    TOL,
+    DGMResult,
+    DGMSolver,
+    PoseOptions,
+    _angles,
+    _matrix_entries,
+    _new_pose,
+    _new_result,
+    solve,
+)
+from smarpod_pin.exceptions import ConvergenceError
+from smarpod_pin.geometry import Geometry, LegDeviation
 from smarpod_pin.rotations import angles as rot_angles
+from smarpod_pin.rotations import matrix as rot_matrix
 
 ROUND_TRIP = 1e-12  # the issue's requirement [m] and [rad]; see the module docstring
 
@@ -365,3 +381,212 @@ def test_no_feasible_assembly_raises(robot):
     with pytest.raises(NoFeasibleAssemblyError):
         robot.dgm_batch(qa[None])
     assert robot.dgm(qa, select="nearest").mode == modes[0].mode
+
+
+# -- trusted constructors of the hot path ---------------------------------------------------
+def test_fast_constructors_equal_the_checked_ones(robot):
+    r = robot.dgm(robot.igm(Pose(x=1e-3, rz=0.05))[:, :2])
+    args = (r.residual, r.iterations, r.feasible, r.mode, r.joints, r.platform, r.options, r.solver)
+    fast, checked = _new_result(*args), DGMResult(*args)
+    for f in fields(DGMResult):
+        assert getattr(fast, f.name) is getattr(checked, f.name)
+    rng = np.random.default_rng(4)
+    for conv in ("thesis", "smaract"):
+        for opts in (PoseOptions.make(conv), PoseOptions.make(conv, (1e-3, -2e-3, 0.02), "fixed")):
+            for v in rng.uniform(-0.1, 0.1, (20, 6)).tolist():
+                R = np.array(_matrix_entries(v[3], v[4], v[5], conv)).reshape(3, 3)
+                # Same float operations as rotations.matrix: bitwise equal.
+                assert np.array_equal(R, rot_matrix(v[3], v[4], v[5], conv))
+                p = _new_pose(*v, opts, R)
+                q = Pose(*v, opts.convention, opts.pivot, opts.pivot_mode)
+                assert p == q and hash(p) == hash(q) and repr(p) == repr(q)
+                assert np.array_equal(p.rotation, q.rotation)
+    with pytest.raises(NonFiniteInputError):  # non-finite values go through the checks
+        _new_pose(math.nan, 0.0, 0.0, 0.0, 0.0, 0.0, DEFAULT_POSE_OPTIONS, np.eye(3))
+
+
+# -- the compiled kernel (numba) against the Python path ------------------------------------
+# Both paths do the same IEEE double operations in the same order (numba without fastmath
+# fuses nothing into FMAs); only the libm behind the angles' trigonometry could differ, by
+# an ulp. So they must agree to rounding, asserted as 1e-15 m (bitwise equality is what
+# is observed on the nominal robot). Where numpy products enter (non-identity
+# platform or home frames) the sums are ordered differently: a few ulp of O(1) values.
+KERNEL_AGREE = 1e-15
+
+
+def _kernel_imports() -> bool:
+    try:
+        import smarpod_pin._dgm_kernel  # noqa: F401 - needs numba
+    except ImportError:  # numba missing, or installed but unusable
+        return False
+    return True
+
+
+HAS_KERNEL = _kernel_imports()
+
+
+@pytest.fixture(scope="module")
+def solvers(robot):
+    if not HAS_KERNEL:
+        pytest.skip("numba does not import: only the Python path runs")
+    return DGMSolver(robot, kernel=True), DGMSolver(robot, kernel=False)
+
+
+def test_robot_uses_the_kernel_when_numba_imports(robot):
+    assert robot._dgm.uses_kernel is HAS_KERNEL
+    assert not DGMSolver(robot, kernel=False).uses_kernel
+    if not HAS_KERNEL:
+        with pytest.raises(ImportError):
+            DGMSolver(robot, kernel=True)
+
+
+def test_kernel_output_layout_is_the_one_read(solvers):
+    from smarpod_pin import _dgm_kernel as kern
+
+    # DGMSolver.track and .result read these indices of the kernel's output.
+    assert (kern.OUT_JOINTS, kern.OUT_PLATFORM, kern.OUT_RESIDUAL, kern.OUT_ITER) == (0, 9, 21, 22)
+    assert (kern.OUT_FEASIBLE, kern.OUT_MODE, kern.OUT_POSE, kern.OUT_POSE_R) == (23, 24, 25, 31)
+    assert kern.OUT_SIZE == 41 and solvers[0]._K.shape == (kern.K_SIZE,)
+
+
+def _everything(r: DGMResult) -> np.ndarray:
+    return np.r_[r.joints, r.platform, r.residual, r.pose.as_array(), r.pose.rotation.ravel()]
+
+
+def _assert_same(a: DGMResult, b: DGMResult, atol: float = KERNEL_AGREE) -> None:
+    assert (a.iterations, a.mode, a.feasible) == (b.iterations, b.mode, b.feasible)
+    np.testing.assert_allclose(_everything(a), _everything(b), rtol=0, atol=atol)
+    for r in (a, b):  # the poses built without checks equal the checked constructor's
+        pose = r.pose
+        ref = Pose(*pose.as_array().tolist(), pose.convention, pose.pivot, pose.pivot_mode)
+        assert pose == ref
+        np.testing.assert_allclose(pose.rotation, ref.rotation, rtol=0, atol=KERNEL_AGREE)
+
+
+def test_kernel_track_agrees_with_python(solvers, robot, poses):
+    kern, py = solvers
+    Q = robot.igm_batch(poses[:1000])
+    prev = (0.0, 0.0, 0.0)
+    for p, q in zip(poses[:1000], Q):
+        qa = q[:, :2]
+        for s0 in ((0.0, 0.0, 0.0), prev):  # cold from home, warm from the previous sample
+            a, b = kern.track(qa, s0), py.track(qa, s0)
+            _assert_same(a, b)
+            _assert_pose(b.pose.as_array(), p)  # the Python path's round trip too
+        prev = tuple(q[:, 2].tolist())
+    pivot = (1e-3, -2e-3, 0.02)
+    for conv in ("thesis", "smaract"):
+        for mode in ("relative", "fixed"):
+            opts = PoseOptions.make(conv, pivot, mode)
+            for q in Q[:100]:
+                _assert_same(kern.track(q[:, :2], options=opts), py.track(q[:, :2], options=opts))
+    # Every mode (the kernel's result() too), and the public entry points on both paths.
+    for q in Q[:20]:
+        for a, b in zip(kern.modes.solve(q[:, :2]), py.modes.solve(q[:, :2])):
+            assert a.mode == b.mode
+            np.testing.assert_allclose(_everything(a), _everything(b), rtol=0, atol=KERNEL_AGREE)
+        _assert_same(solve(kern, q[:, :2], Pose()), solve(py, q[:, :2], Pose()))
+
+
+def _perturbed_robot() -> SmarPod:
+    rng = np.random.default_rng(2)
+    devs = tuple(
+        LegDeviation.from_vector(np.concatenate([
+            rng.normal(0, 50e-6, 3), rng.normal(0, 2e-3, 6), rng.normal(0, 1e-2, 2), rng.normal(0, 50e-6, 3)
+        ]))
+        for _ in range(3)
+    )
+    return SmarPod(Geometry.nominal().with_deviations(devs, name="perturbed"))
+
+
+def test_kernel_agrees_on_other_geometry_and_frames(solvers, poses):
+    bot = _perturbed_robot()
+    kern, py = DGMSolver(bot, kernel=True), DGMSolver(bot, kernel=False)
+    Q = bot.igm_batch(poses[:300])
+    Q = Q[bot.limits.within(Q)]  # the perturbed travels differ a little from the nominal ones
+    assert len(Q) >= 100
+    for q in Q:
+        _assert_same(kern.track(q[:, :2]), py.track(q[:, :2]))
+    # The branches for a platform frame P off the platform joint frame and a turned home:
+    # equations unchanged, only the reported placement and pose go through them.
+    rx = rot_matrix(0.1, -0.2, 0.3)
+    for s in (kern, py):
+        s._jRP, s._jtP, s._hR = rx, np.array([1e-3, 2e-3, -3e-3]), rot_matrix(0.0, 0.0, 0.4)
+        s._prepare()
+    assert not kern._jP_identity and not kern._home_identity
+    opts = PoseOptions.make("smaract", (1e-3, 0.0, 0.01), "fixed")
+    for q in Q[:50]:
+        # numpy's 3x3 products (Python path) sum in another order: agree to a few ulp.
+        _assert_same(kern.track(q[:, :2], options=opts), py.track(q[:, :2], options=opts))
+        a, b = kern.result(q[:, :2].ravel().tolist(), kern.lines(q[:, :2].ravel().tolist()), q[:, 2], 0), \
+            py.result(q[:, :2].ravel().tolist(), py.lines(q[:, :2].ravel().tolist()), q[:, 2], 0)
+        _assert_same(a, b)
+
+
+def test_kernel_newton_agrees_and_fails_alike(solvers):
+    kern, py = solvers
+    rng = np.random.default_rng(9)
+    for _ in range(200):
+        b = kern.lines(rng.uniform(-6e-3, 6e-3, 6).tolist())
+        s0 = tuple(rng.uniform(-0.05, 0.05, 3).tolist())  # far starts: line search at work
+        try:
+            ref = py.newton(b, s0)
+        except ConvergenceError as exc:
+            with pytest.raises(ConvergenceError) as got:
+                kern.newton(b, s0)
+            assert (got.value.solver, got.value.iterations) == (exc.solver, exc.iterations)
+            assert abs(got.value.residual - exc.residual) <= KERNEL_AGREE
+            continue
+        out = kern.newton(b, s0)
+        assert out[3] == ref[3]
+        np.testing.assert_allclose(out[:3], ref[:3], rtol=0, atol=KERNEL_AGREE)
+        assert out[4] <= TOL
+    b = kern.lines([0.0] * 6)
+    for s in solvers:  # the iteration cap: same error, and track reports the failure as None
+        with pytest.raises(ConvergenceError) as exc:
+            s.newton(b, (0.03, -0.02, 0.01), max_iter=1)
+        assert exc.value.solver == "DGM Newton" and exc.value.iterations == 1
+        assert s.track(np.zeros(6), (0.03, -0.02, 0.01), max_iter=1) is None
+
+
+def test_kernel_input_checks_match_python(solvers, robot):
+    q = robot.igm(Pose(y=1e-3, rx=0.02))
+    inputs = [q[:, :2], q[:, :2].ravel().tolist(), np.ascontiguousarray(q[:, :2]).ravel(),
+              np.repeat(q[:, :2].ravel(), 2)[::2], q[:, :2].astype(np.float32)]
+    for s in solvers:
+        ref = solve(solvers[1], q[:, :2], Pose())
+        for x in inputs:  # layouts and dtypes: one result (float32 rounds the input)
+            atol = 1e-7 if np.asarray(x).dtype == np.float32 else KERNEL_AGREE
+            _assert_same(solve(s, x, Pose()), ref, atol=atol)
+        bad = q[:, :2].copy()
+        bad[1, 1] = np.nan
+        with pytest.raises(NonFiniteInputError) as exc:
+            solve(s, bad, Pose())
+        assert exc.value.name == "q_active[1, 1]"
+        bad[1, 1] = 9e-3
+        with pytest.raises(ActuatorLimitError) as exc2:
+            solve(s, bad, Pose())
+        assert [(v.leg, v.joint, v.side) for v in exc2.value.violations] == [("B", "tangential", "upper")]
+        assert solve(s, bad, Pose(), check_travel=False).residual <= ROUND_TRIP
+        for shape_bad in (np.zeros(5), np.zeros((2, 3)), "abc"):
+            with pytest.raises(ShapeError):
+                solve(s, shape_bad, Pose())
+        with pytest.raises(ShapeError):  # a bad q_active is reported before a bad guess
+            solve(s, np.zeros(5), np.zeros(4))
+        with pytest.raises(ShapeError):
+            solve(s, np.zeros(6), np.zeros(4))
+
+
+def test_pose_guess_is_the_igm_passive(robot, poses):
+    dgm = robot._dgm
+    pivot = (1e-3, -2e-3, 0.02)
+    for conv in ("thesis", "smaract"):
+        for piv in (None, pivot):
+            for mode in ("relative", "fixed"):
+                for p in poses[:50]:
+                    pose = Pose(*p.tolist(), conv, piv, mode)
+                    # The IGM's rigid motion in floats, another order of operations than numpy's:
+                    # rounding of a few eps * 0.03 m (~1e-17 m).
+                    np.testing.assert_allclose(
+                        dgm.passive_of_pose(pose), robot.igm(pose)[:, 2], rtol=0, atol=1e-15
+                    )
