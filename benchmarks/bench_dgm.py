@@ -34,22 +34,12 @@ from smarpod_pin import Pose, SmarPod
 from smarpod_pin.dgm import DGMSolver
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "tests"))
+from conftest import smooth_trajectory  # the tests' trajectory
 
 
 def trajectory(robot: SmarPod, n: int) -> tuple[np.ndarray, np.ndarray]:
-    """A closed trajectory of ``n`` poses (steps of a few um) and its actuator values (n, 3, 2)."""
-    t = np.linspace(0.0, 1.0, n)
-    P = np.stack(
-        [
-            2e-3 * np.sin(2 * np.pi * t),
-            2e-3 * np.sin(4 * np.pi * t),
-            1e-3 * np.sin(6 * np.pi * t),
-            0.05 * np.sin(2 * np.pi * t),
-            0.05 * np.sin(6 * np.pi * t),
-            0.1 * t,
-        ],
-        axis=1,
-    )
+    """The tests' smooth trajectory of ``n`` poses and its actuator values (n, 3, 2)."""
+    P = smooth_trajectory(n)
     return P, robot.igm_batch(P)[:, :, :2].copy()
 
 

@@ -13,6 +13,22 @@ def robot() -> SmarPod:
     return SmarPod.nominal()
 
 
+def smooth_trajectory(n: int) -> np.ndarray:
+    """A smooth trajectory of ``n`` poses (n, 6) [m, rad] within travel (steps of a few um)."""
+    t = np.linspace(0.0, 1.0, n)
+    return np.stack(
+        [
+            2e-3 * np.sin(2 * np.pi * t),
+            2e-3 * np.sin(4 * np.pi * t),
+            1e-3 * np.sin(6 * np.pi * t),
+            0.05 * np.sin(2 * np.pi * t),
+            0.05 * np.sin(6 * np.pi * t),
+            0.1 * t,
+        ],
+        axis=1,
+    )
+
+
 def random_poses_within_travel(robot: SmarPod, n: int, seed: int = 0, scale: float = 1.0) -> np.ndarray:
     """``n`` random poses (n, 6) [m, rad] whose IGM is inside every joint travel.
 

@@ -17,7 +17,7 @@ from dataclasses import fields
 import numpy as np
 import pinocchio as pin
 import pytest
-from conftest import random_poses_within_travel
+from conftest import random_poses_within_travel, smooth_trajectory
 
 from smarpod_pin import (
     ActuatorLimitError,
@@ -239,19 +239,7 @@ def test_guess_types(robot, poses):
 
 
 def test_warm_started_trajectory_stays_on_one_mode(robot):
-    n = 10_000
-    t = np.linspace(0.0, 1.0, n)
-    traj = np.stack(
-        [
-            2e-3 * np.sin(2 * np.pi * t),
-            2e-3 * np.sin(4 * np.pi * t),
-            1e-3 * np.sin(6 * np.pi * t),
-            0.05 * np.sin(2 * np.pi * t),
-            0.05 * np.sin(6 * np.pi * t),
-            0.1 * t,
-        ],
-        axis=1,
-    )
+    traj = smooth_trajectory(10_000)
     Q = robot.igm_batch(traj)[:, :, :2]
     res = robot.dgm_batch(Q, warm_start=True)
     assert (res.mode == 0).all() and res.feasible.all()
