@@ -95,6 +95,24 @@ LINE_SEARCH = 5  #: the backtracking found no decrease in 30 halvings
 CONVENTIONS: dict[str, int] = {"thesis": 0, "smaract": 1}
 
 
+@njit(cache=True, inline="always")
+def _errors(g: tuple[float, ...], x: float, y: float, z: float) -> tuple[float, float, float, float]:
+    """The three scaled distance errors at ``(x, y, z)`` and their max-norm [m] (as the Python path).
+
+    ``g = (c0..c8, uA, uB, uC, kAB, kBC, kCA, iAB, iBC, iCA)``: the pair coefficients and constants.
+    """
+    c0, c1, c2, c3, c4, c5, c6, c7, c8, uA, uB, uC, kAB, kBC, kCA, iAB, iBC, iCA = g
+    e0 = (c0 + 2.0 * (x * c1 - y * c2) + x * x * uA + y * y * uB - 2.0 * x * y * kAB) * iAB
+    e1 = (c3 + 2.0 * (y * c4 - z * c5) + y * y * uB + z * z * uC - 2.0 * y * z * kBC) * iBC
+    e2 = (c6 + 2.0 * (z * c7 - x * c8) + z * z * uC + x * x * uA - 2.0 * z * x * kCA) * iCA
+    err = abs(e0)
+    if abs(e1) > err:
+        err = abs(e1)
+    if abs(e2) > err:
+        err = abs(e2)
+    return e0, e1, e2, err
+
+
 @njit(cache=True)
 def _newton(
     K: NDArray, c0: float, c1: float, c2: float, c3: float, c4: float, c5: float, c6: float, c7: float,
@@ -105,14 +123,8 @@ def _newton(
     kAB, kBC, kCA = K[K_UIJ], K[K_UIJ + 1], K[K_UIJ + 2]
     iAB, iBC, iCA = K[K_INV2D], K[K_INV2D + 1], K[K_INV2D + 2]
     floor = K[K_FLOOR]
-    e0 = (c0 + 2.0 * (x * c1 - y * c2) + x * x * uA + y * y * uB - 2.0 * x * y * kAB) * iAB
-    e1 = (c3 + 2.0 * (y * c4 - z * c5) + y * y * uB + z * z * uC - 2.0 * y * z * kBC) * iBC
-    e2 = (c6 + 2.0 * (z * c7 - x * c8) + z * z * uC + x * x * uA - 2.0 * z * x * kCA) * iCA
-    err = abs(e0)
-    if abs(e1) > err:
-        err = abs(e1)
-    if abs(e2) > err:
-        err = abs(e2)
+    g = (c0, c1, c2, c3, c4, c5, c6, c7, c8, uA, uB, uC, kAB, kBC, kCA, iAB, iBC, iCA)
+    e0, e1, e2, err = _errors(g, x, y, z)
     it = 0
     while err > tol:
         if it >= max_iter:
@@ -139,36 +151,22 @@ def _newton(
             step = abs(dz)
         if step <= floor:
             x, y, z = x + dx, y + dy, z + dz
-            e0 = (c0 + 2.0 * (x * c1 - y * c2) + x * x * uA + y * y * uB - 2.0 * x * y * kAB) * iAB
-            e1 = (c3 + 2.0 * (y * c4 - z * c5) + y * y * uB + z * z * uC - 2.0 * y * z * kBC) * iBC
-            e2 = (c6 + 2.0 * (z * c7 - x * c8) + z * z * uC + x * x * uA - 2.0 * z * x * kCA) * iCA
-            err = abs(e0)
-            if abs(e1) > err:
-                err = abs(e1)
-            if abs(e2) > err:
-                err = abs(e2)
+            e0, e1, e2, err = _errors(g, x, y, z)
             break
         merit = e0 * e0 + e1 * e1 + e2 * e2
         lam = 1.0
         found = False
-        nx, ny, nz, f0, f1, f2 = x, y, z, e0, e1, e2
+        nx, ny, nz, f0, f1, f2, ferr = x, y, z, e0, e1, e2, err
         for _ in range(30):
             nx, ny, nz = x + lam * dx, y + lam * dy, z + lam * dz
-            f0 = (c0 + 2.0 * (nx * c1 - ny * c2) + nx * nx * uA + ny * ny * uB - 2.0 * nx * ny * kAB) * iAB
-            f1 = (c3 + 2.0 * (ny * c4 - nz * c5) + ny * ny * uB + nz * nz * uC - 2.0 * ny * nz * kBC) * iBC
-            f2 = (c6 + 2.0 * (nz * c7 - nx * c8) + nz * nz * uC + nx * nx * uA - 2.0 * nz * nx * kCA) * iCA
+            f0, f1, f2, ferr = _errors(g, nx, ny, nz)
             if f0 * f0 + f1 * f1 + f2 * f2 <= merit:
                 found = True
                 break
             lam *= 0.5
         if not found:
             return x, y, z, it, err, LINE_SEARCH
-        x, y, z, e0, e1, e2 = nx, ny, nz, f0, f1, f2
-        err = abs(e0)
-        if abs(e1) > err:
-            err = abs(e1)
-        if abs(e2) > err:
-            err = abs(e2)
+        x, y, z, e0, e1, e2, err = nx, ny, nz, f0, f1, f2, ferr
     return x, y, z, it, err, OK
 
 
