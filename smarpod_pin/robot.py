@@ -24,6 +24,7 @@ from . import dgm as _dgm_module
 from . import resources, singularity, velocity
 from ._validate import finite_array
 from .assembly import JOINTS, Assembly, build_assembly
+from .closure import ClosureEquations
 from .exceptions import InvalidInputError
 from .geometry import Geometry
 from .igm import LegAffineMaps, ProjectionResult, ProjectionSolver
@@ -179,6 +180,10 @@ class SmarPod:
         return self.maps.joints_batch(R, p)
 
     @cached_property
+    def _closure(self) -> ClosureEquations:
+        return ClosureEquations(self.assembly)
+
+    @cached_property
     def _projection(self) -> ProjectionSolver:
         return ProjectionSolver(self.assembly)
 
@@ -220,7 +225,7 @@ class SmarPod:
     def closure_residual(self, q_pin: ArrayLike) -> NDArray:
         """Loop-closure residuals (3, 3) [m] of a full configuration, rows legs."""
         qp = finite_array("q_pin", q_pin, (self.model.nq,), f"({self.model.nq},)")
-        return self._projection.residual(qp)[:9].reshape(3, 3)
+        return self._closure.residual(qp).reshape(3, 3)
 
     def check_limits(self, q: ArrayLike, pose: Pose | None = None, strict: bool = False) -> list:
         """Every violated limit of joint values ``q`` (3, 3) [m] (and the rotule tilt at ``pose``).

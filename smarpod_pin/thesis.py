@@ -121,12 +121,12 @@ def sa_igm(robot: SmarPod, pose: Pose) -> NDArray:
 
 
 def leg_mount_radius(robot: SmarPod) -> float:
-    """Horizontal distance of leg C's mount (leg frame origin) from ``O`` [m]."""
-    import pinocchio as pin
+    """Horizontal distance of leg C's mount (leg frame origin) from ``O`` [m].
 
-    data = robot.model.createData()
-    pin.framesForwardKinematics(robot.model, data, pin.neutral(robot.model))
-    return float(np.linalg.norm(data.oMf[robot.assembly.legs[2].mount_frame_id].translation[:2]))
+    The mount frame hangs on the universe joint, so its placement is already its place in ``B``.
+    """
+    mount = robot.model.frames[robot.assembly.legs[2].mount_frame_id]
+    return float(np.linalg.norm(mount.placement.translation[:2]))
 
 
 def a_igm(
