@@ -306,7 +306,6 @@ def main() -> None:
 def census_report(robot: SmarPod) -> None:
     """The numbers of ``smarpod_pin/dgm_modes.py``'s docstring."""
     from conftest import random_poses_within_travel
-
     from smarpod_pin.dgm_modes import census
 
     print("\nhome:")

@@ -43,7 +43,7 @@ def main() -> None:
     t_ws = best_of(one_by_one, repeat=3) / K
     print(f"constant-orientation workspace + exact volume (linprog + qhull): {fmt_time(t_ws)} "
           "per orientation")
-    t_vb = best_of(lambda: volumes_batch(robot, ang), repeat=3) / K
+    t_vb = best_of(lambda: volumes_batch(robot.pose_evaluator, ang), repeat=3) / K
     print(f"volumes_batch (vectorised vertex enumeration + hull): {fmt_time(t_vb)} per orientation "
           f"({t_ws / t_vb:.1f}x faster)")
     ws = robot.constant_orientation_workspace(*ang[0])

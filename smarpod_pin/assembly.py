@@ -33,7 +33,6 @@ free-flyer relative to its home placement.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -44,6 +43,7 @@ from numpy.typing import NDArray
 
 from .exceptions import GeometryFileError
 from .geometry import Geometry, LegDeviation
+from .rotations import rot_z
 
 JOINTS: tuple[str, ...] = ("radial", "tangential", "passive")
 ROTULE_FRAME = "rotule"
@@ -92,6 +92,7 @@ class Assembly:
         platform_idx_q: First index of the free-flyer in ``q_pin``.
         platform_idx_v: First index of the free-flyer in the velocity vector.
         home_placement: SE3 of ``P`` in ``B`` at home.
+        name: Name of the geometry it was built from.
     """
 
     model: pin.Model
@@ -104,6 +105,7 @@ class Assembly:
     platform_idx_q: int
     platform_idx_v: int
     home_placement: pin.SE3
+    name: str = "smarpod"
 
     def constraint_vectors(self) -> tuple[pin.StdVec_ConstraintModel, pin.StdVec_ConstraintData]:
         """New ``(models, datas)`` vectors of the closures, as Pinocchio's algorithms take them."""
@@ -114,10 +116,24 @@ class Assembly:
             cds.append(cm.createData())
         return cms, cds
 
+    # -- the configuration layout ------------------------------------------------------------
+    def configuration(self, q: NDArray, placement: pin.SE3) -> NDArray:
+        """Full configuration (nq,) from joint values ``q`` (3, 3) [m] and the SE3 of ``P`` in ``B``."""
+        q_pin = np.zeros(self.model.nq)
+        for i, leg in enumerate(self.legs):
+            q_pin[list(leg.idx_q)] = q[i]
+        k = self.platform_idx_q
+        q_pin[k : k + 7] = pin.SE3ToXYZQUAT(self.home_placement.actInv(placement))
+        return q_pin
 
-def _rot_z(phi: float) -> NDArray:
-    c, s = math.cos(phi), math.sin(phi)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    def joints_of(self, q_pin: NDArray) -> NDArray:
+        """Joint values (3, 3) [m] of a full configuration (nq,)."""
+        return np.array([q_pin[list(leg.idx_q)] for leg in self.legs])
+
+    def platform_placement(self, q_pin: NDArray) -> pin.SE3:
+        """SE3 of ``P`` in ``B`` in a full configuration (nq,)."""
+        k = self.platform_idx_q
+        return self.home_placement * pin.XYZQUATToSE3(q_pin[k : k + 7])
 
 
 def load_leg(urdf: str | Path) -> tuple[pin.Model, pin.GeometryModel, pin.GeometryModel]:
@@ -258,7 +274,7 @@ def build_assembly(geometry: Geometry, urdf: str | Path) -> Assembly:
     )
 
     for name, phi, r, dev in zip(geometry.leg_names, geometry.leg_azimuths, radial, geometry.deviations):
-        Rz = _rot_z(float(phi))
+        Rz = rot_z(float(phi))
         mount = pin.SE3(Rz, E0 + e * r - Rz @ rho + np.asarray(dev.zero_offset))
         m, c, v = _prefixed(_deviated(leg_model, dev), leg_collision, leg_visual, f"{name}_")
         # appendModel returns a new model each call; both calls build the same tree.
@@ -324,4 +340,5 @@ def build_assembly(geometry: Geometry, urdf: str | Path) -> Assembly:
         platform_idx_q=model.joints[jp].idx_q,
         platform_idx_v=model.joints[jp].idx_v,
         home_placement=home,
+        name=geometry.name,
     )

@@ -18,11 +18,12 @@ from typing import NoReturn
 import numpy as np
 
 from . import __version__
+from .dgm import DGMResult
 from .exceptions import LimitViolation, SmarPodError
 from .pose import Pose
 from .robot import SmarPod
+from .units import DEG, MM
 
-MM = 1e-3
 JOINT_NAMES = ("radial", "tangential", "passive")
 
 #: The thesis' experimental protocol (section 4.2): two -1 mm steps along z, then three 1 deg steps about z.
@@ -153,15 +154,15 @@ def _reason_json(reason: object) -> dict:
     return {"kind": "collision", "text": str(reason)}
 
 
-def _dgm_json(res: object) -> dict:
+def _dgm_json(res: DGMResult) -> dict:
     return {
-        "pose_mm_deg": res.pose.to_mm_deg().tolist(),  # type: ignore[attr-defined]
-        "q_mm": (res.q / MM).tolist(),  # type: ignore[attr-defined]
-        "mode": res.mode,  # type: ignore[attr-defined]
-        "feasible": res.feasible,  # type: ignore[attr-defined]
-        "residual_m": res.residual,  # type: ignore[attr-defined]
-        "iterations": res.iterations,  # type: ignore[attr-defined]
-        "violations": [str(v) for v in res.violations],  # type: ignore[attr-defined]
+        "pose_mm_deg": res.pose.to_mm_deg().tolist(),
+        "q_mm": (res.q / MM).tolist(),
+        "mode": res.mode,
+        "feasible": res.feasible,
+        "residual_m": res.residual,
+        "iterations": res.iterations,
+        "violations": [str(v) for v in res.violations],
     }
 
 
@@ -202,7 +203,6 @@ def cmd_reachable(args: argparse.Namespace) -> int:
 
 def cmd_workspace(args: argparse.Namespace) -> int:
     robot = _robot(args)
-    DEG = np.pi / 180
     ws = robot.constant_orientation_workspace(
         args.rx_deg * DEG, args.ry_deg * DEG, args.rz_deg * DEG, convention=args.convention
     )

@@ -1,4 +1,4 @@
-r"""Loop-closure equations on the Pinocchio model: residual and Jacobian, one owned ``Data``.
+r"""Loop-closure equations on the Pinocchio model: residual and Jacobian, a ``Data`` per thread.
 
 The three closures are :class:`pinocchio.PointAnchorConstraintModel` (wrapped in
 :class:`pinocchio.ConstraintModel`, see :mod:`smarpod_pin.assembly`); their stacked residual
@@ -10,10 +10,17 @@ Extra constraints (e.g. a platform-pose anchor) can be stacked after the closure
 The IGM projection, the DGM projection and the velocity kinematics all use this one class,
 so the Pinocchio calls (and the order ``forwardKinematics`` / ``computeJointJacobians``,
 then ``calc`` on every constraint) live in one place.
+
+State: :class:`ClosureEquations` holds only what never changes (the model and the
+constraint models). The mutable part, a Pinocchio ``Data`` and the constraint vectors
+and datas, is a :class:`ClosureWorkspace`, one per thread (:meth:`ClosureEquations.workspace`):
+repeated calls in one thread allocate nothing in Pinocchio, and calls in several threads
+never share a ``Data``.
 """
 
 from __future__ import annotations
 
+import threading
 from collections.abc import Sequence
 
 import numpy as np
@@ -23,48 +30,81 @@ from numpy.typing import NDArray
 from .assembly import Assembly
 
 
+class ClosureWorkspace:
+    """One thread's Pinocchio state for :class:`ClosureEquations`: a ``Data`` and the constraints.
+
+    Attributes:
+        model: The Pinocchio model (shared, never written).
+        data: This workspace's ``Data``.
+        cms, cds: This workspace's constraint models and datas (std vectors: they hold
+            copies; change a model through ``cms[k].extract()``, it affects this workspace only).
+    """
+
+    def __init__(self, model: pin.Model, constraints: Sequence[pin.ConstraintModel]) -> None:
+        self.model = model
+        self.data = model.createData()
+        self.cms = pin.StdVec_ConstraintModel()
+        self.cds = pin.StdVec_ConstraintData()
+        for cm in constraints:
+            self.cms.append(cm)
+            self.cds.append(cm.createData())
+        self._sizes = [cm.residualSize() for cm in self.cms]
+
+    def calc(self) -> NDArray:
+        """Residual from the kinematics already in ``data`` (calls ``calc`` on each constraint)."""
+        r = np.empty(int(sum(self._sizes)))
+        k = 0
+        for cm, cd, n in zip(self.cms, self.cds, self._sizes):
+            cm.calc(self.model, self.data, cd)
+            r[k : k + n] = cd.extract().constraint_position_error
+            k += n
+        return r
+
+    def residual(self, q_pin: NDArray) -> NDArray:
+        """Residual at ``q_pin`` (closures [m]; extra rows in their own units)."""
+        pin.forwardKinematics(self.model, self.data, q_pin)
+        return self.calc()
+
+    def residual_and_jacobian(self, q_pin: NDArray) -> tuple[NDArray, NDArray]:
+        """Residual and :math:`\\partial r / \\partial v` (size, nv) at ``q_pin``, one kinematics pass."""
+        pin.computeJointJacobians(self.model, self.data, q_pin)
+        r = self.calc()
+        return r, pin.getConstraintsJacobian(self.model, self.data, self.cms, self.cds)
+
+
 class ClosureEquations:
     """Stacked constraint residual and Jacobian of an assembly (closures, then ``extra``).
 
+    Safe to share between threads: each thread computes in its own :class:`ClosureWorkspace`.
+
     Attributes:
         model: The Pinocchio model.
-        data: Its ``Data``, owned and reused by every call.
-        cms, cds: The constraint models and datas (std vectors: they hold copies; change a
-            model through ``cms[k].extract()``).
+        constraints: The constraint models, closures first (never modified).
         size: Number of residual rows.
     """
 
     def __init__(self, asm: Assembly, extra: Sequence[pin.ConstraintModel] = ()) -> None:
         self.model = asm.model
-        self.data = self.model.createData()
-        self.cms, self.cds = asm.constraint_vectors()
-        for cm in extra:
-            self.cms.append(cm)
-            self.cds.append(cm.createData())
-        self._sizes = [cm.residualSize() for cm in self.cms]
-        self.size = int(sum(self._sizes))
-        self._r = np.empty(self.size)
+        self.constraints: tuple[pin.ConstraintModel, ...] = (*asm.constraint_models, *extra)
+        self.size = int(sum(cm.residualSize() for cm in self.constraints))
+        self._local = threading.local()
 
-    def calc(self) -> NDArray:
-        """Residual (size,) from the kinematics already in ``data`` (calls ``calc`` on each constraint)."""
-        k = 0
-        for cm, cd, n in zip(self.cms, self.cds, self._sizes):
-            cm.calc(self.model, self.data, cd)
-            self._r[k : k + n] = cd.extract().constraint_position_error
-            k += n
-        return self._r.copy()
+    def workspace(self) -> ClosureWorkspace:
+        """The calling thread's workspace (made on its first call, then reused)."""
+        ws = getattr(self._local, "workspace", None)
+        if ws is None:
+            ws = ClosureWorkspace(self.model, self.constraints)
+            self._local.workspace = ws
+        return ws
 
     def residual(self, q_pin: NDArray) -> NDArray:
         """Residual (size,) at ``q_pin`` (closures [m]; extra rows in their own units)."""
-        pin.forwardKinematics(self.model, self.data, q_pin)
-        return self.calc()
+        return self.workspace().residual(q_pin)
 
     def jacobian(self, q_pin: NDArray) -> NDArray:
         """:math:`\\partial r / \\partial v` (size, nv) at ``q_pin``."""
-        return self.residual_and_jacobian(q_pin)[1]
+        return self.workspace().residual_and_jacobian(q_pin)[1]
 
     def residual_and_jacobian(self, q_pin: NDArray) -> tuple[NDArray, NDArray]:
         """Both at ``q_pin`` with one kinematics pass."""
-        pin.computeJointJacobians(self.model, self.data, q_pin)
-        r = self.calc()
-        return r, pin.getConstraintsJacobian(self.model, self.data, self.cms, self.cds)
+        return self.workspace().residual_and_jacobian(q_pin)

@@ -12,7 +12,6 @@ travels) is the URDF's: see :mod:`smarpod_pin.assembly`.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field, replace
 from functools import lru_cache
 from pathlib import Path
@@ -24,22 +23,10 @@ from numpy.typing import NDArray
 
 from . import resources
 from .exceptions import GeometryFileError
+from .units import FACTORS
 
-#: Unit name -> factor to SI.
-UNITS: dict[str, float] = {
-    "": 1.0,
-    "m": 1.0,
-    "mm": 1e-3,
-    "um": 1e-6,
-    "nm": 1e-9,
-    "rad": 1.0,
-    "deg": math.pi / 180.0,
-    "urad": 1e-6,
-    "m/s": 1.0,
-    "mm/s": 1e-3,
-    "kg": 1.0,
-    "g": 1e-3,
-}
+#: Unit name -> factor to SI (:data:`smarpod_pin.units.FACTORS`).
+UNITS: dict[str, float] = FACTORS
 
 #: Dimension expected for each key: the units it may be written in.
 _LENGTH = ("m", "mm", "um", "nm")

@@ -2,22 +2,14 @@ r"""Inverse geometric model: platform pose -> the nine joint values.
 
 Closed form
 -----------
-Each leg is three prismatic joints in series, so its rotule centre is affine in
-its joints: with :math:`p_{0,i}` the rotule at :math:`q = 0` and
-:math:`M_i = [a_r\ a_t\ a_p]` the joint axes in ``B`` (both read from the Pinocchio
-model at :math:`q = 0`),
+Each leg's rotule centre is affine in its three joint values
+(:class:`~smarpod_pin.leg_maps.LegAffineMaps`), so the IGM is exact and explicit:
 
-.. math:: p_i(q_i) = p_{0,i} + M_i\, q_i .
+.. math:: q_i = M_i^{-1} \big( R\, v_i + p - p_{0,i} \big)
 
-A pose moves the platform's rotule point :math:`v_i` (in ``B`` at home, read from the
-model; :math:`v_i = p_{0,i}` for the nominal geometry) to :math:`R v_i + p`
-(:mod:`smarpod_pin.pose`), hence the exact IGM
-
-.. math:: q_i = M_i^{-1} \big( R\, v_i + p - p_{0,i} \big),
-
-valid for any geometry the model holds (calibrated axes included). Batched, with
-:math:`R` flattened row-major to :math:`\mathrm{vec}(R)` (N, 9), the whole map is
-two matrix products: :math:`Q = \mathrm{vec}(R)\, W + p\, G + b`.
+for the rigid motion :math:`v \mapsto R v + p` of the pose (:mod:`smarpod_pin.pose`),
+valid for any geometry the model holds (calibrated axes included):
+:func:`closed_form` for one pose, :func:`closed_form_batch` for N (two matrix products).
 
 Projection
 ----------
@@ -34,77 +26,30 @@ from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from .assembly import Assembly
-from .closure import ClosureEquations
+from .closure import ClosureEquations, ClosureWorkspace
 from .exceptions import ConvergenceError
+from .leg_maps import LegAffineMaps
+from .pose import DEFAULT_POSE_OPTIONS, Pose, PoseOptions, rigid_motions
 
 
-@dataclass(frozen=True)
-class LegAffineMaps:
-    """The legs' affine maps, read once from the model.
+def closed_form(maps: LegAffineMaps, pose: Pose, e_home: NDArray) -> tuple[NDArray, NDArray]:
+    """Joint values (3, 3) [m] at ``pose`` and its rotation (3, 3).
 
-    Attributes:
-        p0: Rotule centres at :math:`q = 0` in ``B`` (3, 3) [m], rows legs.
-        v: The platform's rotule points in ``B`` with the platform at home (3, 3) [m].
-        axes: Joint axes in ``B`` (3, 3, 3): ``axes[i][:, k]`` is joint ``k`` of leg ``i``.
-        axes_inv: ``inv(axes[i])`` (3, 3, 3).
-        block_inv: Block-diagonal (9, 9) of ``axes_inv`` (single-pose IGM).
-        W, G, b: Batched IGM :math:`Q = \\mathrm{vec}(R) W + p G + b`, shapes (9, 9), (3, 9), (9,).
+    ``e_home``: ``E`` at home in ``B`` [m], a finite (3,) array (the robot's, checked once).
     """
+    R, p = pose._motion(e_home)
+    return maps.joints(R, p), R
 
-    p0: NDArray
-    v: NDArray
-    axes: NDArray
-    axes_inv: NDArray
-    W: NDArray
-    G: NDArray
-    b: NDArray
-    block_inv: NDArray
 
-    @classmethod
-    def from_assembly(cls, asm: Assembly) -> LegAffineMaps:
-        """Read rotule home points and joint axes from the model at ``q = 0``."""
-        model = asm.model
-        data = model.createData()
-        q = pin.neutral(model)
-        pin.computeJointJacobians(model, data, q)
-        pin.framesForwardKinematics(model, data, q)
-        p0 = np.empty((3, 3))
-        v = np.empty((3, 3))
-        axes = np.empty((3, 3, 3))
-        for i, leg in enumerate(asm.legs):
-            p0[i] = data.oMf[leg.rotule_frame_id].translation
-            v[i] = data.oMf[leg.platform_point_frame_id].translation
-            J = pin.getFrameJacobian(model, data, leg.rotule_frame_id, pin.LOCAL_WORLD_ALIGNED)
-            axes[i] = J[:3, list(leg.idx_v)]
-        axes_inv = np.linalg.inv(axes)
-        # Q[n, 3i + a] = sum_{jk} R[n, j, k] Minv[i, a, j] v[i, k] + sum_j Minv[i, a, j] (p[n, j] - p0[i, j])
-        W = np.einsum("iaj,ik->jkia", axes_inv, v).reshape(9, 9)
-        G = np.einsum("iaj->jia", axes_inv).reshape(3, 9)
-        b = -np.einsum("iaj,ij->ia", axes_inv, p0).reshape(9)
-        block_inv = np.zeros((9, 9))
-        for i in range(3):
-            block_inv[3 * i : 3 * i + 3, 3 * i : 3 * i + 3] = axes_inv[i]
-        return cls(p0=p0, v=v, axes=axes, axes_inv=axes_inv, W=W, G=G, b=b, block_inv=block_inv)
-
-    def joints(self, R: NDArray, p: NDArray) -> NDArray:
-        """Joint values (3, 3) [m] for one rigid motion ``v -> R v + p``."""
-        D = self.v @ R.T  # (3 legs, 3 xyz): R v_i
-        D += p - self.p0  # rotule displacements from q = 0
-        return (self.block_inv @ D.reshape(9)).reshape(3, 3)
-
-    def joints_batch(self, R: NDArray, p: NDArray) -> NDArray:
-        """Joint values (N, 3, 3) [m] for rigid motions ``R`` (N, 3, 3), ``p`` (N, 3)."""
-        Q = R.reshape(-1, 9) @ self.W
-        Q += p @ self.G
-        Q += self.b
-        return Q.reshape(-1, 3, 3)
-
-    def rotule_points(self, q: NDArray) -> NDArray:
-        """Rotule centres in ``B`` (3, 3) [m] for joint values ``q`` (3, 3): the legs' forward maps."""
-        return self.p0 + np.einsum("ijk,ik->ij", self.axes, q)
+def closed_form_batch(
+    maps: LegAffineMaps, poses: ArrayLike, e_home: NDArray, options: PoseOptions = DEFAULT_POSE_OPTIONS
+) -> NDArray:
+    """Joint values (N, 3, 3) [m] at ``poses`` (N, 6) [m, rad] read in ``options``, vectorised."""
+    R, p = rigid_motions(poses, e_home, options)
+    return maps.joints_batch(R, p)
 
 
 @dataclass(frozen=True)
@@ -127,8 +72,9 @@ class ProjectionResult:
 class ProjectionSolver:
     """Projection of a configuration onto the closures plus a platform-pose constraint.
 
-    Owns its Pinocchio ``Data`` and constraint datas, so repeated calls allocate
-    nothing in Pinocchio.
+    Safe to share between threads: each thread solves in its own Pinocchio ``Data`` and
+    constraint copies (:class:`~smarpod_pin.closure.ClosureWorkspace`), so repeated calls
+    allocate nothing in Pinocchio and concurrent calls share nothing mutable.
     """
 
     def __init__(self, asm: Assembly) -> None:
@@ -139,17 +85,26 @@ class ProjectionSolver:
         anchor.name = "platform_pose"
         self.closure = ClosureEquations(asm, extra=[pin.ConstraintModel(anchor)])
         self.model = self.closure.model
-        self.data = self.closure.data
-        # The std::vector holds a copy: set the target through the element it holds.
-        self._anchor = self.closure.cms[len(self.closure.cms) - 1].extract()
+        self._anchor_index = len(self.closure.constraints) - 1
 
-    def residual(self, q_pin: NDArray) -> NDArray:
-        """Stacked residual (15,): closures A, B, C [m], then the pose error (log6) [m, rad]."""
-        return self.closure.residual(q_pin)
+    def residual(self, q_pin: NDArray, target: pin.SE3 | None = None) -> NDArray:
+        """Stacked residual (15,): closures A, B, C [m], then the pose error (log6) [m, rad].
 
-    def jacobian(self, q_pin: NDArray) -> NDArray:
+        ``target``: platform placement of the pose rows (default: home).
+        """
+        return self._workspace(target).residual(q_pin)
+
+    def jacobian(self, q_pin: NDArray, target: pin.SE3 | None = None) -> NDArray:
         """``d residual / dv`` (15, 15) at ``q_pin`` (tangent space of ``pin.integrate``)."""
-        return self.closure.jacobian(q_pin)
+        return self._workspace(target).residual_and_jacobian(q_pin)[1]
+
+    def _workspace(self, target: pin.SE3 | None) -> ClosureWorkspace:
+        """This thread's workspace with the pose anchor at ``target`` (home when ``None``)."""
+        ws = self.closure.workspace()
+        # The std::vector holds a copy: set the target through the element it holds.
+        anchor = ws.cms[self._anchor_index].extract()
+        anchor.joint2_placement = self.asm.home_placement if target is None else target
+        return ws
 
     def solve(
         self,
@@ -167,11 +122,11 @@ class ProjectionSolver:
         Raises:
             ConvergenceError: ``tol`` not reached in ``max_iter`` iterations.
         """
-        self._anchor.joint2_placement = target
+        ws = self._workspace(target)
         q = pin.neutral(self.model) if q0 is None else np.array(q0, dtype=float)
         nv = self.model.nv
         for it in range(max_iter + 1):
-            r, J = self.closure.residual_and_jacobian(q)
+            r, J = ws.residual_and_jacobian(q)
             err = float(np.max(np.abs(r)))
             if err <= tol:
                 legs = np.array([q[list(leg.idx_q)] for leg in self.asm.legs])

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from .assembly import JOINTS, Assembly
 from .exceptions import LimitError, LimitViolation
 
 
@@ -35,6 +36,16 @@ class Limits:
     rotule_tilt_max: float
     leg_names: tuple[str, ...]
     joint_names: tuple[str, ...]
+
+    @classmethod
+    def from_model(cls, assembly: Assembly, rotule_tilt_max: float) -> Limits:
+        """Joint travels read from the Pinocchio model's position limits, and the tilt limit [rad]."""
+        lo = assembly.model.lowerPositionLimit
+        hi = assembly.model.upperPositionLimit
+        lower = np.array([[lo[i] for i in leg.idx_q] for leg in assembly.legs])
+        upper = np.array([[hi[i] for i in leg.idx_q] for leg in assembly.legs])
+        names = tuple(leg.name for leg in assembly.legs)
+        return cls(lower, upper, float(rotule_tilt_max), names, JOINTS)
 
     @property
     def actuator_lower(self) -> NDArray:

@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from functools import lru_cache
 
 import numpy as np
 import pinocchio as pin
@@ -31,23 +30,60 @@ from numpy.typing import ArrayLike, NDArray
 from . import rotations
 from ._validate import finite_array, option
 from .exceptions import NonFiniteInputError
+from .units import DEG, MM
 
 PIVOT_MODES: tuple[str, ...] = ("relative", "fixed")
-MM = 1e-3
-DEG = math.pi / 180.0
 
 
-@lru_cache(maxsize=1)
-def _nominal_home() -> tuple[float, float, float]:
-    from .geometry import Geometry
+@dataclass(frozen=True)
+class PoseOptions:
+    """How a pose is read or reported: orientation convention and pivot (see :class:`Pose`).
 
-    return tuple(Geometry.nominal().home_position)  # type: ignore[return-value]
+    Every function below the :class:`~smarpod_pin.robot.SmarPod` facade that reads or
+    writes poses takes one of these; the facade builds it once per call from its
+    ``convention``, ``pivot``, ``pivot_mode`` keyword arguments (:meth:`make`).
+
+    Attributes:
+        convention: ``"thesis"`` (R = Rx Ry Rz) or ``"smaract"`` (R = Rz Ry Rx).
+        pivot: Centre of rotation [m], a point given in ``B`` at home; ``None`` is the
+            platform centre ``E`` of the robot at hand.
+        pivot_mode: ``"relative"`` (pivot moves with the platform) or ``"fixed"``.
+    """
+
+    convention: str = "thesis"
+    pivot: tuple[float, float, float] | None = None
+    pivot_mode: str = "relative"
+
+    def __post_init__(self) -> None:
+        rotations.check_convention(self.convention)
+        option("pivot_mode", self.pivot_mode, PIVOT_MODES)
+        if self.pivot is not None:
+            c = finite_array("pivot", self.pivot, (3,), "(3,) [m]")
+            object.__setattr__(self, "pivot", (float(c[0]), float(c[1]), float(c[2])))
+
+    @classmethod
+    def make(
+        cls, convention: str = "thesis", pivot: ArrayLike | None = None, pivot_mode: str = "relative"
+    ) -> PoseOptions:
+        """Checked options (typed errors for an unknown convention, pivot mode or bad pivot).
+
+        The default arguments return the shared :data:`DEFAULT_POSE_OPTIONS`.
+        """
+        if convention == "thesis" and pivot is None and pivot_mode == "relative":
+            return DEFAULT_POSE_OPTIONS
+        return cls(convention, pivot, pivot_mode)  # type: ignore[arg-type]
+
+    def pivot_point(self, e_home: NDArray) -> NDArray:
+        """The pivot (3,) [m] in ``B`` at home: :attr:`pivot`, or ``e_home`` when it is ``None``."""
+        return np.array(e_home, dtype=float) if self.pivot is None else np.array(self.pivot)
 
 
-def _home(e_home: ArrayLike | None) -> NDArray:
-    if e_home is None:
-        return np.array(_nominal_home())
-    return finite_array("e_home", e_home, (3,), "(3,) [m]")
+#: The default options: thesis convention, relative pivot at ``E``.
+DEFAULT_POSE_OPTIONS = PoseOptions()
+
+
+def _home(e_home: ArrayLike) -> NDArray:
+    return finite_array("e_home", e_home, (3,), "(3,) [m]: the robot's home_position")
 
 
 @dataclass(frozen=True)
@@ -126,7 +162,7 @@ class Pose:
     def from_se3(
         cls,
         placement: pin.SE3,
-        e_home: ArrayLike | None = None,
+        e_home: ArrayLike,
         convention: str = "thesis",
         pivot: ArrayLike | None = None,
         pivot_mode: str = "relative",
@@ -135,8 +171,8 @@ class Pose:
 
         Args:
             placement: SE3 of ``P`` in ``B`` [m].
-            e_home: ``E`` at home in ``B`` [m]; default: the nominal SmarPod 115.25
-                (pass ``robot.home_position`` for another geometry).
+            e_home: ``E`` at home in ``B`` [m] of the robot at hand (its
+                ``home_position``); :meth:`SmarPod.pose_from_se3` passes it.
             convention, pivot, pivot_mode: as the constructor.
         """
         E0 = _home(e_home)
@@ -173,8 +209,17 @@ class Pose:
         """``(x, y, z, rx, ry, rz)`` [mm, deg]."""
         return self.as_array() / np.array([MM, MM, MM, DEG, DEG, DEG])
 
-    def rigid_motion(self, e_home: ArrayLike | None = None) -> tuple[NDArray, NDArray]:
-        """``(R, p)`` such that a platform point ``v`` (in ``B`` at home) goes to ``R v + p`` [m]."""
+    @property
+    def options(self) -> PoseOptions:
+        """Convention and pivot of this pose."""
+        return PoseOptions(self.convention, self.pivot, self.pivot_mode)
+
+    def rigid_motion(self, e_home: ArrayLike) -> tuple[NDArray, NDArray]:
+        """``(R, p)`` such that a platform point ``v`` (in ``B`` at home) goes to ``R v + p`` [m].
+
+        ``e_home`` is ``E`` at home in ``B`` [m] of the robot at hand (its ``home_position``):
+        the default pivot, so it is needed whenever ``pivot`` is ``None``.
+        """
         return self._motion(_home(e_home))
 
     def _motion(self, E0: NDArray) -> tuple[NDArray, NDArray]:
@@ -185,8 +230,12 @@ class Pose:
         p = c + t - R @ c if self.pivot_mode == "relative" else R @ (t - c) + c
         return R, p
 
-    def to_se3(self, e_home: ArrayLike | None = None) -> pin.SE3:
-        """SE3 of the platform frame ``P`` in ``B``; ``e_home`` as in :meth:`from_se3`."""
+    def to_se3(self, e_home: ArrayLike) -> pin.SE3:
+        """SE3 of the platform frame ``P`` in ``B``; ``e_home`` as in :meth:`from_se3`.
+
+        :meth:`SmarPod.pose_to_se3 <smarpod_pin.robot.SmarPod.pose_to_se3>` passes the
+        robot's own ``E`` at home: use it on a calibrated robot.
+        """
         E0 = _home(e_home)
         R, p = self.rigid_motion(E0)
         return pin.SE3(R.copy(), R @ E0 + p)
@@ -198,24 +247,19 @@ def poses_array(poses: ArrayLike, name: str = "poses") -> NDArray:
 
 
 def rigid_motions(
-    poses: ArrayLike,
-    e_home: ArrayLike,
-    convention: str = "thesis",
-    pivot: ArrayLike | None = None,
-    pivot_mode: str = "relative",
+    poses: ArrayLike, e_home: ArrayLike, options: PoseOptions = DEFAULT_POSE_OPTIONS
 ) -> tuple[NDArray, NDArray]:
-    """Vectorised :meth:`Pose.rigid_motion` over ``poses`` (N, 6) [m, rad].
+    """Vectorised :meth:`Pose.rigid_motion` over ``poses`` (N, 6) [m, rad] read in ``options``.
 
     Returns:
         ``R`` (N, 3, 3) and ``p`` (N, 3) [m] with ``v -> R v + p``.
     """
     P = poses_array(poses)
-    option("pivot_mode", pivot_mode, PIVOT_MODES)
-    E0 = finite_array("e_home", e_home, (3,), "(3,) [m]")
-    c = E0 if pivot is None else finite_array("pivot", pivot, (3,), "(3,) [m]")
-    R = rotations.matrices(P[:, 3:], convention)
+    E0 = _home(e_home)
+    c = options.pivot_point(E0)
+    R = rotations.matrices(P[:, 3:], options.convention)
     t = P[:, :3]
-    if pivot_mode == "relative":
+    if options.pivot_mode == "relative":
         # R c as one matrix product: (R c)_j = sum_k vec(R)_{3j+k} c_k
         p = (c + t) - R.reshape(-1, 9) @ np.kron(np.eye(3), c).T
     else:

@@ -1,51 +1,93 @@
 """The SmarPod: a closed-chain Pinocchio model and its geometric models.
 
-:class:`SmarPod` is the entry point. It owns the Pinocchio model (legs + platform),
-its geometry models and the loop-closure constraint models, all exposed for direct
-use with Pinocchio, and answers the kinematic questions on them.
+:class:`SmarPod` is the entry point, a facade: it builds the robot's parts once (the
+Pinocchio :class:`~smarpod_pin.assembly.Assembly`, the legs' affine maps, the limits, the
+home placement) and the solvers made from them, owns them, and delegates every question
+to them. No module below this one takes a :class:`SmarPod`; each takes the parts it needs.
 
-Joint values ``q`` are arrays (3, 3) [m]: rows legs A, B, C; columns radial,
-tangential, passive; each a displacement from home along ``r``, ``t``, ``u``
-(``../shared/conventions.md``). The six actuated values are ``q[:, :2]``.
+Joint values ``q`` are arrays (3, 3) [m]: rows legs A, B, C; columns radial, tangential,
+passive; each a displacement from home along ``r``, ``t``, ``u`` (see the conventions in
+the documentation). The six actuated values are ``q[:, :2]``.
 """
 
 from __future__ import annotations
 
+import tempfile
 from functools import cached_property
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
 from . import accuracy as _accuracy
-from . import dgm as _dgm_module
 from . import resources, singularity, velocity
 from ._validate import finite_array
-from .assembly import JOINTS, Assembly, build_assembly
+from .assembly import Assembly, build_assembly
 from .closure import ClosureEquations
+from .dgm import (
+    CasadiDGM,
+    DGMBatchResult,
+    DGMProjection,
+    DGMResult,
+    DGMSolver,
+    ModeSolver,
+    solve,
+    solve_batch,
+)
 from .exceptions import InvalidInputError
 from .geometry import Geometry
-from .igm import LegAffineMaps, ProjectionResult, ProjectionSolver
+from .igm import ProjectionResult, ProjectionSolver, closed_form, closed_form_batch
+from .leg_maps import LegAffineMaps
 from .limits import Limits
-from .pose import Pose, rigid_motions
+from .pose import Pose, PoseOptions, rigid_motions
+from .preview import Preview, configuration_of, trajectory_configurations
+from .workspace import (
+    BatchReachability,
+    CollisionChecker,
+    ConstantOrientationWorkspace,
+    IntegratedVolume,
+    PoseEvaluator,
+    Reachability,
+    SingleAxisRanges,
+    WorkspaceSample,
+)
+from .workspace.polytope import constant_orientation_workspace
+from .workspace.ranges import single_axis_ranges
+from .workspace.sampling import integrated_volume, orientation_workspace, workspace_6d
 
-if TYPE_CHECKING:
-    from .dgm import DGMBatchResult, DGMResult, DGMSolver, PoseOptions  # issue 3
-    from .dgm_casadi import CasadiDGM
-    from .dgm_projection import DGMProjection
-    from .preview import Preview
-    from .workspace import (  # issue 5
-        BatchReachability,
-        CollisionChecker,
-        ConstantOrientationWorkspace,
-        IntegratedVolume,
-        PoseEvaluator,
-        Reachability,
-        SingleAxisRanges,
-        WorkspaceSample,
-    )
+
+def _pose_arg(pose: Pose) -> Pose:
+    if not isinstance(pose, Pose):
+        raise InvalidInputError(f"pose must be a smarpod_pin.Pose, got {type(pose).__name__}")
+    return pose
+
+
+def _options_from(kwargs: dict[str, Any]) -> dict[str, Any]:
+    """``kwargs`` with ``convention``, ``pivot``, ``pivot_mode`` replaced by ``options`` (PoseOptions)."""
+    conv = kwargs.pop("convention", "thesis")
+    pivot = kwargs.pop("pivot", None)
+    mode = kwargs.pop("pivot_mode", "relative")
+    kwargs["options"] = PoseOptions.make(conv, pivot, mode)
+    return kwargs
+
+
+def _rebuild(geometry: Geometry, urdf_path: str | None, urdf_text: str | None) -> SmarPod:
+    """Unpickle a :class:`SmarPod`: rebuild it from its geometry and its URDF (path or text)."""
+    if urdf_path is None:
+        return SmarPod(geometry)
+    path = Path(urdf_path)
+    try:
+        same = path.is_file() and path.read_text(encoding="utf-8") == urdf_text
+    except OSError:
+        same = False
+    if same or urdf_text is None:
+        return SmarPod(geometry, path)
+    # The file is not here (another machine or process): rebuild from the text it had.
+    tmp = Path(tempfile.mkdtemp(prefix="smarpod_pin_urdf_")) / path.name
+    tmp.write_text(urdf_text, encoding="utf-8")
+    return SmarPod(geometry, tmp)
 
 
 class SmarPod:
@@ -59,15 +101,33 @@ class SmarPod:
         geometry: The :class:`~smarpod_pin.geometry.Geometry` it was built from.
         urdf_path: The URDF used.
         assembly: The Pinocchio side (:class:`~smarpod_pin.assembly.Assembly`).
+        maps: The legs' affine maps (:class:`~smarpod_pin.leg_maps.LegAffineMaps`).
+
+    Threads and processes:
+        Every method (and every object a method returns: results, workspaces,
+        previews) may be called from any number of threads at once on one shared robot,
+        and gives bit-identical results to serial calls. The solvers hold no mutable
+        scratch: Pinocchio ``Data`` and constraint datas are per thread
+        (:class:`~smarpod_pin.closure.ClosureEquations`, the collision checker), work
+        arrays are per call, and the CasADi solvers (which keep their last call's
+        statistics) are per thread. Not shared-safe: :attr:`data`, the one Pinocchio
+        ``Data`` handed to users for their own calls, and the Pinocchio models
+        (:attr:`model`, :attr:`collision_model`, :attr:`visual_model`,
+        :attr:`constraint_models`) if a user modifies them. A robot pickles and
+        deep-copies: it is rebuilt from its geometry and URDF (the file, or its text when
+        the file is not there), so a calibrated robot stays calibrated in a
+        ``ProcessPoolExecutor``, Dask or joblib worker.
     """
 
     def __init__(self, geometry: Geometry, urdf: str | Path | None = None) -> None:
         self.geometry = geometry
+        self._urdf_given = urdf is not None
         self.urdf_path = Path(urdf) if urdf is not None else resources.leg_urdf_path()
         self.assembly: Assembly = build_assembly(geometry, self.urdf_path)
         self.data: pin.Data = self.model.createData()
         self.maps = LegAffineMaps.from_assembly(self.assembly)
-        self._E0 = self.assembly.home_placement.translation.copy()
+        self._E0 = np.array(self.assembly.home_placement.translation)
+        self._E0.flags.writeable = False
 
     # -- construction ------------------------------------------------------------------
     @classmethod
@@ -82,6 +142,12 @@ class SmarPod:
 
     def __repr__(self) -> str:
         return f"SmarPod({self.geometry.name!r}, urdf={str(self.urdf_path)!r})"
+
+    def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:
+        """Pickle as the geometry and the URDF (path and text); the Pinocchio side is rebuilt."""
+        if not self._urdf_given:
+            return _rebuild, (self.geometry, None, None)
+        return _rebuild, (self.geometry, str(self.urdf_path), self.urdf_path.read_text(encoding="utf-8"))
 
     # -- Pinocchio objects -------------------------------------------------------------
     @property
@@ -122,11 +188,7 @@ class SmarPod:
     @cached_property
     def limits(self) -> Limits:
         """Joint travels (from the model) and the rotule tilt limit (from the geometry file)."""
-        lo = self.model.lowerPositionLimit
-        hi = self.model.upperPositionLimit
-        lower = np.array([[lo[i] for i in leg.idx_q] for leg in self.assembly.legs])
-        upper = np.array([[hi[i] for i in leg.idx_q] for leg in self.assembly.legs])
-        return Limits(lower, upper, self.geometry.rotule_tilt_max, self.leg_names, JOINTS)
+        return Limits.from_model(self.assembly, self.geometry.rotule_tilt_max)
 
     @cached_property
     def slide_inclination(self) -> NDArray:
@@ -134,19 +196,63 @@ class SmarPod:
         a = self.maps.axes[:, :, 2]
         return np.arcsin(a[:, 2] / np.linalg.norm(a, axis=1))
 
+    # -- the solvers it owns (built on first use) --------------------------------------
+    @cached_property
+    def _closure(self) -> ClosureEquations:
+        return ClosureEquations(self.assembly)
+
+    @cached_property
+    def _igm_projection(self) -> ProjectionSolver:
+        return ProjectionSolver(self.assembly)
+
+    @cached_property
+    def _dgm(self) -> DGMSolver:
+        return DGMSolver(self.assembly, self.maps, self.limits)
+
+    @cached_property
+    def _dgm_modes(self) -> ModeSolver:
+        return ModeSolver(self._dgm)
+
+    @cached_property
+    def _dgm_projection(self) -> DGMProjection:
+        return DGMProjection(self.assembly, self.maps, self._dgm)
+
+    @cached_property
+    def _dgm_casadi(self) -> CasadiDGM:
+        return CasadiDGM(self.assembly, self._dgm)
+
+    @cached_property
+    def _closure_velocity(self) -> velocity.ClosureVelocity:
+        return velocity.ClosureVelocity(self.assembly, self.characteristic_length)
+
     # -- poses -------------------------------------------------------------------------
     def pose_to_se3(self, pose: Pose) -> pin.SE3:
-        """SE3 of ``P`` in ``B`` for ``pose`` on this robot."""
-        return pose.to_se3(self._E0)
+        """SE3 of ``P`` in ``B`` for ``pose`` on this robot (its own ``E`` at home)."""
+        return _pose_arg(pose).to_se3(self._E0)
 
-    def pose_from_se3(self, placement: pin.SE3, **kwargs: object) -> Pose:
-        """Pose of this robot whose platform frame is at ``placement`` (kwargs as :meth:`Pose.from_se3`)."""
-        return Pose.from_se3(placement, self._E0, **kwargs)  # type: ignore[arg-type]
+    def pose_from_se3(
+        self, placement: pin.SE3, convention: str = "thesis", pivot: ArrayLike | None = None,
+        pivot_mode: str = "relative",
+    ) -> Pose:
+        """Pose of this robot whose platform frame is at ``placement`` (as :meth:`Pose.from_se3`)."""
+        if not isinstance(placement, pin.SE3):
+            raise InvalidInputError(f"placement must be a pinocchio.SE3, got {type(placement).__name__}")
+        return Pose.from_se3(placement, self._E0, convention, pivot, pivot_mode)
 
     def rotule_points(self, pose: Pose) -> NDArray:
         """Rotule centres (3, 3) [m] in ``B`` at ``pose``, rows legs."""
-        R, p = pose.rigid_motion(self._E0)
+        R, p = _pose_arg(pose).rigid_motion(self._E0)
         return self.maps.v @ R.T + p
+
+    def rigid_motions(
+        self, poses: ArrayLike, convention: str = "thesis", pivot: ArrayLike | None = None,
+        pivot_mode: str = "relative",
+    ) -> tuple[NDArray, NDArray]:
+        """Rigid motions ``v -> R v + p`` of ``poses`` (N, 6) [m, rad] on this robot.
+
+        Returns ``R`` (N, 3, 3) and ``p`` (N, 3) [m] (see :func:`smarpod_pin.pose.rigid_motions`).
+        """
+        return rigid_motions(poses, self._E0, PoseOptions.make(convention, pivot, pivot_mode))
 
     # -- inverse geometric model -------------------------------------------------------
     def igm(self, pose: Pose, strict: bool = False) -> NDArray:
@@ -157,10 +263,8 @@ class SmarPod:
             strict: Raise :class:`~smarpod_pin.exceptions.LimitError` naming every
                 violated limit (travel, rotule tilt) instead of returning.
         """
-        if not isinstance(pose, Pose):
-            raise InvalidInputError(f"pose must be a smarpod_pin.Pose, got {type(pose).__name__}")
-        R, p = pose._motion(self._E0)
-        q = self.maps.joints(R, p)
+        pose = _pose_arg(pose)
+        q, R = closed_form(self.maps, pose, self._E0)
         if strict:
             self.limits.check(q, R, strict=True, context=f"IGM of {pose}")
         return q
@@ -176,16 +280,7 @@ class SmarPod:
 
         ``convention``, ``pivot``, ``pivot_mode`` apply to every pose (see :class:`Pose`).
         """
-        R, p = rigid_motions(poses, self._E0, convention, pivot, pivot_mode)
-        return self.maps.joints_batch(R, p)
-
-    @cached_property
-    def _closure(self) -> ClosureEquations:
-        return ClosureEquations(self.assembly)
-
-    @cached_property
-    def _projection(self) -> ProjectionSolver:
-        return ProjectionSolver(self.assembly)
+        return closed_form_batch(self.maps, poses, self._E0, PoseOptions.make(convention, pivot, pivot_mode))
 
     def igm_projection(self, pose: Pose, q0: ArrayLike | None = None, tol: float = 1e-14) -> ProjectionResult:
         """IGM by projection on the Pinocchio model (the general path that checks :meth:`igm`).
@@ -194,33 +289,30 @@ class SmarPod:
         (a full configuration, default home) until the residual max-norm is at most
         ``tol`` [m, rad].
         """
+        target = self.pose_to_se3(pose)
         q_init = None if q0 is None else finite_array("q0", q0, (self.model.nq,), f"({self.model.nq},)")
-        return self._projection.solve(self.pose_to_se3(pose), q_init, tol=tol)
+        return self._igm_projection.solve(target, q_init, tol=tol)
 
     def configuration(self, pose: Pose) -> NDArray:
         """Full Pinocchio configuration (nq,) at ``pose``: legs from the IGM, platform free-flyer."""
-        return self.configuration_from(self.igm(pose), self.pose_to_se3(pose))
+        return self.assembly.configuration(self.igm(pose), self.pose_to_se3(pose))
 
     def configuration_from(self, q: ArrayLike, placement: pin.SE3) -> NDArray:
         """Full configuration from joint values ``q`` (3, 3) [m] and the platform ``placement`` in ``B``."""
         qj = finite_array("q", q, (3, 3), "(3, 3) [m]")
-        q_pin = np.zeros(self.model.nq)
-        for i, leg in enumerate(self.assembly.legs):
-            q_pin[list(leg.idx_q)] = qj[i]
-        k = self.assembly.platform_idx_q
-        q_pin[k : k + 7] = pin.SE3ToXYZQUAT(self.assembly.home_placement.actInv(placement))
-        return q_pin
+        if not isinstance(placement, pin.SE3):
+            raise InvalidInputError(f"placement must be a pinocchio.SE3, got {type(placement).__name__}")
+        return self.assembly.configuration(qj, placement)
 
     def joints_of(self, q_pin: ArrayLike) -> NDArray:
         """Joint values (3, 3) [m] of a full configuration."""
         qp = finite_array("q_pin", q_pin, (self.model.nq,), f"({self.model.nq},)")
-        return np.array([qp[list(leg.idx_q)] for leg in self.assembly.legs])
+        return self.assembly.joints_of(qp)
 
     def platform_placement(self, q_pin: ArrayLike) -> pin.SE3:
         """SE3 of ``P`` in ``B`` in a full configuration."""
         qp = finite_array("q_pin", q_pin, (self.model.nq,), f"({self.model.nq},)")
-        k = self.assembly.platform_idx_q
-        return self.assembly.home_placement * pin.XYZQUATToSE3(qp[k : k + 7])
+        return self.assembly.platform_placement(qp)
 
     def closure_residual(self, q_pin: ArrayLike) -> NDArray:
         """Loop-closure residuals (3, 3) [m] of a full configuration, rows legs."""
@@ -235,28 +327,10 @@ class SmarPod:
         :class:`~smarpod_pin.exceptions.LimitError` instead when it is not empty.
         """
         qj = finite_array("q", q, (3, 3), "(3, 3) [m]")
-        R = None if pose is None else pose.rotation
+        R = None if pose is None else _pose_arg(pose).rotation
         return self.limits.check(qj, R, strict=strict)
 
-    # -- direct geometric model (issue 3: smarpod_pin/dgm*.py) ------------------------
-    @cached_property
-    def _dgm(self) -> DGMSolver:
-        from .dgm import DGMSolver
-
-        return DGMSolver(self)
-
-    @cached_property
-    def _dgm_projection(self) -> DGMProjection:
-        from .dgm_projection import DGMProjection
-
-        return DGMProjection(self)
-
-    @staticmethod
-    def _dgm_options(convention: str, pivot: ArrayLike | None, pivot_mode: str) -> PoseOptions:
-        if convention == "thesis" and pivot is None and pivot_mode == "relative":
-            return _dgm_module.DEFAULT_POSE_OPTIONS
-        return _dgm_module.PoseOptions.make(convention, pivot, pivot_mode)
-
+    # -- direct geometric model (smarpod_pin.dgm) --------------------------------------
     def dgm(
         self,
         q_active: ArrayLike,
@@ -285,8 +359,8 @@ class SmarPod:
         Returns:
             :class:`~smarpod_pin.dgm.DGMResult` (pose, q, residual, iterations, feasible, mode).
         """
-        options = self._dgm_options(convention, pivot, pivot_mode)
-        return _dgm_module.solve(self._dgm, q_active, guess, select, options, tol, check_travel)
+        options = PoseOptions.make(convention, pivot, pivot_mode)
+        return solve(self._dgm, self._dgm_modes, q_active, guess, select, options, tol, check_travel)
 
     def dgm_projection(
         self,
@@ -300,14 +374,13 @@ class SmarPod:
         max_iter: int = 50,
         check_travel: bool = True,
     ) -> DGMResult:
-        """DGM by Newton on the Pinocchio closure Jacobians (:mod:`smarpod_pin.dgm_projection`).
+        """DGM by Newton on the Pinocchio closure Jacobians (:mod:`smarpod_pin.dgm.projection`).
 
         Starts from ``guess`` (a :class:`Pose`, a DGM result, a full configuration, or home)
         and converges to the assembly mode of that start.
         """
-        return self._dgm_projection.solve(
-            q_active, guess, tol, max_iter, self._dgm_options(convention, pivot, pivot_mode), check_travel
-        )
+        options = PoseOptions.make(convention, pivot, pivot_mode)
+        return self._dgm_projection.solve(q_active, guess, tol, max_iter, options, check_travel)
 
     def dgm_all(
         self,
@@ -319,9 +392,9 @@ class SmarPod:
         tol: float = 1e-15,
         check_travel: bool = True,
     ) -> list[DGMResult]:
-        """Every real assembly mode (:mod:`smarpod_pin.dgm_modes`), feasible first, then by |s|."""
-        options = self._dgm_options(convention, pivot, pivot_mode)
-        return self._dgm.modes.solve(q_active, options, tol, check_travel)
+        """Every real assembly mode (:mod:`smarpod_pin.dgm.modes`), feasible first, then by |s|."""
+        options = PoseOptions.make(convention, pivot, pivot_mode)
+        return self._dgm_modes.solve(q_active, options, tol, check_travel)
 
     def dgm_batch(
         self,
@@ -341,41 +414,27 @@ class SmarPod:
         ``warm_start=True`` follows a trajectory: each sample takes the mode nearest its
         predecessor's. Returns a :class:`~smarpod_pin.dgm.DGMBatchResult`.
         """
-        return _dgm_module.solve_batch(
-            self._dgm, Q, guess, warm_start, select, self._dgm_options(convention, pivot, pivot_mode), tol,
-            check_travel,
+        options = PoseOptions.make(convention, pivot, pivot_mode)
+        return solve_batch(
+            self._dgm, self._dgm_modes, Q, guess, warm_start, select, options, tol, check_travel
         )
 
     def dgm_casadi(self) -> CasadiDGM:
-        """The CasADi closure equations and solvers (:class:`smarpod_pin.dgm_casadi.CasadiDGM`), cached."""
-        if "_dgm_casadi" not in self.__dict__:
-            from .dgm_casadi import CasadiDGM
+        """The CasADi closure equations and solvers (:class:`smarpod_pin.dgm.CasadiDGM`), cached."""
+        return self._dgm_casadi
 
-            self.__dict__["_dgm_casadi"] = CasadiDGM(self)
-        return self.__dict__["_dgm_casadi"]
-
-    # -- velocity kinematics, singularities, accuracy (issue 4) -----------------------
-    @staticmethod
-    def _pose_arg(pose: Pose) -> Pose:
-        if not isinstance(pose, Pose):
-            raise InvalidInputError(f"pose must be a smarpod_pin.Pose, got {type(pose).__name__}")
-        return pose
-
+    # -- velocity kinematics, singularities, accuracy --------------------------------
     @property
     def characteristic_length(self) -> float:
         """Characteristic length ``L`` [m] of the scale-consistent measures: the rotule circumradius ``e``."""
         return self.geometry.rotule_circumradius
-
-    @cached_property
-    def _closure_velocity(self) -> velocity.ClosureVelocity:
-        return velocity.ClosureVelocity(self.assembly, self.characteristic_length)
 
     def twist_reference_point(self, pose: Pose) -> NDArray:
         """Reference point ``c`` (3,) [m] in ``B`` of the twist at ``pose``: the pivot where it is now.
 
         Relative pivot ``c0`` (default ``E``): ``c = c0 + (x, y, z)``; fixed pivot: ``c = c0``.
         """
-        return velocity.reference_point(self._pose_arg(pose), self._E0)
+        return velocity.reference_point(_pose_arg(pose), self._E0)
 
     def velocity_kinematics(self, pose: Pose) -> velocity.VelocityKinematics:
         """Closed-form inverse, direct and passive Jacobians at ``pose`` (see :meth:`jacobian`).
@@ -383,7 +442,7 @@ class SmarPod:
         Raises:
             SingularPoseError: ``pose`` is a type II singularity (no direct Jacobian).
         """
-        J, Jp = velocity.closed_form(self.maps, self._pose_arg(pose), self._E0)
+        J, Jp = velocity.closed_form(self.maps, _pose_arg(pose), self._E0)
         direct = velocity.invert(J[None], self.characteristic_length)[0]
         return velocity.VelocityKinematics(J, direct, Jp, self.twist_reference_point(pose))
 
@@ -393,7 +452,7 @@ class SmarPod:
         Raises:
             SingularPoseError: a type I or type II singularity.
         """
-        pose = self._pose_arg(pose)
+        pose = _pose_arg(pose)
         return self._closure_velocity.solve(self.configuration(pose), self.twist_reference_point(pose))
 
     def jacobian(self, pose: Pose) -> NDArray:
@@ -405,7 +464,7 @@ class SmarPod:
         where it is now, :meth:`twist_reference_point`; default the platform centre ``E``),
         then the angular velocity [rad/s], both in the base frame ``B``.
         """
-        return velocity.closed_form(self.maps, self._pose_arg(pose), self._E0)[0]
+        return velocity.closed_form(self.maps, _pose_arg(pose), self._E0)[0]
 
     def jacobian_batch(
         self,
@@ -415,7 +474,8 @@ class SmarPod:
         pivot_mode: str = "relative",
     ) -> NDArray:
         """Vectorised :meth:`jacobian` over ``poses`` (N, 6) [m, rad]; returns (N, 6, 6)."""
-        return velocity.closed_form_batch(self.maps, poses, self._E0, convention, pivot, pivot_mode)[0]
+        options = PoseOptions.make(convention, pivot, pivot_mode)
+        return velocity.closed_form_batch(self.maps, poses, self._E0, options)[0]
 
     def direct_jacobian(self, pose: Pose) -> NDArray:
         r"""Direct kinematic Jacobian (6, 6): :math:`\nu = J^{-1} \dot q_a` (twist as :meth:`jacobian`).
@@ -438,7 +498,7 @@ class SmarPod:
 
     def passive_jacobian(self, pose: Pose) -> NDArray:
         """Passive-slide rates per twist component (3, 6) [m/s], rows legs A, B, C."""
-        return velocity.closed_form(self.maps, self._pose_arg(pose), self._E0)[1]
+        return velocity.closed_form(self.maps, _pose_arg(pose), self._E0)[1]
 
     def singularity_measures(
         self,
@@ -453,13 +513,14 @@ class SmarPod:
         ``length``: characteristic length [m], default :attr:`characteristic_length`.
         """
         L = self.characteristic_length if length is None else length
-        return singularity.measures_batch(self.maps, poses, self._E0, L, convention, pivot, pivot_mode)
+        options = PoseOptions.make(convention, pivot, pivot_mode)
+        return singularity.measures_batch(self.maps, poses, self._E0, L, options)
 
     def classify_singularity(
         self, pose: Pose, tol: float = 1e-9, length: float | None = None
     ) -> singularity.SingularityClass:
         """Type I / type II classification of ``pose`` (measures at most ``tol`` [-] are singular)."""
-        pose = self._pose_arg(pose)
+        pose = _pose_arg(pose)
         m = self.singularity_measures(
             pose.as_array()[None], pose.convention, pose.pivot, pose.pivot_mode, length
         )
@@ -552,7 +613,7 @@ class SmarPod:
         v = self.actuator_max_speed if vmax is None else vmax
         return _accuracy.max_speeds(self.jacobian(pose), directions, v)
 
-    # -- workspace, collisions, reachability (issue 5) --------------------------------
+    # -- workspace, collisions, reachability -------------------------------------------
     @cached_property
     def collision_checker(self) -> CollisionChecker:
         """Collision checks of the bodies with coal (:mod:`smarpod_pin.workspace.collisions`).
@@ -560,16 +621,12 @@ class SmarPod:
         Its ``pairs`` are checked, its ``excluded`` pairs (touching by construction) are listed
         with the reason; it owns its Pinocchio datas (one per thread).
         """
-        from .workspace.collisions import CollisionChecker
-
         return CollisionChecker(self.assembly)
 
     @cached_property
     def pose_evaluator(self) -> PoseEvaluator:
         """Judge of poses (limits, tilt, collisions) that pickles, for sweeps and Dask workers."""
-        from .workspace.reachability import PoseEvaluator
-
-        return PoseEvaluator.from_robot(self)
+        return PoseEvaluator.from_assembly(self.assembly, self.maps, self.limits, self.collision_checker)
 
     def constant_orientation_workspace(
         self,
@@ -587,9 +644,8 @@ class SmarPod:
         tilt (``.tilt_ok``) and collisions (``.check(points)``) on top. ``box`` (3, 2) [m]
         clips it. See :mod:`smarpod_pin.workspace.polytope`.
         """
-        from .workspace.polytope import constant_orientation_workspace
-
-        return constant_orientation_workspace(self, rx, ry, rz, convention, pivot, pivot_mode, box)
+        options = PoseOptions.make(convention, pivot, pivot_mode)
+        return constant_orientation_workspace(self.pose_evaluator, rx, ry, rz, options, box)
 
     def reachable(self, pose: Pose, collisions: str = "all") -> Reachability:
         """Whether ``pose`` is reachable (the vendor's ``IsPoseReachable``), with every reason.
@@ -598,9 +654,7 @@ class SmarPod:
         pair collides (``collisions="none"``: limits only); ``.reasons`` lists each violated
         limit and colliding pair with values and units.
         """
-        if not isinstance(pose, Pose):
-            raise InvalidInputError(f"pose must be a smarpod_pin.Pose, got {type(pose).__name__}")
-        R, p = pose.rigid_motion(self._E0)
+        R, p = _pose_arg(pose).rigid_motion(self._E0)
         return self.pose_evaluator.evaluate_one(R, p, collisions)
 
     def reachable_batch(
@@ -615,26 +669,24 @@ class SmarPod:
 
         ``collisions``: ``"all"``, ``"feasible"`` (only poses within every limit) or ``"none"``.
         """
-        return self.pose_evaluator.evaluate(poses, convention, pivot, pivot_mode, collisions)
+        options = PoseOptions.make(convention, pivot, pivot_mode)
+        return self.pose_evaluator.evaluate(poses, options, collisions)
 
     def orientation_workspace(self, position: ArrayLike = (0.0, 0.0, 0.0), **kwargs: Any) -> WorkspaceSample:
         """Sampled orientation workspace at pose translation ``position`` (3,) [m], volume [rad^3].
 
         Keyword arguments as :func:`smarpod_pin.workspace.sampling.orientation_workspace`
-        (``angle_box``, ``n``, ``method``, ``collisions``, ``client``...).
+        (``angle_box``, ``n``, ``method``, ``collisions``, ``client``...), and ``convention``,
+        ``pivot``, ``pivot_mode`` as :class:`Pose`.
         """
-        from .workspace.sampling import orientation_workspace
-
-        return orientation_workspace(self.pose_evaluator, position, **kwargs)
+        return orientation_workspace(self.pose_evaluator, position, **_options_from(kwargs))
 
     def workspace_6d(self, box: ArrayLike | None = None, **kwargs: Any) -> WorkspaceSample:
         """Sampled 6-D workspace in ``box`` (6, 2) [m, rad], volume [m^3 rad^3].
 
         Keyword arguments as :func:`smarpod_pin.workspace.sampling.workspace_6d`.
         """
-        from .workspace.sampling import workspace_6d
-
-        return workspace_6d(self.pose_evaluator, box, **kwargs)
+        return workspace_6d(self.pose_evaluator, box, **_options_from(kwargs))
 
     def integrated_workspace_volume(
         self, angle_box: ArrayLike | None = None, **kwargs: Any
@@ -643,25 +695,20 @@ class SmarPod:
 
         Keyword arguments as :func:`smarpod_pin.workspace.sampling.integrated_volume`.
         """
-        from .workspace.sampling import integrated_volume
-
-        return integrated_volume(self.pose_evaluator, angle_box, **kwargs)
+        return integrated_volume(self.pose_evaluator, angle_box, **_options_from(kwargs))
 
     def single_axis_ranges(self, **kwargs: Any) -> SingleAxisRanges:
         """The model's maximal single-axis ranges beside the datasheet's full travels (+- half).
 
         Keyword arguments as :func:`smarpod_pin.workspace.ranges.single_axis_ranges`.
         """
-        from .workspace.ranges import single_axis_ranges
-
         full = np.concatenate([
             np.asarray(self.geometry.value("datasheet.full_travel_translation"), dtype=float),
             np.asarray(self.geometry.value("datasheet.full_travel_rotation"), dtype=float),
         ])
         return single_axis_ranges(self.pose_evaluator, full, **kwargs)
 
-
-    # -- previews (issue 6) ------------------------------------------------------------
+    # -- previews ----------------------------------------------------------------------
     def preview(
         self, target: Any = None, *, opacity: float = 1.0, collisions: bool = False, tol: float = 1e-6
     ) -> Preview:
@@ -677,10 +724,8 @@ class SmarPod:
         Returns:
             A :class:`~smarpod_pin.preview.Preview`: add overlays, then ``.save_html(path)``.
         """
-        from .preview import Preview, configuration_of
-
-        q_pin = configuration_of(self, target, tol)
-        return Preview(self, q_pin[None], collisions=collisions, opacity=opacity)
+        q_pin = configuration_of(self.assembly, self.maps, target, tol, self._dgm_for_preview)
+        return Preview(self.assembly, q_pin[None], collisions=collisions, opacity=opacity)
 
     def preview_trajectory(
         self,
@@ -710,13 +755,18 @@ class SmarPod:
             convention, pivot, pivot_mode: How to read (F, 6) poses (as :class:`Pose`).
             tol: Largest rotule residual [m] accepted for joint values.
         """
-        from .preview import Preview, trajectory_configurations
-
-        Q = trajectory_configurations(self, trajectory, tol, convention, pivot, pivot_mode)
-        p = Preview(self, Q, fps=fps, loop=loop, collisions=collisions, opacity=opacity)
+        options = PoseOptions.make(convention, pivot, pivot_mode)
+        Q = trajectory_configurations(
+            self.assembly, self.maps, trajectory, tol, options, self._dgm_for_preview
+        )
+        p = Preview(self.assembly, Q, fps=fps, loop=loop, collisions=collisions, opacity=opacity)
         if trace and len(Q) > 1:
             # 0.1 mm above the centre of the platform's top face, in P [m]: on it, not in it.
             top = np.array([0.0, 0.0, float(self.geometry.value("body.platform_clearance"))
                             + float(self.geometry.value("body.platform_thickness")) + 1e-4])
             p.add_path([self.platform_placement(q).act(top) for q in Q], name="platform_path")
         return p
+
+    def _dgm_for_preview(self, q_active: NDArray, guess: Any) -> DGMResult:
+        """The DGM a preview of actuator values uses (warm-started from the previous frame)."""
+        return self.dgm(q_active, guess=guess)

@@ -38,8 +38,7 @@ from numpy.typing import NDArray
 
 from .pose import Pose
 from .robot import SmarPod
-
-MM = 1e-3
+from .units import MM
 
 
 @dataclass(frozen=True)

@@ -12,7 +12,7 @@ platform, default ``E``) it is :math:`c = c_0 + t`, for a fixed pivot it is
 Closed form
 -----------
 Each leg is prismatic, :math:`p_i = p_{0,i} + M_i q_i` with constant axes
-:math:`M_i` (:class:`~smarpod_pin.igm.LegAffineMaps`), and the rotule
+:math:`M_i` (:class:`~smarpod_pin.leg_maps.LegAffineMaps`), and the rotule
 :math:`p_i` is a platform point, so
 
 .. math::
@@ -55,12 +55,12 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
-from ._validate import finite_array, option
+from ._validate import finite_array
 from .assembly import Assembly
 from .closure import ClosureEquations
 from .exceptions import SingularPoseError
-from .igm import LegAffineMaps
-from .pose import PIVOT_MODES, Pose, poses_array, rigid_motions
+from .leg_maps import LegAffineMaps
+from .pose import DEFAULT_POSE_OPTIONS, Pose, PoseOptions, poses_array, rigid_motions
 from .rotations import check_convention, matrices
 
 #: Order of the twist components (columns of the Jacobian).
@@ -106,14 +106,13 @@ def reference_point(pose: Pose, e_home: ArrayLike) -> NDArray:
 
 
 def reference_points(
-    poses: ArrayLike, e_home: ArrayLike, pivot: ArrayLike | None = None, pivot_mode: str = "relative"
+    poses: ArrayLike, e_home: ArrayLike, options: PoseOptions = DEFAULT_POSE_OPTIONS
 ) -> NDArray:
     """Vectorised :func:`reference_point` over ``poses`` (N, 6) [m, rad]; returns (N, 3) [m]."""
     P = poses_array(poses)
-    option("pivot_mode", pivot_mode, PIVOT_MODES)
     E0 = finite_array("e_home", e_home, (3,), "(3,) [m]")
-    c0 = E0 if pivot is None else finite_array("pivot", pivot, (3,), "(3,) [m]")
-    if pivot_mode == "relative":
+    c0 = options.pivot_point(E0)
+    if options.pivot_mode == "relative":
         return c0 + P[:, :3]
     return np.broadcast_to(c0, (P.shape[0], 3)).copy()
 
@@ -156,9 +155,7 @@ def euler_rate_matrices(angles: ArrayLike, convention: str = "thesis") -> NDArra
     return E
 
 
-def pose_rate_matrices(
-    poses: ArrayLike, convention: str = "thesis", pivot_mode: str = "relative"
-) -> NDArray:
+def pose_rate_matrices(poses: ArrayLike, options: PoseOptions = DEFAULT_POSE_OPTIONS) -> NDArray:
     r"""Maps (N, 6, 6) from pose-coordinate rates to the twist: :math:`\nu = T_{pose} \dot x`.
 
     :math:`\dot x = (\dot x, \dot y, \dot z, \dot r_x, \dot r_y, \dot r_z)`. The reference
@@ -169,10 +166,9 @@ def pose_rate_matrices(
     IGM with respect to the pose coordinates.
     """
     P = poses_array(poses)
-    option("pivot_mode", pivot_mode, PIVOT_MODES)
     T = np.zeros((P.shape[0], 6, 6))
-    T[:, 3:, 3:] = euler_rate_matrices(P[:, 3:], convention)
-    T[:, :3, :3] = np.eye(3) if pivot_mode == "relative" else matrices(P[:, 3:], convention)
+    T[:, 3:, 3:] = euler_rate_matrices(P[:, 3:], options.convention)
+    T[:, :3, :3] = np.eye(3) if options.pivot_mode == "relative" else matrices(P[:, 3:], options.convention)
     return T
 
 
@@ -206,13 +202,11 @@ def closed_form_batch(
     maps: LegAffineMaps,
     poses: ArrayLike,
     e_home: ArrayLike,
-    convention: str = "thesis",
-    pivot: ArrayLike | None = None,
-    pivot_mode: str = "relative",
+    options: PoseOptions = DEFAULT_POSE_OPTIONS,
 ) -> tuple[NDArray, NDArray]:
     """Inverse (N, 6, 6) and passive (N, 3, 6) Jacobians over ``poses`` (N, 6) [m, rad], vectorised."""
-    R, p = rigid_motions(poses, e_home, convention, pivot, pivot_mode)
-    c = reference_points(poses, e_home, pivot, pivot_mode)
+    R, p = rigid_motions(poses, e_home, options)
+    c = reference_points(poses, e_home, options)
     G = joint_rate_matrices(maps, rotule_offsets(maps, R, p, c))
     return G[:, :, :2, :].reshape(-1, 6, 6), G[:, :, 2, :]
 
@@ -281,7 +275,8 @@ def invert(J: NDArray, length: float, what: str = "inverse Jacobian") -> NDArray
 class ClosureVelocity:
     """The general path: velocity maps from the Pinocchio closure Jacobians.
 
-    Owns a Pinocchio ``Data`` and constraint datas, reused by every call.
+    Safe to share between threads: each solve computes in the calling thread's Pinocchio
+    ``Data`` (:class:`~smarpod_pin.closure.ClosureWorkspace`), reused by its later calls.
 
     Args:
         asm: The assembled model.
@@ -292,7 +287,6 @@ class ClosureVelocity:
         self.asm = asm
         self.closure = ClosureEquations(asm)
         self.model = self.closure.model
-        self.data = self.closure.data
         self.length = float(length)
         self.idx_act = [leg.idx_v[k] for leg in asm.legs for k in (0, 1)]
         self.idx_pas = [leg.idx_v[2] for leg in asm.legs]
@@ -309,9 +303,17 @@ class ClosureVelocity:
     def twist_to_freeflyer(self, q_pin: NDArray, c: NDArray) -> NDArray:
         """:math:`T` (6, 6): free-flyer local velocity of the world-aligned twist about ``c`` [m].
 
-        Uses the placement of the platform joint from the last kinematics call on ``q_pin``.
+        The platform joint hangs from the base: its placement is its joint placement times
+        the free-flyer's, read from ``q_pin``.
         """
-        M = self.data.oMi[self.asm.platform_joint_id]
+        jp = self.asm.platform_joint_id
+        k = self.asm.platform_idx_q
+        M = self.model.jointPlacements[jp] * pin.XYZQUATToSE3(q_pin[k : k + 7])
+        return self._twist_to_freeflyer(M, c)
+
+    @staticmethod
+    def _twist_to_freeflyer(M: pin.SE3, c: NDArray) -> NDArray:
+        """:meth:`twist_to_freeflyer` for the platform joint placement ``M`` in ``B``."""
         Rt = M.rotation.T
         T = np.zeros((6, 6))
         T[:3, :3] = Rt
@@ -325,8 +327,9 @@ class ClosureVelocity:
         Raises:
             SingularPoseError: at a type I (legs) or type II (platform) singularity.
         """
-        K = self.constraint_jacobian(q_pin)  # (9, nv)
-        T = self.twist_to_freeflyer(q_pin, c)  # (6, 6)
+        ws = self.closure.workspace()
+        K = ws.residual_and_jacobian(q_pin)[1]  # (9, nv)
+        T = self._twist_to_freeflyer(ws.data.oMi[self.asm.platform_joint_id], c)  # (6, 6)
         Ka = K[:, self.idx_act]  # (9, 6)
         Kp = K[:, self.idx_pas]  # (9, 3)
         Kf = K[:, self.idx_ff] @ T  # (9, 6) per twist component

@@ -67,7 +67,7 @@ def test_preview_fits_the_platform_from_joint_values(perturbed):
     from smarpod_pin.preview import placement_from_joints
 
     pose = Pose.from_mm_deg(x=0.3, z=-0.4, rx=2.0, rz=-3.0)
-    M = placement_from_joints(perturbed, perturbed.igm(pose), tol=1e-12)
+    M = placement_from_joints(perturbed.maps, perturbed.home_position, perturbed.igm(pose), tol=1e-12)
     np.testing.assert_allclose(M.homogeneous, perturbed.pose_to_se3(pose).homogeneous, atol=1e-13)
 
 

@@ -18,7 +18,7 @@ from smarpod_pin.calibration.models import (
 )
 from smarpod_pin.calibration.parameters import deviation_vector, with_deviation_vector
 from smarpod_pin.calibration.sensitivity import tilted_axis_and_jacobian
-from smarpod_pin.calibration.so3 import exp3, jlog3, log3
+from smarpod_pin.rotations import exp3, jlog3, log3
 
 H = 1e-7  # FD step on every deviation [m, rad, -]
 

@@ -11,6 +11,7 @@ of 10 or more; where a test asserts a tighter or looser bound it says why.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import fields
 
@@ -31,20 +32,20 @@ from smarpod_pin import (
     UnknownOptionError,
 )
 from smarpod_pin.dgm import (
-    DEFAULT_POSE_OPTIONS,
+    HAS_KERNEL,
     TOL,
+    DGMProjection,
     DGMResult,
     DGMSolver,
-    PoseOptions,
-    _angles,
-    _matrix_entries,
-    _new_pose,
-    _new_result,
+    ModeSolver,
     solve,
 )
+from smarpod_pin.dgm.result import new_pose, new_result
 from smarpod_pin.exceptions import ConvergenceError
 from smarpod_pin.geometry import Geometry, LegDeviation
+from smarpod_pin.pose import DEFAULT_POSE_OPTIONS, PoseOptions
 from smarpod_pin.rotations import angles as rot_angles
+from smarpod_pin.rotations import angles_of_entries, matrix_entries
 from smarpod_pin.rotations import matrix as rot_matrix
 
 ROUND_TRIP = 1e-12  # the issue's requirement [m] and [rad]; see the module docstring
@@ -109,12 +110,12 @@ def test_scalar_angles_match_rotations(robot, poses):
         R = Pose.from_array(p).rotation
         for conv in ("thesis", "smaract"):
             # Same formulas in floats and in numpy: equal to rounding (a few eps).
-            np.testing.assert_allclose(_angles(R.ravel().tolist(), conv), rot_angles(R, conv), atol=1e-15)
+            np.testing.assert_allclose(angles_of_entries(R.ravel().tolist(), conv), rot_angles(R, conv), atol=1e-15)
 
 
 # -- the equations, their Jacobian and Newton ---------------------------------------------
 def test_jacobian_matches_finite_differences(robot):
-    dgm = robot._dgm
+    dgm = solver_of(robot)
     rng = np.random.default_rng(0)
     for _ in range(10):
         b = dgm.lines(rng.uniform(-5e-3, 5e-3, 6).tolist())
@@ -131,7 +132,7 @@ def test_jacobian_matches_finite_differences(robot):
 
 
 def test_newton_stops_below_tol_and_counts_iterations(robot, poses):
-    dgm = robot._dgm
+    dgm = solver_of(robot)
     q = robot.igm(Pose.from_array(poses[0]))
     b = dgm.lines(q[:, :2].ravel().tolist())
     x, y, z, it, err = dgm.newton(b, (0.0, 0.0, 0.0))
@@ -180,7 +181,7 @@ def test_projection_agrees_with_newton(robot, poses):
 
 
 def test_projection_jacobian_along_integrate(robot, poses):
-    proj = robot._dgm_projection
+    proj = DGMProjection(robot.assembly, robot.maps, solver_of(robot))
     q0 = robot.configuration(Pose.from_array(poses[1]))
     q0[proj.idx_pas_q] += 1e-4  # off the closure
     J = proj.jacobian(q0)
@@ -374,23 +375,23 @@ def test_no_feasible_assembly_raises(robot):
 # -- trusted constructors of the hot path ---------------------------------------------------
 def test_fast_constructors_equal_the_checked_ones(robot):
     r = robot.dgm(robot.igm(Pose(x=1e-3, rz=0.05))[:, :2])
-    args = (r.residual, r.iterations, r.feasible, r.mode, r.joints, r.platform, r.options, r.solver)
-    fast, checked = _new_result(*args), DGMResult(*args)
+    args = (r.residual, r.iterations, r.feasible, r.mode, r.joints, r.platform, r.options, r.frame)
+    fast, checked = new_result(*args), DGMResult(*args)
     for f in fields(DGMResult):
         assert getattr(fast, f.name) is getattr(checked, f.name)
     rng = np.random.default_rng(4)
     for conv in ("thesis", "smaract"):
         for opts in (PoseOptions.make(conv), PoseOptions.make(conv, (1e-3, -2e-3, 0.02), "fixed")):
             for v in rng.uniform(-0.1, 0.1, (20, 6)).tolist():
-                R = np.array(_matrix_entries(v[3], v[4], v[5], conv)).reshape(3, 3)
+                R = np.array(matrix_entries(v[3], v[4], v[5], conv)).reshape(3, 3)
                 # Same float operations as rotations.matrix: bitwise equal.
                 assert np.array_equal(R, rot_matrix(v[3], v[4], v[5], conv))
-                p = _new_pose(*v, opts, R)
+                p = new_pose(*v, opts, R)
                 q = Pose(*v, opts.convention, opts.pivot, opts.pivot_mode)
                 assert p == q and hash(p) == hash(q) and repr(p) == repr(q)
                 assert np.array_equal(p.rotation, q.rotation)
     with pytest.raises(NonFiniteInputError):  # non-finite values go through the checks
-        _new_pose(math.nan, 0.0, 0.0, 0.0, 0.0, 0.0, DEFAULT_POSE_OPTIONS, np.eye(3))
+        new_pose(math.nan, 0.0, 0.0, 0.0, 0.0, 0.0, DEFAULT_POSE_OPTIONS, np.eye(3))
 
 
 # -- the compiled kernel (numba) against the Python path ------------------------------------
@@ -402,39 +403,33 @@ def test_fast_constructors_equal_the_checked_ones(robot):
 KERNEL_AGREE = 1e-15
 
 
-def _kernel_imports() -> bool:
-    try:
-        import smarpod_pin._dgm_kernel  # noqa: F401 - needs numba
-    except ImportError:  # numba missing, or installed but unusable
-        return False
-    return True
-
-
-HAS_KERNEL = _kernel_imports()
+def solver_of(bot: SmarPod, kernel: bool | None = None) -> DGMSolver:
+    """A DGM solver of ``bot`` built from its parts, as the facade builds its own."""
+    return DGMSolver(bot.assembly, bot.maps, bot.limits, kernel)
 
 
 @pytest.fixture(scope="module")
 def solvers(robot):
     if not HAS_KERNEL:
         pytest.skip("numba does not import: only the Python path runs")
-    return DGMSolver(robot, kernel=True), DGMSolver(robot, kernel=False)
+    return solver_of(robot, kernel=True), solver_of(robot, kernel=False)
 
 
 def test_robot_uses_the_kernel_when_numba_imports(robot):
-    assert robot._dgm.uses_kernel is HAS_KERNEL
-    assert not DGMSolver(robot, kernel=False).uses_kernel
+    assert solver_of(robot).uses_kernel is HAS_KERNEL
+    assert not solver_of(robot, kernel=False).uses_kernel
     if not HAS_KERNEL:
         with pytest.raises(ImportError):
-            DGMSolver(robot, kernel=True)
+            solver_of(robot, kernel=True)
 
 
 def test_kernel_output_layout_is_the_one_read(solvers):
-    from smarpod_pin import _dgm_kernel as kern
+    from smarpod_pin.dgm import kernel as kern
 
     # DGMSolver.track and .result read these indices of the kernel's output.
     assert (kern.OUT_JOINTS, kern.OUT_PLATFORM, kern.OUT_RESIDUAL, kern.OUT_ITER) == (0, 9, 21, 22)
     assert (kern.OUT_FEASIBLE, kern.OUT_MODE, kern.OUT_POSE, kern.OUT_POSE_R) == (23, 24, 25, 31)
-    assert kern.OUT_SIZE == 41 and solvers[0]._K.shape == (kern.K_SIZE,)
+    assert kern.OUT_SIZE == 41 and kern.constants(solvers[0]).shape == (kern.K_SIZE,)
 
 
 def _everything(r: DGMResult) -> np.ndarray:
@@ -470,10 +465,10 @@ def test_kernel_track_agrees_with_python(solvers, robot, poses):
                 _assert_same(kern.track(q[:, :2], options=opts), py.track(q[:, :2], options=opts))
     # Every mode (the kernel's result() too), and the public entry points on both paths.
     for q in Q[:20]:
-        for a, b in zip(kern.modes.solve(q[:, :2]), py.modes.solve(q[:, :2])):
+        for a, b in zip(ModeSolver(kern).solve(q[:, :2]), ModeSolver(py).solve(q[:, :2])):
             assert a.mode == b.mode
             np.testing.assert_allclose(_everything(a), _everything(b), rtol=0, atol=KERNEL_AGREE)
-        _assert_same(solve(kern, q[:, :2], Pose()), solve(py, q[:, :2], Pose()))
+        _assert_same(solve(kern, ModeSolver(kern), q[:, :2], Pose()), solve(py, ModeSolver(py), q[:, :2], Pose()))
 
 
 def _perturbed_robot() -> SmarPod:
@@ -489,7 +484,7 @@ def _perturbed_robot() -> SmarPod:
 
 def test_kernel_agrees_on_other_geometry_and_frames(solvers, poses):
     bot = _perturbed_robot()
-    kern, py = DGMSolver(bot, kernel=True), DGMSolver(bot, kernel=False)
+    kern, py = solver_of(bot, kernel=True), solver_of(bot, kernel=False)
     Q = bot.igm_batch(poses[:300])
     Q = Q[bot.limits.within(Q)]  # the perturbed travels differ a little from the nominal ones
     assert len(Q) >= 100
@@ -497,11 +492,18 @@ def test_kernel_agrees_on_other_geometry_and_frames(solvers, poses):
         _assert_same(kern.track(q[:, :2]), py.track(q[:, :2]))
     # The branches for a platform frame P off the platform joint frame and a turned home:
     # equations unchanged, only the reported placement and pose go through them.
-    rx = rot_matrix(0.1, -0.2, 0.3)
-    for s in (kern, py):
-        s._jRP, s._jtP, s._hR = rx, np.array([1e-3, 2e-3, -3e-3]), rot_matrix(0.0, 0.0, 0.4)
-        s._prepare()
-    assert not kern._jP_identity and not kern._home_identity
+    # Built as an assembly whose platform frame is turned and shifted on its joint, and whose
+    # home placement is turned (through the public Pinocchio model and dataclasses.replace).
+    other = _perturbed_robot()
+    asm = other.assembly
+    f = asm.model.frames[asm.platform_frame_id]
+    f.placement = pin.SE3(rot_matrix(0.1, -0.2, 0.3), np.array([1e-3, 2e-3, -3e-3]))
+    asm.model.frames[asm.platform_frame_id] = f
+    home = pin.SE3(rot_matrix(0.0, 0.0, 0.4), asm.home_placement.translation.copy())
+    asm = dataclasses.replace(asm, home_placement=home)
+    kern = DGMSolver(asm, other.maps, other.limits, kernel=True)
+    py = DGMSolver(asm, other.maps, other.limits, kernel=False)
+    assert not kern.frame.home_identity
     opts = PoseOptions.make("smaract", (1e-3, 0.0, 0.01), "fixed")
     for q in Q[:50]:
         # numpy's 3x3 products (Python path) sum in another order: agree to a few ulp.
@@ -542,31 +544,31 @@ def test_kernel_input_checks_match_python(solvers, robot):
     inputs = [q[:, :2], q[:, :2].ravel().tolist(), np.ascontiguousarray(q[:, :2]).ravel(),
               np.repeat(q[:, :2].ravel(), 2)[::2], q[:, :2].astype(np.float32)]
     for s in solvers:
-        ref = solve(solvers[1], q[:, :2], Pose())
+        ref = solve(solvers[1], ModeSolver(solvers[1]), q[:, :2], Pose())
         for x in inputs:  # layouts and dtypes: one result (float32 rounds the input)
             atol = 1e-7 if np.asarray(x).dtype == np.float32 else KERNEL_AGREE
-            _assert_same(solve(s, x, Pose()), ref, atol=atol)
+            _assert_same(solve(s, ModeSolver(s), x, Pose()), ref, atol=atol)
         bad = q[:, :2].copy()
         bad[1, 1] = np.nan
         with pytest.raises(NonFiniteInputError) as exc:
-            solve(s, bad, Pose())
+            solve(s, ModeSolver(s), bad, Pose())
         assert exc.value.name == "q_active[1, 1]"
         bad[1, 1] = 9e-3
         with pytest.raises(ActuatorLimitError) as exc2:
-            solve(s, bad, Pose())
+            solve(s, ModeSolver(s), bad, Pose())
         assert [(v.leg, v.joint, v.side) for v in exc2.value.violations] == [("B", "tangential", "upper")]
-        assert solve(s, bad, Pose(), check_travel=False).residual <= ROUND_TRIP
+        assert solve(s, ModeSolver(s), bad, Pose(), check_travel=False).residual <= ROUND_TRIP
         for shape_bad in (np.zeros(5), np.zeros((2, 3)), "abc"):
             with pytest.raises(ShapeError):
-                solve(s, shape_bad, Pose())
+                solve(s, ModeSolver(s), shape_bad, Pose())
         with pytest.raises(ShapeError):  # a bad q_active is reported before a bad guess
-            solve(s, np.zeros(5), np.zeros(4))
+            solve(s, ModeSolver(s), np.zeros(5), np.zeros(4))
         with pytest.raises(ShapeError):
-            solve(s, np.zeros(6), np.zeros(4))
+            solve(s, ModeSolver(s), np.zeros(6), np.zeros(4))
 
 
 def test_pose_guess_is_the_igm_passive(robot, poses):
-    dgm = robot._dgm
+    dgm = solver_of(robot)
     pivot = (1e-3, -2e-3, 0.02)
     for conv in ("thesis", "smaract"):
         for piv in (None, pivot):

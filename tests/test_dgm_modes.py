@@ -13,17 +13,18 @@ import numpy as np
 import pytest
 from conftest import random_poses_within_travel
 
-import smarpod_pin.dgm_modes as dm
+import smarpod_pin.dgm.modes as dm
 from smarpod_pin import NoFeasibleAssemblyError, Pose, UnknownOptionError
-from smarpod_pin.dgm import TOL
-from smarpod_pin.dgm_modes import DEDUP, census, select
+from smarpod_pin.dgm import TOL, DGMSolver, ModeSolver
+from smarpod_pin.dgm.modes import DEDUP, census
+from smarpod_pin.dgm.selection import select
 
 CLOSURE = 1e-12  # the issue's bound [m]
 
 
 def multistart(robot, qa: np.ndarray, n: int = 600, seed: int = 0) -> np.ndarray:
     """Distinct real solutions found by vectorised Newton from ``n`` random starts in +-80 mm."""
-    dgm = robot._dgm
+    dgm = DGMSolver(robot.assembly, robot.maps, robot.limits)
     rng = np.random.default_rng(seed)
     Bl = np.broadcast_to(dgm.lines_batch(np.asarray(qa, dtype=float).reshape(1, 3, 2))[0], (n, 3, 3))
     S, _, ok = dgm.newton_batch(Bl, rng.uniform(-0.08, 0.08, (n, 3)), max_iter=100)
@@ -101,9 +102,9 @@ def test_order_and_selection(robot):
 
 
 def test_stetter_eigenvalues_are_the_linear_form_at_the_roots(robot):
-    ms = robot._dgm.modes
+    ms = ModeSolver(DGMSolver(robot.assembly, robot.maps, robot.limits))
     qa = robot.igm(Pose.from_mm_deg(y=0.7, rz=2.0))[:, :2].ravel().tolist()
-    b = robot._dgm.lines(qa)
+    b = ms.dgm.lines(qa)
     A = ms.multiplication_matrix(ms.coefficients(b))
     lam = np.sort_complex(np.linalg.eigvals(A))
     roots = ms.real_passive(b)
@@ -116,7 +117,8 @@ def test_stetter_eigenvalues_are_the_linear_form_at_the_roots(robot):
 
 
 def test_batch_enumeration_matches_single(robot):
-    dgm, ms = robot._dgm, robot._dgm.modes
+    ms = ModeSolver(DGMSolver(robot.assembly, robot.maps, robot.limits))
+    dgm = ms.dgm
     samples = _actuator_samples(robot)
     Qa = np.array(samples)
     S, _, valid = ms.solve_batch(dgm.lines_batch(Qa), TOL)
@@ -127,8 +129,8 @@ def test_batch_enumeration_matches_single(robot):
 
 
 def test_numpy_eig_fallback(robot, monkeypatch):
-    ms = robot._dgm.modes
-    b = robot._dgm.lines(robot.igm(Pose.from_mm_deg(x=-1.0, rx=2.0))[:, :2].ravel().tolist())
+    ms = ModeSolver(DGMSolver(robot.assembly, robot.maps, robot.limits))
+    b = ms.dgm.lines(robot.igm(Pose.from_mm_deg(x=-1.0, rx=2.0))[:, :2].ravel().tolist())
     fast = np.array([r[:3] for r in ms.real_passive(b)])
     monkeypatch.setattr(dm, "_dgeev", None)
     slow = np.array([r[:3] for r in ms.real_passive(b)])
@@ -137,7 +139,8 @@ def test_numpy_eig_fallback(robot, monkeypatch):
 
 def test_census_of_poses_within_travel(robot):
     P = random_poses_within_travel(robot, 300, seed=4)
-    c = census(robot, robot.igm_batch(P)[:, :, :2], chunk=128, progress=False)
+    ms = ModeSolver(DGMSolver(robot.assembly, robot.maps, robot.limits))
+    c = census(ms, robot.igm_batch(P)[:, :, :2], chunk=128, progress=False)
     # The documented finding (module docstring): inside the travel box, 8 real modes and
     # exactly one feasible, the working mode (code 0), far from the others.
     assert c.n == 300 and c.real_counts[8] == 300 and c.feasible_counts[1] == 300

@@ -7,6 +7,7 @@ import pinocchio as pin
 from conftest import random_poses_within_travel
 
 from smarpod_pin import Pose
+from smarpod_pin.igm import ProjectionSolver
 
 
 def test_closed_form_matches_projection_on_1000_poses(robot):
@@ -44,13 +45,13 @@ def test_configuration_at_home_is_neutral(robot):
     np.testing.assert_allclose(robot.configuration(Pose()), pin.neutral(robot.model), atol=1e-17)
 
 
-def _fd_jacobian(robot, solver, q, h=1e-7):
+def _fd_jacobian(robot, solver, q, target, h=1e-7):
     J = np.empty((15, robot.model.nv))
     for k in range(robot.model.nv):
         dv = np.zeros(robot.model.nv)
         dv[k] = h
-        J[:, k] = (solver.residual(pin.integrate(robot.model, q, dv))
-                   - solver.residual(pin.integrate(robot.model, q, -dv))) / (2 * h)
+        J[:, k] = (solver.residual(pin.integrate(robot.model, q, dv), target)
+                   - solver.residual(pin.integrate(robot.model, q, -dv), target)) / (2 * h)
     return J
 
 
@@ -61,15 +62,15 @@ def test_constraint_jacobian_matches_finite_differences(robot):
     Jacobian is the constraint-velocity map, equal to d(log6)/dv where the pose residual
     is zero, so they are checked there.
     """
-    solver = robot._projection
+    solver = ProjectionSolver(robot.assembly)
     pose = Pose.from_mm_deg(x=0.5, y=-0.3, z=0.2, rx=2, ry=-1, rz=4)
+    target = robot.pose_to_se3(pose)
     q = robot.configuration(pose)
     q[robot.assembly.legs[0].idx_q[0]] += 1e-4  # open loop A: non-zero closure residual
-    solver._anchor.joint2_placement = robot.pose_to_se3(pose)
-    J = solver.jacobian(q)
-    assert np.abs(solver.residual(q)[:3]).max() > 1e-5
+    J = solver.jacobian(q, target)
+    assert np.abs(solver.residual(q, target)[:3]).max() > 1e-5
     # central differences: truncation O(h^2) and rounding O(eps/h) ~ 1e-9 on O(1) entries
-    np.testing.assert_allclose(J, _fd_jacobian(robot, solver, q), atol=1e-8)
+    np.testing.assert_allclose(J, _fd_jacobian(robot, solver, q, target), atol=1e-8)
 
 
 def test_batch_matches_single(robot):

@@ -63,8 +63,7 @@ def visual_node(name: str) -> str:
 
 def geometry_corners(preview: Preview) -> np.ndarray:
     """Corners of every shown geometry object's AABB over every frame (independent of bounds())."""
-    robot = preview.robot
-    model, gm = robot.model, preview.geometry_model
+    model, gm = preview.assembly.model, preview.geometry_model
     data, gdata = model.createData(), gm.createData()
     out = []
     for q in preview.configurations:
@@ -108,7 +107,7 @@ def test_joint_values_give_the_pose_they_came_from(robot):
     for x in random_poses_within_travel(robot, 20, seed=6):
         pose = Pose.from_array(x)
         q = robot.igm(pose)
-        M = placement_from_joints(robot, q)
+        M = placement_from_joints(robot.maps, robot.home_position, q)
         assert np.linalg.norm(pin.log6(M.actInv(robot.pose_to_se3(pose))).vector) < EXACT
         q_pin = robot.preview(q).configurations[0]
         # The general Pinocchio path: the three closures hold in the configuration shown.
@@ -158,29 +157,35 @@ def test_actuator_values_go_through_the_dgm(robot):
         assert np.linalg.norm(pin.log6(M.actInv(robot.pose_to_se3(Pose.from_array(x)))).vector) < 1e-10
 
 
-def test_actuator_adapter_warm_starts_along_a_trajectory(robot, monkeypatch):
-    """The adapter's contract with robot.dgm (q_active, guess=...) -> result with .q, .pose.
+def test_actuator_adapter_warm_starts_along_a_trajectory(robot):
+    """The adapter's contract with a DGM ``(q_active, guess) -> result`` with .q, .placement.
 
     A stand-in DGM that looks the answer up in the trajectory's own poses checks the
-    adapter (shapes, warm start, placement), not the DGM (issue 3 tests that).
+    adapter (shapes, warm start, placement), not the DGM (tests/test_dgm.py tests that).
     """
     from types import SimpleNamespace
 
+    from smarpod_pin.preview import configuration_of, trajectory_configurations
+
     poses = [Pose.from_array(x) for x in circle(6)[:5]]
     table = [(robot.igm(p)[:, :2], p) for p in poses]
-    guesses = []
+    guesses, answers = [], []
 
-    def dgm(q_active, guess=None):
+    def dgm(q_active, guess):
         guesses.append(guess)
         (p,) = [p for qa, p in table if np.array_equal(qa, q_active)]
-        return SimpleNamespace(q=robot.igm(p), pose=p)
+        answers.append(SimpleNamespace(q=robot.igm(p), placement=robot.pose_to_se3(p), pose=p))
+        return answers[-1]
 
-    monkeypatch.setattr(robot, "dgm", dgm, raising=False)
-    Q = robot.preview_trajectory(np.array([qa for qa, _ in table]), trace=False).configurations
-    assert guesses == [None, *poses[:-1]]  # each frame warm-started from the previous pose
+    arr = np.array([qa for qa, _ in table])
+    Q = trajectory_configurations(robot.assembly, robot.maps, arr, dgm=dgm)
+    assert guesses[0] is None and guesses[1:] == answers[:-1]  # each frame warm-started from the previous
     for p, q in zip(poses, Q):
         np.testing.assert_array_equal(q, robot.configuration(p))
-    np.testing.assert_array_equal(robot.preview(table[2][0]).configurations[0], robot.configuration(poses[2]))
+    q2 = configuration_of(robot.assembly, robot.maps, table[2][0], dgm=dgm)
+    np.testing.assert_array_equal(q2, robot.configuration(poses[2]))
+    with pytest.raises(InvalidInputError, match="direct geometric model"):
+        configuration_of(robot.assembly, robot.maps, table[2][0])
 
 
 @pytest.mark.parametrize(

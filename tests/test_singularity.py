@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from conftest import random_poses_within_travel
 
-from smarpod_pin import InvalidInputError, Pose, SingularPoseError
+from smarpod_pin import InvalidInputError, Pose, SingularPoseError, singularity_plots
 from smarpod_pin import singularity as sing
 from smarpod_pin import velocity as vel
 
@@ -125,7 +125,7 @@ def test_search_finds_singular_poses(robot, found):
 def test_locked_actuators_leave_the_platform_mobile_at_a_found_singularity(robot, found):
     """At a found type II pose the closure Jacobian with actuators locked loses rank."""
     pose = Pose.from_array(found.nearest)
-    cv = robot._closure_velocity
+    cv = vel.ClosureVelocity(robot.assembly, robot.characteristic_length)
     q = robot.configuration(pose)
     K = cv.constraint_jacobian(q)
     c = robot.twist_reference_point(pose)
@@ -241,9 +241,9 @@ def test_two_assembly_modes_merge_at_a_type_ii_singularity(robot, found, where):
     Along a ray crossing the singular surface transversally, the partner root is at a distance
     linear in the distance to the crossing; at the crossing the two are one (issue 3's mode solver).
     """
-    modes = pytest.importorskip("smarpod_pin.dgm_modes")
+    modes = pytest.importorskip("smarpod_pin.dgm.modes")
     dgm = pytest.importorskip("smarpod_pin.dgm")
-    ms = modes.ModeSolver(dgm.DGMSolver(robot))
+    ms = modes.ModeSolver(dgm.DGMSolver(robot.assembly, robot.maps, robot.limits))
     target = np.r_[0, 0, 0, 0, 0, np.pi / 2] if where == "rz90" else found.nearest
     dist = []
     for f in (1e-2, 1e-3, 1e-4):
@@ -265,7 +265,7 @@ def test_two_assembly_modes_merge_at_a_type_ii_singularity(robot, found, where):
 def test_plot_search_returns_a_figure(found):
     from matplotlib.figure import Figure
 
-    fig = sing.plot_search(found)
+    fig = singularity_plots.plot_search(found)
     assert isinstance(fig, Figure) and len(fig.axes) == 4  # three projections and a colour bar
     assert len(fig.axes[0].collections[0].get_offsets()) == min(found.poses.shape[0], 4000)
 
@@ -274,7 +274,7 @@ def test_measure_map_and_its_plot(robot):
     import matplotlib
 
     matplotlib.use("Agg")
-    from smarpod_pin.singularity import measure_map, plot_measure_map
+    from smarpod_pin.singularity_plots import measure_map, plot_measure_map
 
     _, w, sigma = measure_map(robot, ("rx", "rz"), extent=6.0, n=41)
     assert sigma.shape == (41, 41)

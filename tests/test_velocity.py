@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import threading
+
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -9,6 +11,7 @@ from conftest import random_poses_within_travel
 
 from smarpod_pin import InvalidInputError, Pose, ShapeError, SingularPoseError
 from smarpod_pin import velocity as vel
+from smarpod_pin.pose import PoseOptions
 from smarpod_pin.rotations import matrices
 
 PIVOT = (1.5e-3, -2.0e-3, 20.0e-3)  # a pivot off E [m]
@@ -83,7 +86,7 @@ def test_jacobian_matches_finite_differences_of_the_igm_in_pose_coordinates(robo
     for P in _poses(robot, 10, seed=13):
         pose = Pose.from_array(P, convention=convention, pivot=pivot, pivot_mode=mode)
         J = robot.jacobian(pose)
-        T = vel.pose_rate_matrices(P[None], convention, mode)[0]
+        T = vel.pose_rate_matrices(P[None], PoseOptions.make(convention, None, mode))[0]
         fd = np.empty((6, 6))
         for k in range(6):
             d = np.zeros(6)
@@ -136,10 +139,9 @@ def test_jacobian_matches_finite_differences_of_the_igm_along_a_twist(robot, con
 
 def _closure_velocity(robot, pose, nu):
     """Full velocity (nv,) that moves the platform with twist nu and keeps the loops closed."""
-    cv = robot._closure_velocity
+    cv = vel.ClosureVelocity(robot.assembly, robot.characteristic_length)
     q = robot.configuration(pose)
     vk = robot.velocity_kinematics(pose)
-    cv.constraint_jacobian(q)  # updates data.oMi for twist_to_freeflyer
     T = cv.twist_to_freeflyer(q, vk.reference_point)
     v = np.zeros(robot.model.nv)
     v[cv.idx_act] = vk.inverse @ nu
@@ -149,7 +151,7 @@ def _closure_velocity(robot, pose, nu):
 
 
 def test_constraint_jacobian_matches_finite_differences_along_pin_integrate(robot):
-    cv = robot._closure_velocity
+    cv = vel.ClosureVelocity(robot.assembly, robot.characteristic_length)
     pose = Pose.from_mm_deg(x=0.7, y=-0.4, z=0.3, rx=3, ry=-2, rz=6)
     q = robot.configuration(pose)
     q[robot.assembly.legs[1].idx_q[1]] += 2e-4  # open loop B
@@ -170,7 +172,7 @@ def test_constraint_jacobian_matches_finite_differences_along_pin_integrate(robo
 def test_general_path_velocity_keeps_the_loops_closed_along_pin_integrate(robot):
     """Moving with (J nu, J_p nu, T nu) along pin.integrate keeps the closures at O(h^2) and gives nu."""
     rng = np.random.default_rng(16)
-    cv = robot._closure_velocity
+    cv = vel.ClosureVelocity(robot.assembly, robot.characteristic_length)
     h = 1e-6
     for P in _poses(robot, 10, seed=17):
         pose = Pose.from_array(P, pivot=PIVOT)
@@ -199,7 +201,7 @@ def test_general_path_velocity_keeps_the_loops_closed_along_pin_integrate(robot)
 
 def test_kernel_of_the_closure_jacobian_is_the_image_of_the_velocity_maps(robot):
     """Every admissible closure velocity (K v = 0) has actuator rates J nu and passive rates J_p nu."""
-    cv = robot._closure_velocity
+    cv = vel.ClosureVelocity(robot.assembly, robot.characteristic_length)
     for P in _poses(robot, 20, seed=18):
         pose = Pose.from_array(P)
         q = robot.configuration(pose)
@@ -261,18 +263,25 @@ def test_typed_errors(robot):
     assert exc.value.index == 2
 
 
-def test_owned_data_is_reused(robot):
-    cv = robot._closure_velocity
-    d = cv.data
-    robot.velocity_kinematics_pinocchio(Pose.from_mm_deg(x=1))
-    robot.velocity_kinematics_pinocchio(Pose.from_mm_deg(y=1))
-    assert cv.data is d and robot._closure_velocity is cv
+def test_pinocchio_data_is_reused_within_a_thread_and_not_shared_across(robot):
+    cv = vel.ClosureVelocity(robot.assembly, robot.characteristic_length)
+    ws = cv.closure.workspace()
+    a = cv.solve(robot.configuration(Pose.from_mm_deg(x=1)), robot.home_position)
+    cv.solve(robot.configuration(Pose.from_mm_deg(y=1)), robot.home_position)
+    assert cv.closure.workspace() is ws  # one Data per thread, reused by its calls
+    other: list = []
+    t = threading.Thread(target=lambda: other.append(cv.closure.workspace()))
+    t.start()
+    t.join()
+    assert other[0] is not ws and other[0].data is not ws.data
+    b = cv.solve(robot.configuration(Pose.from_mm_deg(x=1)), robot.home_position)
+    np.testing.assert_array_equal(a.inverse, b.inverse)
 
 
 def test_direct_jacobian_matches_finite_differences_of_the_dgm(robot):
     """FD of the DGM (issue 3's Newton solver) in the actuators gives the direct Jacobian (twist about E)."""
     dgm = pytest.importorskip("smarpod_pin.dgm")
-    solver = dgm.DGMSolver(robot)
+    solver = dgm.DGMSolver(robot.assembly, robot.maps, robot.limits)
     h = 1e-7
     for P in _poses(robot, 5, seed=20):
         pose = Pose.from_array(P)

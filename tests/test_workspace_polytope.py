@@ -92,11 +92,11 @@ def test_vertices_lie_on_three_planes_and_inside(robot, angles):
 def test_volume_two_exact_paths(robot, angles):
     """qhull's half-space intersection and the vectorised vertex enumeration give the same volume."""
     ws = robot.constant_orientation_workspace(*angles)
-    v = volumes_batch(robot, np.array([angles]))[0]
+    v = volumes_batch(robot.pose_evaluator, np.array([angles]))[0]
     # Both are exact up to rounding of O(1) numbers in mm: relative 1e-9 is generous.
     assert v == pytest.approx(ws.volume, rel=1e-9)
     box = np.array([[-2, 3], [-1, 1.5], [-1, 4]]) * MM
-    assert volumes_batch(robot, np.array([angles]), box=box)[0] == pytest.approx(
+    assert volumes_batch(robot.pose_evaluator, np.array([angles]), box=box)[0] == pytest.approx(
         ws.clipped(box).volume, rel=1e-9
     )
 
@@ -215,7 +215,7 @@ def test_empty_orientation(robot):
     assert not ws.contains(np.zeros((1, 3)))[0]
     with pytest.raises(EmptyWorkspaceError):
         ws.extent([1, 0, 0])
-    assert volumes_batch(robot, np.array([[0, 0, 60 * DEG]]))[0] == 0.0
+    assert volumes_batch(robot.pose_evaluator, np.array([[0, 0, 60 * DEG]]))[0] == 0.0
 
 
 def test_tilt_and_collisions_on_top(robot):

@@ -141,7 +141,7 @@ def test_integrated_volume_applies_the_tilt(low_tilt_robot):
     vb = float(np.prod(np.diff(box, axis=1)))
     f = np.where(iv.tilt_ok, iv.position_volumes, 0.0)
     assert iv.volume.value == pytest.approx(vb * f.mean(), rel=1e-12)
-    np.testing.assert_array_equal(iv.position_volumes, volumes_batch(robot, iv.angles))
+    np.testing.assert_array_equal(iv.position_volumes, volumes_batch(robot.pose_evaluator, iv.angles))
     # and the sampled orientation workspace names the tilt as the reason
     ows = robot.orientation_workspace(angle_box=box, n=512, collisions="none", progress=False)
     assert ows.counts()["rotule_tilt upper"] > 0

@@ -70,14 +70,10 @@ from .._validate import finite_array
 from ..assembly import JOINTS
 from ..exceptions import InvalidInputError, MeasurementFileError
 from ..rotations import CONVENTIONS, check_convention
+from ..units import DEG, MM, NM, UM, URAD
 
 FORMAT = "smarpod-pin calibration measurements"
 SCHEMA = 1
-MM = 1e-3
-UM = 1e-6
-NM = 1e-9
-URAD = 1e-6
-DEG = math.pi / 180.0
 _POSE_SCALE = np.array([MM, MM, MM, DEG, DEG, DEG])
 
 

@@ -40,10 +40,12 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from ..dgm import DGMSolver
 from ..exceptions import CalibrationError, SmarPodError
 from ..geometry import Geometry
-from ..pose import rigid_motions
+from ..pose import DEFAULT_POSE_OPTIONS, PoseOptions, rigid_motions
 from ..robot import SmarPod
+from ..rotations import hat, jlog3, log3
 from .measurements import (
     DistanceMeasurements,
     JointDisplacementMeasurements,
@@ -52,7 +54,6 @@ from .measurements import (
 )
 from .parameters import PER_LEG
 from .sensitivity import GeometrySensitivity, LegSensitivity, joint_parameter_jacobian, joint_twist_jacobian
-from .so3 import hat, jlog3, log3
 
 NP = 3 * PER_LEG
 
@@ -105,9 +106,7 @@ def forward(robot: SmarPod, q_active: NDArray, guess: NDArray | None = None) -> 
     Raises:
         CalibrationError: the DGM fails on a reading (which one, and why).
     """
-    from ..dgm import DEFAULT_POSE_OPTIONS, DGMSolver
-
-    solver = DGMSolver(robot)
+    solver = DGMSolver(robot.assembly, robot.maps, robot.limits)
     Qa = np.asarray(q_active, dtype=float)
     n = Qa.shape[0]
     S0 = np.zeros((n, 3)) if guess is None else np.asarray(guess, dtype=float)
@@ -187,7 +186,7 @@ class PoseModel:
 
     def measured(self, robot: SmarPod) -> tuple[NDArray, NDArray]:
         """Measured rotations (N, 3, 3) and platform origins ``E`` (N, 3) [m] in ``B``."""
-        R, p = rigid_motions(self.meas.poses, robot.home_position, self.meas.convention)
+        R, p = rigid_motions(self.meas.poses, robot.home_position, PoseOptions.make(self.meas.convention))
         return R, p + R @ robot.home_position
 
     def _initial_guess(self, robot: SmarPod) -> NDArray:
@@ -260,8 +259,8 @@ class JointDisplacementModel:
 
     def _motions(self, robot: SmarPod) -> tuple[NDArray, NDArray, NDArray, NDArray]:
         m = self.meas
-        R1, p1 = rigid_motions(m.pose_from, robot.home_position, m.convention)
-        R2, p2 = rigid_motions(m.pose_to, robot.home_position, m.convention)
+        R1, p1 = rigid_motions(m.pose_from, robot.home_position, PoseOptions.make(m.convention))
+        R2, p2 = rigid_motions(m.pose_to, robot.home_position, PoseOptions.make(m.convention))
         return R1, p1, R2, p2
 
     def predict(self, robot: SmarPod) -> NDArray:

@@ -49,7 +49,7 @@ from numpy.typing import NDArray
 
 from ..exceptions import CalibrationError
 from ..geometry import Geometry
-from ..igm import LegAffineMaps
+from ..leg_maps import LegAffineMaps
 from .parameters import PER_LEG, deviation_vector
 
 _UP = np.array([0.0, 0.0, 1.0])
@@ -110,7 +110,7 @@ class GeometrySensitivity:
     :math:`\\hat a` and their norms :math:`|\\bar a|`, in ``B``).
 
     Args:
-        nominal_maps: :class:`~smarpod_pin.igm.LegAffineMaps` of the undeviated robot.
+        nominal_maps: :class:`~smarpod_pin.leg_maps.LegAffineMaps` of the undeviated robot.
     """
 
     def __init__(self, nominal_maps: LegAffineMaps) -> None:

@@ -19,11 +19,10 @@ from .._validate import finite_array
 from ..exceptions import InvalidInputError
 from ..geometry import Geometry, LegDeviation
 from ..limits import rotule_tilt
-from ..pose import rigid_motions
+from ..pose import PoseOptions, rigid_motions
 from ..robot import SmarPod
-from ..rotations import angles
+from ..rotations import angles, exp3
 from .measurements import DistanceMeasurements, JointDisplacementMeasurements, PoseMeasurements
-from .so3 import exp3
 
 #: The thesis' interferometer joints (section 4.2): q1, q2, q4, q5, q7 as (leg, joint).
 THESIS_JOINTS: tuple[tuple[int, int], ...] = ((0, 0), (0, 1), (1, 0), (1, 1), (2, 0))
@@ -84,7 +83,7 @@ def random_poses(
         m = max(64, 4 * (n - got))
         P = rng.uniform(-1.0, 1.0, (m, 6)) * h
         Q = robot.igm_batch(P, convention)
-        R, _ = rigid_motions(P, robot.home_position, convention)
+        R, _ = rigid_motions(P, robot.home_position, PoseOptions.make(convention))
         ok = robot.limits.within(Q) & (rotule_tilt(R) <= robot.limits.rotule_tilt_max)
         out.append(P[ok])
         got += int(ok.sum())
@@ -130,7 +129,7 @@ def simulate_poses(
     rng = _rng(seed, noise)
     n = len(P)
     q = robot.igm_batch(P, convention)[:, :, :2] + rng.normal(0.0, sigma_actuator, (n, 3, 2))
-    R, p = rigid_motions(P, robot.home_position, convention)
+    R, p = rigid_motions(P, robot.home_position, PoseOptions.make(convention))
     E = p + R @ robot.home_position + rng.normal(0.0, sigma_translation, (n, 3))
     Rm = _noisy_rotation(R, np.full(n, sigma_rotation), rng)
     meas = np.concatenate([E - robot.home_position, angles(Rm, convention)], axis=1)
@@ -214,7 +213,7 @@ def simulate_distances(
     E0 = robot.home_position
 
     def target(P: NDArray, t: NDArray) -> tuple[NDArray, NDArray]:
-        R, p = rigid_motions(P, E0, convention)
+        R, p = rigid_motions(P, E0, PoseOptions.make(convention))
         x = p + R @ E0 + np.einsum("nij,nj->ni", R, t)
         return x, robot.igm_batch(P, convention)[:, :, :2] + rng.normal(0.0, sigma_actuator, (n, 3, 2))
 

@@ -14,9 +14,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..robot import SmarPod
+from ..rotations import log3
 from .measurements import JointDisplacementMeasurements, PoseMeasurements
 from .models import JointDisplacementModel, PoseModel, forward
-from .so3 import log3
 
 
 @dataclass(frozen=True)

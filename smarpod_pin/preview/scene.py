@@ -20,7 +20,6 @@ from __future__ import annotations
 import html as html_lib
 import math
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import meshcat
 import meshcat.animation
@@ -30,13 +29,11 @@ from numpy.typing import ArrayLike, NDArray
 from pinocchio.visualize import MeshcatVisualizer
 
 from .._validate import finite_array
+from ..assembly import Assembly
 from ..exceptions import InvalidInputError
 from . import overlays as ov
 from . import server
 from .camera import Camera
-
-if TYPE_CHECKING:
-    from ..robot import SmarPod
 
 ROOT = "smarpod"
 """meshcat node of the robot: ``/meshcat/smarpod/visuals/...`` and ``.../collisions/...``."""
@@ -55,7 +52,7 @@ class Preview:
     add overlays; save it. Every ``add_*`` method returns the preview, so calls chain.
 
     Args:
-        robot: The SmarPod.
+        assembly: The robot's Pinocchio side (model, visual and collision models).
         configurations: Full configurations (F, nq), one per frame (F = 1: a still).
         fps: Frames per second of the animation, > 0.
         loop: Repeat the animation forever (else play it once and stay on the last frame).
@@ -72,14 +69,14 @@ class Preview:
 
     def __init__(
         self,
-        robot: SmarPod,
+        assembly: Assembly,
         configurations: ArrayLike,
         fps: float = 30.0,
         loop: bool = True,
         collisions: bool = False,
         opacity: float = 1.0,
     ) -> None:
-        nq = robot.model.nq
+        nq = assembly.model.nq
         Q = np.array(finite_array("configurations", configurations, (None, nq), f"(F, {nq})"))
         if len(Q) == 0:
             raise InvalidInputError("a preview needs at least one configuration")
@@ -89,7 +86,7 @@ class Preview:
         op = float(opacity)
         if not 0.0 <= op <= 1.0:
             raise InvalidInputError(f"opacity must be in [0, 1], got {opacity!r}")
-        self.robot = robot
+        self.assembly = assembly
         self.opacity = op
         self._Q = Q
         self._Q.flags.writeable = False
@@ -104,7 +101,7 @@ class Preview:
 
     def __repr__(self) -> str:
         what = "still" if self.n_frames == 1 else f"{self.n_frames} frames at {self.fps:g} fps"
-        return f"<Preview of {self.robot.geometry.name!r}: {what}, {len(self._overlays)} overlay(s)>"
+        return f"<Preview of {self.assembly.name!r}: {what}, {len(self._overlays)} overlay(s)>"
 
     # -- what is shown -------------------------------------------------------------------
     @property
@@ -140,7 +137,7 @@ class Preview:
     @property
     def geometry_model(self) -> pin.GeometryModel:
         """The geometry model shown (visual, or collision when ``collisions``)."""
-        return self.robot.collision_model if self.collisions else self.robot.visual_model
+        return self.assembly.collision_model if self.collisions else self.assembly.visual_model
 
     # -- overlays ------------------------------------------------------------------------
     def add(self, overlay: ov.Overlay, name: str | None = None) -> Preview:
@@ -262,7 +259,7 @@ class Preview:
 
     def _geometry_box(self) -> NDArray:
         """Corners (2, 3) [m] of the box holding every shown geometry object over every frame."""
-        model, gm = self.robot.model, self.geometry_model
+        model, gm = self.assembly.model, self.geometry_model
         data, gdata = model.createData(), gm.createData()
         local = []
         for go in gm.geometryObjects:
@@ -288,7 +285,8 @@ class Preview:
         """Draw the scene into the (emptied) meshcat visualizer ``vis``."""
         translucent = self.opacity < 1.0
         viz = MeshcatVisualizer(
-            self.robot.model, self.robot.collision_model, self.robot.visual_model, copy_models=translucent
+            self.assembly.model, self.assembly.collision_model, self.assembly.visual_model,
+            copy_models=translucent
         )
         if translucent:  # on the visualizer's copies of the geometry models
             for gm in (viz.visual_model, viz.collision_model):

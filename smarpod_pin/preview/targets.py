@@ -28,30 +28,38 @@ and a residual above the tolerance raises
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-from typing import TYPE_CHECKING, Any
+from collections.abc import Callable, Sequence
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
 from .._validate import finite_array
+from ..assembly import Assembly
 from ..exceptions import ClosureError, InvalidInputError, ShapeError
-from ..pose import Pose, rigid_motions
+from ..igm import closed_form
+from ..leg_maps import LegAffineMaps
+from ..pose import DEFAULT_POSE_OPTIONS, Pose, PoseOptions, rigid_motions
 
-if TYPE_CHECKING:
-    from ..robot import SmarPod
+#: The direct geometric model a target of actuator values needs: ``(q_active (3, 2) [m],
+#: guess) -> result`` with ``.q`` (3, 3) [m], ``.placement`` (SE3 of ``P`` in ``B``) and
+#: ``.pose`` (the guess of the next frame); :meth:`SmarPod.dgm` is one.
+DirectModel = Callable[[NDArray, Any], Any]
 
 CLOSURE_TOL = 1e-6
 """Default largest rotule residual [m] accepted for joint values (3, 3): 1 um, a
 hundred-thousandth of the robot's size, invisible in a preview."""
 
 
-def placement_from_joints(robot: SmarPod, q: ArrayLike, tol: float = CLOSURE_TOL) -> pin.SE3:
+def placement_from_joints(
+    maps: LegAffineMaps, e_home: NDArray, q: ArrayLike, tol: float = CLOSURE_TOL
+) -> pin.SE3:
     """SE3 of the platform frame ``P`` in ``B`` for joint values ``q`` (3, 3) [m] (Kabsch fit).
 
     Args:
-        robot: The SmarPod.
+        maps: The legs' affine maps (rotules from joints, platform points at home).
+        e_home: ``E`` at home in ``B`` (3,) [m].
         q: Joint values (3, 3) [m], rows legs A, B, C; columns radial, tangential, passive.
         tol: Largest accepted distance [m] between a rotule and the fitted platform's point.
 
@@ -60,8 +68,8 @@ def placement_from_joints(robot: SmarPod, q: ArrayLike, tol: float = CLOSURE_TOL
         ClosureError: the joint values do not close the loops within ``tol``.
     """
     qj = finite_array("q", q, (3, 3), "(3, 3) [m]")
-    v = robot.maps.v  # (3 legs, 3 xyz): platform points, in B at home
-    p_i = robot.maps.rotule_points(qj)  # (3 legs, 3 xyz): rotules, in B
+    v = maps.v  # (3 legs, 3 xyz): platform points, in B at home
+    p_i = maps.rotule_points(qj)  # (3 legs, 3 xyz): rotules, in B
     v_bar, p_bar = v.mean(axis=0), p_i.mean(axis=0)
     H = (v - v_bar).T @ (p_i - p_bar)  # (3, 3)
     U, _, Vt = np.linalg.svd(H)
@@ -71,89 +79,98 @@ def placement_from_joints(robot: SmarPod, q: ArrayLike, tol: float = CLOSURE_TOL
     residual = float(np.max(np.linalg.norm(v @ R.T + p - p_i, axis=1)))
     if residual > tol:
         raise ClosureError(qj, residual, tol)
-    return pin.SE3(R, R @ robot.home_position + p)
+    return pin.SE3(R, R @ np.asarray(e_home, dtype=float) + p)
 
 
 def _from_actuators(
-    robot: SmarPod, q_active: NDArray, guess: Pose | None
-) -> tuple[NDArray, pin.SE3, Pose]:
-    """Joint values (3, 3) [m], platform placement and pose from actuator values, by ``robot.dgm``."""
-    dgm = getattr(robot, "dgm", None)
+    asm: Assembly, dgm: DirectModel | None, q_active: NDArray, guess: Any
+) -> tuple[NDArray, Any]:
+    """Configuration (nq,) and the DGM result (the next frame's guess) from actuator values."""
     if dgm is None:
         raise InvalidInputError(
-            "actuator values (3, 2) need the direct geometric model robot.dgm, which this "
-            f"version lacks; pass joint values (3, 3) [m] or a configuration ({robot.model.nq},)"
+            "actuator values (3, 2) need a direct geometric model; pass joint values (3, 3) [m] "
+            f"or a configuration ({asm.model.nq},)"
         )
-    res = dgm(q_active, guess=guess)
-    return np.asarray(res.q, dtype=float), robot.pose_to_se3(res.pose), res.pose
+    res = dgm(q_active, guess)
+    return asm.configuration(np.asarray(res.q, dtype=float), res.placement), res
 
 
-def configuration_of(robot: SmarPod, target: Any = None, tol: float = CLOSURE_TOL) -> NDArray:
+def configuration_of(
+    asm: Assembly,
+    maps: LegAffineMaps,
+    target: Any = None,
+    tol: float = CLOSURE_TOL,
+    dgm: DirectModel | None = None,
+) -> NDArray:
     """Full configuration ``q_pin`` (nq,) of what to show.
 
     Args:
-        robot: The SmarPod.
+        asm: The Pinocchio side (configuration layout, home).
+        maps: The legs' affine maps (the IGM of a pose, the platform of joint values).
         target: One of
 
             - ``None``: home;
             - a :class:`~smarpod_pin.pose.Pose`: the legs from the IGM;
             - joint values (3, 3) [m]: the platform from :func:`placement_from_joints`;
             - actuator values (3, 2) [m] (rows legs; radial, tangential): the platform
-              from the direct geometric model ``robot.dgm``;
+              from the direct geometric model ``dgm``;
             - a configuration (nq,), shown as it is (its quaternion normalised).
 
             A flat (6,) array is refused: it could be a pose or actuator values.
         tol: Closure tolerance [m] for joint values (3, 3).
+        dgm: The direct geometric model (:data:`DirectModel`) for actuator values.
 
     Raises:
         ShapeError: an array of none of these shapes.
         ClosureError: joint values that do not close the loops.
     """
+    model = asm.model
+    e_home = np.array(asm.home_placement.translation)
     if target is None:
-        return pin.neutral(robot.model)
+        return pin.neutral(model)
     if isinstance(target, Pose):
-        return robot.configuration(target)
-    nq = robot.model.nq
+        return asm.configuration(closed_form(maps, target, e_home)[0], target.to_se3(e_home))
+    nq = model.nq
     expected = f"a Pose, joint values (3, 3) [m], actuator values (3, 2) [m] or a configuration ({nq},)"
     arr = finite_array("target", target, (None,) * np.ndim(target), expected)
     if arr.shape == (3, 3):
-        return robot.configuration_from(arr, placement_from_joints(robot, arr, tol))
+        return asm.configuration(arr, placement_from_joints(maps, e_home, arr, tol))
     if arr.shape == (3, 2):
-        q, placement, _ = _from_actuators(robot, arr, None)
-        return robot.configuration_from(q, placement)
+        return _from_actuators(asm, dgm, arr, None)[0]
     if arr.shape == (nq,):
-        return pin.normalize(robot.model, arr)
+        return pin.normalize(model, arr)
     raise ShapeError("target", expected, arr.shape)
 
 
 def trajectory_configurations(
-    robot: SmarPod,
+    asm: Assembly,
+    maps: LegAffineMaps,
     trajectory: Any,
     tol: float = CLOSURE_TOL,
-    convention: str = "thesis",
-    pivot: ArrayLike | None = None,
-    pivot_mode: str = "relative",
+    options: PoseOptions = DEFAULT_POSE_OPTIONS,
+    dgm: DirectModel | None = None,
 ) -> NDArray:
     """Configurations (F, nq) of a trajectory's frames.
 
     Args:
-        robot: The SmarPod.
+        asm, maps: As :func:`configuration_of`.
         trajectory: A sequence of what :func:`configuration_of` takes (poses, joint
             values, configurations), or one array:
 
-            - (F, 6) poses ``(x, y, z, rx, ry, rz)`` [m, rad] (``convention``, ``pivot``,
-              ``pivot_mode`` as :class:`~smarpod_pin.pose.Pose`);
+            - (F, 6) poses ``(x, y, z, rx, ry, rz)`` [m, rad] read in ``options``;
             - (F, 3, 3) joint values [m];
             - (F, 3, 2) actuator values [m] (direct geometric model, each frame
-              warm-started from the previous pose);
+              warm-started from the previous result);
             - (F, nq) configurations.
         tol: Closure tolerance [m] for joint values.
-        convention, pivot, pivot_mode: How to read (F, 6) poses.
+        options: How to read (F, 6) poses (convention and pivot).
+        dgm: The direct geometric model for actuator values.
 
     Raises:
         ShapeError: no frame, or an array of none of these shapes.
     """
-    nq = robot.model.nq
+    model = asm.model
+    nq = model.nq
     expected = (
         f"poses (F, 6) [m, rad], joint values (F, 3, 3) [m], actuator values (F, 3, 2) [m], "
         f"configurations (F, {nq}) or a sequence of Pose"
@@ -161,7 +178,7 @@ def trajectory_configurations(
     if isinstance(trajectory, Sequence) and not isinstance(trajectory, str) and any(
         isinstance(item, Pose) for item in trajectory
     ):
-        frames = [configuration_of(robot, item, tol) for item in trajectory]
+        frames = [configuration_of(asm, maps, item, tol, dgm) for item in trajectory]
         if not frames:
             raise ShapeError("trajectory", "at least one frame", (0,))
         return np.array(frames)
@@ -170,18 +187,19 @@ def trajectory_configurations(
         raise ShapeError("trajectory", expected + ", with at least one frame", arr.shape)
     shape = arr.shape[1:]
     if shape == (6,):
-        Q = robot.igm_batch(arr, convention, pivot, pivot_mode)  # (F, 3, 3)
-        R, p = rigid_motions(arr, robot.home_position, convention, pivot, pivot_mode)
-        E = np.einsum("nij,j->ni", R, robot.home_position) + p  # (F, 3): E in B
-        return np.array([robot.configuration_from(Q[k], pin.SE3(R[k], E[k])) for k in range(len(arr))])
+        e_home = np.array(asm.home_placement.translation)
+        R, p = rigid_motions(arr, e_home, options)
+        Q = maps.joints_batch(R, p)  # (F, 3, 3)
+        E = np.einsum("nij,j->ni", R, e_home) + p  # (F, 3): E in B
+        return np.array([asm.configuration(Q[k], pin.SE3(R[k], E[k])) for k in range(len(arr))])
     if shape == (3, 3):
-        return np.array([configuration_of(robot, qk, tol) for qk in arr])
+        return np.array([configuration_of(asm, maps, qk, tol, dgm) for qk in arr])
     if shape == (3, 2):
         out, guess = [], None
         for qa in arr:
-            q, placement, guess = _from_actuators(robot, qa, guess)
-            out.append(robot.configuration_from(q, placement))
+            q_pin, guess = _from_actuators(asm, dgm, qa, guess)
+            out.append(q_pin)
         return np.array(out)
     if shape == (nq,):
-        return np.array([pin.normalize(robot.model, qk) for qk in arr])
+        return np.array([pin.normalize(model, qk) for qk in arr])
     raise ShapeError("trajectory", expected, arr.shape)

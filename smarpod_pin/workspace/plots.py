@@ -19,20 +19,24 @@ from numpy.typing import ArrayLike, NDArray
 
 from .._validate import finite_array
 from ..exceptions import InvalidInputError
+from ..pose import PoseOptions
+from ..units import DEG, MM
 from .polytope import AXIS_NAMES, ConstantOrientationWorkspace
 from .ranges import AXES, SingleAxisRanges
 from .reachability import BatchReachability, PoseEvaluator
 from .sampling import WorkspaceSample
 
-MM = 1e3
-DEG = 180.0 / math.pi
+#: Display factors: SI value times these gives mm and deg.
+_TO_MM = 1.0 / MM
+_TO_DEG = 1.0 / DEG
+
 #: Categories of :func:`reason_categories`, in drawing order.
 CATEGORIES: tuple[str, ...] = ("reachable", "travel limit", "rotule tilt", "collision")
 _COLOURS = ("#3a9e5c", "#d95f02", "#7570b3", "#e7298a")
 
 
 def _scale(axis: int) -> tuple[float, str]:
-    return (MM, "mm") if axis < 3 else (DEG, "deg")
+    return (_TO_MM, "mm") if axis < 3 else (_TO_DEG, "deg")
 
 
 def reason_categories(result: BatchReachability) -> NDArray:
@@ -50,10 +54,10 @@ def plot_polytope(
 ) -> Figure:
     """3-D view of a constant-orientation workspace (its travel-limit polytope) [mm]."""
     fig, ax = _axes3d(ax)
-    F = ws.facets * MM
+    F = ws.facets * _TO_MM
     if len(F):
         ax.add_collection3d(Poly3DCollection(F, facecolor=colour, edgecolor="k", linewidth=0.2, alpha=alpha))
-        V = ws.vertices * MM
+        V = ws.vertices * _TO_MM
         ax.scatter(*V.T, s=6, c="k")
         lo, hi = V.min(axis=0), V.max(axis=0)
         ax.set_xlim(lo[0], hi[0])
@@ -65,7 +69,7 @@ def plot_polytope(
     ax.set_zlabel("z [mm]")
     ang = ""
     if ws.angles is not None:
-        ang = " at (rx, ry, rz) = (" + ", ".join(f"{a:.3g}" for a in ws.angles * DEG) + ") deg"
+        ang = " at (rx, ry, rz) = (" + ", ".join(f"{a:.3g}" for a in ws.angles * _TO_DEG) + ") deg"
     ax.set_title(f"travel-limit workspace{ang}\nvolume {ws.volume * 1e9:.4g} mm^3, tilt ok: {ws.tilt_ok}")
     return fig
 
@@ -92,8 +96,8 @@ def plot_polytope_slices(
     for j, v in enumerate(vals):
         poly = ws.slice(k, float(v))
         if len(poly):
-            ax.add_patch(Polygon(poly * MM, closed=True, fill=False, edgecolor=cmap(j % 6),
-                                 label=f"{AXIS_NAMES[k]} = {v * MM:.3f} mm"))
+            ax.add_patch(Polygon(poly * _TO_MM, closed=True, fill=False, edgecolor=cmap(j % 6),
+                                 label=f"{AXIS_NAMES[k]} = {v * _TO_MM:.3f} mm"))
     ax.autoscale_view()
     ax.set_aspect("equal")
     ax.set_xlabel(f"{AXIS_NAMES[others[0]]} [mm]")
@@ -171,7 +175,8 @@ def plot_reason_map(
     P = np.tile(base, (U.size, 1))
     P[:, ij[0]] = U.ravel()
     P[:, ij[1]] = V.ravel()
-    cat = reason_categories(evaluator.evaluate(P, convention, collisions=collisions)).reshape(U.shape)
+    result = evaluator.evaluate(P, PoseOptions.make(convention), collisions=collisions)
+    cat = reason_categories(result).reshape(U.shape)
     fig = Figure(figsize=(6, 5))
     ax = fig.add_subplot()
     (s0, n0), (s1, n1) = _scale(ij[0]), _scale(ij[1])
@@ -189,7 +194,7 @@ def plot_single_axis_ranges(ranges: SingleAxisRanges) -> Figure:
     fig = Figure(figsize=(8, 4))
     axs = fig.subplots(1, 2)
     for ax, rows, unit in ((axs[0], ranges.rows[:3], "mm"), (axs[1], ranges.rows[3:], "deg")):
-        f = MM if unit == "mm" else DEG
+        f = _TO_MM if unit == "mm" else _TO_DEG
         for j, r in enumerate(rows):
             for off, (lo, hi), c, lab in (
                 (-0.25, r.datasheet, "#999999", "datasheet"),

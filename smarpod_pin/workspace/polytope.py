@@ -42,16 +42,19 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.optimize import linprog
 from scipy.spatial import ConvexHull, HalfspaceIntersection, QhullError
 
-from .._validate import finite_array, option
+from .._validate import finite_array
 from ..exceptions import ConvergenceError, EmptyWorkspaceError, InvalidInputError
+from ..leg_maps import LegAffineMaps
 from ..limits import rotule_tilt
-from ..pose import PIVOT_MODES
-from ..rotations import check_convention, matrices, matrix
+from ..pose import DEFAULT_POSE_OPTIONS, PoseOptions
+from ..rotations import matrices, matrix
+from ..units import MM
 from .reachability import BatchReachability, PoseEvaluator, limit_labels
 
 #: Internal length unit of the geometric computations (qhull, linprog): millimetres,
 #: so that the numbers are of order one. Inputs and outputs are in metres.
-_MM = 1e3
+#: qhull and linprog work in millimetres: SI lengths times this.
+_TO_MM = 1.0 / MM
 #: A Chebyshev radius below this [m] makes the polytope empty (or flat, of zero volume).
 EMPTY_RADIUS = 1e-12
 AXIS_NAMES: tuple[str, ...] = ("x", "y", "z")
@@ -200,7 +203,7 @@ class ConstantOrientationWorkspace:
         res = linprog(
             c=[0.0, 0.0, 0.0, -1.0],
             A_ub=A_ub,
-            b_ub=self.h * _MM,
+            b_ub=self.h * _TO_MM,
             bounds=[(None, None)] * 3 + [(0.0, None)],
             method="highs",
         )
@@ -208,7 +211,7 @@ class ConstantOrientationWorkspace:
             return np.full(3, np.nan), 0.0
         if res.status != 0:  # pragma: no cover - HiGHS failed (iteration limit, numerical trouble)
             raise ConvergenceError(f"HiGHS (Chebyshev centre): {res.message}", math.nan, math.nan, res.nit)
-        return res.x[:3] / _MM, float(res.x[3]) / _MM
+        return res.x[:3] / _TO_MM, float(res.x[3]) / _TO_MM
 
     @property
     def is_empty(self) -> bool:
@@ -220,9 +223,9 @@ class ConstantOrientationWorkspace:
         if self.is_empty:
             return None
         centre, _ = self.chebyshev
-        hs = np.hstack([self.H, -(self.h * _MM)[:, None]])  # qhull form: H t_mm - h_mm <= 0
+        hs = np.hstack([self.H, -(self.h * _TO_MM)[:, None]])  # qhull form: H t_mm - h_mm <= 0
         try:
-            inter = HalfspaceIntersection(hs, centre * _MM).intersections
+            inter = HalfspaceIntersection(hs, centre * _TO_MM).intersections
             return ConvexHull(inter)
         except QhullError:  # pragma: no cover - flat polytope despite a positive radius
             return None
@@ -233,13 +236,13 @@ class ConstantOrientationWorkspace:
         hull = self._hull
         if hull is None:
             return np.zeros((0, 3))
-        return hull.points[hull.vertices] / _MM
+        return hull.points[hull.vertices] / _TO_MM
 
     @property
     def volume(self) -> float:
         """Exact volume [m^3] of the travel-limit polytope (0 if empty)."""
         hull = self._hull
-        return 0.0 if hull is None else float(hull.volume) / _MM**3
+        return 0.0 if hull is None else float(hull.volume) / _TO_MM**3
 
     @property
     def facets(self) -> NDArray:
@@ -247,7 +250,7 @@ class ConstantOrientationWorkspace:
         hull = self._hull
         if hull is None:
             return np.zeros((0, 3, 3))
-        return hull.points[hull.simplices] / _MM
+        return hull.points[hull.simplices] / _TO_MM
 
     # -- membership ----------------------------------------------------------------------
     def _points(self, points: ArrayLike) -> NDArray:
@@ -390,9 +393,10 @@ def polygon_area(poly: NDArray) -> float:
     return 0.5 * abs(float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1))))
 
 
-def _orientation_terms(robot: object, R: NDArray, pivot: NDArray, pivot_mode: str) -> tuple[NDArray, NDArray]:
+def _orientation_terms(
+    maps: LegAffineMaps, R: NDArray, pivot: NDArray, pivot_mode: str
+) -> tuple[NDArray, NDArray]:
     """``b`` (K, 9) [m] and ``S`` ((3, 3) or (K, 3, 3)) for rotations ``R`` (K, 3, 3)."""
-    maps = robot.maps  # type: ignore[attr-defined]
     d = pivot - np.einsum("nij,j->ni", R, pivot)  # (I - R) c
     b = maps.joints_batch(R, d).reshape(-1, 9)
     S = np.eye(3) if pivot_mode == "relative" else R
@@ -400,53 +404,48 @@ def _orientation_terms(robot: object, R: NDArray, pivot: NDArray, pivot_mode: st
 
 
 def from_rotation(
-    robot: object,
+    evaluator: PoseEvaluator,
     rotation: ArrayLike,
-    pivot: ArrayLike | None = None,
-    pivot_mode: str = "relative",
+    options: PoseOptions = DEFAULT_POSE_OPTIONS,
     box: ArrayLike | None = None,
     angles: ArrayLike | None = None,
-    convention: str = "thesis",
 ) -> ConstantOrientationWorkspace:
-    """The constant-orientation workspace of ``robot`` at the rotation matrix ``rotation`` (3, 3)."""
+    """The constant-orientation workspace at the rotation matrix ``rotation`` (3, 3).
+
+    ``evaluator`` gives the robot's parts (leg maps, limits, ``E`` at home, collisions);
+    ``options`` the pivot (its convention labels ``angles``).
+    """
     R = finite_array("rotation", rotation, (3, 3), "(3, 3)")
-    option("pivot_mode", pivot_mode, PIVOT_MODES)
-    c = _pivot(robot.home_position, pivot)  # type: ignore[attr-defined]
-    lim = robot.limits  # type: ignore[attr-defined]
-    b, S = _orientation_terms(robot, R[None], c, pivot_mode)
-    H, h = travel_halfspaces(robot.maps.axes_inv, b, S if S.ndim == 2 else S[0], lim.lower, lim.upper)  # type: ignore[attr-defined]
+    c = options.pivot_point(evaluator.E0)
+    lim = evaluator.limits
+    b, S = _orientation_terms(evaluator.maps, R[None], c, options.pivot_mode)
+    H, h = travel_halfspaces(evaluator.maps.axes_inv, b, S if S.ndim == 2 else S[0], lim.lower, lim.upper)
     ws = ConstantOrientationWorkspace(
-        H[0], h[0], limit_labels(lim)[:18], R, c, pivot_mode, lim.rotule_tilt_max,
-        None if angles is None else np.asarray(angles, dtype=float), convention,
-        getattr(robot, "pose_evaluator", None),
+        H[0], h[0], limit_labels(lim)[:18], R, c, options.pivot_mode, lim.rotule_tilt_max,
+        None if angles is None else np.asarray(angles, dtype=float), options.convention, evaluator,
     )
     return ws if box is None else ws.clipped(box)
 
 
 def constant_orientation_workspace(
-    robot: object,
+    evaluator: PoseEvaluator,
     rx: float,
     ry: float,
     rz: float,
-    convention: str = "thesis",
-    pivot: ArrayLike | None = None,
-    pivot_mode: str = "relative",
+    options: PoseOptions = DEFAULT_POSE_OPTIONS,
     box: ArrayLike | None = None,
 ) -> ConstantOrientationWorkspace:
     """The travel-limit polytope of pose translations [m] at orientation ``(rx, ry, rz)`` [rad].
 
     Args:
-        robot: A :class:`~smarpod_pin.robot.SmarPod`.
-        rx, ry, rz: Orientation [rad] in ``convention``.
-        convention: ``"thesis"`` or ``"smaract"``.
-        pivot: Pivot [m] in ``B`` at home (default ``E``).
-        pivot_mode: ``"relative"`` or ``"fixed"``.
+        evaluator: The robot's :class:`~smarpod_pin.workspace.reachability.PoseEvaluator`.
+        rx, ry, rz: Orientation [rad] in ``options.convention``.
+        options: Convention and pivot (default: thesis, relative pivot at ``E``).
         box: Optional box of translations (3, 2) [m] to clip to.
     """
     ang = finite_array("angles", [rx, ry, rz], (3,), "(3,) [rad]")
-    check_convention(convention)
-    R = matrix(*ang.tolist(), convention)
-    return from_rotation(robot, R, pivot, pivot_mode, box, ang, convention)
+    R = matrix(*ang.tolist(), options.convention)
+    return from_rotation(evaluator, R, options, box, ang)
 
 
 def _triples(m: int) -> NDArray:
@@ -464,7 +463,7 @@ def volumes_from_halfspaces(H: NDArray, h: NDArray) -> NDArray:
     """
     K, m, _ = H.shape
     T = _triples(m)
-    hm = h * _MM
+    hm = h * _TO_MM
     M = H[:, T]  # (K, C, 3, 3)
     rhs = hm[:, T]  # (K, C, 3)
     det = np.linalg.det(M)
@@ -480,18 +479,16 @@ def volumes_from_halfspaces(H: NDArray, h: NDArray) -> NDArray:
         if len(pts) < 4:
             continue
         try:
-            out[k] = ConvexHull(pts).volume / _MM**3
+            out[k] = ConvexHull(pts).volume / _TO_MM**3
         except QhullError:  # flat: zero volume
             out[k] = 0.0
     return out
 
 
 def volumes_batch(
-    robot: object,
+    evaluator: PoseEvaluator,
     angles: ArrayLike,
-    convention: str = "thesis",
-    pivot: ArrayLike | None = None,
-    pivot_mode: str = "relative",
+    options: PoseOptions = DEFAULT_POSE_OPTIONS,
     box: ArrayLike | None = None,
     chunk: int = 64,
 ) -> NDArray:
@@ -501,16 +498,15 @@ def volumes_batch(
     applied here (see :func:`smarpod_pin.limits.rotule_tilt`).
     """
     A = finite_array("angles", angles, (None, 3), "(K, 3) [rad]")
-    check_convention(convention)
-    option("pivot_mode", pivot_mode, PIVOT_MODES)
-    c = _pivot(robot.home_position, pivot)  # type: ignore[attr-defined]
-    lim = robot.limits  # type: ignore[attr-defined]
+    c = options.pivot_point(evaluator.E0)
+    lim = evaluator.limits
+    maps = evaluator.maps
     box_hs = None if box is None else _box_halfspaces(_box(box))
     out = np.empty(A.shape[0])
     for s in range(0, A.shape[0], chunk):
-        R = matrices(A[s : s + chunk], convention)
-        b, S = _orientation_terms(robot, R, c, pivot_mode)
-        H, h = travel_halfspaces(robot.maps.axes_inv, b, S, lim.lower, lim.upper)  # type: ignore[attr-defined]
+        R = matrices(A[s : s + chunk], options.convention)
+        b, S = _orientation_terms(maps, R, c, options.pivot_mode)
+        H, h = travel_halfspaces(maps.axes_inv, b, S, lim.lower, lim.upper)
         if box_hs is not None:
             n = H.shape[0]
             H = np.concatenate([H, np.broadcast_to(box_hs[0], (n, 6, 3))], axis=1)

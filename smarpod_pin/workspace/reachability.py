@@ -30,10 +30,11 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.spatial.transform import Rotation
 
 from .._validate import finite_array, option
+from ..assembly import Assembly
 from ..exceptions import LimitViolation
-from ..igm import LegAffineMaps
+from ..leg_maps import LegAffineMaps
 from ..limits import Limits
-from ..pose import rigid_motions
+from ..pose import DEFAULT_POSE_OPTIONS, PoseOptions, rigid_motions
 from .collisions import Collision, CollisionChecker
 
 #: How collisions are checked in a batch: every pose, only those within every
@@ -243,17 +244,19 @@ class PoseEvaluator:
         return self.E0.copy()
 
     @classmethod
-    def from_robot(cls, robot: object) -> PoseEvaluator:
-        """Build from a :class:`~smarpod_pin.robot.SmarPod` (uses its collision checker)."""
-        asm = robot.assembly  # type: ignore[attr-defined]
+    def from_assembly(
+        cls, assembly: Assembly, maps: LegAffineMaps, limits: Limits, checker: CollisionChecker
+    ) -> PoseEvaluator:
+        """Build from a robot's parts: its assembly (home, layout), maps, limits and collision checker."""
+        asm = assembly
         return cls(
-            robot.maps,  # type: ignore[attr-defined]
-            robot.limits,  # type: ignore[attr-defined]
+            maps,
+            limits,
             asm.home_placement.translation,
             asm.home_placement.rotation,
             np.array([leg.idx_q for leg in asm.legs]),
             asm.platform_idx_q,
-            robot.collision_checker,  # type: ignore[attr-defined]
+            checker,
         )
 
     def configurations(self, Q: NDArray, R: NDArray, p: NDArray) -> NDArray:
@@ -303,15 +306,10 @@ class PoseEvaluator:
         )
 
     def evaluate(
-        self,
-        poses: ArrayLike,
-        convention: str = "thesis",
-        pivot: ArrayLike | None = None,
-        pivot_mode: str = "relative",
-        collisions: str = "all",
+        self, poses: ArrayLike, options: PoseOptions = DEFAULT_POSE_OPTIONS, collisions: str = "all"
     ) -> BatchReachability:
-        """Judge poses (N, 6) [m, rad]; ``convention``, ``pivot``, ``pivot_mode`` as in ``Pose``."""
-        R, p = rigid_motions(poses, self.E0, convention, pivot, pivot_mode)
+        """Judge poses (N, 6) [m, rad] read in ``options`` (convention and pivot, as in ``Pose``)."""
+        R, p = rigid_motions(poses, self.E0, options)
         return self.evaluate_rigid(R, p, collisions)
 
     def evaluate_one(self, R: NDArray, p: NDArray, collisions: str = "all") -> Reachability:

@@ -50,13 +50,13 @@ from tqdm.auto import tqdm
 from .._validate import finite_array, option
 from ..exceptions import InvalidInputError
 from ..limits import rotule_tilt
-from ..rotations import check_convention, matrices
+from ..pose import DEFAULT_POSE_OPTIONS, PoseOptions
+from ..rotations import matrices
+from ..units import DEG, MM
 from .polytope import volumes_batch
 from .reachability import COLLISION_MODES, BatchReachability, PoseEvaluator
 
 METHODS: tuple[str, ...] = ("sobol", "random", "grid")
-DEG = math.pi / 180.0
-MM = 1e-3
 #: Default box of orientations (3, 2) [rad]: +-30 deg about each axis.
 DEFAULT_ANGLE_BOX = np.array([[-30.0, 30.0]] * 3) * DEG
 #: Default box of translations (3, 2) [m]: +-8 mm in x, y and +-5 mm in z.
@@ -207,15 +207,13 @@ def _chunks(a: NDArray, size: int) -> list[NDArray]:
 
 
 def _evaluate_chunk(
-    poses: NDArray, evaluator: PoseEvaluator, convention: str, pivot: Any, pivot_mode: str, collisions: str
+    poses: NDArray, evaluator: PoseEvaluator, options: PoseOptions, collisions: str
 ) -> BatchReachability:
-    return evaluator.evaluate(poses, convention, pivot, pivot_mode, collisions)
+    return evaluator.evaluate(poses, options, collisions)
 
 
-def _volumes_chunk(
-    angles: NDArray, evaluator: PoseEvaluator, convention: str, pivot: Any, pivot_mode: str, box: Any
-) -> NDArray:
-    return volumes_batch(evaluator, angles, convention, pivot, pivot_mode, box)
+def _volumes_chunk(angles: NDArray, evaluator: PoseEvaluator, options: PoseOptions, box: Any) -> NDArray:
+    return volumes_batch(evaluator, angles, options, box)
 
 
 @dataclass(frozen=True, eq=False)
@@ -277,20 +275,17 @@ def _sweep(
     replicate: NDArray,
     grid_shape: tuple[int, ...] | None,
     unit: str,
-    convention: str,
-    pivot: Any,
-    pivot_mode: str,
+    options: PoseOptions,
     collisions: str,
     chunk_size: int,
     client: Any,
     progress: bool,
 ) -> WorkspaceSample:
     option("collisions", collisions, COLLISION_MODES)
-    check_convention(convention)
     parts = run_chunks(
         _evaluate_chunk,
         _chunks(poses, chunk_size),
-        {"convention": convention, "pivot": pivot, "pivot_mode": pivot_mode, "collisions": collisions},
+        {"options": options, "collisions": collisions},
         client,
         progress,
         f"{kind} workspace",
@@ -321,9 +316,7 @@ def orientation_workspace(
     method: str = "sobol",
     seed: int = 0,
     replicates: int = 8,
-    convention: str = "thesis",
-    pivot: ArrayLike | None = None,
-    pivot_mode: str = "relative",
+    options: PoseOptions = DEFAULT_POSE_OPTIONS,
     collisions: str = "all",
     chunk_size: int = 4096,
     client: Any = None,
@@ -340,7 +333,7 @@ def orientation_workspace(
         method: ``"sobol"``, ``"random"`` or ``"grid"``.
         seed: Seed of the random and Sobol samples.
         replicates: Sobol scrambles (for the error estimate).
-        convention, pivot, pivot_mode: Pose convention (as :class:`~smarpod_pin.Pose`).
+        options: How the poses are read (convention and pivot, :class:`~smarpod_pin.pose.PoseOptions`).
         collisions: ``"all"``, ``"feasible"`` (only samples within every limit) or ``"none"``.
         chunk_size: Samples per chunk (one task each on a Dask cluster).
         client: Optional ``dask.distributed.Client``.
@@ -354,7 +347,7 @@ def orientation_workspace(
     pts, rep, shape = sample_box(box, n, method, seed, replicates)
     poses = np.hstack([np.broadcast_to(pos, pts.shape), pts])
     return _sweep(evaluator, "orientation", pts, poses, box, method, rep, shape, "rad^3",
-                  convention, pivot, pivot_mode, collisions, chunk_size, client, progress)
+                  options, collisions, chunk_size, client, progress)
 
 
 def workspace_6d(
@@ -364,9 +357,7 @@ def workspace_6d(
     method: str = "sobol",
     seed: int = 0,
     replicates: int = 8,
-    convention: str = "thesis",
-    pivot: ArrayLike | None = None,
-    pivot_mode: str = "relative",
+    options: PoseOptions = DEFAULT_POSE_OPTIONS,
     collisions: str = "all",
     chunk_size: int = 4096,
     client: Any = None,
@@ -381,7 +372,7 @@ def workspace_6d(
     b = _check_box("box", default if box is None else box, 6, "m, m, m, rad, rad, rad")
     pts, rep, shape = sample_box(b, n, method, seed, replicates)
     return _sweep(evaluator, "6d", pts, pts.copy(), b, method, rep, shape, "m^3 rad^3",
-                  convention, pivot, pivot_mode, collisions, chunk_size, client, progress)
+                  options, collisions, chunk_size, client, progress)
 
 
 @dataclass(frozen=True, eq=False)
@@ -416,9 +407,7 @@ def integrated_volume(
     method: str = "sobol",
     seed: int = 0,
     replicates: int = 8,
-    convention: str = "thesis",
-    pivot: ArrayLike | None = None,
-    pivot_mode: str = "relative",
+    options: PoseOptions = DEFAULT_POSE_OPTIONS,
     chunk_size: int = 256,
     client: Any = None,
     progress: bool = True,
@@ -432,25 +421,24 @@ def integrated_volume(
         translation_box: Clip each polytope to this box (3, 2) [m]; ``None``: whole polytopes.
         method: ``"sobol"`` (standard error over scrambles) or ``"random"`` (standard
             error of the mean of the orientation samples).
-        seed, replicates, convention, pivot, pivot_mode, chunk_size, client, progress:
+        seed, replicates, options, chunk_size, client, progress:
             as :func:`orientation_workspace`.
     """
     option("method", method, ("sobol", "random"))
-    check_convention(convention)
     box = _check_box("angle_box", DEFAULT_ANGLE_BOX if angle_box is None else angle_box, 3, "rad")
     tbox = None if translation_box is None else _check_box("translation_box", translation_box, 3, "m")
     ang, rep, _ = sample_box(box, n, method, seed, replicates)
     parts = run_chunks(
         _volumes_chunk,
         _chunks(ang, chunk_size),
-        {"convention": convention, "pivot": pivot, "pivot_mode": pivot_mode, "box": tbox},
+        {"options": options, "box": tbox},
         client,
         progress,
         "position volumes",
         {"evaluator": evaluator},
     )
     vols = np.concatenate(parts)
-    tilt_ok = rotule_tilt(matrices(ang, convention)) <= evaluator.limits.rotule_tilt_max
+    tilt_ok = rotule_tilt(matrices(ang, options.convention)) <= evaluator.limits.rotule_tilt_max
     f = np.where(tilt_ok, vols, 0.0)
     vb = float(np.prod(np.diff(box, axis=1)))
     k = len(f)

@@ -27,30 +27,39 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
-from ._validate import finite_array
-from .closure import ClosureEquations
-from .dgm import DEFAULT_POSE_OPTIONS, TOL, DGMResult, DGMSolver, PoseOptions
-from .exceptions import ConvergenceError
-from .pose import Pose
+from .._validate import finite_array
+from ..assembly import Assembly
+from ..closure import ClosureEquations
+from ..exceptions import ConvergenceError
+from ..igm import closed_form
+from ..leg_maps import LegAffineMaps
+from ..pose import DEFAULT_POSE_OPTIONS, Pose, PoseOptions
+from .equations import TOL
+from .result import DGMResult
+from .solver import DGMSolver
 
 
 class DGMProjection:
     """Newton on the Pinocchio closure Jacobians with the actuators fixed.
 
-    Owns its ``pin.Data`` and constraint datas (no allocation in Pinocchio per call).
+    Safe to share between threads: each solve computes in the calling thread's Pinocchio
+    ``Data`` and constraint datas (:class:`~smarpod_pin.closure.ClosureWorkspace`), reused
+    by that thread's later calls.
 
     Args:
-        robot: A :class:`~smarpod_pin.robot.SmarPod`.
+        assembly: The Pinocchio side.
+        maps: The legs' affine maps (the IGM of a :class:`Pose` guess).
+        dgm: The DGM solver (input checks and the result's pose, feasibility and mode).
     """
 
-    def __init__(self, robot: object) -> None:
-        self.robot = robot
-        asm = robot.assembly  # type: ignore[attr-defined]
+    def __init__(self, assembly: Assembly, maps: LegAffineMaps, dgm: DGMSolver) -> None:
+        asm = assembly
         self.asm = asm
+        self.maps = maps
         self.closure = ClosureEquations(asm)
         self.model = self.closure.model
-        self.data = self.closure.data
-        self.dgm: DGMSolver = robot._dgm  # type: ignore[attr-defined]
+        self.dgm = dgm
+        self.e_home = np.array(asm.home_placement.translation)
         legs = asm.legs
         self.idx_act_q = np.array([leg.idx_q[k] for leg in legs for k in (0, 1)])
         self.idx_pas_q = np.array([leg.idx_q[2] for leg in legs])
@@ -68,13 +77,13 @@ class DGMProjection:
 
     def start(self, qa: list[float], guess: object = None) -> NDArray:
         """Initial configuration (nq,): the guess (or home) with the actuators set to ``qa`` [m]."""
-        robot = self.robot
+        asm = self.asm
         if guess is None:
             q = pin.neutral(self.model)
         elif isinstance(guess, DGMResult):
-            q = robot.configuration_from(guess.q, guess.placement)  # type: ignore[attr-defined]
+            q = asm.configuration(guess.q, guess.placement)
         elif isinstance(guess, Pose):
-            q = robot.configuration(guess)  # type: ignore[attr-defined]
+            q = asm.configuration(closed_form(self.maps, guess, self.e_home)[0], guess.to_se3(self.e_home))
         else:
             nq = self.model.nq
             q = finite_array("guess", guess, (nq,), f"({nq},) full configuration").copy()
@@ -99,22 +108,25 @@ class DGMProjection:
         qa = self.dgm.actuators(q_active, check_travel)
         q = self.start(qa, guess)
         model = self.model
+        ws = self.closure.workspace()
         dv = np.zeros(model.nv)
         cols = self.unknown_v
         err = np.inf
         for it in range(max_iter + 1):
-            r, J = self.closure.residual_and_jacobian(q)
+            r, J = ws.residual_and_jacobian(q)
             err = float(np.max(np.abs(r)))
             if err <= tol:
-                return self._result(qa, q, r, it, options)
+                oMj = ws.data.oMi[self.asm.platform_joint_id]
+                return self._result(qa, q, r, oMj, it, options)
             if it == max_iter:
                 break
             dv[cols] = -np.linalg.solve(J[:, cols], r)
             q = pin.integrate(model, q, dv)
         raise ConvergenceError("DGM projection (Pinocchio)", err, tol, max_iter)
 
-    def _result(self, qa: list[float], q: NDArray, r: NDArray, it: int, options: PoseOptions) -> DGMResult:
+    def _result(
+        self, qa: list[float], q: NDArray, r: NDArray, oMj: pin.SE3, it: int, options: PoseOptions
+    ) -> DGMResult:
         s = q[self.idx_pas_q].tolist()
-        oMj = self.data.oMi[self.asm.platform_joint_id]
         residual = float(np.linalg.norm(r.reshape(3, 3), axis=1).max())
         return self.dgm.result_from_placement(qa, s, oMj, residual, it, options)

@@ -1,10 +1,10 @@
 r"""Compiled kernel (numba) of the DGM fast path: Newton in the passive values and the pose.
 
-The same arithmetic as the plain-float methods of :class:`smarpod_pin.dgm.DGMSolver`,
-operation for operation (:meth:`~smarpod_pin.dgm.DGMSolver.lines`,
-:meth:`~smarpod_pin.dgm.DGMSolver.coefficients`,
-:meth:`~smarpod_pin.dgm.DGMSolver.newton`, :meth:`~smarpod_pin.dgm.DGMSolver.result`,
-:meth:`~smarpod_pin.dgm.DGMSolver.pose_of` and :func:`smarpod_pin.rotations.matrix`),
+The same arithmetic as the plain-float Python path, operation for operation
+(:meth:`~smarpod_pin.dgm.equations.DGMEquations.lines`,
+:meth:`~smarpod_pin.dgm.equations.DGMEquations.coefficients`,
+:func:`smarpod_pin.dgm.newton.newton`, :func:`smarpod_pin.dgm.placement.result`,
+:meth:`~smarpod_pin.dgm.result.ResultFrame.pose_of` and :func:`smarpod_pin.rotations.matrix`),
 compiled by numba without fast-math (IEEE operations in the written order, no FMA
 contraction) and cached on disk (``cache=True``: later processes load the machine
 code from ``__pycache__``). Entry points:
@@ -23,7 +23,7 @@ code from ``__pycache__``). Entry points:
   Python wrapper builds the result;
 - :func:`newton`: Newton alone, from line origins and a start;
 - :func:`result`: the placement, residual, feasibility and mode at given passive
-  values (every assembly mode of :mod:`smarpod_pin.dgm_modes` goes through it).
+  values (every assembly mode of :mod:`smarpod_pin.dgm.modes` goes through it).
 
 The constants of the robot come in one vector ``K`` (layout ``K_*``, :func:`constants`),
 so one compiled kernel serves every geometry (nominal or calibrated).
@@ -32,17 +32,22 @@ Why: a warm call is a few hundred float operations, tens of ns each in CPython a
 about a ns here; what remains is numba's call overhead (about 0.5 us).
 ``benchmarks/bench_dgm.py`` prints the figures of both paths.
 
-Importing this module requires numba (``ImportError`` otherwise); :mod:`smarpod_pin.dgm`
-then keeps its Python path, which gives the same results (tested to 1e-15 m).
+Importing this module requires numba (``ImportError`` otherwise);
+:class:`~smarpod_pin.dgm.solver.DGMSolver` then keeps its Python path, which gives the
+same results (tested to 1e-15 m).
 """
 
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numba import njit
 from numpy.typing import NDArray
+
+if TYPE_CHECKING:
+    from .equations import DGMEquations
 
 # -- layout of the constants vector K (float64) --------------------------------------------
 K_P0 = 0  #: rotule centres at home (9) [m]
@@ -217,7 +222,7 @@ def newton(
 def _frame(
     a0: float, a1: float, a2: float, b0: float, b1: float, b2: float, c0: float, c1: float, c2: float
 ) -> tuple[float, ...]:
-    """:func:`smarpod_pin.dgm._frame`: columns e1, e2, n of triangle abc, row-major."""
+    """:func:`smarpod_pin.rotations.triangle_frame`: columns e1, e2, n of triangle abc, row-major."""
     x0, x1, x2 = b0 - a0, b1 - a1, b2 - a2
     y0, y1, y2 = c0 - a0, c1 - a1, c2 - a2
     k = 1.0 / math.sqrt(x0 * x0 + x1 * x1 + x2 * x2)
@@ -434,32 +439,35 @@ def track(
     return OK
 
 
-def constants(dgm: object) -> np.ndarray:
-    """The constants vector ``K`` (:data:`K_SIZE`,) of a :class:`~smarpod_pin.dgm.DGMSolver`."""
+def constants(dgm: DGMEquations) -> np.ndarray:
+    """The constants vector ``K`` (:data:`K_SIZE`,) of a robot's DGM equations.
+
+    ``dgm``: a :class:`~smarpod_pin.dgm.equations.DGMEquations`.
+    """
     K = np.zeros(K_SIZE)
     d = dgm
-    K[K_P0 : K_P0 + 9] = d._p0f  # type: ignore[attr-defined]
-    K[K_AR : K_AR + 9] = d._arf  # type: ignore[attr-defined]
-    K[K_AT : K_AT + 9] = d._atf  # type: ignore[attr-defined]
-    K[K_U : K_U + 9] = d._uf  # type: ignore[attr-defined]
-    K[K_D2 : K_D2 + 3] = d._d2  # type: ignore[attr-defined]
-    K[K_INV2D : K_INV2D + 3] = d._inv2d  # type: ignore[attr-defined]
-    K[K_UU : K_UU + 3] = d._uu  # type: ignore[attr-defined]
-    K[K_UIJ : K_UIJ + 3] = d._uij  # type: ignore[attr-defined]
-    K[K_FLOOR] = d._step_floor  # type: ignore[attr-defined]
-    K[K_FH : K_FH + 9] = d._Fhf  # type: ignore[attr-defined]
-    K[K_CJ : K_CJ + 3] = d._cJf  # type: ignore[attr-defined]
-    K[K_V : K_V + 9] = d._vf  # type: ignore[attr-defined]
-    K[K_PLO : K_PLO + 3] = d._plo  # type: ignore[attr-defined]
-    K[K_PHI : K_PHI + 3] = d._phi  # type: ignore[attr-defined]
-    K[K_COS_TILT] = d._cos_tilt  # type: ignore[attr-defined]
-    K[K_TOP] = d.base_top  # type: ignore[attr-defined]
-    K[K_HR : K_HR + 9] = d._hRf  # type: ignore[attr-defined]
-    K[K_E0 : K_E0 + 3] = d._e0f  # type: ignore[attr-defined]
-    K[K_JRP : K_JRP + 9] = np.asarray(d._jRP).ravel()  # type: ignore[attr-defined]
-    K[K_JTP : K_JTP + 3] = np.asarray(d._jtP).ravel()  # type: ignore[attr-defined]
-    K[K_LO : K_LO + 6] = d._lo  # type: ignore[attr-defined]
-    K[K_HI : K_HI + 6] = d._hi  # type: ignore[attr-defined]
-    K[K_JP_ID] = 1.0 if d._jP_identity else 0.0  # type: ignore[attr-defined]
-    K[K_HOME_ID] = 1.0 if d._home_identity else 0.0  # type: ignore[attr-defined]
+    K[K_P0 : K_P0 + 9] = d._p0f
+    K[K_AR : K_AR + 9] = d._arf
+    K[K_AT : K_AT + 9] = d._atf
+    K[K_U : K_U + 9] = d._uf
+    K[K_D2 : K_D2 + 3] = d._d2
+    K[K_INV2D : K_INV2D + 3] = d._inv2d
+    K[K_UU : K_UU + 3] = d._uu
+    K[K_UIJ : K_UIJ + 3] = d._uij
+    K[K_FLOOR] = d._step_floor
+    K[K_FH : K_FH + 9] = d._Fhf
+    K[K_CJ : K_CJ + 3] = d._cJf
+    K[K_V : K_V + 9] = d._vf
+    K[K_PLO : K_PLO + 3] = d._plo
+    K[K_PHI : K_PHI + 3] = d._phi
+    K[K_COS_TILT] = d._cos_tilt
+    K[K_TOP] = d.base_top
+    K[K_HR : K_HR + 9] = d._hRf
+    K[K_E0 : K_E0 + 3] = d._e0f
+    K[K_JRP : K_JRP + 9] = np.asarray(d._jRP).ravel()
+    K[K_JTP : K_JTP + 3] = np.asarray(d._jtP).ravel()
+    K[K_LO : K_LO + 6] = d._lo
+    K[K_HI : K_HI + 6] = d._hi
+    K[K_JP_ID] = 1.0 if d._jP_identity else 0.0
+    K[K_HOME_ID] = 1.0 if d._home_identity else 0.0
     return K

@@ -3,7 +3,7 @@ r"""Every assembly mode of the DGM: an eigenvalue method on the three quadratics
 Method
 ------
 In scaled unknowns :math:`x = s_A/\ell,\ y = s_B/\ell,\ z = s_C/\ell` (``ell`` the mean
-rotule distance) the DGM (:mod:`smarpod_pin.dgm`) is three quadratics
+rotule distance) the DGM (:mod:`smarpod_pin.dgm.equations`) is three quadratics
 :math:`F_{AB}(x, y), F_{BC}(y, z), F_{CA}(z, x)`. Their squares enter through the
 matrix :math:`\begin{pmatrix} |u_A|^2 & |u_B|^2 & 0 \\ 0 & |u_B|^2 & |u_C|^2 \\
 |u_A|^2 & 0 & |u_C|^2 \end{pmatrix}`, invertible (determinant
@@ -32,15 +32,15 @@ we use the equivalent eigenvalue form, which does not care about shared coordina
    :math:`\zeta` (Stetter), so its eigenvectors, scaled to a first entry 1, read
    :math:`(1, x, y, z, \dots)` of all 8 roots at once;
 3. every root whose imaginary parts are small is polished by the Newton of
-   :class:`~smarpod_pin.dgm.DGMSolver` on the real parts; it counts as a real mode
-   only if Newton converges (stopping rule of :data:`smarpod_pin.dgm.TOL`), and
+   :class:`~smarpod_pin.dgm.solver.DGMSolver` on the real parts; it counts as a real mode
+   only if Newton converges (stopping rule of :data:`smarpod_pin.dgm.equations.TOL`), and
    modes closer than :data:`DEDUP` are merged.
 
 Order and selection
 -------------------
 :meth:`ModeSolver.solve` returns the real modes sorted with the feasible ones first,
 then by increasing distance :math:`\lVert s\rVert_2` of the passive values from home.
-:func:`select` picks one: ``"nearest"`` the mode nearest a reference in passive
+:func:`smarpod_pin.dgm.selection.select` picks one: ``"nearest"`` the mode nearest a reference in passive
 values (:math:`\lVert s - s_{ref}\rVert_2`); ``"feasible"`` the nearest among those
 inside the limits (reference: the guess, or home :math:`s = 0` without one).
 
@@ -82,22 +82,17 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-
-from ._validate import option
+from tqdm.auto import tqdm
 
 try:  # LAPACK's dgeev directly: 7 us less than numpy.linalg.eig on 8 x 8 (optional).
     from scipy.linalg.lapack import dgeev as _dgeev
 except ImportError:  # pragma: no cover - numpy fallback
     _dgeev = None
-from .dgm import (
-    DEFAULT_POSE_OPTIONS,
-    PAIRS,
-    TOL,
-    DGMResult,
-    DGMSolver,
-    PoseOptions,
-)
-from .exceptions import ConvergenceError, InvalidInputError, NoAssemblyError, NoFeasibleAssemblyError
+from ..exceptions import ConvergenceError, InvalidInputError, NoAssemblyError
+from ..pose import DEFAULT_POSE_OPTIONS, PoseOptions
+from .equations import PAIRS, TOL
+from .result import DGMResult
+from .solver import DGMSolver
 
 #: Two polished modes closer than this (max-norm of the passive values) are one [m].
 DEDUP: float = 1e-9
@@ -107,8 +102,6 @@ IMAG_TOL: float = 1e-4
 POLISH_ITER: int = 20
 #: Coefficients of the generic linear form f = x + k_y y + k_z z (irrational, no symmetry).
 KAPPA: tuple[float, float, float] = (1.0, (math.sqrt(5.0) - 1.0) / 2.0, math.sqrt(2.0) - 1.0)
-#: Selection rules of :func:`select`.
-SELECT_RULES: tuple[str, ...] = ("nearest", "feasible")
 
 _BASIS = ((0, 0, 0), (1, 0, 0), (0, 1, 0), (0, 0, 1), (1, 1, 0), (0, 1, 1), (1, 0, 1), (1, 1, 1))
 _VARS = ((1, 0, 0), (0, 1, 0), (0, 0, 1))
@@ -139,9 +132,10 @@ def _add(m: tuple[int, int, int], n: tuple[int, int, int]) -> tuple[int, int, in
 
 
 class ModeSolver:
-    """All real assembly modes of a :class:`~smarpod_pin.dgm.DGMSolver`'s equations.
+    """All real assembly modes of a :class:`~smarpod_pin.dgm.solver.DGMSolver`'s equations.
 
-    Holds preallocated work arrays: one instance is not safe to share between threads.
+    Immutable after construction (every call allocates its own work arrays), so one
+    instance serves any number of threads.
 
     Args:
         dgm: The closure equations (lines, distances, limits) of a robot.
@@ -192,7 +186,8 @@ class ModeSolver:
         # Only the quartics v * xyz are needed: those rows of pinv(D44) (D44 has full column rank).
         need4 = [n4m.index(_add(v, (1, 1, 1))) for v in _VARS]
         self._nP4 = -np.linalg.pinv(D44)[need4]
-        # W = [X2; X3; I8] (20, 8): every monomial of N2, N3 and the basis on the basis.
+        # W = [X2; X3; I8] (20, 8): every monomial of N2, N3 and the basis on the basis
+        # (a template: each call fills a copy).
         self._W = np.zeros((n2 + n3 + 8, 8))
         self._W[n2 + n3 :] = np.eye(8)
         wrow = {mono: r for r, mono in enumerate([*n2m, *n3m, *_BASIS])}
@@ -277,9 +272,9 @@ class ModeSolver:
         return self._GW @ W + self._G4 @ X4
 
     def _reduce_one(self, M: NDArray) -> NDArray:
-        """:meth:`multiplication_matrix` for one Macaulay matrix, in the preallocated ``W``."""
+        """:meth:`multiplication_matrix` for one Macaulay matrix, in a work array of this call."""
         n4, c2, c3 = self._n4, self._c2, self._c3
-        W = self._W
+        W = self._W.copy()  # (20, 8): rows X2, X3, then the identity (the template's)
         X2 = W[0:3]
         np.matmul(self._nD22i, M[:3, c3:], out=X2)
         np.matmul(self._nD33i, M[3:12, c3:] + M[3:12, n4:c2] @ X2, out=W[3:12])
@@ -390,29 +385,6 @@ def _order(m: DGMResult) -> tuple[bool, float]:
     return (not m.feasible, j[2] * j[2] + j[5] * j[5] + j[8] * j[8])
 
 
-def _distance2(m: DGMResult, ref: Sequence[float]) -> float:
-    j = m.joints
-    return (j[2] - ref[0]) ** 2 + (j[5] - ref[1]) ** 2 + (j[8] - ref[2]) ** 2
-
-
-def select(
-    modes: Sequence[DGMResult], rule: str, reference: Sequence[float] | None = None
-) -> DGMResult:
-    """Pick one mode: ``"nearest"`` to ``reference`` (passive values [m], default home),
-    or ``"feasible"``: the nearest to it among those inside the limits.
-
-    Raises:
-        NoFeasibleAssemblyError: ``"feasible"`` and no mode is inside the limits.
-        UnknownOptionError: unknown ``rule``.
-    """
-    option("select", rule, SELECT_RULES)
-    ref = (0.0, 0.0, 0.0) if reference is None else tuple(float(r) for r in reference)
-    pool = [m for m in modes if m.feasible] if rule == "feasible" else list(modes)
-    if not pool:
-        raise NoFeasibleAssemblyError(modes[0].q[:, :2].copy() if modes else None, modes)
-    return min(pool, key=lambda m: _distance2(m, ref))
-
-
 @dataclass(frozen=True)
 class Census:
     """Statistics of the assembly modes over N actuator vectors (:func:`census`).
@@ -449,15 +421,12 @@ class Census:
         )
 
 
-def census(robot: object, Q: ArrayLike, chunk: int = 2000, progress: bool = True) -> Census:
+def census(ms: ModeSolver, Q: ArrayLike, chunk: int = 2000, progress: bool = True) -> Census:
     """Count real and feasible modes over actuator vectors ``Q`` (N, 3, 2) [m].
 
     Vectorised per chunk (:meth:`ModeSolver.solve_batch`), with a tqdm bar.
     """
-    from tqdm.auto import tqdm
-
-    dgm: DGMSolver = robot._dgm  # type: ignore[attr-defined]
-    ms = dgm.modes
+    dgm = ms.dgm
     Qa = dgm.actuators_batch(Q, check_travel=False)
     n = Qa.shape[0]
     real_counts = np.zeros(9, dtype=int)
@@ -489,4 +458,4 @@ def census(robot: object, Q: ArrayLike, chunk: int = 2000, progress: bool = True
     return Census(n, real_counts, feas_counts, codes, sep, margin)
 
 
-__all__ = ["DEDUP", "KAPPA", "Census", "ModeSolver", "census", "select"]
+__all__ = ["DEDUP", "KAPPA", "Census", "ModeSolver", "census"]

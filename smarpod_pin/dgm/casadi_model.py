@@ -43,6 +43,7 @@ formula divided by :math:`|\mathbf{q}|^2`, Pinocchio's on the unit sphere):
 
 from __future__ import annotations
 
+import threading
 from dataclasses import dataclass
 
 import casadi as ca
@@ -50,10 +51,13 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
-from ._validate import finite_array
-from .dgm import DGMResult, DGMSolver
-from .exceptions import ConvergenceError, GeometryFileError
-from .pose import Pose
+from .._validate import finite_array, option
+from ..assembly import Assembly
+from ..exceptions import ConvergenceError, GeometryFileError, UnknownOptionError
+from ..pose import Pose
+from ..rotations import cayley as cayley_matrix
+from .result import DGMResult
+from .solver import DGMSolver
 
 _AXES = {"JointModelPX": (1.0, 0.0, 0.0), "JointModelPY": (0.0, 1.0, 0.0), "JointModelPZ": (0.0, 0.0, 1.0)}
 
@@ -113,8 +117,6 @@ class ParameterLayout:
             if n == name:
                 return slice(start, start + k)
             start += k
-        from .exceptions import UnknownOptionError
-
         raise UnknownOptionError("parameter block", name, self.names)
 
 
@@ -144,8 +146,12 @@ class CasadiSolution:
 class CasadiDGM:
     """Closure equations of a SmarPod in CasADi, from its Pinocchio model.
 
+    Safe to share between threads: the symbolic functions are immutable, and the
+    solvers (whose statistics a solve reads back) are built per thread and cached there.
+
     Args:
-        robot: A :class:`~smarpod_pin.robot.SmarPod`.
+        assembly: The Pinocchio side (joint placements and axes, closure anchors).
+        dgm: The DGM solver of the same robot (input checks, scale, guesses).
 
     Attributes:
         layout: The :class:`ParameterLayout` of :math:`\\theta`.
@@ -154,11 +160,11 @@ class CasadiDGM:
             Pinocchio's residuals [m], legs A, B, C.
     """
 
-    def __init__(self, robot: object) -> None:
-        self.robot = robot
-        asm = robot.assembly  # type: ignore[attr-defined]
+    def __init__(self, assembly: Assembly, dgm: DGMSolver) -> None:
+        asm = assembly
+        self.asm = asm
         model = asm.model
-        self.dgm: DGMSolver = robot._dgm  # type: ignore[attr-defined]
+        self.dgm = dgm
         self.scale = self.dgm.scale
         names, sizes, units, theta0 = [], [], [], []
         self._R_nom: list[NDArray] = []  # nominal rotations, same order as the rotation blocks
@@ -258,8 +264,16 @@ class CasadiDGM:
         gz = ca.substitute(ca.vertcat(r / L, ca.dot(ff[3:7], ff[3:7]) - 1.0), x, xz)
         fz = 0.5 * ca.sumsqr(z[0:3] - s_ref / L)
         self._nlp = {"x": z, "p": ca.vertcat(p, s_ref), "f": fz, "g": gz}
-        self._rootfinders: dict[tuple[float, int], ca.Function] = {}
-        self._nlpsols: dict[tuple[float, float, int], ca.Function] = {}
+        # Solvers per thread: a CasADi solver keeps the statistics of its last call.
+        self._local = threading.local()
+
+    def _cache(self, kind: str) -> dict:
+        """This thread's cache of solvers of ``kind``."""
+        cache = getattr(self._local, kind, None)
+        if cache is None:
+            cache = {}
+            setattr(self._local, kind, cache)
+        return cache
 
     def rootfinder(self, abstol: float = 1e-15, max_iter: int = 50) -> ca.Function:
         """``casadi.rootfinder("newton")`` of the closure equations: ``(x0 (10), p) -> x``.
@@ -268,15 +282,17 @@ class CasadiDGM:
         (metres for the closures) or the step is below 1e-17.
         """
         key = (abstol, max_iter)
-        if key not in self._rootfinders:
+        cache = self._cache("rootfinders")
+        if key not in cache:
             opts = {"abstol": abstol, "abstolStep": 1e-17, "max_iter": max_iter, "error_on_fail": False}
-            self._rootfinders[key] = ca.rootfinder("dgm_newton", "newton", self._g, opts)
-        return self._rootfinders[key]
+            cache[key] = ca.rootfinder("dgm_newton", "newton", self._g, opts)
+        return cache[key]
 
     def nlpsol(self, tol: float = 1e-12, constr_viol_tol: float = 1e-14, max_iter: int = 100) -> ca.Function:
         """``casadi.nlpsol("ipopt")`` of the scaled problem (bounds: passive travel / ell)."""
         key = (tol, constr_viol_tol, max_iter)
-        if key not in self._nlpsols:
+        cache = self._cache("nlpsols")
+        if key not in cache:
             opts = {
                 "ipopt.print_level": 0,
                 "ipopt.sb": "yes",
@@ -286,8 +302,8 @@ class CasadiDGM:
                 "ipopt.max_iter": max_iter,
                 "error_on_fail": False,
             }
-            self._nlpsols[key] = ca.nlpsol("dgm_ipopt", "ipopt", self._nlp, opts)
-        return self._nlpsols[key]
+            cache[key] = ca.nlpsol("dgm_ipopt", "ipopt", self._nlp, opts)
+        return cache[key]
 
     def solution_function(self, abstol: float = 1e-15) -> ca.Function:
         """``(q_active (6), theta, x0 (10)) -> x (10)``: the DGM as a differentiable CasADi function.
@@ -319,7 +335,7 @@ class CasadiDGM:
 
     def residual_of_configuration(self, q_pin: ArrayLike, theta: ArrayLike | None = None) -> NDArray:
         """Closure residuals (9,) [m] of a full Pinocchio configuration (nq,)."""
-        asm = self.robot.assembly  # type: ignore[attr-defined]
+        asm = self.asm
         qp = finite_array("q_pin", q_pin, (asm.model.nq,), f"({asm.model.nq},)")
         qa = [qp[leg.idx_q[k]] for leg in asm.legs for k in (0, 1)]
         s = [qp[leg.idx_q[2]] for leg in asm.legs]
@@ -339,7 +355,7 @@ class CasadiDGM:
             return np.concatenate([guess.q[:, 2], self._free_flyer(guess.placement)])
         if isinstance(guess, Pose):
             s = self.dgm.passive_of_pose(guess)
-            return np.concatenate([s, self._free_flyer(self.robot.pose_to_se3(guess))])  # type: ignore[attr-defined]
+            return np.concatenate([s, self._free_flyer(guess.to_se3(self.dgm.e_home))])
         expected = "(10,): s [m], free-flyer xyz [m] + quaternion xyzw"
         return finite_array("guess", guess, (10,), expected).copy()
 
@@ -350,7 +366,7 @@ class CasadiDGM:
         ff[3:7] /= np.linalg.norm(ff[3:7])
         r = self.residual(qa, s, ff, th).reshape(3, 3)
         lay = self.layout
-        Rp = self._R_nom[-1] @ _cayley_np(th[lay.slice("platform.rotation")])
+        Rp = self._R_nom[-1] @ cayley_matrix(th[lay.slice("platform.rotation")])
         Mp = pin.SE3(Rp, th[lay.slice("platform.translation")].copy())
         oMj = Mp * pin.XYZQUATToSE3(ff)
         oMP = oMj * self._jMP
@@ -383,8 +399,6 @@ class CasadiDGM:
         Raises:
             ConvergenceError: the solver did not succeed.
         """
-        from ._validate import option
-
         option("method", method, ("rootfinder", "ipopt"))
         qa = self.dgm.actuators(q_active, check_travel)
         th = self.theta(theta)
@@ -416,8 +430,3 @@ class CasadiDGM:
             raise ConvergenceError(f"CasADi IPOPT ({sol.status})", sol.residual, 1e-14 * L, sol.iterations)
         return sol
 
-
-def _cayley_np(delta: NDArray) -> NDArray:
-    w = np.asarray(delta, dtype=float) / 2
-    K = np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
-    return np.eye(3) + 2.0 / (1.0 + w @ w) * (K + K @ K)

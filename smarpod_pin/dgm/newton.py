@@ -1,0 +1,143 @@
+r"""Newton on the DGM's distance errors: one solve in plain floats, and N solves vectorised.
+
+Newton on :math:`e_{ij}(s)` (:mod:`smarpod_pin.dgm.equations`); the 3 x 3 step is solved
+by Cramer's rule in plain floats (no array per call). It stops when
+:math:`\max |e_{ij}| \le` ``tol`` (default :data:`~smarpod_pin.dgm.equations.TOL` = 1e-15 m,
+about 500 times the rounding floor :math:`\epsilon\,\lVert v\rVert^2 / (2d) \approx 2\cdot
+10^{-18}` m of the nominal robot) or when the step is below the rounding level
+:math:`8 \epsilon \ell` (``ell`` the mean :math:`d_{ij}`); a backtracking halving keeps
+the merit :math:`\sum e^2` decreasing from far guesses. The compiled kernel
+(:mod:`smarpod_pin.dgm.kernel`) runs the same operations in the same order.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..exceptions import ConvergenceError
+from .equations import MAX_ITER, TOL, DGMEquations
+
+
+def newton(
+    eq: DGMEquations,
+    b: Sequence[float],
+    s: Sequence[float],
+    tol: float = TOL,
+    max_iter: int = MAX_ITER,
+    cf: Sequence[float] | None = None,
+) -> tuple[float, float, float, int, float]:
+    """Newton on the distance errors from passive values ``s`` [m].
+
+    ``cf`` may pass :meth:`DGMEquations.coefficients` of ``b`` when already computed.
+
+    Returns:
+        ``(s_A, s_B, s_C, iterations, max |e|)``.
+
+    Raises:
+        ConvergenceError: ``tol`` not reached (nor the rounding floor) in ``max_iter``
+            iterations, or a singular Jacobian.
+    """
+    c0, c1, c2, c3, c4, c5, c6, c7, c8 = eq.coefficients(b) if cf is None else cf
+    uA, uB, uC = eq._uu
+    kAB, kBC, kCA = eq._uij
+    iAB, iBC, iCA = eq._inv2d
+    floor = eq._step_floor
+    x, y, z = float(s[0]), float(s[1]), float(s[2])
+    # The errors e_k (inlined: a local function call per evaluation costs as much).
+    e0 = (c0 + 2.0 * (x * c1 - y * c2) + x * x * uA + y * y * uB - 2.0 * x * y * kAB) * iAB
+    e1 = (c3 + 2.0 * (y * c4 - z * c5) + y * y * uB + z * z * uC - 2.0 * y * z * kBC) * iBC
+    e2 = (c6 + 2.0 * (z * c7 - x * c8) + z * z * uC + x * x * uA - 2.0 * z * x * kCA) * iCA
+    err = max(abs(e0), abs(e1), abs(e2))
+    it = 0
+    while err > tol:
+        if it >= max_iter:
+            raise ConvergenceError("DGM Newton", err, tol, it)
+        it += 1
+        # Row k: de_k/ds_i = a_k, de_k/ds_j = b_k for the pair (i, j) = PAIRS[k].
+        a0 = 2.0 * (c1 + x * uA - y * kAB) * iAB
+        b0 = 2.0 * (-c2 + y * uB - x * kAB) * iAB
+        a1 = 2.0 * (c4 + y * uB - z * kBC) * iBC
+        b1 = 2.0 * (-c5 + z * uC - y * kBC) * iBC
+        a2 = 2.0 * (c7 + z * uC - x * kCA) * iCA
+        b2 = 2.0 * (-c8 + x * uA - z * kCA) * iCA
+        det = a0 * a1 * a2 + b0 * b1 * b2
+        if det == 0.0 or not math.isfinite(det):
+            raise ConvergenceError("DGM Newton (singular Jacobian)", err, tol, it)
+        r0, r1, r2 = -e0, -e1, -e2
+        t = r1 * a2 - b1 * r2
+        dx = (r0 * a1 * a2 - b0 * t) / det
+        dy = (a0 * t + r0 * b1 * b2) / det
+        dz = (a0 * a1 * r2 + b0 * b2 * r1 - r0 * a1 * b2) / det
+        if max(abs(dx), abs(dy), abs(dz)) <= floor:
+            # The step is at the rounding level: converged as far as floats go.
+            x, y, z = x + dx, y + dy, z + dz
+            e0 = (c0 + 2.0 * (x * c1 - y * c2) + x * x * uA + y * y * uB - 2.0 * x * y * kAB) * iAB
+            e1 = (c3 + 2.0 * (y * c4 - z * c5) + y * y * uB + z * z * uC - 2.0 * y * z * kBC) * iBC
+            e2 = (c6 + 2.0 * (z * c7 - x * c8) + z * z * uC + x * x * uA - 2.0 * z * x * kCA) * iCA
+            err = max(abs(e0), abs(e1), abs(e2))
+            break
+        merit = e0 * e0 + e1 * e1 + e2 * e2
+        lam = 1.0
+        for _ in range(30):
+            X, Y, Z = x + lam * dx, y + lam * dy, z + lam * dz
+            f0 = (c0 + 2.0 * (X * c1 - Y * c2) + X * X * uA + Y * Y * uB - 2.0 * X * Y * kAB) * iAB
+            f1 = (c3 + 2.0 * (Y * c4 - Z * c5) + Y * Y * uB + Z * Z * uC - 2.0 * Y * Z * kBC) * iBC
+            f2 = (c6 + 2.0 * (Z * c7 - X * c8) + Z * Z * uC + X * X * uA - 2.0 * Z * X * kCA) * iCA
+            if f0 * f0 + f1 * f1 + f2 * f2 <= merit:
+                break
+            lam *= 0.5
+        else:
+            raise ConvergenceError("DGM Newton (line search)", err, tol, it)
+        x, y, z, e0, e1, e2 = X, Y, Z, f0, f1, f2
+        err = max(abs(e0), abs(e1), abs(e2))
+    return x, y, z, it, err
+
+
+def newton_batch(
+    eq: DGMEquations, Bl: NDArray, S0: NDArray, tol: float = TOL, max_iter: int = MAX_ITER
+) -> tuple[NDArray, NDArray, NDArray]:
+    """Vectorised Newton from ``S0`` (N, 3) [m]: returns ``(S, iterations, converged)``.
+
+    Same stopping rule and backtracking as :func:`newton`, per sample.
+    """
+    S = np.array(S0, dtype=float, copy=True)
+    n = S.shape[0]
+    it = np.zeros(n, dtype=int)
+    e = eq.errors_batch(S, Bl)
+    err = np.abs(e).max(axis=1)
+    active = err > tol
+    done = ~active
+    for _ in range(max_iter):
+        idx = np.flatnonzero(active)
+        if idx.size == 0:
+            break
+        Sa, Ba, ea = S[idx], Bl[idx], e[idx]
+        J = eq.jacobian_batch(Sa, Ba)
+        det = np.linalg.det(J)
+        ok = np.isfinite(det) & (det != 0.0)
+        J[~ok] = np.eye(3)
+        dS = -np.linalg.solve(J, ea[:, :, None])[:, :, 0]
+        merit = np.einsum("nk,nk->n", ea, ea)
+        lam = np.ones(idx.size)
+        trial = Sa + dS
+        et = eq.errors_batch(trial, Ba)
+        for _ in range(30):
+            worse = np.einsum("nk,nk->n", et, et) > merit
+            if not worse.any():
+                break
+            lam[worse] *= 0.5
+            trial[worse] = Sa[worse] + lam[worse, None] * dS[worse]
+            et[worse] = eq.errors_batch(trial[worse], Ba[worse])
+        bad = ~ok | (np.einsum("nk,nk->n", et, et) > merit)
+        S[idx] = np.where(bad[:, None], Sa, trial)
+        e[idx] = np.where(bad[:, None], ea, et)
+        it[idx] += 1
+        err_a = np.abs(e[idx]).max(axis=1)
+        fin = (err_a <= tol) | ((lam == 1.0) & (np.abs(dS).max(axis=1) <= eq._step_floor))
+        done[idx] = fin & ~bad
+        active[idx] = ~fin & ~bad
+    return S, it, done

@@ -1,0 +1,235 @@
+r"""The DGM solver of one robot: its equations, Newton, the placement, and the compiled kernel.
+
+:class:`DGMSolver` is :class:`~smarpod_pin.dgm.equations.DGMEquations` (the constants,
+immutable) plus the solves: :meth:`DGMSolver.newton` and :meth:`DGMSolver.result` run the
+compiled kernel (:mod:`smarpod_pin.dgm.kernel`) when numba imports, else the plain-float
+Python path (:func:`smarpod_pin.dgm.newton.newton`, :func:`smarpod_pin.dgm.placement.result`);
+:meth:`DGMSolver.track` is the whole warm DGM in one kernel call. Both paths give the same
+results (tested to 1e-15 m; bitwise equal on the nominal robot; ``kernel=False`` forces
+the Python path).
+
+Speed
+-----
+The warm call (:meth:`DGMSolver.track`: checks, lines, Newton, placement, residual,
+feasibility, mode and pose) is a few hundred float operations. Results and poses of the
+hot path are built without re-validating what the solver computed itself
+(:func:`~smarpod_pin.dgm.result.new_result`). ``benchmarks/bench_dgm.py`` prints the
+figures of both paths.
+
+State: nothing is written after construction, and every call allocates its own output
+buffer, so one solver serves any number of threads; it pickles (the kernel is a module
+global, not an attribute).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from types import ModuleType
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import ArrayLike, NDArray
+
+from ..assembly import Assembly
+from ..exceptions import ConvergenceError, InvalidInputError
+from ..leg_maps import LegAffineMaps
+from ..limits import Limits
+from ..pose import DEFAULT_POSE_OPTIONS, PoseOptions
+from . import newton as _newton
+from . import placement
+from .equations import MAX_ITER, TOL, DGMEquations
+from .result import DGMBatchResult, DGMResult, new_pose, new_result
+
+
+def _load_kernel() -> ModuleType | None:
+    """The compiled kernel module, or ``None`` when numba is missing."""
+    try:
+        from . import kernel
+    except ImportError:
+        return None
+    return kernel
+
+
+_kernel: ModuleType | None = _load_kernel()
+
+#: ``True`` when numba imports and the compiled kernel is available.
+HAS_KERNEL: bool = _kernel is not None
+
+#: ConvergenceError names of the kernel's Newton failure codes.
+_KERNEL_FAILURES = {3: "DGM Newton", 4: "DGM Newton (singular Jacobian)", 5: "DGM Newton (line search)"}
+
+
+class DGMSolver(DGMEquations):
+    """The DGM of one robot: Newton in the passive values and the pose recovery.
+
+    Args:
+        assembly, maps, limits: The robot's parts (as :class:`DGMEquations`).
+        kernel: Use the compiled kernel in :meth:`track`, :meth:`newton` and
+            :meth:`result`: ``None`` when numba imports, ``True`` always (``ImportError``
+            without numba), ``False`` never.
+
+    Attributes:
+        uses_kernel: ``True`` when the compiled kernel is used.
+    """
+
+    def __init__(
+        self, assembly: Assembly, maps: LegAffineMaps, limits: Limits, kernel: bool | None = None
+    ) -> None:
+        super().__init__(assembly, maps, limits)
+        if kernel and _kernel is None:
+            raise ImportError("the compiled DGM kernel needs numba (pip install 'smarpod-pin[fast]')")
+        self.uses_kernel: bool = _kernel is not None and kernel is not False
+        # The constants packed for the compiled kernel.
+        self._K = None if not self.uses_kernel else _kernel.constants(self)  # type: ignore[union-attr]
+
+    # -- Newton and the result, compiled or in Python --------------------------------------
+    def newton(
+        self,
+        b: Sequence[float],
+        s: Sequence[float],
+        tol: float = TOL,
+        max_iter: int = MAX_ITER,
+        cf: Sequence[float] | None = None,
+    ) -> tuple[float, float, float, int, float]:
+        """Newton on the distance errors from passive values ``s`` [m] (:func:`.newton.newton`).
+
+        ``cf`` may pass :meth:`coefficients` of ``b`` when already computed (the
+        compiled kernel recomputes them from ``b``, the same values).
+
+        Returns:
+            ``(s_A, s_B, s_C, iterations, max |e|)``.
+
+        Raises:
+            ConvergenceError: ``tol`` not reached (nor the rounding floor) in ``max_iter``
+                iterations, or a singular Jacobian.
+        """
+        if self.uses_kernel:
+            knewton = _kernel.newton  # type: ignore[union-attr]
+            try:  # numba converts ints and numpy scalars itself
+                x, y, z, it, err, status = knewton(self._K, *b, s[0], s[1], s[2], tol, max_iter)
+            except TypeError:  # anything else float() takes (0-d arrays, ...)
+                x, y, z, it, err, status = knewton(
+                    self._K, *[float(v) for v in b], float(s[0]), float(s[1]), float(s[2]), float(tol),
+                    int(max_iter),
+                )
+            if status:
+                raise ConvergenceError(_KERNEL_FAILURES[status], err, tol, it)
+            return x, y, z, it, err
+        return _newton.newton(self, b, s, tol, max_iter, cf)
+
+    def newton_batch(
+        self, Bl: NDArray, S0: NDArray, tol: float = TOL, max_iter: int = MAX_ITER
+    ) -> tuple[NDArray, NDArray, NDArray]:
+        """Vectorised Newton (:func:`smarpod_pin.dgm.newton.newton_batch`)."""
+        return _newton.newton_batch(self, Bl, S0, tol, max_iter)
+
+    def result(
+        self,
+        qa: Sequence[float],
+        b: Sequence[float],
+        s: Sequence[float],
+        iterations: int,
+        options: PoseOptions = DEFAULT_POSE_OPTIONS,
+    ) -> DGMResult:
+        """DGM result at passive values ``s``: pose from the three rotules, feasibility, mode."""
+        if self.uses_kernel:
+            sA, sB, sC = s
+            out = np.empty(_kernel.OUT_SIZE)  # type: ignore[union-attr]
+            _kernel.result(self._K, *b, float(sA), float(sB), float(sC), out)  # type: ignore[union-attr]
+            o = out.tolist()
+            return new_result(
+                o[21], iterations, o[23] != 0.0, int(o[24]),
+                (qa[0], qa[1], sA, qa[2], qa[3], sB, qa[4], qa[5], sC), tuple(o[9:21]), options, self.frame,
+            )
+        return placement.result(self, qa, b, s, iterations, options)
+
+    def result_from_placement(
+        self,
+        qa: Sequence[float],
+        s: Sequence[float],
+        oMj: pin.SE3,
+        residual: float,
+        iterations: int,
+        options: PoseOptions = DEFAULT_POSE_OPTIONS,
+    ) -> DGMResult:
+        """DGM result from a platform-joint placement found elsewhere (the projection path)."""
+        return placement.result_from_placement(self, qa, s, oMj, residual, iterations, options)
+
+    def result_batch(
+        self, Qa: NDArray, Bl: NDArray, s_pass: NDArray, iterations: NDArray, options: PoseOptions
+    ) -> DGMBatchResult:
+        """Vectorised :meth:`result` (:func:`smarpod_pin.dgm.placement.result_batch`)."""
+        return placement.result_batch(self, Qa, Bl, s_pass, iterations, options)
+
+    def solve(
+        self,
+        q_active: ArrayLike,
+        s0: Sequence[float] = (0.0, 0.0, 0.0),
+        tol: float = TOL,
+        max_iter: int = MAX_ITER,
+        options: PoseOptions = DEFAULT_POSE_OPTIONS,
+        check_travel: bool = True,
+    ) -> DGMResult:
+        """Newton from passive values ``s0`` [m] and the pose of the mode it reaches."""
+        qa = self.actuators(q_active, check_travel)
+        b = self.lines(qa)
+        x, y, z, it, _ = self.newton(b, s0, tol, max_iter)
+        return self.result(qa, b, (x, y, z), it, options)
+
+    def track(
+        self,
+        q_active: ArrayLike,
+        s0: Sequence[float] = (0.0, 0.0, 0.0),
+        tol: float = TOL,
+        max_iter: int = MAX_ITER,
+        options: PoseOptions = DEFAULT_POSE_OPTIONS,
+        check_travel: bool = True,
+    ) -> DGMResult | None:
+        """The warm DGM: :meth:`solve` with its pose built, ``None`` when Newton fails.
+
+        One call of the compiled kernel (:func:`smarpod_pin.dgm.kernel.track`) when
+        :attr:`uses_kernel`, else :meth:`actuators`, :meth:`lines`, :meth:`newton`,
+        :meth:`result` and :meth:`pose_of` in Python.
+
+        Raises:
+            ShapeError, NonFiniteInputError, ActuatorLimitError: bad actuator values
+                (as :meth:`actuators`).
+        """
+        kern = _kernel if self.uses_kernel else None
+        if kern is None:
+            qa = self.actuators(q_active, check_travel)
+            b = self.lines(qa)
+            try:
+                x, y, z, it, _ = self.newton(b, s0, tol, max_iter)
+            except ConvergenceError:
+                return None
+            res = self.result(qa, b, (x, y, z), it, options)
+            # One result the caller will read: build its pose now (cached_property slot).
+            res.__dict__["pose"] = self.frame.pose_of(res.platform[:9], res.platform[9:], options)
+            return res
+        try:
+            arr = np.asarray(q_active, dtype=float)
+        except (TypeError, ValueError):
+            arr = None
+        if arr is None or (arr.shape != (3, 2) and arr.shape != (6,)):
+            self.actuators(q_active, check_travel)  # raises the ShapeError
+        k = self._e0f if options.pivot is None else options.pivot
+        out = np.empty(kern.OUT_SIZE)  # per call (thread safety); indices below: kern.OUT_*
+        status = kern.track(
+            self._K, arr.reshape(6), float(s0[0]), float(s0[1]), float(s0[2]), tol, max_iter, check_travel,
+            kern.CONVENTIONS[options.convention], options.pivot_mode == "fixed", k[0], k[1], k[2], out,
+        )
+        if status != kern.OK:
+            if status == kern.NON_FINITE or status == kern.OUT_OF_TRAVEL:
+                # The same checks as actuators(), which raises the typed error with the values.
+                self.actuators(q_active, check_travel)
+                raise InvalidInputError(f"DGM kernel rejected q_active (status {status})")  # unreachable
+            return None
+        o = out.tolist()
+        res = new_result(
+            o[21], int(o[22]), o[23] != 0.0, int(o[24]), tuple(o[0:9]), tuple(o[9:21]), options, self.frame
+        )
+        # The pose's rotation is a view of this call's own buffer (never written again).
+        R = out[31:40].reshape(3, 3)
+        res.__dict__["pose"] = new_pose(o[25], o[26], o[27], o[28], o[29], o[30], options, R)
+        return res
