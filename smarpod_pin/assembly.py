@@ -33,8 +33,10 @@ free-flyer relative to its home placement.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import tempfile
+from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import coal
 import numpy as np
@@ -106,6 +108,14 @@ class Assembly:
     platform_idx_v: int
     home_placement: pin.SE3
     name: str = "smarpod"
+    #: What it was built from, ``(geometry, urdf path, urdf text)``: it pickles as that and
+    #: is rebuilt on unpickling (Pinocchio's constraint models do not pickle).
+    source: tuple[Geometry, str, str] | None = field(default=None, repr=False, compare=False)
+
+    def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:
+        if self.source is None:
+            raise TypeError("this Assembly does not know what it was built from, so it cannot be pickled")
+        return _rebuild_assembly, self.source
 
     def constraint_vectors(self) -> tuple[pin.StdVec_ConstraintModel, pin.StdVec_ConstraintData]:
         """New ``(models, datas)`` vectors of the closures, as Pinocchio's algorithms take them."""
@@ -235,6 +245,19 @@ def _deviated(model: pin.Model, dev: LegDeviation) -> pin.Model:
     return m
 
 
+def _rebuild_assembly(geometry: Geometry, urdf_path: str, urdf_text: str) -> Assembly:
+    """Unpickle an :class:`Assembly`: rebuild it from its geometry and URDF (the file, or its text)."""
+    path = Path(urdf_path)
+    try:
+        same = path.is_file() and path.read_text(encoding="utf-8") == urdf_text
+    except OSError:
+        same = False
+    if not same:  # not on this machine: rebuild from the text it had
+        path = Path(tempfile.mkdtemp(prefix="smarpod_pin_urdf_")) / path.name
+        path.write_text(urdf_text, encoding="utf-8")
+    return build_assembly(geometry, path)
+
+
 def _append_geometry_object(
     collision: pin.GeometryModel,
     visual: pin.GeometryModel,
@@ -341,4 +364,5 @@ def build_assembly(geometry: Geometry, urdf: str | Path) -> Assembly:
         platform_idx_v=model.joints[jp].idx_v,
         home_placement=home,
         name=geometry.name,
+        source=(geometry, str(urdf), Path(urdf).read_text(encoding="utf-8")),
     )

@@ -89,6 +89,15 @@ class ClosureEquations:
         self.size = int(sum(cm.residualSize() for cm in self.constraints))
         self._local = threading.local()
 
+    def __getstate__(self) -> dict:
+        state = self.__dict__.copy()
+        del state["_local"]  # per-thread workspaces are remade where it is unpickled
+        return state
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        self._local = threading.local()
+
     def workspace(self) -> ClosureWorkspace:
         """The calling thread's workspace (made on its first call, then reused)."""
         ws = getattr(self._local, "workspace", None)

@@ -12,7 +12,6 @@ the documentation). The six actuated values are ``q[:, :2]``.
 
 from __future__ import annotations
 
-import tempfile
 from functools import cached_property
 from pathlib import Path
 from typing import Any
@@ -73,21 +72,11 @@ def _options_from(kwargs: dict[str, Any]) -> dict[str, Any]:
     return kwargs
 
 
-def _rebuild(geometry: Geometry, urdf_path: str | None, urdf_text: str | None) -> SmarPod:
-    """Unpickle a :class:`SmarPod`: rebuild it from its geometry and its URDF (path or text)."""
-    if urdf_path is None:
-        return SmarPod(geometry)
-    path = Path(urdf_path)
-    try:
-        same = path.is_file() and path.read_text(encoding="utf-8") == urdf_text
-    except OSError:
-        same = False
-    if same or urdf_text is None:
-        return SmarPod(geometry, path)
-    # The file is not here (another machine or process): rebuild from the text it had.
-    tmp = Path(tempfile.mkdtemp(prefix="smarpod_pin_urdf_")) / path.name
-    tmp.write_text(urdf_text, encoding="utf-8")
-    return SmarPod(geometry, tmp)
+def _rebuild(geometry: Geometry, assembly: Assembly, urdf_given: bool) -> SmarPod:
+    """Unpickle a :class:`SmarPod` around its rebuilt assembly (see :class:`Assembly`)."""
+    robot = SmarPod.__new__(SmarPod)
+    robot._setup(geometry, Path(assembly.source[1]) if assembly.source else None, urdf_given, assembly)
+    return robot
 
 
 class SmarPod:
@@ -120,10 +109,16 @@ class SmarPod:
     """
 
     def __init__(self, geometry: Geometry, urdf: str | Path | None = None) -> None:
+        path = Path(urdf) if urdf is not None else resources.leg_urdf_path()
+        self._setup(geometry, path, urdf is not None, build_assembly(geometry, path))
+
+    def _setup(
+        self, geometry: Geometry, urdf_path: Path | None, urdf_given: bool, assembly: Assembly
+    ) -> None:
         self.geometry = geometry
-        self._urdf_given = urdf is not None
-        self.urdf_path = Path(urdf) if urdf is not None else resources.leg_urdf_path()
-        self.assembly: Assembly = build_assembly(geometry, self.urdf_path)
+        self._urdf_given = urdf_given
+        self.urdf_path = urdf_path if urdf_path is not None else resources.leg_urdf_path()
+        self.assembly: Assembly = assembly
         self.data: pin.Data = self.model.createData()
         self.maps = LegAffineMaps.from_assembly(self.assembly)
         self._E0 = np.array(self.assembly.home_placement.translation)
@@ -145,9 +140,7 @@ class SmarPod:
 
     def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:
         """Pickle as the geometry and the URDF (path and text); the Pinocchio side is rebuilt."""
-        if not self._urdf_given:
-            return _rebuild, (self.geometry, None, None)
-        return _rebuild, (self.geometry, str(self.urdf_path), self.urdf_path.read_text(encoding="utf-8"))
+        return _rebuild, (self.geometry, self.assembly, self._urdf_given)
 
     # -- Pinocchio objects -------------------------------------------------------------
     @property

@@ -8,6 +8,7 @@ from conftest import random_poses_within_travel
 from test_deviations import perturbed_geometry
 
 from smarpod_pin import Pose, SmarPod
+from smarpod_pin.dgm import DGMSolver
 
 
 @pytest.fixture(scope="module")
@@ -85,6 +86,6 @@ def test_singularity_measure_reads_the_platform_points(perturbed):
 
 def test_pose_guess_is_the_igm_on_a_calibrated_robot(perturbed):
     pose = Pose.from_mm_deg(x=0.5, y=-0.2, z=-0.7, rx=2.0, ry=1.0, rz=-4.0)
-    s = perturbed._dgm.passive_of_pose(pose)
+    s = DGMSolver(perturbed.assembly, perturbed.maps, perturbed.limits).passive_of_pose(pose)
     # the guess is the IGM's passive column (same affine map, another evaluation order)
     np.testing.assert_allclose(s, perturbed.igm(pose)[:, 2], atol=1e-16)

@@ -110,7 +110,8 @@ def test_scalar_angles_match_rotations(robot, poses):
         R = Pose.from_array(p).rotation
         for conv in ("thesis", "smaract"):
             # Same formulas in floats and in numpy: equal to rounding (a few eps).
-            np.testing.assert_allclose(angles_of_entries(R.ravel().tolist(), conv), rot_angles(R, conv), atol=1e-15)
+            a = angles_of_entries(R.ravel().tolist(), conv)
+            np.testing.assert_allclose(a, rot_angles(R, conv), atol=1e-15)
 
 
 # -- the equations, their Jacobian and Newton ---------------------------------------------
@@ -468,7 +469,8 @@ def test_kernel_track_agrees_with_python(solvers, robot, poses):
         for a, b in zip(ModeSolver(kern).solve(q[:, :2]), ModeSolver(py).solve(q[:, :2])):
             assert a.mode == b.mode
             np.testing.assert_allclose(_everything(a), _everything(b), rtol=0, atol=KERNEL_AGREE)
-        _assert_same(solve(kern, ModeSolver(kern), q[:, :2], Pose()), solve(py, ModeSolver(py), q[:, :2], Pose()))
+        a = solve(kern, ModeSolver(kern), q[:, :2], Pose())
+        _assert_same(a, solve(py, ModeSolver(py), q[:, :2], Pose()))
 
 
 def _perturbed_robot() -> SmarPod:
