@@ -2,7 +2,7 @@
 
 Run: ``OMP_NUM_THREADS=1 .venv/bin/python benchmarks/bench_dgm.py`` (pins numpy's BLAS
 to one thread); ``--census`` adds the assembly-mode census quoted in
-``smarpod_pin/dgm_modes.py``; ``--quick`` skips the batches, the projection and CasADi.
+``smarpod_pin/dgm/modes.py``; ``--quick`` skips the batches, the projection and CasADi.
 Targets: warm ``dgm`` <= 30 us, ``dgm_all`` <= 100 us, >= 20x faster than
 ``scipy.optimize.fsolve`` on the same equations.
 
@@ -31,7 +31,7 @@ from _timing import best_of, fmt_time
 from scipy.optimize import fsolve
 
 from smarpod_pin import Pose, SmarPod
-from smarpod_pin.dgm import DGMSolver
+from smarpod_pin.dgm import DGMSolver, ModeSolver, census
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "tests"))
 from conftest import smooth_trajectory  # the tests' trajectory
@@ -173,12 +173,14 @@ def compare_fsolve(robot: SmarPod, solvers: dict[str, DGMSolver], qa_list: list[
               f"fsolve / Newton = {t_best / t_core:.1f}x (fastest fsolve), {t_ref / t_core:.1f}x "
               f"(DGMSolver callbacks) (target >= 20x)")
     for label, solver in solvers.items():
-        robot.__dict__["_dgm"] = solver
+        robot.__dict__["_dgm"] = solver  # the facade's solvers, swapped for the benchmark
+        robot.__dict__["_dgm_modes"] = ModeSolver(solver)
         t_full = best_of(lambda: robot.dgm(nxt, guess=prev).pose, repeat=7, number=10000)
         print(f"  full call robot.dgm(q, guess=prev).pose ({label}: checks, Newton, placement, residual, "
               f"limits, mode, Pose): {fmt_time(t_full)} -> fsolve / full call = {t_best / t_full:.1f}x "
               f"(fastest fsolve), {t_ref / t_full:.1f}x (DGMSolver callbacks)")
-    robot.__dict__["_dgm"] = dgm
+    robot.__dict__["_dgm"] = dgm  # the facade's solvers, swapped for the benchmark
+    robot.__dict__["_dgm_modes"] = ModeSolver(dgm)
 
     # The same 3 equations written plainly with numpy arrays, as a user would for fsolve.
     B = np.array(b).reshape(3, 3)
@@ -226,7 +228,8 @@ def main() -> None:
     robot = SmarPod.nominal()
     dgm = robot._dgm
     solvers = {"compiled kernel": dgm} if dgm.uses_kernel else {}
-    solvers["Python path"] = dgm if not dgm.uses_kernel else DGMSolver(robot, kernel=False)
+    python_path = DGMSolver(robot.assembly, robot.maps, robot.limits, kernel=False)
+    solvers["Python path"] = dgm if not dgm.uses_kernel else python_path
     if dgm.uses_kernel:
         import numba
 
@@ -242,7 +245,8 @@ def main() -> None:
           f"{robot.dgm(qa_list[1], guess=res).iterations} warm)")
     times = {}
     for label, solver in solvers.items():
-        robot.__dict__["_dgm"] = solver
+        robot.__dict__["_dgm"] = solver  # the facade's solvers, swapped for the benchmark
+        robot.__dict__["_dgm_modes"] = ModeSolver(solver)
         times[label] = t = single_calls(robot, qa_list)
         print(f"[{label}]")
         print(f"  dgm warm (guess = previous result, .pose read): {fmt_time(t['warm'])} per call "
@@ -251,12 +255,13 @@ def main() -> None:
         print(f"  dgm cold (no guess: every mode, the feasible one): {fmt_time(t['cold'])} per call")
         print(f"  dgm_all: {fmt_time(t['all'])} per call, {len(robot.dgm_all(qa_list[700]))} real modes "
               f"(target <= 100 us); with every .pose built: {fmt_time(t['all_pose'])}")
-    robot.__dict__["_dgm"] = dgm
+    robot.__dict__["_dgm"] = dgm  # the facade's solvers, swapped for the benchmark
+    robot.__dict__["_dgm_modes"] = ModeSolver(dgm)
     if len(times) == 2:
         a, b = times["compiled kernel"], times["Python path"]
         print(f"  kernel gain: warm {b['warm'] / a['warm']:.1f}x, dgm_all {b['all'] / a['all']:.2f}x")
     qa = qa_list[700]
-    t_roots = best_of(lambda: dgm.modes.roots(dgm.lines(qa.ravel().tolist())), repeat=7, number=5000)
+    t_roots = best_of(lambda: ModeSolver(dgm).roots(dgm.lines(qa.ravel().tolist())), repeat=7, number=5000)
     print(f"  of dgm_all, the eigenvalue method (8 complex roots): {fmt_time(t_roots)}")
 
     # -- scipy fsolve on the same equations -----------------------------------------------
@@ -304,9 +309,8 @@ def main() -> None:
 
 
 def census_report(robot: SmarPod) -> None:
-    """The numbers of ``smarpod_pin/dgm_modes.py``'s docstring."""
+    """The numbers of ``smarpod_pin/dgm/modes.py``'s docstring."""
     from conftest import random_poses_within_travel
-    from smarpod_pin.dgm_modes import census
 
     print("\nhome:")
     for m in robot.dgm_all(np.zeros((3, 2))):
@@ -314,10 +318,10 @@ def census_report(robot: SmarPod) -> None:
         print(f"  mode {m.mode} ({m.mode_name}): s = {s_mm} mm, feasible {m.feasible}")
     P = random_poses_within_travel(robot, 20_000, seed=7)
     print("\nrandom poses within travel (tests/conftest.py box, seed 7):")
-    print(census(robot, robot.igm_batch(P)[:, :, :2]).summary())
+    print(census(ModeSolver(robot._dgm), robot.igm_batch(P)[:, :, :2]).summary())
     Qu = np.random.default_rng(3).uniform(-6e-3, 6e-3, (20_000, 3, 2))
     print("\nactuators uniform in the travel box +-6 mm (seed 3):")
-    print(census(robot, Qu).summary())
+    print(census(ModeSolver(robot._dgm), Qu).summary())
 
 
 if __name__ == "__main__":
