@@ -1,4 +1,4 @@
-"""DGM speed (issue 3): warm Newton, every mode, batches, projection, CasADi, scipy's fsolve.
+"""DGM speed: warm Newton, every mode, batches, projection, CasADi, scipy's fsolve.
 
 Run: ``OMP_NUM_THREADS=1 .venv/bin/python benchmarks/bench_dgm.py`` (pins numpy's BLAS
 to one thread); ``--census`` adds the assembly-mode census quoted in

@@ -1,7 +1,7 @@
 """IGM speed: batch throughput (N = 1e6), single-call latency, projection latency.
 
 Run: ``.venv/bin/python benchmarks/bench_igm.py`` (pins numpy's BLAS to one thread).
-Targets (issue 2): batch >= 5e6 poses/s on one core, single call <= 10 us.
+Targets: batch >= 5e6 poses/s on one core, single call <= 10 us.
 """
 
 from __future__ import annotations

@@ -159,7 +159,7 @@ class NoAssemblyError(SmarPodError):
         super().__init__(f"no real assembly for actuator values {q_active!r} [m]: {reason}")
 
 
-# -- direct geometric model (issue 3) ------------------------------------------------------
+# -- direct geometric model ------------------------------------------------------
 class ActuatorLimitError(LimitError):
     """Actuator values given to the DGM are out of travel.
 
@@ -196,7 +196,7 @@ class NoFeasibleAssemblyError(NoAssemblyError):
         super().__init__(q_active, f"{head} ({'; '.join(parts)})")
 
 
-# -- previews (issue 6) ------------------------------------------------------------------
+# -- previews ------------------------------------------------------------------
 class ClosureError(InvalidInputError):
     """Joint values that do not close the three loops (no platform placement fits them).
 
@@ -242,7 +242,7 @@ class SingularPoseError(SmarPodError):
 
 
 class EmptyWorkspaceError(SmarPodError):
-    """A workspace query needs a non-empty set, and this one is empty (issue 5).
+    """A workspace query needs a non-empty set, and this one is empty.
 
     Attributes:
         angles: Orientation ``(rx, ry, rz)`` [rad] of the workspace, or ``None``.
@@ -257,7 +257,7 @@ class EmptyWorkspaceError(SmarPodError):
 
 
 class UnreachablePoseError(SmarPodError):
-    """A pose that must be reachable is not (issue 5).
+    """A pose that must be reachable is not.
 
     Attributes:
         pose: The pose (as given).
@@ -272,7 +272,7 @@ class UnreachablePoseError(SmarPodError):
         super().__init__(f"{head}pose {pose} is not reachable: {body}")
 
 
-# -- calibration (issue 7) ---------------------------------------------------------------
+# -- calibration ---------------------------------------------------------------
 class MeasurementFileError(SmarPodError):
     """A calibration measurement file is missing, malformed or inconsistent.
 

@@ -324,7 +324,7 @@ def _scaled_A(
     return length_scaled(A, L)
 
 
-def _first_crossings(
+def first_crossings(
     maps: LegAffineMaps,
     dirs: NDArray,
     h_rot: NDArray,
@@ -423,7 +423,7 @@ def search(
     D = rng.normal(size=(int(n_rays), 3))
     D /= np.abs(D).max(axis=1, keepdims=True)
     args = (h_rot, E0, L, convention, float(s_max), int(n_steps), float(xtol))
-    lo, hi, found = _first_crossings(maps, D, *args, progress)
+    lo, hi, found = first_crossings(maps, D, *args, progress)
     # local refinement around the most critical directions, shrinking the perturbation
     radius = 0.25
     for _ in range(int(refine_rounds)):
@@ -433,7 +433,7 @@ def search(
         P = D[best][:, None, :] + radius * rng.normal(size=(best.size, 32, 3))
         P = P.reshape(-1, 3)
         P /= np.abs(P).max(axis=1, keepdims=True)
-        lo2, hi2, f2 = _first_crossings(maps, P, *args, False)
+        lo2, hi2, f2 = first_crossings(maps, P, *args, False)
         D = np.concatenate([D, P])
         lo = np.concatenate([lo, lo2])
         hi = np.concatenate([hi, hi2])

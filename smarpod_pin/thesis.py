@@ -1,6 +1,7 @@
 r"""The thesis the project grew from: its two inverse models, its tables, its measurements.
 
-Source: ``../shared/seed/000_ebc2e627e77c7445.txt`` (chapters 2-4, appendix A).
+Source: the thesis *Modeling and experimental validation of a parallel microrobot for
+biomanipulation* (experiments made at ISIR), chapters 2-4 and appendix A.
 
 - **SA-IGM** (simulation-aided IGM, chapter 3): for a translation :math:`d`,
 

@@ -1,4 +1,4 @@
-"""Browser test (issue 6, point 2): saved previews open and render in headless Chromium.
+"""Browser test: saved previews open and render in headless Chromium.
 
 Debian's ``/usr/bin/chromium`` (``.ci/install_browser.sh`` installs it) is driven by
 the ``playwright`` package (its wheel ships its driver; no browser is downloaded):

@@ -57,7 +57,7 @@ def test_every_pair_is_checked_or_excluded_once(robot):
     assert len(names) == len(set(names)) == n * (n - 1) // 2
     assert len(ch.geometry_model.collisionPairs) == ch.n_pairs
     assert {p.category for p in ch.pairs} == set(ACTIVE_CATEGORIES)
-    # the three kinds are all there
+    # the three kinds are all there
     cats = {p.category: p for p in ch.pairs}
     assert "leg-leg" in cats and "leg-platform" in cats
     base = [(p.first, p.second) for p in ch.pairs if p.category == "platform-base"]
@@ -200,7 +200,7 @@ def test_pickle_and_threads(robot):
     datas = {}
 
     def work(i):
-        datas[i] = ch._datas[0]
+        datas[i] = ch.thread_datas[0]
         np.testing.assert_array_equal(ch.penetrations(q), ref)
 
     ts = [threading.Thread(target=work, args=(i,)) for i in range(2)]
@@ -209,7 +209,7 @@ def test_pickle_and_threads(robot):
     for t in ts:
         t.join()
     assert datas[0] is not datas[1]  # one Pinocchio Data per thread
-    assert ch._datas[0] is ch._datas[0]  # and reused across calls
+    assert ch.thread_datas[0] is ch.thread_datas[0]  # and reused across calls
 
 
 def test_tilted_platform_penetration_grows(robot):

@@ -1,11 +1,11 @@
-"""Direct geometric model (issue 3): Newton in the passive values, pose recovery, batch.
+"""Direct geometric model: Newton in the passive values, pose recovery, batch.
 
 Tolerances. The Newton solvers stop when every distance error is at most
 ``TOL = 1e-15`` m (or the step is at the rounding level). At the solution the
 passive values are then exact to about ``cond(J) * 1e-15`` m (cond of the 3 x 3
 Jacobian in metres: below 10 inside the travel), the rotule points likewise, and
 the rotation, recovered from points ``e = 16 mm`` apart, to ``1e-15 / 0.016``,
-about 1e-13 rad. The issue's 1e-12 m / 1e-12 rad is therefore met with a margin
+about 1e-13 rad. The required 1e-12 m / 1e-12 rad is therefore met with a margin
 of 10 or more; where a test asserts a tighter or looser bound it says why.
 """
 
@@ -48,7 +48,7 @@ from smarpod_pin.rotations import angles as rot_angles
 from smarpod_pin.rotations import angles_of_entries, matrix_entries
 from smarpod_pin.rotations import matrix as rot_matrix
 
-ROUND_TRIP = 1e-12  # the issue's requirement [m] and [rad]; see the module docstring
+ROUND_TRIP = 1e-12  # the required accuracy [m] and [rad]; see the module docstring
 
 
 @pytest.fixture(scope="module")
@@ -173,7 +173,7 @@ def test_projection_agrees_with_newton(robot, poses):
         for guess in (None, Pose(), fast):
             slow = robot.dgm_projection(qa, guess)
             # Both stop at 1e-15 m residuals (projection: Pinocchio's max-norm): the two
-            # solutions agree to ~1e-15 m in positions; the issue asks for 1e-12 m.
+            # solutions agree to ~1e-15 m in positions; 1e-12 m is required.
             np.testing.assert_allclose(slow.q, fast.q, rtol=0, atol=ROUND_TRIP)
             np.testing.assert_allclose(slow.translation, fast.translation, rtol=0, atol=ROUND_TRIP)
             np.testing.assert_allclose(slow.rotation, fast.rotation, rtol=0, atol=ROUND_TRIP)

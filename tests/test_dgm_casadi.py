@@ -1,11 +1,11 @@
-"""CasADi closure equations (issue 3): against Pinocchio, Newton, and finite differences.
+"""CasADi closure equations: against Pinocchio, Newton, and finite differences.
 
 Tolerances:
 - the CasADi residual is the same arithmetic as Pinocchio's in another order: equal to
   a few ulps of the largest term (positions ~3e-2 m), i.e. ``64 * eps * 3e-2 ~ 4e-16`` m;
 - the rootfinder stops at max|g| <= 1e-15 m, IPOPT at a scaled constraint violation of
   1e-14 (3e-16 m); both land on the Newton solution (TOL = 1e-15 m) to ~1e-15 m, and
-  the issue's 1e-10 m holds with a wide margin;
+  the required 1e-10 m holds with a wide margin;
 - finite differences of the solution with step h: error ~ h^2 |x'''| + 2 * 1e-15 / h.
 """
 
@@ -19,7 +19,7 @@ from conftest import random_poses_within_travel
 
 from smarpod_pin import ConvergenceError, Pose, UnknownOptionError
 
-AGREE = 1e-10  # the issue's bound [m]
+AGREE = 1e-10  # the required bound [m]
 MACHINE = 64 * np.finfo(float).eps * 3e-2  # [m], see the module docstring
 
 

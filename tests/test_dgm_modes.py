@@ -1,8 +1,8 @@
-"""Every assembly mode (issue 3): eigenvalue method against multi-start Newton and Pinocchio.
+"""Every assembly mode: eigenvalue method against multi-start Newton and Pinocchio.
 
 Tolerances: each mode is polished by the Newton of ``smarpod_pin.dgm`` (stop at
 distance errors <= TOL = 1e-15 m), so its closure residual is ~1e-16 m and the
-issue's 1e-12 m holds with margin. Two solutions are the same mode when they agree
+required 1e-12 m holds with margin. Two solutions are the same mode when they agree
 to DEDUP = 1e-9 m: far below the smallest distance between two distinct modes met
 here (> 1 mm) and far above the Newton precision.
 """
@@ -19,7 +19,7 @@ from smarpod_pin.dgm import TOL, DGMSolver, ModeSolver
 from smarpod_pin.dgm.modes import DEDUP, census
 from smarpod_pin.dgm.selection import select
 
-CLOSURE = 1e-12  # the issue's bound [m]
+CLOSURE = 1e-12  # the required bound [m]
 
 
 def multistart(robot, qa: np.ndarray, n: int = 600, seed: int = 0) -> np.ndarray:

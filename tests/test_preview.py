@@ -1,4 +1,4 @@
-"""Meshcat previews (issue 6, point 1): what the standalone HTML holds, decoded command by command.
+"""Meshcat previews: what the standalone HTML holds, decoded command by command.
 
 Each page is meshcat's ``static_html``: the viewer's JavaScript inline, then one
 ``fetch("data:...;base64,...")`` per drawing command (msgpack). The tests decode
@@ -145,10 +145,10 @@ def test_actuator_values_go_through_the_dgm(robot):
     if not hasattr(robot, "dgm"):
         with pytest.raises(InvalidInputError, match=r"robot\.dgm"):
             robot.preview(q_active)
-        pytest.skip("robot.dgm (issue 3) not available: checked the typed error only")
+        pytest.skip("robot.dgm not available: checked the typed error only")
     q_pin = robot.preview(q_active).configurations[0]
     M = robot.platform_placement(q_pin)
-    # The DGM's stopping criterion: closure residual below 1e-12 m (issue 3); the pose
+    # The DGM's stopping criterion: closure residual below 1e-12 m; the pose
     # recovered from the rotules keeps it within 1e-10 m, rad.
     assert np.linalg.norm(pin.log6(M.actInv(robot.pose_to_se3(pose))).vector) < 1e-10
     Q = robot.preview_trajectory(robot.igm_batch(circle(5))[:, :, :2]).configurations

@@ -174,7 +174,7 @@ def test_singularities_lie_outside_the_datasheet_workspace(robot, found):
 def test_rz_axis_ray_finds_90_degrees(robot):
     """On the rz axis the first crossing is the analytic 90 deg (search on a one-ray set)."""
     h = robot.datasheet_half_ranges
-    hit = sing._first_crossings(
+    hit = sing.first_crossings(
         robot.maps, np.array([[0.0, 0.0, 1.0]]), h[3:], robot.home_position, robot.characteristic_length,
         "thesis", 12.0, 400, 1e-13, False,
     )
@@ -239,7 +239,7 @@ def test_two_assembly_modes_merge_at_a_type_ii_singularity(robot, found, where):
     """Approaching a type II pose, another real DGM root closes in on the pose's own: a double root.
 
     Along a ray crossing the singular surface transversally, the partner root is at a distance
-    linear in the distance to the crossing; at the crossing the two are one (issue 3's mode solver).
+    linear in the distance to the crossing; at the crossing the two are one (the DGM's mode solver).
     """
     modes = pytest.importorskip("smarpod_pin.dgm.modes")
     dgm = pytest.importorskip("smarpod_pin.dgm")

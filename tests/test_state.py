@@ -206,3 +206,35 @@ def test_no_pose_conversion_falls_back_to_the_nominal_home(calibrated):
     assert robot.platform_placement(shown).isApprox(M, 1e-14)
     # the nominal robot puts the same pose elsewhere: the conversions did depend on E0
     assert not nominal.pose_to_se3(pose).isApprox(M, 1e-6)
+
+
+def test_calibration_objects_pickle_and_deep_copy():
+    from smarpod_pin.calibration import (
+        MeasurementSet,
+        d_optimal,
+        identify,
+        pose_candidates,
+        pose_prediction_errors,
+        synthetic,
+    )
+
+    true = SmarPod(synthetic.perturbed_geometry(Geometry.nominal(), seed=1))
+    poses = synthetic.random_poses(true, 40, seed=2)
+    data = synthetic.simulate_poses(true, poses, seed=3)
+    mset = MeasurementSet(poses=data)
+    result = identify(mset, progress=False)
+    cands = pose_candidates(result.parameters, synthetic.random_poses(true, 60, seed=4))
+    objects = {
+        "MeasurementSet": mset,
+        "CalibrationResult": result,
+        "ResidualReport": result.after,
+        "Identifiability": result.identifiability,
+        "CandidateSet": cands,
+        "Design": d_optimal(cands, 10, progress=False),
+        "PredictionErrors": pose_prediction_errors(result.robot(), data),
+    }
+    for name, obj in objects.items():
+        for clone in (pickle.loads(pickle.dumps(obj)), copy.deepcopy(obj)):
+            assert type(clone) is type(obj), name
+    clone = pickle.loads(pickle.dumps(result))
+    np.testing.assert_array_equal(clone.robot().igm_batch(poses), result.robot().igm_batch(poses))

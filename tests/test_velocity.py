@@ -279,7 +279,7 @@ def test_pinocchio_data_is_reused_within_a_thread_and_not_shared_across(robot):
 
 
 def test_direct_jacobian_matches_finite_differences_of_the_dgm(robot):
-    """FD of the DGM (issue 3's Newton solver) in the actuators gives the direct Jacobian (twist about E)."""
+    """FD of the DGM in the actuators gives the direct Jacobian (twist about E)."""
     dgm = pytest.importorskip("smarpod_pin.dgm")
     solver = dgm.DGMSolver(robot.assembly, robot.maps, robot.limits)
     h = 1e-7

@@ -229,7 +229,8 @@ class CollisionChecker:
         self._local = threading.local()
 
     @property
-    def _datas(self) -> tuple[pin.Data, pin.GeometryData]:
+    def thread_datas(self) -> tuple[pin.Data, pin.GeometryData]:
+        """The calling thread's Pinocchio ``Data`` and ``GeometryData`` (made on first use, then reused)."""
         loc = self._local
         if not hasattr(loc, "data"):
             loc.data = self.model.createData()
@@ -251,7 +252,7 @@ class CollisionChecker:
 
     def in_collision(self, q_pin: ArrayLike) -> bool:
         """Whether any checked pair collides in configuration ``q_pin`` (nq,); stops at the first."""
-        data, gdata = self._datas
+        data, gdata = self.thread_datas
         return bool(pin.computeCollisions(self.model, data, self.geometry_model, gdata, self._q(q_pin), True))
 
     def penetrations(self, q_pin: ArrayLike) -> NDArray:
@@ -259,7 +260,7 @@ class CollisionChecker:
         return self._penetrations(self._q(q_pin))
 
     def _penetrations(self, q_pin: NDArray) -> NDArray:
-        data, gdata = self._datas
+        data, gdata = self.thread_datas
         out = np.full(self.n_pairs, np.nan)
         if not pin.computeCollisions(self.model, data, self.geometry_model, gdata, q_pin, False):
             return out
