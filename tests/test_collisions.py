@@ -11,10 +11,8 @@ import pinocchio as pin
 import pytest
 
 from smarpod_pin import NonFiniteInputError, Pose, ShapeError
+from smarpod_pin.units import DEG, MM
 from smarpod_pin.workspace.collisions import ACTIVE_CATEGORIES, CollisionChecker
-
-MM = 1e-3
-DEG = math.pi / 180
 
 
 def _tolerance(checker: CollisionChecker) -> float:

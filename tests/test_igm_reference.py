@@ -9,8 +9,7 @@ import pytest
 
 from smarpod_pin import Pose
 from smarpod_pin.thesis import sa_igm_translation, to_thesis_signs
-
-MM = 1e-3
+from smarpod_pin.units import MM
 
 # Table values are given to 4 decimals in mm: compare to half a unit of the last digit.
 TABLE_TOL = 0.5e-4 * MM

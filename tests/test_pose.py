@@ -9,8 +9,7 @@ import pinocchio as pin
 import pytest
 
 from smarpod_pin import Pose, rotations
-
-MM = 1e-3
+from smarpod_pin.units import MM
 
 
 def rot(axis: str, a: float) -> np.ndarray:

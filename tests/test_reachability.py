@@ -18,10 +18,9 @@ from smarpod_pin import (
     UnknownOptionError,
 )
 from smarpod_pin.pose import rigid_motions
+from smarpod_pin.units import DEG, MM
 from smarpod_pin.workspace import BatchReachability, Collision
 
-MM = 1e-3
-DEG = math.pi / 180
 # The closed-form IGM is a few products of O(1) numbers with O(1e-2 m) ones: rounding < 1e-15 m.
 ROUND = 1e-15
 # coal's GJK/EPA stop on an absolute gap of 1e-6 m (gjk_tolerance, epa_tolerance): a

@@ -8,8 +8,7 @@ from conftest import random_poses_within_travel
 
 from smarpod_pin import Pose
 from smarpod_pin import thesis as th
-
-MM = 1e-3
+from smarpod_pin.units import MM
 
 
 def test_sa_igm_with_rotule_displacements_is_our_model(robot):

@@ -16,11 +16,10 @@ from scipy.optimize import linprog
 from smarpod_pin import InvalidInputError, NonFiniteInputError, Pose, UnknownOptionError
 from smarpod_pin.exceptions import EmptyWorkspaceError
 from smarpod_pin.rotations import matrix
+from smarpod_pin.units import DEG, MM
 from smarpod_pin.workspace import plots, polygon_area, volumes_batch
 from smarpod_pin.workspace.polytope import ConstantOrientationWorkspace
 
-DEG = math.pi / 180
-MM = 1e-3
 # Orientations [rad] well inside the workspace, one per sign pattern, plus home.
 ORIENTATIONS = [
     (0.0, 0.0, 0.0),

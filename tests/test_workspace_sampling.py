@@ -13,10 +13,9 @@ import numpy as np
 import pytest
 
 from smarpod_pin import InvalidInputError, Pose, UnknownOptionError
+from smarpod_pin.units import DEG, MM
 from smarpod_pin.workspace import estimate_volume, plots, sample_box, volumes_batch
 
-MM = 1e-3
-DEG = math.pi / 180
 ANGLES = np.array([[-12, 12], [-12, 12], [-20, 20]]) * DEG
 BOX6 = np.vstack([
     np.array([[-6, 6], [-6, 6], [-3.5, 3.5]]) * MM,
