@@ -87,10 +87,7 @@ def test_calibrate_errors(files, tmp_path):
 def test_wired_into_the_main_command(files, tmp_path, capsys):
     from smarpod_pin import cli
 
-    parser = cli.build_parser()
-    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
-    if "calibrate" not in sub.choices:
-        pytest.skip("the lead wires calibrate into smarpod_pin/cli.py")
+    assert "calibrate" in cli.build_parser().format_help()  # a listed subcommand
     _d, a, _ = files
     assert cli.main(["calibrate", str(a), "--output-toml", str(tmp_path / "c.toml"), "--no-progress"]) == 0
     missing = str(tmp_path / "missing.json")
