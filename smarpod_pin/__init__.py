@@ -8,7 +8,9 @@ Example:
 
 from .exceptions import (
     ActuatorLimitError,
+    ArgumentTypeError,
     CalibrationError,
+    CalibrationWarning,
     ClosureError,
     ConvergenceError,
     EmptyWorkspaceError,
@@ -20,6 +22,8 @@ from .exceptions import (
     NoAssemblyError,
     NoFeasibleAssemblyError,
     NonFiniteInputError,
+    OutOfRangeError,
+    OutputFileError,
     PreviewError,
     ShapeError,
     SingularPoseError,
@@ -35,7 +39,9 @@ __version__ = "0.1.0"
 
 __all__ = [
     "ActuatorLimitError",
+    "ArgumentTypeError",
     "CalibrationError",
+    "CalibrationWarning",
     "ClosureError",
     "ConvergenceError",
     "EmptyWorkspaceError",
@@ -48,6 +54,8 @@ __all__ = [
     "NoAssemblyError",
     "NoFeasibleAssemblyError",
     "NonFiniteInputError",
+    "OutOfRangeError",
+    "OutputFileError",
     "Pose",
     "PreviewError",
     "ShapeError",

@@ -1,26 +1,69 @@
-"""Input checks shared by the public functions (typed errors, never ``assert``)."""
+"""Input checks shared by the public functions (typed errors, never ``assert``).
+
+The rules, the same for every public function:
+
+- a **number** is a real ``int`` or ``float`` (numpy's included); ``bool``, ``complex``,
+  strings and ``None`` are refused with :class:`~smarpod_pin.exceptions.ArgumentTypeError`,
+  NaN and infinities with :class:`~smarpod_pin.exceptions.NonFiniteInputError`, values out
+  of the argument's range with :class:`~smarpod_pin.exceptions.OutOfRangeError`;
+- an **array** holds real numbers (no complex, boolean, string or ragged input) of the
+  documented shape (:class:`~smarpod_pin.exceptions.ShapeError`), all finite;
+- a **pose** is a :class:`~smarpod_pin.pose.Pose` where one pose is taken; batches of poses
+  are (N, 6) arrays. A tuple or array where a ``Pose`` is required is refused (build one
+  with ``Pose(*values)`` or ``Pose.from_array(values)``).
+"""
 
 from __future__ import annotations
 
+import math
+import numbers
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .exceptions import NonFiniteInputError, ShapeError, UnknownOptionError
+from .exceptions import (
+    ArgumentTypeError,
+    NonFiniteInputError,
+    OutOfRangeError,
+    ShapeError,
+    UnknownOptionError,
+)
+
+
+def _safe_shape(value: object) -> tuple[int, ...]:
+    try:
+        return tuple(np.shape(value))
+    except Exception:  # ragged nested sequences: numpy refuses to give a shape
+        return ()
 
 
 def finite_array(name: str, value: ArrayLike, shape: Sequence[int | None], expected: str) -> NDArray:
     """Return ``value`` as a float64 array of ``shape`` (``None`` = any size), all finite.
 
     Raises:
-        ShapeError: wrong number of dimensions or size.
+        ArgumentTypeError: complex, boolean, string or other non-numeric entries.
+        ShapeError: ragged input, wrong number of dimensions or size.
         NonFiniteInputError: NaN or infinity anywhere.
     """
+    if isinstance(value, (str, bytes)) or value is None:
+        raise ArgumentTypeError(name, value, f"an array of real numbers of shape {expected}")
     try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise ShapeError(name, expected, np.shape(value) if _has_shape(value) else ()) from exc
+        raw = np.asarray(value)
+    except (TypeError, ValueError) as exc:  # ragged
+        raise ShapeError(name, expected, _safe_shape(value)) from exc
+    kind = raw.dtype.kind
+    if kind == "c":
+        raise ArgumentTypeError(name, value, f"real numbers (not complex) of shape {expected}")
+    if kind == "b":
+        raise ArgumentTypeError(name, value, f"numbers (not booleans) of shape {expected}")
+    if kind not in "iuf":
+        if kind == "O" and all(_is_real(v) for v in raw.ravel().tolist()):
+            pass
+        else:
+            raise ArgumentTypeError(name, value, f"an array of real numbers of shape {expected}")
+    arr = raw.astype(float)
     if arr.ndim != len(shape) or any(s is not None and s != a for s, a in zip(shape, arr.shape)):
         raise ShapeError(name, expected, arr.shape)
     if not np.isfinite(arr).all():
@@ -30,16 +73,93 @@ def finite_array(name: str, value: ArrayLike, shape: Sequence[int | None], expec
     return arr
 
 
-def _has_shape(value: object) -> bool:
+def real_array(name: str, value: ArrayLike, expected: str) -> NDArray:
+    """``value`` as a float64 array of any shape, refusing what :func:`finite_array` refuses.
+
+    Finiteness and shape are left to the caller (which reports them in its own terms).
+    """
+    if isinstance(value, (str, bytes)) or value is None:
+        raise ArgumentTypeError(name, value, f"an array of real numbers of shape {expected}")
     try:
-        np.shape(value)
-    except Exception:
-        return False
-    return True
+        raw = np.asarray(value)
+    except (TypeError, ValueError) as exc:  # ragged
+        raise ShapeError(name, expected, _safe_shape(value)) from exc
+    kind = raw.dtype.kind
+    if kind in "iuf":
+        return raw.astype(float)
+    if kind == "O" and all(_is_real(v) for v in raw.ravel().tolist()):
+        return raw.astype(float)
+    what = {"c": "real numbers (not complex)", "b": "numbers (not booleans)"}.get(kind, "real numbers")
+    raise ArgumentTypeError(name, value, f"an array of {what} of shape {expected}")
+
+
+def _is_real(value: object) -> bool:
+    return isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_))
+
+
+def real(
+    name: str,
+    value: Any,
+    unit: str = "",
+    *,
+    lo: float | None = None,
+    hi: float | None = None,
+    lo_open: bool = False,
+    hi_open: bool = False,
+) -> float:
+    """``value`` as a finite float within ``[lo, hi]`` (open ends with ``lo_open``/``hi_open``).
+
+    Raises:
+        ArgumentTypeError: not a real number (bool, complex, str, None...).
+        NonFiniteInputError: NaN or infinity.
+        OutOfRangeError: outside the range (the message gives it with ``unit``).
+    """
+    if isinstance(value, np.ndarray) and value.ndim == 0:
+        value = value.item()
+    if not _is_real(value):
+        raise ArgumentTypeError(name, value, f"a real number{f' [{unit}]' if unit else ''}")
+    x = float(value)
+    if not math.isfinite(x):
+        raise NonFiniteInputError(name, value)
+    below = lo is not None and (x <= lo if lo_open else x < lo)
+    above = hi is not None and (x >= hi if hi_open else x > hi)
+    if below or above:
+        left = "(" if lo_open else "["
+        right = ")" if hi_open else "]"
+        lo_s = "-inf" if lo is None else f"{lo:g}"
+        hi_s = "inf" if hi is None else f"{hi:g}"
+        raise OutOfRangeError(name, value, f"{left}{lo_s}, {hi_s}{right}{f' {unit}' if unit else ''}")
+    return x
+
+
+def positive(name: str, value: Any, unit: str = "", hi: float | None = None) -> float:
+    """A finite float in ``(0, hi]``."""
+    return real(name, value, unit, lo=0.0, lo_open=True, hi=hi)
+
+
+def integer(name: str, value: Any, *, lo: int | None = None, hi: int | None = None) -> int:
+    """``value`` as an int (Python or numpy integer, not bool or float) within ``[lo, hi]``.
+
+    Raises:
+        ArgumentTypeError: not an integer. OutOfRangeError: outside the range.
+    """
+    if not isinstance(value, numbers.Integral) or isinstance(value, (bool, np.bool_)):
+        raise ArgumentTypeError(name, value, "an integer")
+    n = int(value)
+    if (lo is not None and n < lo) or (hi is not None and n > hi):
+        raise OutOfRangeError(name, value, f"[{'-inf' if lo is None else lo}, {'inf' if hi is None else hi}]")
+    return n
+
+
+def flag(name: str, value: Any) -> bool:
+    """``value`` if it is a bool (Python or numpy), else :class:`ArgumentTypeError`."""
+    if not isinstance(value, (bool, np.bool_)):
+        raise ArgumentTypeError(name, value, "True or False")
+    return bool(value)
 
 
 def option(name: str, value: str, valid: Sequence[str]) -> str:
     """Check that ``value`` is one of ``valid``."""
-    if value not in valid:
+    if not isinstance(value, str) or value not in valid:
         raise UnknownOptionError(name, value, valid)
     return value

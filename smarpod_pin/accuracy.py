@@ -42,8 +42,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ._validate import finite_array
-from .exceptions import InvalidInputError
+from ._validate import finite_array, positive, real
+from .exceptions import ArgumentTypeError, InvalidInputError
 from .geometry import Geometry
 
 #: Default encoder accuracy: the actuator position error bound [m] (+-1 um).
@@ -68,12 +68,9 @@ class ErrorSource:
     description: str = ""
 
     def __post_init__(self) -> None:
-        b = float(self.half_width)
-        if not (np.isfinite(b) and b >= 0.0):
-            raise InvalidInputError(
-                f"half_width of error source {self.name!r} must be finite and >= 0 [m], "
-                f"got {self.half_width!r}"
-            )
+        if not isinstance(self.name, str):
+            raise ArgumentTypeError("ErrorSource.name", self.name, "a string")
+        b = real(f"half_width of error source {self.name!r}", self.half_width, "m", lo=0.0, hi=1e-3)
         object.__setattr__(self, "half_width", b)
 
     @property
@@ -92,6 +89,7 @@ def default_sources(
             ``datasheet.actuator_step_width``.
         encoder_accuracy: Encoder accuracy bound [m] (default +-1 um).
     """
+    encoder_accuracy = real("encoder_accuracy", encoder_accuracy, "m", lo=0.0, hi=1e-3)
     res = float(geometry.value("datasheet.actuator_sensor_resolution"))
     step = float(min(geometry.value("datasheet.actuator_step_width")))
     return (
@@ -180,6 +178,8 @@ class AccuracyReport:
 
 def accuracy(direct: NDArray, sources: tuple[ErrorSource, ...]) -> AccuracyReport:
     """Propagate every source through the direct Jacobian(s) ``direct`` (..., 6, 6)."""
+    if isinstance(sources, ErrorSource) or not all(isinstance(x, ErrorSource) for x in sources):
+        raise ArgumentTypeError("sources", sources, "a tuple of ErrorSource")
     if not sources:
         raise InvalidInputError("at least one error source is needed")
     names = [s.name for s in sources]
@@ -321,7 +321,4 @@ def velocity_limits(inverse: NDArray, vmax: float) -> VelocityLimits:
 
 
 def _vmax(vmax: float) -> float:
-    v = float(vmax)
-    if not (np.isfinite(v) and v > 0):
-        raise InvalidInputError(f"actuator speed limit must be positive and finite [m/s], got {vmax!r}")
-    return v
+    return positive("vmax (actuator speed limit)", vmax, "m/s", hi=10.0)

@@ -33,7 +33,9 @@ free-flyer relative to its home placement.
 
 from __future__ import annotations
 
+import re
 import tempfile
+import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -43,8 +45,9 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
+from .atomic import write_text
 from .exceptions import GeometryFileError
-from .geometry import Geometry, LegDeviation
+from .geometry import Geometry, LegDeviation, did_you_mean, utf8_reason
 from .rotations import rot_z
 
 JOINTS: tuple[str, ...] = ("radial", "tangential", "passive")
@@ -146,16 +149,246 @@ class Assembly:
         return self.home_placement * pin.XYZQUATToSE3(q_pin[k : k + 7])
 
 
+_SHAPES = ("box", "cylinder", "sphere", "mesh", "capsule")
+#: The URDF schema (the elements urdfdom reads): tag -> (attributes, required attributes, child
+#: elements). An attribute holds text (``"text"``), ``n`` space-separated finite numbers (an int) or
+#: one of a tuple of words.
+_URDF_SCHEMA: dict[str, tuple[dict[str, Any], tuple[str, ...], tuple[str, ...]]] = {
+    "robot": ({"name": "text", "version": "text"}, ("name",),
+              ("link", "joint", "material", "transmission", "gazebo")),
+    "link": ({"name": "text"}, ("name",), ("inertial", "visual", "collision")),
+    "inertial": ({}, (), ("origin", "mass", "inertia")),
+    "mass": ({"value": 1}, ("value",), ()),
+    "inertia": (dict.fromkeys(("ixx", "ixy", "ixz", "iyy", "iyz", "izz"), 1),
+                ("ixx", "ixy", "ixz", "iyy", "iyz", "izz"), ()),
+    "visual": ({"name": "text"}, (), ("origin", "geometry", "material")),
+    "collision": ({"name": "text"}, (), ("origin", "geometry")),
+    "origin": ({"xyz": 3, "rpy": 3}, (), ()),
+    "geometry": ({}, (), _SHAPES),
+    "box": ({"size": 3}, ("size",), ()),
+    "cylinder": ({"radius": 1, "length": 1}, ("radius", "length"), ()),
+    "capsule": ({"radius": 1, "length": 1}, ("radius", "length"), ()),
+    "sphere": ({"radius": 1}, ("radius",), ()),
+    "mesh": ({"filename": "text", "scale": 3}, ("filename",), ()),
+    "material": ({"name": "text"}, (), ("color", "texture")),
+    "color": ({"rgba": 4}, ("rgba",), ()),
+    "texture": ({"filename": "text"}, (), ()),
+    "joint": ({"name": "text",
+               "type": ("revolute", "continuous", "prismatic", "fixed", "floating", "planar")},
+              ("name", "type"),
+              ("origin", "parent", "child", "axis", "calibration", "dynamics", "limit", "mimic",
+               "safety_controller")),
+    "parent": ({"link": "text"}, ("link",), ()),
+    "child": ({"link": "text"}, ("link",), ()),
+    "axis": ({"xyz": 3}, ("xyz",), ()),
+    "calibration": ({"rising": 1, "falling": 1, "reference_position": 1}, (), ()),
+    "dynamics": ({"damping": 1, "friction": 1}, (), ()),
+    "limit": ({"lower": 1, "upper": 1, "effort": 1, "velocity": 1}, ("effort", "velocity"), ()),
+    "mimic": ({"joint": "text", "multiplier": 1, "offset": 1}, ("joint",), ()),
+    "safety_controller": (
+        {"soft_lower_limit": 1, "soft_upper_limit": 1, "k_position": 1, "k_velocity": 1}, ("k_velocity",), ()
+    ),
+}
+#: Extensions of ``<robot>`` the package does not read: allowed, their content unchecked (but its depth).
+_URDF_OPAQUE = ("transmission", "gazebo")
+#: Deepest element nesting accepted (``<robot>`` is 1). The URDF's own elements nest 5 deep
+#: (robot > link > visual > geometry > box); the extensions may use a few more.
+URDF_MAX_DEPTH = 10
+_URDF_NUMBER = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?")
+#: Below this, the three unit joint axes (``|det|``) or two of them (``|a x b|``) are dependent.
+AXIS_DEPENDENCE_TOLERANCE = 1e-6
+
+
+def _urdf_numbers(path: Path, where: str, text: str, n: int) -> NDArray:
+    """``n`` finite numbers separated by spaces (URDF attribute syntax)."""
+    parts = text.split()
+    if len(parts) != n or not all(_URDF_NUMBER.fullmatch(t) for t in parts):
+        what = "a finite number" if n == 1 else f"{n} finite numbers separated by spaces"
+        raise GeometryFileError(path, where, f"must be {what}, got {text!r}")
+    vals = np.array([float(t) for t in parts])
+    if not np.isfinite(vals).all():
+        raise GeometryFileError(path, where, f"must be finite, got {text!r}")
+    return vals
+
+
+def _check_urdf_xml(path: Path, raw: bytes) -> None:
+    """Check the URDF file before Pinocchio reads it (so a bad file gives only our error).
+
+    Checked: UTF-8 (else the byte offset of the first bad byte); well-formed XML (line and
+    column); root ``<robot>``; every element, child and attribute known to the URDF schema
+    (nearest valid name suggested), single elements not repeated, required attributes
+    present, numbers where numbers go (count, syntax, finite); nesting at most
+    :data:`URDF_MAX_DEPTH`; every ``<geometry>`` with one shape; joints naming existing
+    links, with a non-zero axis, ``<limit>`` on prismatic and revolute joints with explicit
+    ``lower <= upper`` (urdfdom takes a missing bound as 0).
+    """
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise GeometryFileError(path, f"byte {exc.start}", utf8_reason(raw, exc, "a URDF (XML)")) from exc
+    try:
+        root = ET.fromstring(text)
+    except ET.ParseError as exc:
+        line, col = exc.position
+        msg = re.sub(r": line \d+, column \d+$", "", str(exc))
+        raise GeometryFileError(
+            path, f"line {line}, column {col}", f"URDF does not parse: not well-formed XML ({msg})"
+        ) from exc
+    if root.tag != "robot":
+        raise GeometryFileError(path, str(root.tag), f"root element must be <robot>, got <{root.tag}>")
+    stack: list[tuple[ET.Element, str, int, bool]] = [(root, "robot", 1, False)]
+    while stack:
+        el, label, depth, opaque = stack.pop()
+        if depth > URDF_MAX_DEPTH:
+            raise GeometryFileError(
+                path, label, f"elements nested {depth} deep; expected at most {URDF_MAX_DEPTH} "
+                "(URDF elements nest 5 deep: robot > link > visual > geometry > box)"
+            )
+        children: tuple[str, ...] = ()
+        if not opaque:
+            attrs, required, children = _URDF_SCHEMA[el.tag]
+            for a, v in el.attrib.items():
+                where = f"{label} @{a}"
+                if a not in attrs:
+                    raise GeometryFileError(
+                        path, where, f"unknown attribute {a!r} of <{el.tag}>{did_you_mean(a, list(attrs))}; "
+                        f"expected one of: {', '.join(attrs) or 'none'}"
+                    )
+                kind = attrs[a]
+                if isinstance(kind, int):
+                    _urdf_numbers(path, where, v, kind)
+                elif isinstance(kind, tuple) and v not in kind:
+                    raise GeometryFileError(
+                        path, where, f"must be one of {', '.join(kind)}, got {v!r}{did_you_mean(v, kind)}"
+                    )
+            for a in required:
+                if a not in el.attrib:
+                    raise GeometryFileError(path, f"{label} @{a}", f"missing attribute {a!r} of <{el.tag}>")
+            if el.tag == "geometry" and len(el) != 1:
+                raise GeometryFileError(
+                    path, label, f"must hold exactly one shape ({', '.join(_SHAPES)}), holds {len(el)}"
+                )
+        tags = [str(c.tag) for c in el]
+        seen: dict[str, int] = {}
+        pending = []
+        for child, tag in zip(el, tags):
+            if not opaque and tag not in children:
+                raise GeometryFileError(
+                    path, tag if el.tag == "robot" else f"{label} {tag}",
+                    f"unknown element <{tag}> in <{el.tag}>{did_you_mean(tag, children)}; "
+                    f"expected one of: {', '.join(children) or 'none'}",
+                )
+            k = seen[tag] = seen.get(tag, -1) + 1
+            name = child.get("name")
+            if el.tag == "robot" and name and tag in ("link", "joint", "material"):
+                clabel = f"{tag} {name}"
+            else:
+                clabel = (tag if el.tag == "robot" else f"{label} {tag}") + (
+                    f"[{k}]" if tags.count(tag) > 1 else "")
+            repeatable = el.tag == "robot" or (el.tag == "link" and tag in ("visual", "collision"))
+            if not opaque and k == 1 and not repeatable:
+                raise GeometryFileError(
+                    path, clabel, f"<{tag}> given twice in <{el.tag}> (urdfdom reads only the first); "
+                    "expected one",
+                )
+            pending.append((child, clabel, depth + 1, opaque or tag in _URDF_OPAQUE))
+        stack.extend(reversed(pending))  # depth first, in document order
+    links = [str(link.get("name")) for link in root.findall("link")]
+    for joint in root.findall("joint"):
+        label = f"joint {joint.get('name')}"
+        kind = joint.get("type")
+        for end in ("parent", "child"):
+            e = joint.find(end)
+            if e is None:
+                raise GeometryFileError(path, f"{label} {end}", f'missing <{end} link="..."/>')
+            if e.get("link") not in links:
+                raise GeometryFileError(
+                    path, f"{label} {end} @link", f"no link named {e.get('link')!r}"
+                    f"{did_you_mean(e.get('link'), links)}; links are {', '.join(links)}"
+                )
+        axis = joint.find("axis")
+        if axis is not None and kind not in ("fixed", "floating"):
+            xyz = _urdf_numbers(path, f"{label} axis @xyz", axis.get("xyz", ""), 3)
+            if np.linalg.norm(xyz) < 1e-12:
+                raise GeometryFileError(
+                    path, f"{label} axis", f"xyz = {axis.get('xyz')!r} is a zero vector; expected a non-zero "
+                    "direction (3 numbers)"
+                )
+        limit = joint.find("limit")
+        unit = "m" if kind == "prismatic" else "rad"
+        if kind in ("prismatic", "revolute"):
+            if limit is None:
+                raise GeometryFileError(
+                    path, f"{label} limit", f"missing <limit>; a {kind} joint needs lower, upper [{unit}], "
+                    "effort and velocity"
+                )
+            for a in ("lower", "upper"):
+                if a not in limit.attrib:
+                    raise GeometryFileError(
+                        path, f"{label} limit @{a}", f"missing; expected the {a} bound [{unit}] (urdfdom "
+                        "would silently take 0)"
+                    )
+        if limit is not None and "lower" in limit.attrib and "upper" in limit.attrib:
+            lo = float(_urdf_numbers(path, f"{label} limit @lower", limit.attrib["lower"], 1)[0])
+            hi = float(_urdf_numbers(path, f"{label} limit @upper", limit.attrib["upper"], 1)[0])
+            if lo > hi:
+                raise GeometryFileError(
+                    path, f"{label} limit", f"lower = {lo!r} {unit} is above upper = {hi!r} {unit}; "
+                    "expected lower <= upper"
+                )
+
+
+def _check_leg_axes(path: Path, model: pin.Model) -> None:
+    """The three joint axes, in the leg frame, must be linearly independent (relative to their norms)."""
+    data = model.createData()
+    pin.forwardKinematics(model, data, pin.neutral(model))
+    axes = []
+    for j in range(1, len(JOINTS) + 1):
+        a = data.oMi[j].rotation @ _prismatic_axis(model.joints[j])
+        n = float(np.linalg.norm(a))
+        if n < 1e-12:
+            raise GeometryFileError(
+                path, f"joint {JOINTS[j - 1]} axis", "is a zero vector; expected a non-zero direction"
+            )
+        axes.append(a / n)
+    for i in range(len(axes)):
+        for j in range(i + 1, len(axes)):
+            s = float(np.linalg.norm(np.cross(axes[i], axes[j])))
+            if s < AXIS_DEPENDENCE_TOLERANCE:
+                raise GeometryFileError(
+                    path, f"joint {JOINTS[j]} axis", f"is parallel to the joint {JOINTS[i]} axis "
+                    f"(|a x b| = {s:.3g} for unit axes in the leg frame); expected linearly independent axes "
+                    f"(|a x b| >= {AXIS_DEPENDENCE_TOLERANCE:g})"
+                )
+    det = float(np.linalg.det(np.array(axes)))
+    if abs(det) < AXIS_DEPENDENCE_TOLERANCE:
+        raise GeometryFileError(
+            path, f"joint {JOINTS[-1]} axis", f"is coplanar with the {JOINTS[0]} and {JOINTS[1]} axes "
+            f"(|det| = {abs(det):.3g} for unit axes in the leg frame); expected three linearly independent "
+            f"axes (|det| >= {AXIS_DEPENDENCE_TOLERANCE:g})"
+        )
+
+
 def load_leg(urdf: str | Path) -> tuple[pin.Model, pin.GeometryModel, pin.GeometryModel]:
     """Parse and check the one-leg URDF.
 
+    Checked: everything :func:`_check_urdf_xml` checks (UTF-8, well-formed XML, the URDF
+    schema, nesting, links, axes, limits), before Pinocchio reads the file; then, on the
+    Pinocchio model, the prismatic chain ``radial -> tangential -> passive``, the ``rotule``
+    frame on ``passive``, and three linearly independent joint axes.
+
     Raises:
-        GeometryFileError: the file does not parse, or lacks the prismatic chain
-            ``radial -> tangential -> passive`` or the ``rotule`` frame on ``passive``.
+        GeometryFileError: naming the file, the element or attribute (e.g. ``joint radial
+            axis``, ``joint passive limit``) and what was expected.
     """
     path = Path(urdf)
     if not path.is_file():
         raise GeometryFileError(path, "", "URDF file not found")
+    try:
+        raw = path.read_bytes()
+    except OSError as exc:
+        raise GeometryFileError(path, "", f"cannot read file: {exc.strerror or exc}") from exc
+    _check_urdf_xml(path, raw)
     try:
         model, collision, visual = pin.buildModelsFromUrdf(str(path))
     except (RuntimeError, ValueError) as exc:
@@ -178,6 +411,7 @@ def load_leg(urdf: str | Path) -> tuple[pin.Model, pin.GeometryModel, pin.Geomet
     fid = model.getFrameId(ROTULE_FRAME, pin.BODY)
     if model.frames[fid].parentJoint != len(JOINTS):
         raise GeometryFileError(path, "link rotule", "the rotule must be carried by the passive slide")
+    _check_leg_axes(path, model)
     return model, collision, visual
 
 
@@ -254,7 +488,7 @@ def _rebuild_assembly(geometry: Geometry, urdf_path: str, urdf_text: str) -> Ass
         same = False
     if not same:  # not on this machine: rebuild from the text it had
         path = Path(tempfile.mkdtemp(prefix="smarpod_pin_urdf_")) / path.name
-        path.write_text(urdf_text, encoding="utf-8")
+        write_text(path, urdf_text)
     return build_assembly(geometry, path)
 
 

@@ -3,14 +3,23 @@
 Poses are given as ``--x-mm --y-mm --z-mm --rx-deg --ry-deg --rz-deg`` (each default 0),
 actuator values as ``--q-mm`` with six numbers (A radial, A tangential, B radial,
 B tangential, C radial, C tangential). ``--json`` prints machine-readable output.
-Errors print one line on stderr and exit with status 2.
+
+Exit status, one rule for every subcommand (:data:`EPILOG`): 0 the answer is yes (within
+every limit, reachable, written); 1 the answer is no (a limit violated, not reachable, no
+assembly mode within the limits); 2 the request was bad (a bad value, file or flag, or any
+error), with one line on stderr (``--debug`` prints the traceback); 130 interrupted
+(Ctrl-C); 141 the output pipe was closed (quietly). Global options (``--geometry``,
+``--urdf``, ``--debug``) go before or after the subcommand. Outputs that exist are replaced
+(atomically); an output that is one of the command's inputs is refused.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
+import traceback
 from collections.abc import Sequence
 from pathlib import Path
 from typing import NoReturn
@@ -18,11 +27,30 @@ from typing import NoReturn
 import numpy as np
 
 from . import __version__
+from .atomic import check_output, save_figure
+from .calibration.cli import add_subparser as add_calibrate
 from .dgm import DGMResult
-from .exceptions import LimitViolation, SmarPodError
+from .exceptions import (
+    ActuatorLimitError,
+    InvalidInputError,
+    LimitError,
+    LimitViolation,
+    NoFeasibleAssemblyError,
+    SmarPodError,
+)
+from .geometry import Geometry
 from .pose import Pose
 from .robot import SmarPod
 from .units import DEG, MM
+
+#: Exit statuses (see the module docstring).
+YES, NO, BAD_REQUEST, INTERRUPTED, BROKEN_PIPE = 0, 1, 2, 130, 141
+
+EPILOG = """exit status: 0 = the answer is yes (within every limit, reachable, done); 1 = the answer is
+no (a limit violated, not reachable, no assembly mode within the limits); 2 = the request was
+bad (one line on stderr; --debug prints the traceback); 130 = interrupted; 141 = output pipe
+closed. Global options --geometry, --urdf, --debug go before or after the subcommand. Output
+files that exist are replaced (atomically); an output that is one of the inputs is refused."""
 
 JOINT_NAMES = ("radial", "tangential", "passive")
 
@@ -38,16 +66,31 @@ PROTOCOL_MM_DEG: tuple[tuple[str, tuple[float, float, float, float, float, float
 
 
 def _robot(args: argparse.Namespace) -> SmarPod:
-    if args.geometry is None:
-        return SmarPod.nominal()
-    return SmarPod.from_files(args.geometry, args.urdf)
+    """The robot of ``--geometry`` (default nominal) and ``--urdf`` (default packaged), each alone or both."""
+    geometry = Geometry.nominal() if args.geometry is None else Geometry.from_file(args.geometry)
+    return SmarPod(geometry, args.urdf)
+
+
+def _inputs(args: argparse.Namespace) -> list[Path]:
+    """The files a command reads (geometry, URDF, measurements...)."""
+    out = [p for p in (args.geometry, args.urdf, getattr(args, "base_geometry", None)) if p is not None]
+    out += list(getattr(args, "measurements", None) or [])
+    return [Path(p) for p in out]
+
+
+def _output(args: argparse.Namespace, flag: str, path: Path) -> Path:
+    """``path`` checked as an output of this command (:func:`smarpod_pin.atomic.check_output`)."""
+    return check_output(path, flag, _inputs(args))
+
+
+POSE_FLAGS = ("x_mm", "y_mm", "z_mm", "rx_deg", "ry_deg", "rz_deg")
 
 
 def _add_pose_flags(p: argparse.ArgumentParser) -> None:
     for name in ("x", "y", "z"):
-        p.add_argument(f"--{name}-mm", type=float, default=0.0, help=f"{name} translation [mm] (default 0)")
+        p.add_argument(f"--{name}-mm", type=float, default=None, help=f"{name} translation [mm] (default 0)")
     for name in ("rx", "ry", "rz"):
-        p.add_argument(f"--{name}-deg", type=float, default=0.0, help=f"{name} angle [deg] (default 0)")
+        p.add_argument(f"--{name}-deg", type=float, default=None, help=f"{name} angle [deg] (default 0)")
     p.add_argument(
         "--convention", default="thesis", help="orientation: thesis (R = Rx Ry Rz) or smaract (R = Rz Ry Rx)"
     )
@@ -56,10 +99,14 @@ def _add_pose_flags(p: argparse.ArgumentParser) -> None:
     p.add_argument("--pivot-mode", default="relative", help="relative (moves with the platform) or fixed")
 
 
+def _pose_flags_given(args: argparse.Namespace) -> list[str]:
+    return ["--" + f.replace("_", "-") for f in POSE_FLAGS if getattr(args, f, None) is not None]
+
+
 def _pose(args: argparse.Namespace) -> Pose:
+    v = [0.0 if getattr(args, f) is None else getattr(args, f) for f in POSE_FLAGS]
     return Pose.from_mm_deg(
-        args.x_mm, args.y_mm, args.z_mm, args.rx_deg, args.ry_deg, args.rz_deg,
-        convention=args.convention, pivot_mm=args.pivot_mm, pivot_mode=args.pivot_mode,
+        *v, convention=args.convention, pivot_mm=args.pivot_mm, pivot_mode=args.pivot_mode,
     )
 
 
@@ -114,7 +161,13 @@ def cmd_demo(args: argparse.Namespace) -> int:
 def cmd_igm(args: argparse.Namespace) -> int:
     robot = _robot(args)
     pose = _pose(args)
-    q = robot.igm(pose, strict=args.strict)
+    if args.strict:  # only the verdict: one line on stderr when a limit is violated
+        try:
+            q = robot.igm(pose, strict=True)
+        except LimitError as exc:
+            _say(args, exc)
+            return NO
+    q = robot.igm(pose)
     viol = robot.check_limits(q, pose)
     if args.json:
         print(json.dumps({
@@ -124,11 +177,11 @@ def cmd_igm(args: argparse.Namespace) -> int:
             "q_mm": (q / MM).tolist(),
             "violations": [str(v) for v in viol],
         }))
-        return 0
-    print("\n".join(_format_q(q / MM, robot.leg_names)))
-    for v in viol:
-        print(f"limit violated: {v}")
-    return 0
+    else:
+        print("\n".join(_format_q(q / MM, robot.leg_names)))
+        for v in viol:
+            print(f"limit violated: {v}")
+    return NO if viol else YES
 
 
 def _q_active(args: argparse.Namespace) -> np.ndarray:
@@ -136,15 +189,37 @@ def _q_active(args: argparse.Namespace) -> np.ndarray:
 
 
 def cmd_preview(args: argparse.Namespace) -> int:
+    given = _pose_flags_given(args)
+    if args.q_mm is not None and given:
+        raise InvalidInputError(
+            f"--q-mm (actuator values) and {', '.join(given)} (a pose) say two different things: give one"
+        )
+    out = _output(args, "--out", args.out)
     robot = _robot(args)
-    target = _q_active(args) if args.q_mm is not None else _pose(args)
-    preview = robot.preview(target, collisions=args.collisions)
-    path = preview.save_html(args.out)
+    if args.q_mm is not None:
+        res = robot.dgm(_q_active(args), check_travel=not args.allow_out_of_travel)
+        target: object = np.asarray(res.q)
+        pose, reasons = res.pose, [str(v) for v in res.violations]
+        preview = robot.preview(robot.configuration_from(res.q, res.placement), collisions=args.collisions)
+    else:
+        pose = _pose(args)
+        target = pose
+        check = robot.reachable(pose)
+        reasons = [str(r) for r in check.reasons]
+        preview = robot.preview(target, collisions=args.collisions)
+    verdict = "reachable" if not reasons else "NOT reachable: " + "; ".join(reasons)
+    x, y, z, rx, ry, rz = pose.to_mm_deg()
+    preview.title = (f"SmarPod at x={x:g} y={y:g} z={z:g} mm, rx={rx:g} ry={ry:g} rz={rz:g} deg: {verdict}")
+    path = preview.save_html(out)
+    if reasons:
+        print(f"smarpod-pin preview: warning: the pose shown is not reachable: {'; '.join(reasons)}",
+              file=sys.stderr)
     if args.json:
-        print(json.dumps({"html": str(path), "bytes": path.stat().st_size}))
+        print(json.dumps({"html": str(path), "bytes": path.stat().st_size, "reachable": not reasons,
+                          "reasons": reasons}))
     else:
         print(f"wrote {path} ({path.stat().st_size / 1e6:.1f} MB): open it in a browser")
-    return 0
+    return YES if not reasons else NO
 
 
 def _reason_json(reason: object) -> dict:
@@ -169,13 +244,20 @@ def _dgm_json(res: DGMResult) -> dict:
 def cmd_dgm(args: argparse.Namespace) -> int:
     robot = _robot(args)
     q_active = _q_active(args)
-    results = robot.dgm_all(q_active, convention=args.convention) if args.all else [
-        robot.dgm(q_active, convention=args.convention)
-    ]
+    check = not args.allow_out_of_travel
+    try:
+        results = robot.dgm_all(q_active, convention=args.convention, check_travel=check) if args.all else [
+            robot.dgm(q_active, convention=args.convention, check_travel=check)
+        ]
+    except ActuatorLimitError as exc:
+        raise InvalidInputError(f"{exc} (--allow-out-of-travel asks anyway)") from exc
+    except NoFeasibleAssemblyError as exc:
+        _say(args, exc)
+        return NO
     rows = [_dgm_json(r) for r in results]
     if args.json:
         print(json.dumps({"q_active_mm": args.q_mm, "solutions": rows} if args.all else rows[0]))
-        return 0
+        return YES if any(r["feasible"] for r in rows) else NO
     for row in rows:
         x, y, z, rx, ry, rz = row["pose_mm_deg"]
         state = "inside every limit" if row["feasible"] else "OUTSIDE limits: " + "; ".join(row["violations"])
@@ -184,7 +266,7 @@ def cmd_dgm(args: argparse.Namespace) -> int:
         print("  passive [mm]: " + " ".join(f"{leg}={v:+.6f}" for leg, v in
                                            zip(robot.leg_names, np.array(row["q_mm"])[:, 2])))
         print(f"  closure residual {row['residual_m']:.1e} m after {row['iterations']} Newton iterations")
-    return 0
+    return YES if any(r["feasible"] for r in rows) else NO
 
 
 def cmd_reachable(args: argparse.Namespace) -> int:
@@ -198,10 +280,12 @@ def cmd_reachable(args: argparse.Namespace) -> int:
         print("reachable" if res.ok else "not reachable")
         for r in res.reasons:
             print(f"  {r}")
-    return 0 if res.ok or not args.strict else 1
+    return YES if res.ok else NO
 
 
 def cmd_workspace(args: argparse.Namespace) -> int:
+    if args.plot is not None:
+        _output(args, "--plot", args.plot)
     robot = _robot(args)
     ws = robot.constant_orientation_workspace(
         args.rx_deg * DEG, args.ry_deg * DEG, args.rz_deg * DEG, convention=args.convention
@@ -228,7 +312,7 @@ def cmd_workspace(args: argparse.Namespace) -> int:
         matplotlib.use("Agg")
         from .workspace.plots import plot_polytope
 
-        plot_polytope(ws).savefig(args.plot, dpi=120)
+        save_figure(plot_polytope(ws), args.plot, dpi=120)
         out["plot"] = str(args.plot)
     if args.json:
         print(json.dumps(out))
@@ -250,61 +334,78 @@ class _Parser(argparse.ArgumentParser):
     """Argument parser whose usage errors are one line on stderr and exit status 2."""
 
     def error(self, message: str) -> NoReturn:
-        self.exit(2, f"{self.prog}: error: {message} (see --help)\n")
+        self.exit(BAD_REQUEST, f"{self.prog}: error: {message} (see --help)\n")
+
+
+def _global_options(parser: argparse.ArgumentParser, defaults: bool) -> None:
+    """``--geometry``, ``--urdf``, ``--debug``: on the main parser (with defaults) and on every
+    subcommand (without: a value given before the subcommand is not overwritten)."""
+    kw = {} if defaults else {"default": argparse.SUPPRESS}
+    parser.add_argument("--geometry", type=Path, help="geometry TOML file (default: nominal SmarPod 115.25)",
+                        **({"default": None} if defaults else kw))
+    parser.add_argument("--urdf", type=Path, help="one-leg URDF (default: the packaged one)",
+                        **({"default": None} if defaults else kw))
+    parser.add_argument("--debug", action="store_true", help="print the traceback of an error",
+                        **({"default": False} if defaults else kw))
 
 
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(
-        prog="smarpod-pin", description="SmarAct SmarPod kinematics on Pinocchio."
+        prog="smarpod-pin", description="SmarAct SmarPod kinematics on Pinocchio.", epilog=EPILOG,
     )
     parser.add_argument("--version", action="version", version=f"smarpod-pin {__version__}")
-    parser.add_argument(
-        "--geometry", type=Path, default=None, help="geometry TOML file (default: nominal SmarPod 115.25)"
-    )
-    parser.add_argument("--urdf", type=Path, default=None, help="one-leg URDF (default: the packaged one)")
-    sub = parser.add_subparsers(dest="command", required=True)
+    _global_options(parser, defaults=True)
+    common = argparse.ArgumentParser(add_help=False)
+    _global_options(common, defaults=False)
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
-    p = sub.add_parser("demo", help="joint values along the thesis' experimental protocol")
+    def add(name: str, help: str) -> argparse.ArgumentParser:
+        return sub.add_parser(name, help=help, parents=[common], epilog=EPILOG)
+
+    p = add("demo", "joint values along the thesis' experimental protocol")
     p.add_argument("--json", action="store_true", help="JSON output")
     p.set_defaults(func=cmd_demo)
 
-    p = sub.add_parser("igm", help="inverse geometric model: pose -> nine joint values [mm]")
+    p = add("igm", "inverse geometric model: pose -> nine joint values [mm] (exit 1 if a limit is violated)")
     _add_pose_flags(p)
-    p.add_argument("--strict", action="store_true", help="fail if a limit is violated")
+    p.add_argument("--strict", action="store_true",
+                   help="print only the violated limits (one line on stderr), not the joint values")
     p.add_argument("--json", action="store_true", help="JSON output (key q_mm: 3 x 3 values)")
     p.set_defaults(func=cmd_igm)
 
-    p = sub.add_parser("dgm", help="direct geometric model: six actuator values [mm] -> pose")
+    p = add("dgm", "direct geometric model: six actuator values [mm] -> pose (exit 1 if outside the limits)")
     _add_q_flag(p, required=True)
     p.add_argument("--all", action="store_true", help="every real assembly mode, not only the robot's")
+    p.add_argument("--allow-out-of-travel", action="store_true",
+                   help="solve for actuator values beyond their travel too (else refused, exit 2)")
     p.add_argument("--convention", default="thesis", help="orientation printed: thesis or smaract")
     p.add_argument("--json", action="store_true", help="JSON output (pose_mm_deg, q_mm, mode, feasible...)")
     p.set_defaults(func=cmd_dgm)
 
-    p = sub.add_parser("reachable", help="is a pose reachable (travel, rotule tilt, collisions), and why not")
+    p = add("reachable", "is a pose reachable (travel, rotule tilt, collisions), and why not (exit 1 if not)")
     _add_pose_flags(p)
     p.add_argument("--no-collisions", action="store_true", help="check the limits only")
-    p.add_argument("--strict", action="store_true", help="exit with status 1 when not reachable")
+    p.add_argument("--strict", action="store_true", help=argparse.SUPPRESS)  # the exit status is always 1 now
     p.add_argument("--json", action="store_true", help="JSON output")
     p.set_defaults(func=cmd_reachable)
 
-    p = sub.add_parser("workspace", help="exact constant-orientation workspace (travel-limit polytope)")
+    p = add("workspace", "exact constant-orientation workspace (travel-limit polytope)")
     for name in ("rx", "ry", "rz"):
         p.add_argument(f"--{name}-deg", type=float, default=0.0, help=f"{name} angle [deg] (default 0)")
     p.add_argument("--convention", default="thesis", help="orientation: thesis or smaract")
     p.add_argument("--ranges", action="store_true", help="also the single-axis ranges beside the datasheet's")
-    p.add_argument("--plot", type=Path, default=None, help="write a 3-D plot of the polytope (PNG, ...)")
+    p.add_argument("--plot", type=Path, default=None,
+                   help="write a 3-D plot of the polytope (PNG, PDF, SVG...; an existing file is replaced)")
     p.add_argument("--json", action="store_true", help="JSON output (mm, mm^3, deg)")
     p.set_defaults(func=cmd_workspace)
 
-    from .calibration.cli import add_subparser as add_calibrate
+    add_calibrate(sub, parents=[common], epilog=EPILOG)
 
-    add_calibrate(sub)
-
-    p = sub.add_parser("preview", help="standalone meshcat HTML of the robot at a pose or actuator values")
+    p = add("preview", "standalone meshcat HTML of the robot at a pose or actuator values (1: unreachable)")
     _add_pose_flags(p)
     _add_q_flag(p, required=False)
-    p.add_argument("--out", type=Path, required=True, help="HTML file to write")
+    p.add_argument("--allow-out-of-travel", action="store_true", help="with --q-mm: beyond the travel too")
+    p.add_argument("--out", type=Path, required=True, help="HTML file to write (an existing one is replaced)")
     p.add_argument("--collisions", action="store_true", help="show the collision shapes")
     p.add_argument("--json", action="store_true", help="JSON output")
     p.set_defaults(func=cmd_preview)
@@ -319,16 +420,42 @@ def _add_q_flag(p: argparse.ArgumentParser, required: bool) -> None:
     )
 
 
+def _one_line(text: str) -> str:
+    return " ".join(str(text).split())
+
+
+def _say(args: argparse.Namespace, exc: BaseException) -> None:
+    """One line on stderr for ``exc`` (and its traceback with ``--debug``)."""
+    if getattr(args, "debug", False):
+        traceback.print_exception(exc, file=sys.stderr)
+    what = "" if isinstance(exc, SmarPodError) else f"{type(exc).__name__}: "
+    print(f"smarpod-pin {getattr(args, 'command', '')}: error: {what}{_one_line(str(exc))}", file=sys.stderr)
+
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the ``smarpod-pin`` command."""
-    parser = build_parser()
-    args = parser.parse_args(argv)
+    """Entry point of the ``smarpod-pin`` command; returns the exit status (module docstring)."""
+    args = argparse.Namespace(debug=False, command="")
     try:
-        return int(args.func(args))
-    except SmarPodError as exc:
-        print(f"smarpod-pin {args.command}: error: {exc}", file=sys.stderr)
-        return 2
+        parser = build_parser()
+        args = parser.parse_args(argv)
+        status = int(args.func(args))
+        sys.stdout.flush()
+        return status
+    except KeyboardInterrupt:
+        print("smarpod-pin: interrupted", file=sys.stderr)
+        return INTERRUPTED
+    except BrokenPipeError:
+        # The reader closed the pipe (``smarpod-pin demo | head -1``): end quietly, and keep the
+        # interpreter from complaining while it flushes stdout at exit.
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return BROKEN_PIPE
+    except RecursionError as exc:
+        _say(args, InvalidInputError(f"input nested too deeply ({exc})"))
+        return BAD_REQUEST
+    except Exception as exc:  # every other failure: one line, exit 2
+        _say(args, exc)
+        return BAD_REQUEST
 
 
 if __name__ == "__main__":  # pragma: no cover

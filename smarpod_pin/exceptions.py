@@ -11,6 +11,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
+
 
 class SmarPodError(Exception):
     """Root of every exception raised by smarpod-pin."""
@@ -64,6 +66,65 @@ class UnknownOptionError(InvalidInputError):
         self.value = value
         self.valid = tuple(valid)
         super().__init__(f"unknown {name} {value!r}; valid: {', '.join(map(repr, self.valid))}")
+
+
+class ArgumentTypeError(InvalidInputError, TypeError):
+    """An argument has the wrong type (a bool, complex, string or ``None`` where a real number goes...).
+
+    Attributes:
+        name: Name of the argument.
+        value: The value received.
+        expected: What was expected, with the unit.
+    """
+
+    def __init__(self, name: str, value: Any, expected: str) -> None:
+        self.name = name
+        self.value = value
+        self.expected = expected
+        InvalidInputError.__init__(
+            self, f"{name} must be {expected}, got {type(value).__name__} {_short(value)}"
+        )
+
+    def __str__(self) -> str:
+        return str(self.args[0])
+
+
+class OutOfRangeError(InvalidInputError):
+    """A number is outside the range its argument accepts.
+
+    Attributes:
+        name: Name of the argument.
+        value: The value received.
+        valid: The accepted range, e.g. ``"(0, 1e-6] m"``.
+    """
+
+    def __init__(self, name: str, value: Any, valid: str) -> None:
+        self.name = name
+        self.value = value
+        self.valid = valid
+        super().__init__(f"{name} must be in {valid}, got {value!r}")
+
+
+def _short(value: Any) -> str:
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+class OutputFileError(SmarPodError, OSError):
+    """A file the package was asked to write cannot be written, or would overwrite an input.
+
+    Attributes:
+        path: The output path.
+        reason: Why (a missing folder, a folder, one of the inputs, a failed write).
+    """
+
+    def __init__(self, path: Any, reason: str) -> None:
+        self.path = str(path)
+        self.reason = reason
+        SmarPodError.__init__(self, f"cannot write {self.path!r}: {reason}")
+
+    def __str__(self) -> str:
+        return f"cannot write {self.path!r}: {self.reason}"
 
 
 class GeometryFileError(SmarPodError):
@@ -156,7 +217,12 @@ class NoAssemblyError(SmarPodError):
     def __init__(self, q_active: Any, reason: str) -> None:
         self.q_active = q_active
         self.reason = reason
-        super().__init__(f"no real assembly for actuator values {q_active!r} [m]: {reason}")
+        try:
+            values = "[" + ", ".join(f"{float(v):.6g}" for v in np.ravel(q_active)) + "]"
+        except (TypeError, ValueError):
+            values = repr(q_active)
+        super().__init__(f"no real assembly for actuator values {values} [m] (A radial, A tangential, ...): "
+                         f"{reason}")
 
 
 # -- direct geometric model ------------------------------------------------------
@@ -302,6 +368,10 @@ class CalibrationError(SmarPodError):
     def __init__(self, reason: str) -> None:
         self.reason = reason
         super().__init__(reason)
+
+
+class CalibrationWarning(UserWarning):
+    """A calibration finished, but something in its result needs a look (e.g. the variance factor)."""
 
 
 class IdentificationConvergenceError(ConvergenceError):

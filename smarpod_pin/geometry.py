@@ -8,10 +8,24 @@ quantity is a table ``{value, unit, source}``; values are converted to SI here
 
 The leg's own geometry (joint axes, hence the slide inclination ``alpha``, and the
 travels) is the URDF's: see :mod:`smarpod_pin.assembly`.
+
+The file is checked against its schema when it is read: it must be UTF-8; only the
+known top-level keys (``schema``, ``name``), sections (``[assembly]``, ``[limits]``,
+``[body]``, ``[datasheet]``, ``[deviations.<leg>]``), keys and entry fields
+(``value``, ``unit``, ``source``) may appear (an unknown one is rejected, with the
+nearest valid name suggested); values must be numbers (not booleans, not strings)
+of the right count, finite, in a unit of the key's dimension; nesting may not be
+deeper than the format's; and the assembly may not be degenerate (coincident leg
+azimuths, an actuator scale ``1 + k <= 0``). Every problem raises
+:class:`~smarpod_pin.exceptions.GeometryFileError` naming the file, the key and what
+was expected.
 """
 
 from __future__ import annotations
 
+import difflib
+import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from functools import lru_cache
 from pathlib import Path
@@ -67,6 +81,18 @@ _POSITIVE = {
 }
 
 SCHEMA_VERSION = 1
+
+#: Sections holding ``{value, unit, source}`` entries.
+_SECTIONS: tuple[str, ...] = ("assembly", "limits", "body", "datasheet")
+#: Every top-level key or section the file may have.
+_TOP_KEYS: tuple[str, ...] = ("schema", "name", *_SECTIONS, "deviations")
+#: Fields of an entry table.
+_ENTRY_FIELDS: tuple[str, ...] = ("value", "unit", "source")
+#: Deepest nesting of tables and arrays the format has (the file itself counts 1):
+#: file > ``[deviations]`` > ``[deviations.<leg>]`` > entry table > value array.
+MAX_DEPTH = 5
+#: Two leg azimuths closer than this, modulo a turn, are coincident [rad].
+AZIMUTH_TOLERANCE = 1e-6
 
 
 @dataclass(frozen=True)
@@ -164,31 +190,83 @@ class Geometry:
     def from_file(cls, path: str | Path) -> Geometry:
         """Read and check a geometry TOML file.
 
+        Checked: the file is readable UTF-8 (else the byte offset of the first bad byte),
+        valid TOML, not nested too deep to parse; then everything :meth:`from_dict` checks.
+
         Raises:
-            GeometryFileError: missing file, TOML syntax error, missing key, unknown or
-                wrong-dimension unit, wrong length, non-finite or non-positive value.
+            GeometryFileError: missing file, not UTF-8, TOML syntax error, nesting too deep,
+                or any schema error of :meth:`from_dict`.
         """
         p = Path(path)
         try:
-            text = p.read_text(encoding="utf-8")
+            raw = p.read_bytes()
         except OSError as exc:
             raise GeometryFileError(p, "", f"cannot read file: {exc.strerror or exc}") from exc
+        try:
+            text = raw.decode("utf-8")
+        except UnicodeDecodeError as exc:
+            raise GeometryFileError(p, f"byte {exc.start}", utf8_reason(raw, exc, "a TOML")) from exc
         try:
             data = tomllib.loads(text)
         except tomllib.TOMLDecodeError as exc:
             raise GeometryFileError(p, "", f"not valid TOML: {exc}") from exc
+        except RecursionError as exc:
+            raise GeometryFileError(
+                p, "", f"arrays or inline tables nested too deep to parse; expected at most {MAX_DEPTH} "
+                "levels (file > [deviations] > [deviations.<leg>] > entry table > value array)"
+            ) from exc
         return cls.from_dict(data, path=str(p))
 
     @classmethod
     def from_dict(cls, data: dict[str, Any], path: str = "<dict>") -> Geometry:
-        """Build from the parsed TOML mapping (see :meth:`from_file`)."""
+        """Build from the parsed TOML mapping (see :meth:`from_file`), checked against the schema.
+
+        Checked: nesting at most :data:`MAX_DEPTH` deep; no unknown top-level key, section,
+        key or entry field (the nearest valid name is suggested); ``schema`` the integer
+        :data:`SCHEMA_VERSION`; ``name`` a string; ``assembly.leg_names`` three distinct
+        non-empty strings; every quantity of the schema present as ``{value, unit, source}``
+        with a unit of its dimension, a number (not a boolean or string) or a list of the
+        right count, finite, positive where it must be; the leg azimuths pairwise more than
+        :data:`AZIMUTH_TOLERANCE` apart (modulo a turn); ``[deviations.<leg>]`` only for
+        existing legs, each actuator scale with ``1 + k > 0``.
+
+        Raises:
+            GeometryFileError: naming ``path``, the key (e.g. ``deviations.A.scale``) and what
+                was expected.
+        """
+        if not isinstance(data, dict):
+            raise GeometryFileError(path, "", f"must be a table of sections, got {_kind(data)}")
+        deep = nesting_too_deep(data, MAX_DEPTH)
+        if deep is not None:
+            raise GeometryFileError(
+                path, deep, f"tables or arrays nested deeper than the format's {MAX_DEPTH} levels "
+                "(file > [deviations] > [deviations.<leg>] > entry table > value array)"
+            )
+        _reject_unknown(path, data, "", _TOP_KEYS, "top-level keys or sections")
+        for section in _SECTIONS:
+            sec = data.get(section)
+            if sec is not None and not isinstance(sec, dict):
+                raise GeometryFileError(path, section, f"must be a section [{section}], got {_kind(sec)}")
+            if sec is not None:
+                _reject_unknown(path, sec, section, _section_keys(section), "keys")
         schema = data.get("schema")
-        if schema != SCHEMA_VERSION:
-            raise GeometryFileError(path, "schema", f"expected schema = {SCHEMA_VERSION}, got {schema!r}")
+        if type(schema) is not int or schema != SCHEMA_VERSION:
+            raise GeometryFileError(
+                path, "schema", f"expected schema = {SCHEMA_VERSION} (an integer), got {schema!r}"
+            )
         name = data.get("name", "")
         if not isinstance(name, str):
-            raise GeometryFileError(path, "name", f"must be a string, got {name!r}")
-        names = _entry(data, path, "assembly", "leg_names")["value"]
+            raise GeometryFileError(path, "name", f"must be a string, got {name!r} ({_kind(name)})")
+        leg_entry = _entry(data, path, "assembly", "leg_names")
+        if leg_entry.get("unit", "") != "":
+            raise GeometryFileError(
+                path, "assembly.leg_names", f'unit must be "" (names have none), got {leg_entry["unit"]!r}'
+            )
+        if not isinstance(leg_entry.get("source", ""), str):
+            raise GeometryFileError(
+                path, "assembly.leg_names", f"source must be a string, got {leg_entry['source']!r}"
+            )
+        names = leg_entry["value"]
         if (
             not isinstance(names, list)
             or len(names) != 3
@@ -201,6 +279,7 @@ class Geometry:
         quantities: dict[str, Quantity] = {}
         for section, key, units, length in _SCHEMA:
             quantities[f"{section}.{key}"] = _quantity(data, path, section, key, units, length)
+        _check_azimuths(path, names, quantities["assembly.leg_azimuths"])
         deviations = _deviations(data, path, names)
         return cls(path=path, name=name, leg_names=tuple(names), quantities=quantities, deviations=deviations)
 
@@ -285,18 +364,27 @@ def _toml_entry(key: str, value: object, unit: str, source: str) -> str:
 
 
 def _deviations(data: dict[str, Any], path: str, names: list[str]) -> tuple[LegDeviation, ...]:
+    """The ``[deviations.<leg>]`` tables: only existing legs and known keys, scales ``1 + k > 0``."""
     sec = data.get("deviations", {})
     if not isinstance(sec, dict):
-        raise GeometryFileError(path, "deviations", "must be a table of legs")
-    unknown = set(sec) - set(names)
+        raise GeometryFileError(
+            path, "deviations", f"must be a table of legs [deviations.<leg>], got {_kind(sec)}"
+        )
+    unknown = sorted(str(k) for k in sec if k not in names)
     if unknown:
-        raise GeometryFileError(path, "deviations", f"unknown legs {sorted(unknown)}; legs are {names}")
+        raise GeometryFileError(
+            path, f"deviations.{unknown[0]}",
+            f"unknown legs {unknown}{did_you_mean(unknown[0], names)}; legs are {names} (assembly.leg_names)",
+        )
+    dev_keys = tuple(k for k, _, _ in _DEVIATION_SCHEMA)
     out = []
     for leg in names:
         table = sec.get(leg, {})
-        extra = set(table) - {k for k, _, _ in _DEVIATION_SCHEMA}
-        if extra:
-            raise GeometryFileError(path, f"deviations.{leg}", f"unknown keys {sorted(extra)}")
+        if not isinstance(table, dict):
+            raise GeometryFileError(
+                path, f"deviations.{leg}", f"must be a table [deviations.{leg}], got {_kind(table)}"
+            )
+        _reject_unknown(path, table, f"deviations.{leg}", dev_keys, "keys")
         vals = {}
         for key, units, shape in _DEVIATION_SCHEMA:
             if key in table:
@@ -304,6 +392,13 @@ def _deviations(data: dict[str, Any], path: str, names: list[str]) -> tuple[LegD
                 vals[key] = q.value
             else:
                 vals[key] = (0.0,) * shape[0]
+        for i, (actuator, k) in enumerate(zip(_ACTIVE_JOINTS, vals["scale"])):
+            if not 1.0 + k > 0.0:
+                raise GeometryFileError(
+                    path, f"deviations.{leg}.scale",
+                    f"value[{i}] ({actuator} actuator) gives a non-positive scale 1 + k = {1.0 + k!r}; "
+                    "expected k > -1 (dimensionless)",
+                )
         out.append(LegDeviation(
             zero_offset=vals["zero_offset"],
             axis_tilt=(vals["axis_tilt_radial"], vals["axis_tilt_tangential"], vals["axis_tilt_passive"]),
@@ -318,16 +413,23 @@ def _toml_str(s: str) -> str:
 
 
 def _entry(data: dict[str, Any], path: str, section: str, key: str, prefix: str = "") -> dict[str, Any]:
+    """The entry table ``section.key``: present, a table with ``value``, no unknown field."""
     sec = data.get(section)
+    if sec is None:
+        raise GeometryFileError(path, prefix + section, f"missing section [{prefix}{section}]")
     if not isinstance(sec, dict):
-        raise GeometryFileError(path, prefix + section, "missing section")
+        raise GeometryFileError(
+            path, prefix + section, f"must be a section [{prefix}{section}], got {_kind(sec)}"
+        )
     entry = sec.get(key)
+    full = f"{prefix}{section}.{key}"
     if entry is None:
-        raise GeometryFileError(path, f"{prefix}{section}.{key}", "missing key")
+        raise GeometryFileError(path, full, "missing key; expected a table {value, unit, source}")
     if not isinstance(entry, dict) or "value" not in entry:
         raise GeometryFileError(
-            path, f"{prefix}{section}.{key}", f"must be a table {{value, unit, source}}, got {entry!r}"
+            path, full, f"must be a table {{value, unit, source}}, got {_show(entry)} ({_kind(entry)})"
         )
+    _reject_unknown(path, entry, full, _ENTRY_FIELDS, "fields")
     return entry
 
 
@@ -340,31 +442,158 @@ def _quantity(
     length: int | None,
     prefix: str = "",
 ) -> Quantity:
+    """Entry ``section.key`` in SI: a known unit of its dimension, numbers (no bool or string) of
+    the right count, finite, positive for the keys of ``_POSITIVE``."""
     full = f"{prefix}{section}.{key}"
     entry = _entry(data, path, section, key, prefix)
-    unit = entry.get("unit")
-    if unit not in units:
-        raise GeometryFileError(path, full, f"unit must be one of {', '.join(units)}, got {unit!r}")
+    unit_text = "dimensionless" if units == ("",) else "unit " + "/".join(units)
+    if "unit" not in entry:
+        raise GeometryFileError(path, full, f"missing field 'unit'; expected one of {_units_list(units)}")
+    unit = entry["unit"]
+    if not isinstance(unit, str) or unit not in units:
+        hint = did_you_mean(unit, units) if isinstance(unit, str) else ""
+        raise GeometryFileError(
+            path, full, f"unit must be one of {_units_list(units)}, got {unit!r}{hint}"
+        )
     source = entry.get("source", "")
     if not isinstance(source, str):
-        raise GeometryFileError(path, full, f"source must be a string, got {source!r}")
+        raise GeometryFileError(path, full, f"source must be a string, got {source!r} ({_kind(source)})")
     raw = entry["value"]
-    try:
-        arr = np.asarray(raw, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise GeometryFileError(path, full, f"value must be numeric, got {raw!r}") from exc
-    if length is None and arr.ndim != 0:
-        raise GeometryFileError(path, full, f"value must be a number, got {raw!r}")
-    if length is not None and arr.shape != (length,):
-        raise GeometryFileError(path, full, f"value must be a list of {length} numbers, got {raw!r}")
+    if length is None and isinstance(raw, list):
+        raise GeometryFileError(
+            path, full, f"value must be a number ({unit_text}), not a list; got {_show(raw)}"
+        )
+    if length is not None and (not isinstance(raw, list) or len(raw) != length):
+        raise GeometryFileError(
+            path, full,
+            f"value must be a list of {length} numbers ({unit_text}), got {_show(raw)} ({_kind(raw)})",
+        )
+    items = [raw] if length is None else raw
+    for i, x in enumerate(items):
+        if isinstance(x, bool) or not isinstance(x, int | float):
+            at = "value" if length is None else f"value[{i}]"
+            raise GeometryFileError(
+                path, full,
+                f"{at} must be numeric (an integer or a float, {unit_text}), got {_show(x)} ({_kind(x)})",
+            )
+    arr = np.array([_to_float(x) for x in items], dtype=float)
+    if length is None:
+        arr = arr.reshape(())
     if not np.isfinite(arr).all():
-        raise GeometryFileError(path, full, f"value must be finite, got {raw!r} {unit}")
+        raise GeometryFileError(path, full, f"value must be finite, got {_show(raw)} {unit}")
     if not prefix and key in _POSITIVE and not (arr > 0).all():
-        raise GeometryFileError(path, full, f"value must be positive, got {raw!r} {unit}")
+        raise GeometryFileError(path, full, f"value must be positive (> 0 {unit}), got {_show(raw)} {unit}")
     si = arr * UNITS[unit]
     return Quantity(
         value=float(si) if si.ndim == 0 else tuple(si.tolist()), unit=unit, source=source
     )
+
+
+#: The two actuated joints, in the order of ``LegDeviation.scale``.
+_ACTIVE_JOINTS: tuple[str, str] = ("radial", "tangential")
+
+
+def did_you_mean(name: Any, valid: Sequence[str]) -> str:
+    """``" (did you mean 'x'?)"`` with ``x`` the valid name nearest to ``name`` (difflib), or ``""``."""
+    close = difflib.get_close_matches(str(name), [str(v) for v in valid], n=1, cutoff=0.6)
+    return f" (did you mean {close[0]!r}?)" if close else ""
+
+
+def nesting_too_deep(obj: Any, max_depth: int) -> str | None:
+    """Key path of the first table (dict) or array (list) nested more than ``max_depth`` deep.
+
+    ``obj`` itself is depth 1. Iterative (a pathological depth cannot overflow the stack) and
+    stops descending past ``max_depth`` (a cyclic structure ends too). ``None``: not too deep.
+    """
+    stack: list[tuple[Any, str, int]] = [(obj, "", 1)]
+    while stack:
+        node, where, depth = stack.pop()
+        if not isinstance(node, dict | list):
+            continue
+        if depth > max_depth:
+            return where or "<root>"
+        if isinstance(node, dict):
+            stack.extend((v, f"{where}.{k}" if where else str(k), depth + 1) for k, v in node.items())
+        else:
+            stack.extend((v, f"{where}[{i}]", depth + 1) for i, v in enumerate(node))
+    return None
+
+
+def utf8_reason(raw: bytes, exc: UnicodeDecodeError, kind: str) -> str:
+    """Message for a file that is not UTF-8: the first bad byte, its offset and line."""
+    line = raw.count(b"\n", 0, exc.start) + 1
+    return (
+        f"not UTF-8 text: invalid byte 0x{raw[exc.start]:02x} at byte offset {exc.start} (line {line}); "
+        f"expected {kind} file in UTF-8"
+    )
+
+
+def _reject_unknown(path: str, table: dict[str, Any], where: str, valid: Sequence[str], what: str) -> None:
+    """Raise on the keys of ``table`` not in ``valid``, suggesting the nearest valid name."""
+    unknown = sorted(str(k) for k in table if k not in valid)
+    if not unknown:
+        return
+    at = f"{where}.{unknown[0]}" if where else unknown[0]
+    inside = f" in [{where}]" if where else ""
+    raise GeometryFileError(
+        path, at,
+        f"unknown {what} {unknown}{inside}{did_you_mean(unknown[0], valid)}; "
+        f"expected one of: {', '.join(valid)}",
+    )
+
+
+def _section_keys(section: str) -> tuple[str, ...]:
+    """The keys a section may hold."""
+    keys = tuple(k for s, k, _, _ in _SCHEMA if s == section)
+    return ("leg_names", *keys) if section == "assembly" else keys
+
+
+def _check_azimuths(path: str, names: Sequence[str], q: Quantity) -> None:
+    """The leg azimuths must be pairwise more than :data:`AZIMUTH_TOLERANCE` apart, modulo a turn."""
+    phi = np.asarray(q.value, dtype=float)
+    f = UNITS[q.unit]
+    for i in range(len(phi)):
+        for j in range(i + 1, len(phi)):
+            gap = abs(math.remainder(float(phi[i] - phi[j]), 2.0 * math.pi))
+            if gap <= AZIMUTH_TOLERANCE:
+                raise GeometryFileError(
+                    path, "assembly.leg_azimuths",
+                    f"legs {names[i]} and {names[j]} have coincident azimuths ({phi[i] / f:.12g} and "
+                    f"{phi[j] / f:.12g} {q.unit}, {gap:.3g} rad apart modulo a turn); expected three "
+                    f"azimuths pairwise more than {AZIMUTH_TOLERANCE:g} rad apart",
+                )
+
+
+def _units_list(units: Sequence[str]) -> str:
+    return ", ".join(repr(u) for u in units)
+
+
+def _to_float(x: int | float) -> float:
+    try:
+        return float(x)
+    except OverflowError:  # an integer beyond the float range
+        return math.inf
+
+
+def _kind(v: Any) -> str:
+    """TOML/JSON name of the type of ``v``, for messages."""
+    if isinstance(v, bool):
+        return "a boolean"
+    if isinstance(v, int | float):
+        return "a number"
+    if isinstance(v, str):
+        return "a string"
+    if isinstance(v, list):
+        return "an array"
+    if isinstance(v, dict):
+        return "a table"
+    return f"a {type(v).__name__}"
+
+
+def _show(v: Any) -> str:
+    """``repr`` of ``v``, cut to 60 characters."""
+    s = repr(v)
+    return s if len(s) <= 60 else s[:57] + "..."
 
 
 @lru_cache(maxsize=1)

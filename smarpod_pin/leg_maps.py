@@ -14,17 +14,26 @@ model) to :math:`R v_i + p` (:mod:`smarpod_pin.pose`), hence the exact IGM
 and, batched with :math:`R` flattened row-major to :math:`\mathrm{vec}(R)` (N, 9),
 :math:`Q = \mathrm{vec}(R)\, W + p\, G + b`. The IGM, the velocity kinematics, the
 singularity measures, the workspace polytopes and the DGM all read these maps.
+
+One pose and a batch give the same floats, bit for bit: both evaluate
+:math:`Q = [\mathrm{vec}(R)\ p]\, [W; G] + b`, one (1, 12) by (12, 9) product per pose
+(:meth:`LegAffineMaps.joints` on one, :meth:`LegAffineMaps.joints_batch` on a stack of
+them: numpy runs the same vector-matrix kernel on each, whatever the batch size, where a
+single (N, 12) by (12, 9) product would round differently with N), then the same sum.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
 from .assembly import Assembly
+
+#: Poses per block of :meth:`LegAffineMaps.joints_batch` (its buffers stay in cache).
+_BLOCK = 8192
 
 
 @dataclass(frozen=True)
@@ -36,8 +45,10 @@ class LegAffineMaps:
         v: The platform's rotule points in ``B`` with the platform at home (3, 3) [m].
         axes: Joint axes in ``B`` (3, 3, 3): ``axes[i][:, k]`` is joint ``k`` of leg ``i``.
         axes_inv: ``inv(axes[i])`` (3, 3, 3).
-        block_inv: Block-diagonal (9, 9) of ``axes_inv`` (single-pose IGM).
+        block_inv: Block-diagonal (9, 9) of ``axes_inv``: :math:`q = \\mathrm{blockdiag}(M_i^{-1})\\,
+            (R v_i + p - p_{0,i})_i`, the IGM leg by leg (the IGM itself runs on ``W, G, b``).
         W, G, b: Batched IGM :math:`Q = \\mathrm{vec}(R) W + p G + b`, shapes (9, 9), (3, 9), (9,).
+        WG: ``[W; G]`` (12, 9), derived: :math:`Q = [\\mathrm{vec}(R)\\ p]\\, [W; G] + b` as one product.
     """
 
     p0: NDArray
@@ -48,6 +59,11 @@ class LegAffineMaps:
     G: NDArray
     b: NDArray
     block_inv: NDArray
+    WG: NDArray = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        # Built here, not lazily: the maps pickle the same bytes whenever they are pickled.
+        object.__setattr__(self, "WG", np.ascontiguousarray(np.vstack([self.W, self.G])))
 
     @classmethod
     def from_assembly(cls, asm: Assembly) -> LegAffineMaps:
@@ -76,17 +92,38 @@ class LegAffineMaps:
         return cls(p0=p0, v=v, axes=axes, axes_inv=axes_inv, W=W, G=G, b=b, block_inv=block_inv)
 
     def joints(self, R: NDArray, p: NDArray) -> NDArray:
-        """Joint values (3, 3) [m] for one rigid motion ``v -> R v + p``."""
-        D = self.v @ R.T  # (3 legs, 3 xyz): R v_i
-        D += p - self.p0  # rotule displacements from q = 0
-        return (self.block_inv @ D.reshape(9)).reshape(3, 3)
+        """Joint values (3, 3) [m] for one rigid motion ``v -> R v + p``.
+
+        Bit for bit :meth:`joints_batch` of the same motion (module docstring).
+        """
+        x = np.empty((1, 12))
+        x[0, :9] = R.reshape(9)
+        x[0, 9:] = p
+        Q = x @ self.WG  # (1, 12) @ (12, 9), the kernel joints_batch runs per pose
+        Q += self.b
+        return Q.reshape(3, 3)
 
     def joints_batch(self, R: NDArray, p: NDArray) -> NDArray:
-        """Joint values (N, 3, 3) [m] for rigid motions ``R`` (N, 3, 3), ``p`` (N, 3)."""
-        Q = R.reshape(-1, 9) @ self.W
-        Q += p @ self.G
+        """Joint values (N, 3, 3) [m] for rigid motions ``R`` (N, 3, 3), ``p`` (N, 3).
+
+        A stack of (1, 12) @ (12, 9) products, so each pose's joints are those of
+        :meth:`joints`, bit for bit, for any ``N``.
+        """
+        n = R.shape[0]
+        Rf = R.reshape(n, 9)
+        pf = np.broadcast_to(p, (n, 3))
+        WG = self.WG
+        Q = np.empty((n, 1, 9))
+        X = np.empty((min(n, _BLOCK), 1, 12))  # rows [vec(R), p], one block at a time
+        for s in range(0, n, _BLOCK):
+            e = min(s + _BLOCK, n)
+            x = X[: e - s]
+            x[:, 0, :9] = Rf[s:e]
+            x[:, 0, 9:] = pf[s:e]
+            np.matmul(x, WG, out=Q[s:e])
+        Q = Q.reshape(n, 9)
         Q += self.b
-        return Q.reshape(-1, 3, 3)
+        return Q.reshape(n, 3, 3)
 
     def rotule_points(self, q: NDArray) -> NDArray:
         """Rotule centres in ``B`` (3, 3) [m] for joint values ``q`` (3, 3): the legs' forward maps."""

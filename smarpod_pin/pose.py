@@ -28,11 +28,15 @@ import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
 from . import rotations
-from ._validate import finite_array, option
-from .exceptions import NonFiniteInputError
+from ._validate import finite_array, option, real
+from .exceptions import OutOfRangeError
 from .units import DEG, MM
 
 PIVOT_MODES: tuple[str, ...] = ("relative", "fixed")
+#: Largest pose translation accepted [m]: ten times the robot's size (a larger one is a unit slip).
+MAX_TRANSLATION: float = 1.0
+#: Largest pose angle accepted [rad]: two turns.
+MAX_ANGLE: float = 4.0 * math.pi
 
 
 @dataclass(frozen=True)
@@ -69,7 +73,9 @@ class PoseOptions:
 
         The default arguments return the shared :data:`DEFAULT_POSE_OPTIONS`.
         """
-        if convention == "thesis" and pivot is None and pivot_mode == "relative":
+        if pivot is None and isinstance(convention, str) and isinstance(pivot_mode, str) and (
+            convention == "thesis" and pivot_mode == "relative"
+        ):
             return DEFAULT_POSE_OPTIONS
         return cls(convention, pivot, pivot_mode)  # type: ignore[arg-type]
 
@@ -91,8 +97,8 @@ class Pose:
     """Platform displacement from home.
 
     Attributes:
-        x, y, z: Translation [m], in the base frame ``B``.
-        rx, ry, rz: Rotation angles [rad] in ``convention``.
+        x, y, z: Translation [m], in the base frame ``B``, within +-:data:`MAX_TRANSLATION`.
+        rx, ry, rz: Rotation angles [rad] in ``convention``, within +-:data:`MAX_ANGLE`.
         convention: ``"thesis"`` (R = Rx Ry Rz) or ``"smaract"`` (R = Rz Ry Rx).
         pivot: Centre of rotation [m], a point given in ``B`` at home; ``None`` is
             the platform centre ``E``.
@@ -116,15 +122,11 @@ class Pose:
     _R: NDArray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        for name in ("x", "y", "z", "rx", "ry", "rz"):
-            v = getattr(self, name)
-            try:
-                fv = float(v)
-            except (TypeError, ValueError) as exc:
-                raise NonFiniteInputError(name, v) from exc
-            if not math.isfinite(fv):
-                raise NonFiniteInputError(name, v)
-            object.__setattr__(self, name, fv)
+        t, a = MAX_TRANSLATION, MAX_ANGLE
+        for name in ("x", "y", "z"):
+            object.__setattr__(self, name, real(name, getattr(self, name), "m", lo=-t, hi=t))
+        for name in ("rx", "ry", "rz"):
+            object.__setattr__(self, name, real(name, getattr(self, name), "rad", lo=-a, hi=a))
         rotations.check_convention(self.convention)
         option("pivot_mode", self.pivot_mode, PIVOT_MODES)
         if self.pivot is not None:
@@ -147,10 +149,13 @@ class Pose:
         pivot_mode: str = "relative",
     ) -> Pose:
         """Pose from the controller's units: translations [mm], angles [deg], pivot [mm]."""
-        pivot = None if pivot_mm is None else tuple(np.asarray(pivot_mm, dtype=float) * MM)
-        return cls(
-            x * MM, y * MM, z * MM, rx * DEG, ry * DEG, rz * DEG, convention, pivot, pivot_mode
-        )
+        pivot = None
+        if pivot_mm is not None:
+            pivot = tuple(finite_array("pivot_mm", pivot_mm, (3,), "(3,) [mm]") * MM)
+        lim = MAX_TRANSLATION / MM
+        t = [real(n, v, "mm", lo=-lim, hi=lim) * MM for n, v in (("x", x), ("y", y), ("z", z))]
+        a = [real(n, v, "deg") * DEG for n, v in (("rx", rx), ("ry", ry), ("rz", rz))]
+        return cls(*t, *a, convention, pivot, pivot_mode)  # type: ignore[arg-type]
 
     @classmethod
     def from_array(cls, values: ArrayLike, **kwargs: object) -> Pose:
@@ -242,8 +247,26 @@ class Pose:
 
 
 def poses_array(poses: ArrayLike, name: str = "poses") -> NDArray:
-    """Check a batch of poses ``(N, 6)`` [m, rad] and return it as float64."""
+    """Check a batch of poses ``(N, 6)`` [m, rad] and return it as float64 (finite, real)."""
     return finite_array(name, poses, (None, 6), "(N, 6) [x, y, z in m; rx, ry, rz in rad]")
+
+
+def poses_in_range(poses: ArrayLike, name: str = "poses") -> NDArray:
+    """:func:`poses_array` with the ranges of :class:`Pose`: translations within
+    +-:data:`MAX_TRANSLATION` [m], angles within +-:data:`MAX_ANGLE` [rad].
+
+    The :class:`~smarpod_pin.robot.SmarPod` batch methods check their poses with it; the
+    functions below the facade are unit-agnostic and only need :func:`poses_array`.
+    """
+    P = poses_array(poses, name)
+    if P.size:
+        for cols, lim, unit in ((slice(0, 3), MAX_TRANSLATION, "m"), (slice(3, 6), MAX_ANGLE, "rad")):
+            big = np.abs(P[:, cols]) > lim
+            if big.any():
+                n, j = np.argwhere(big)[0]
+                k = int(j) + cols.start
+                raise OutOfRangeError(f"{name}[{n}, {k}]", float(P[n, k]), f"[{-lim:g}, {lim:g}] {unit}")
+    return P
 
 
 def rigid_motions(

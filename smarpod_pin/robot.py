@@ -22,7 +22,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from . import accuracy as _accuracy
 from . import resources, singularity, velocity
-from ._validate import finite_array
+from ._validate import finite_array, flag, integer, positive, real
 from .assembly import Assembly, build_assembly
 from .closure import ClosureEquations
 from .dgm import (
@@ -35,12 +35,12 @@ from .dgm import (
     solve,
     solve_batch,
 )
-from .exceptions import InvalidInputError
+from .exceptions import ArgumentTypeError, InvalidInputError, OutOfRangeError
 from .geometry import Geometry
 from .igm import ProjectionResult, ProjectionSolver, closed_form, closed_form_batch
 from .leg_maps import LegAffineMaps
 from .limits import Limits
-from .pose import Pose, PoseOptions, rigid_motions
+from .pose import Pose, PoseOptions, poses_in_range, rigid_motions
 from .preview import Preview, configuration_of, trajectory_configurations
 from .workspace import (
     BatchReachability,
@@ -57,10 +57,25 @@ from .workspace.ranges import single_axis_ranges
 from .workspace.sampling import integrated_volume, orientation_workspace, workspace_6d
 
 
-def _pose_arg(pose: Pose) -> Pose:
+def _pose_arg(pose: Pose, name: str = "pose") -> Pose:
+    """``pose`` if it is a :class:`Pose`; anything else (a tuple, an array) is refused."""
     if not isinstance(pose, Pose):
-        raise InvalidInputError(f"pose must be a smarpod_pin.Pose, got {type(pose).__name__}")
+        raise ArgumentTypeError(name, pose, "a smarpod_pin.Pose (Pose.from_array(values) builds one)")
     return pose
+
+
+#: Largest stopping tolerance [m] the solvers accept: above it a "converged" answer means nothing.
+TOL_MAX: float = 1e-6
+
+
+def _tol(value: Any, name: str = "tol") -> float:
+    return positive(name, value, "m", hi=TOL_MAX)
+
+
+def _sources(sources: Any) -> tuple[_accuracy.ErrorSource, ...]:
+    if isinstance(sources, (str, bytes, _accuracy.ErrorSource)) or not hasattr(sources, "__iter__"):
+        raise ArgumentTypeError("sources", sources, "a sequence of ErrorSource")
+    return tuple(sources)
 
 
 def _options_from(kwargs: dict[str, Any]) -> dict[str, Any]:
@@ -245,6 +260,7 @@ class SmarPod:
 
         Returns ``R`` (N, 3, 3) and ``p`` (N, 3) [m] (see :func:`smarpod_pin.pose.rigid_motions`).
         """
+        poses = poses_in_range(poses)
         return rigid_motions(poses, self._E0, PoseOptions.make(convention, pivot, pivot_mode))
 
     # -- inverse geometric model -------------------------------------------------------
@@ -257,6 +273,7 @@ class SmarPod:
                 violated limit (travel, rotule tilt) instead of returning.
         """
         pose = _pose_arg(pose)
+        strict = flag("strict", strict)
         q, R = closed_form(self.maps, pose, self._E0)
         if strict:
             self.limits.check(q, R, strict=True, context=f"IGM of {pose}")
@@ -273,6 +290,7 @@ class SmarPod:
 
         ``convention``, ``pivot``, ``pivot_mode`` apply to every pose (see :class:`Pose`).
         """
+        poses = poses_in_range(poses)
         return closed_form_batch(self.maps, poses, self._E0, PoseOptions.make(convention, pivot, pivot_mode))
 
     def igm_projection(self, pose: Pose, q0: ArrayLike | None = None, tol: float = 1e-14) -> ProjectionResult:
@@ -283,8 +301,8 @@ class SmarPod:
         ``tol`` [m, rad].
         """
         target = self.pose_to_se3(pose)
-        q_init = None if q0 is None else finite_array("q0", q0, (self.model.nq,), f"({self.model.nq},)")
-        return self._igm_projection.solve(target, q_init, tol=tol)
+        q_init = None if q0 is None else self._q_pin(q0, "q0")
+        return self._igm_projection.solve(target, q_init, tol=_tol(tol))
 
     def configuration(self, pose: Pose) -> NDArray:
         """Full Pinocchio configuration (nq,) at ``pose``: legs from the IGM, platform free-flyer."""
@@ -297,20 +315,29 @@ class SmarPod:
             raise InvalidInputError(f"placement must be a pinocchio.SE3, got {type(placement).__name__}")
         return self.assembly.configuration(qj, placement)
 
+    def _q_pin(self, q_pin: ArrayLike, name: str = "q_pin") -> NDArray:
+        """A checked configuration (nq,): finite, with a unit platform quaternion (to 1e-6)."""
+        nq = self.model.nq
+        qp = finite_array(name, q_pin, (nq,), f"({nq},) full configuration")
+        k = self.assembly.platform_idx_q
+        norm = float(np.linalg.norm(qp[k + 3 : k + 7]))
+        if abs(norm - 1.0) > 1e-6:
+            raise OutOfRangeError(
+                f"|{name}[{k + 3}:{k + 7}]| (the platform quaternion's norm)", norm, "[1 - 1e-6, 1 + 1e-6]"
+            )
+        return qp
+
     def joints_of(self, q_pin: ArrayLike) -> NDArray:
         """Joint values (3, 3) [m] of a full configuration."""
-        qp = finite_array("q_pin", q_pin, (self.model.nq,), f"({self.model.nq},)")
-        return self.assembly.joints_of(qp)
+        return self.assembly.joints_of(self._q_pin(q_pin))
 
     def platform_placement(self, q_pin: ArrayLike) -> pin.SE3:
-        """SE3 of ``P`` in ``B`` in a full configuration."""
-        qp = finite_array("q_pin", q_pin, (self.model.nq,), f"({self.model.nq},)")
-        return self.assembly.platform_placement(qp)
+        """SE3 of ``P`` in ``B`` in a full configuration (its platform quaternion of unit norm)."""
+        return self.assembly.platform_placement(self._q_pin(q_pin))
 
     def closure_residual(self, q_pin: ArrayLike) -> NDArray:
         """Loop-closure residuals (3, 3) [m] of a full configuration, rows legs."""
-        qp = finite_array("q_pin", q_pin, (self.model.nq,), f"({self.model.nq},)")
-        return self._closure.residual(qp).reshape(3, 3)
+        return self._closure.residual(self._q_pin(q_pin)).reshape(3, 3)
 
     def check_limits(self, q: ArrayLike, pose: Pose | None = None, strict: bool = False) -> list:
         """Every violated limit of joint values ``q`` (3, 3) [m] (and the rotule tilt at ``pose``).
@@ -321,7 +348,7 @@ class SmarPod:
         """
         qj = finite_array("q", q, (3, 3), "(3, 3) [m]")
         R = None if pose is None else _pose_arg(pose).rotation
-        return self.limits.check(qj, R, strict=strict)
+        return self.limits.check(qj, R, strict=flag("strict", strict))
 
     # -- direct geometric model (smarpod_pin.dgm) --------------------------------------
     def dgm(
@@ -353,7 +380,8 @@ class SmarPod:
             :class:`~smarpod_pin.dgm.DGMResult` (pose, q, residual, iterations, feasible, mode).
         """
         options = PoseOptions.make(convention, pivot, pivot_mode)
-        return solve(self._dgm, self._dgm_modes, q_active, guess, select, options, tol, check_travel)
+        ct = flag("check_travel", check_travel)
+        return solve(self._dgm, self._dgm_modes, q_active, guess, select, options, _tol(tol), ct)
 
     def dgm_projection(
         self,
@@ -373,7 +401,11 @@ class SmarPod:
         and converges to the assembly mode of that start.
         """
         options = PoseOptions.make(convention, pivot, pivot_mode)
-        return self._dgm_projection.solve(q_active, guess, tol, max_iter, options, check_travel)
+        n = integer("max_iter", max_iter, lo=1, hi=10_000)
+        ct = flag("check_travel", check_travel)
+        if guess is not None and not isinstance(guess, (Pose, DGMResult)):
+            guess = self._q_pin(guess, "guess")
+        return self._dgm_projection.solve(q_active, guess, _tol(tol), n, options, ct)
 
     def dgm_all(
         self,
@@ -387,7 +419,7 @@ class SmarPod:
     ) -> list[DGMResult]:
         """Every real assembly mode (:mod:`smarpod_pin.dgm.modes`), feasible first, then by |s|."""
         options = PoseOptions.make(convention, pivot, pivot_mode)
-        return self._dgm_modes.solve(q_active, options, tol, check_travel)
+        return self._dgm_modes.solve(q_active, options, _tol(tol), flag("check_travel", check_travel))
 
     def dgm_batch(
         self,
@@ -409,7 +441,8 @@ class SmarPod:
         """
         options = PoseOptions.make(convention, pivot, pivot_mode)
         return solve_batch(
-            self._dgm, self._dgm_modes, Q, guess, warm_start, select, options, tol, check_travel
+            self._dgm, self._dgm_modes, Q, guess, flag("warm_start", warm_start), select, options, _tol(tol),
+            flag("check_travel", check_travel),
         )
 
     def dgm_casadi(self) -> CasadiDGM:
@@ -467,6 +500,7 @@ class SmarPod:
         pivot_mode: str = "relative",
     ) -> NDArray:
         """Vectorised :meth:`jacobian` over ``poses`` (N, 6) [m, rad]; returns (N, 6, 6)."""
+        poses = poses_in_range(poses)
         options = PoseOptions.make(convention, pivot, pivot_mode)
         return velocity.closed_form_batch(self.maps, poses, self._E0, options)[0]
 
@@ -486,6 +520,7 @@ class SmarPod:
         pivot_mode: str = "relative",
     ) -> NDArray:
         """Vectorised :meth:`direct_jacobian` over ``poses`` (N, 6) [m, rad]; returns (N, 6, 6)."""
+        poses = poses_in_range(poses)
         J = self.jacobian_batch(poses, convention, pivot, pivot_mode)
         return velocity.invert(J, self.characteristic_length)
 
@@ -505,7 +540,11 @@ class SmarPod:
 
         ``length``: characteristic length [m], default :attr:`characteristic_length`.
         """
-        L = self.characteristic_length if length is None else length
+        poses = poses_in_range(poses)
+        if length is None:
+            L = self.characteristic_length
+        else:
+            L = positive("length (characteristic length)", length, "m")
         options = PoseOptions.make(convention, pivot, pivot_mode)
         return singularity.measures_batch(self.maps, poses, self._E0, L, options)
 
@@ -557,7 +596,7 @@ class SmarPod:
         The error is a small twist about the reference point (:meth:`jacobian`): [m] then [rad].
         ``sources`` default to :meth:`error_sources` with ``encoder_accuracy`` [m].
         """
-        src = self.error_sources(encoder_accuracy) if sources is None else tuple(sources)
+        src = self.error_sources(encoder_accuracy) if sources is None else _sources(sources)
         return _accuracy.accuracy(self.direct_jacobian(pose), src)
 
     def accuracy_map(
@@ -570,7 +609,8 @@ class SmarPod:
         pivot_mode: str = "relative",
     ) -> _accuracy.AccuracyReport:
         """Vectorised :meth:`accuracy` over ``poses`` (N, 6) [m, rad]: arrays with a leading axis N."""
-        src = self.error_sources(encoder_accuracy) if sources is None else tuple(sources)
+        poses = poses_in_range(poses)
+        src = self.error_sources(encoder_accuracy) if sources is None else _sources(sources)
         return _accuracy.accuracy(self.direct_jacobian_batch(poses, convention, pivot, pivot_mode), src)
 
     def compare_with_datasheet(
@@ -584,9 +624,15 @@ class SmarPod:
         """Actuator speed limit [m/s] (``datasheet.actuator_max_speed``)."""
         return float(self.geometry.value("datasheet.actuator_max_speed"))
 
+    def _vmax(self, vmax: float | None) -> float:
+        """``vmax`` [m/s] checked, or the datasheet's actuator speed when ``None``."""
+        if vmax is None:
+            return self.actuator_max_speed
+        return positive("vmax (actuator speed limit)", vmax, "m/s", hi=10.0)
+
     def velocity_limits(self, pose: Pose, vmax: float | None = None) -> _accuracy.VelocityLimits:
         """Platform speeds reachable with every actuator within ``vmax`` [m/s] (default datasheet)."""
-        v = self.actuator_max_speed if vmax is None else vmax
+        v = self._vmax(vmax)
         return _accuracy.velocity_limits(self.jacobian(pose), v)
 
     def velocity_limits_batch(
@@ -598,12 +644,13 @@ class SmarPod:
         pivot_mode: str = "relative",
     ) -> _accuracy.VelocityLimits:
         """Vectorised :meth:`velocity_limits` over ``poses`` (N, 6) [m, rad]."""
-        v = self.actuator_max_speed if vmax is None else vmax
+        poses = poses_in_range(poses)
+        v = self._vmax(vmax)
         return _accuracy.velocity_limits(self.jacobian_batch(poses, convention, pivot, pivot_mode), v)
 
     def max_speeds(self, pose: Pose, directions: ArrayLike, vmax: float | None = None) -> NDArray:
         """Largest ``s`` per twist direction (M, 6) with every actuator rate within ``vmax`` [m/s]."""
-        v = self.actuator_max_speed if vmax is None else vmax
+        v = self._vmax(vmax)
         return _accuracy.max_speeds(self.jacobian(pose), directions, v)
 
     # -- workspace, collisions, reachability -------------------------------------------
@@ -662,6 +709,7 @@ class SmarPod:
 
         ``collisions``: ``"all"``, ``"feasible"`` (only poses within every limit) or ``"none"``.
         """
+        poses = poses_in_range(poses)
         options = PoseOptions.make(convention, pivot, pivot_mode)
         return self.pose_evaluator.evaluate(poses, options, collisions)
 
@@ -717,6 +765,9 @@ class SmarPod:
         Returns:
             A :class:`~smarpod_pin.preview.Preview`: add overlays, then ``.save_html(path)``.
         """
+        opacity = real("opacity", opacity, lo=0.0, hi=1.0)
+        collisions = flag("collisions", collisions)
+        tol = positive("tol", tol, "m", hi=1e-3)
         q_pin = configuration_of(self.assembly, self.maps, target, tol, self._dgm_for_preview)
         return Preview(self.assembly, q_pin[None], collisions=collisions, opacity=opacity)
 
@@ -749,6 +800,10 @@ class SmarPod:
             tol: Largest rotule residual [m] accepted for joint values.
         """
         options = PoseOptions.make(convention, pivot, pivot_mode)
+        fps = positive("fps", fps, "1/s", hi=1e4)
+        loop, trace, collisions = flag("loop", loop), flag("trace", trace), flag("collisions", collisions)
+        opacity = real("opacity", opacity, lo=0.0, hi=1.0)
+        tol = positive("tol", tol, "m", hi=1e-3)
         Q = trajectory_configurations(
             self.assembly, self.maps, trajectory, tol, options, self._dgm_for_preview
         )

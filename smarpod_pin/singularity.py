@@ -64,7 +64,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ._validate import finite_array
+from ._validate import finite_array, flag, integer, positive, real
 from .exceptions import InvalidInputError
 from .leg_maps import LegAffineMaps
 from .limits import Limits, rotule_tilt
@@ -197,9 +197,8 @@ def measures_batch(
 
 def classify(measure: SingularityMeasure, index: int = 0, tol: float = 1e-9) -> SingularityClass:
     """Classify pose ``index`` of ``measure``: singular where a measure is at most ``tol`` [-]."""
-    tol = float(tol)
-    if not tol >= 0.0:
-        raise InvalidInputError(f"tol must be >= 0 (dimensionless), got {tol!r}")
+    tol = real("tol", tol, "(dimensionless)", lo=0.0, hi=1.0)
+    index = integer("index", index, lo=0, hi=len(measure.parallel) - 1)
     s = measure.serial[index]
     return SingularityClass(
         type_i=s <= tol,
@@ -212,10 +211,7 @@ def classify(measure: SingularityMeasure, index: int = 0, tol: float = 1e-9) -> 
 
 
 def _length(length: float) -> float:
-    L = float(length)
-    if not (np.isfinite(L) and L > 0):
-        raise InvalidInputError(f"characteristic length must be a positive finite length [m], got {length!r}")
-    return L
+    return positive("length (characteristic length)", length, "m")
 
 
 # -- search ---------------------------------------------------------------------------------
@@ -241,7 +237,7 @@ class SingularitySearch:
             at most the spectral norm of the change of :math:`A_L` across it (plus rounding).
         rotation_angle: Rotation angle of each pose from home (K,) [rad].
         tilt: Rotule tilt (angle of the platform normal from ``z``) (K,) [rad].
-        within_tilt: Tilt at most the rotule tilt limit (K,).
+        within_tilt: Tilt at most the rotule tilt limit (+ ``TILT_TOL``, :mod:`smarpod_pin.limits`) (K,).
         reachable: Some translation puts every joint within travel (K,), or ``None`` if not checked.
         length: Characteristic length ``L`` [m].
         s_max: Largest scale scanned.
@@ -413,11 +409,14 @@ def search(
     if not (h[3:] > 0).all():
         raise InvalidInputError(f"rotation half ranges must be positive [rad], got {h[3:].tolist()!r}")
     L = _length(length)
-    for name, v in (("n_rays", n_rays), ("n_steps", n_steps)):
-        if int(v) < 1:
-            raise InvalidInputError(f"{name} must be >= 1, got {v!r}")
-    if not (s_max > 0 and xtol > 0):
-        raise InvalidInputError(f"s_max and xtol must be positive (box units), got {s_max!r}, {xtol!r}")
+    n_rays = integer("n_rays", n_rays, lo=1, hi=10**7)
+    n_steps = integer("n_steps", n_steps, lo=1, hi=10**6)
+    refine_rounds = integer("refine_rounds", refine_rounds, lo=0, hi=100)
+    s_max = positive("s_max", s_max, "datasheet box units", hi=1e3)
+    xtol = positive("xtol", xtol, "datasheet box units", hi=s_max)
+    seed = integer("seed", seed, lo=0, hi=2**63 - 1)
+    check_travel = flag("check_travel", check_travel)
+    progress = flag("progress", progress)
     h_rot = h[3:]
     rng = np.random.default_rng(seed)
     D = rng.normal(size=(int(n_rays), 3))
@@ -459,7 +458,7 @@ def search(
     R = matrices(angles, convention)
     cos_th = np.clip((np.trace(R, axis1=1, axis2=2) - 1.0) / 2.0, -1.0, 1.0)
     tilt = np.asarray(rotule_tilt(R)) if order.size else np.zeros(0)
-    within_tilt = tilt <= (limits.rotule_tilt_max if limits is not None else np.inf)
+    within_tilt = tilt <= (limits.accept_tilt if limits is not None else np.inf)  # + TILT_TOL
     reachable = None
     if check_travel:
         if limits is None:
@@ -489,7 +488,10 @@ def travel_feasible(maps: LegAffineMaps, R: NDArray, limits: Limits) -> bool:
 
     The joints are affine in the translation :math:`p` of the rigid motion,
     :math:`q_i = M_i^{-1}\big(R\,v_i + p - p_{0,i}\big)` (:mod:`smarpod_pin.igm`), so this is
-    the feasibility of 18 linear inequalities in :math:`p` (3,), solved with ``scipy.optimize.linprog``.
+    the feasibility of 18 linear inequalities in :math:`p` (3,), solved with ``scipy.optimize.linprog``,
+    on the travels widened by the shared tolerance :data:`~smarpod_pin.limits.LIMIT_TOL`
+    (:attr:`Limits.accept_lower <smarpod_pin.limits.Limits.accept_lower>`, ``accept_upper``)
+    as every limit check.
     """
     from scipy.optimize import linprog
 
@@ -499,8 +501,8 @@ def travel_feasible(maps: LegAffineMaps, R: NDArray, limits: Limits) -> bool:
     for i in range(3):
         d = maps.axes_inv[i] @ (R @ maps.v[i] - maps.p0[i])
         rows.append(maps.axes_inv[i])
-        lo.append(limits.lower[i] - d)
-        hi.append(limits.upper[i] - d)
+        lo.append(limits.accept_lower[i] - d)
+        hi.append(limits.accept_upper[i] - d)
     A = np.vstack(rows)
     res = linprog(
         np.zeros(3),

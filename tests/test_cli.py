@@ -45,9 +45,11 @@ def test_igm_json(robot):
 
 def test_igm_strict_fails_with_one_line():
     out = run("igm", "--z-mm", "-5", "--strict", check=False)
-    assert out.returncode == 2
+    assert out.returncode == 1 and out.stdout == ""  # the answer is no: a limit is violated
     lines = out.stderr.strip().splitlines()
     assert len(lines) == 1 and "limit" in lines[0] and "-0.006 m" in lines[0]
+    out = run("igm", "--z-mm", "-5", check=False)  # the values and the violations, exit 1
+    assert out.returncode == 1 and "limit violated" in out.stdout
 
 
 def test_bad_values_fail_with_one_line():
@@ -73,7 +75,9 @@ def test_dgm_out_of_travel_is_an_error():
 
 def test_reachable():
     assert json.loads(run("reachable", "--z-mm", "-1", "--json").stdout)["reachable"] is True
-    data = json.loads(run("reachable", "--x-mm", "7", "--json").stdout)
+    out = run("reachable", "--x-mm", "7", "--json", check=False)
+    assert out.returncode == 1  # the answer is no
+    data = json.loads(out.stdout)
     assert data["reachable"] is False
     assert {r["joint"] for r in data["reasons"] if r["kind"] == "limit"} >= {"tangential"}
     assert all(r["unit"] == "m" for r in data["reasons"] if r["kind"] == "limit")
@@ -99,3 +103,110 @@ def test_usage_errors_are_one_line():
         out = run(*args, check=False)
         assert out.returncode == 2
         assert len(out.stderr.strip().splitlines()) == 1 and "error" in out.stderr
+
+
+# -- failures: one line, the exit-code rule, nothing lost -----------------------------------
+def _one_line(out: subprocess.CompletedProcess) -> str:
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1, out.stderr
+    assert "Traceback" not in out.stderr
+    return lines[0]
+
+
+def test_exit_codes_follow_one_rule(tmp_path):
+    assert run("igm", "--z-mm", "-1", check=False).returncode == 0  # within every limit
+    assert run("igm", "--z-mm", "-5", check=False).returncode == 1  # a limit violated
+    assert run("reachable", "--z-mm", "-1", check=False).returncode == 0
+    assert run("reachable", "--x-mm", "7", check=False).returncode == 1
+    assert run("dgm", "--q-mm", "0", "0", "0", "0", "0", "0", check=False).returncode == 0
+    out = run("dgm", "--q-mm", "9", "0", "0", "0", "0", "0", check=False)  # out of travel: bad request
+    assert out.returncode == 2 and "--allow-out-of-travel" in _one_line(out)
+    out = run("dgm", "--q-mm", "9", "0", "0", "0", "0", "0", "--allow-out-of-travel", check=False)
+    assert out.returncode == 1 and "no real assembly" in _one_line(out)  # answered: no mode within limits
+    missing_urdf, missing_toml = str(tmp_path / "x.urdf"), str(tmp_path / "missing.toml")
+    bads = [("igm", "--x-mm", "1e300"), ("igm", "--convention", "zyx"), ("--urdf", missing_urdf, "igm"),
+            ("igm", "--geometry", missing_toml)]
+    for bad in bads:
+        out = run(*bad, check=False)
+        assert out.returncode == 2, bad
+        _one_line(out)
+    assert "exit status" in run("--help").stdout and "replaced" in run("preview", "--help").stdout
+
+
+def test_global_options_before_or_after_the_subcommand(tmp_path):
+    geo = tmp_path / "g.toml"
+    from smarpod_pin import Geometry
+
+    geo.write_text(Geometry.nominal().to_toml(), encoding="utf-8")
+    a = run("--geometry", str(geo), "igm", "--z-mm", "-1", "--json").stdout
+    b = run("igm", "--z-mm", "-1", "--json", "--geometry", str(geo)).stdout
+    assert a == b
+    out = run("igm", "--geometry", str(tmp_path / "nope.toml"), check=False)
+    assert out.returncode == 2 and "nope.toml" in _one_line(out)
+
+
+def test_urdf_alone_is_used(tmp_path):
+    from smarpod_pin import resources
+
+    urdf = tmp_path / "leg.urdf"
+    urdf.write_text(resources.leg_urdf_path().read_text(encoding="utf-8"), encoding="utf-8")
+    assert run("--urdf", str(urdf), "igm", "--z-mm", "-1").returncode == 0
+    urdf.write_text("<robot name='broken'>", encoding="utf-8")
+    out = run("--urdf", str(urdf), "igm", "--z-mm", "-1", check=False)
+    assert out.returncode == 2 and str(urdf) in _one_line(out)
+
+
+def test_outputs_are_checked_first_and_never_an_input(tmp_path):
+    geo = tmp_path / "g.toml"
+    from smarpod_pin import Geometry
+
+    geo.write_text(Geometry.nominal().to_toml(), encoding="utf-8")
+    before = geo.read_bytes()
+    out = run("--geometry", str(geo), "preview", "--out", str(geo), check=False)
+    assert out.returncode == 2 and "one of this command's inputs" in _one_line(out)
+    assert geo.read_bytes() == before
+    out = run("workspace", "--plot", str(geo), "--geometry", str(geo), check=False)
+    assert out.returncode == 2 and geo.read_bytes() == before
+    for target in (tmp_path / "missing" / "p.html", tmp_path):
+        out = run("preview", "--out", str(target), check=False)
+        assert out.returncode == 2 and str(target) in _one_line(out)
+
+
+def test_preview_refuses_conflicting_flags_and_flags_an_unreachable_pose(tmp_path):
+    q0 = ["0"] * 6
+    out = run("preview", "--q-mm", *q0, "--z-mm", "1", "--out", str(tmp_path / "a.html"), check=False)
+    assert out.returncode == 2 and "--q-mm" in _one_line(out) and not (tmp_path / "a.html").exists()
+    page = tmp_path / "far.html"
+    out = run("preview", "--x-mm", "7", "--out", str(page), check=False)
+    assert out.returncode == 1 and "not reachable" in _one_line(out)
+    assert "<title>SmarPod at x=7" in page.read_text(encoding="utf-8") and "NOT reachable" in page.read_text()
+
+
+def test_a_closed_pipe_ends_quietly():
+    cmd = [EXE] if EXE else [sys.executable, "-m", "smarpod_pin"]
+    proc = subprocess.Popen([*cmd, "demo"], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    assert proc.stdout is not None and proc.stdout.readline()
+    proc.stdout.close()  # as `smarpod-pin demo | head -1`
+    _, err = proc.communicate(timeout=120)
+    assert err == b"" and proc.returncode in (0, 141)
+
+
+def test_ctrl_c_prints_one_line_and_exits_130():
+    import signal
+    import time
+
+    code = ("import sys; from smarpod_pin.cli import main; print('ready', flush=True); "
+            "sys.exit(main(['workspace', '--ranges']))")
+    proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    assert proc.stdout is not None and proc.stdout.readline().strip() == b"ready"  # imports done
+    time.sleep(0.5)  # inside the computation (it takes seconds)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    if proc.returncode == 0:
+        pytest.skip("the command finished before the interrupt")
+    assert proc.returncode == 130 and err.decode().strip() == "smarpod-pin: interrupted"
+
+
+def test_debug_shows_the_traceback():
+    out = run("--debug", "igm", "--x-mm", "nan", check=False)
+    assert out.returncode == 2 and "Traceback" in out.stderr

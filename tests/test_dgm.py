@@ -22,6 +22,7 @@ from conftest import random_poses_within_travel, smooth_trajectory
 
 from smarpod_pin import (
     ActuatorLimitError,
+    ArgumentTypeError,
     InvalidInputError,
     NoAssemblyError,
     NoFeasibleAssemblyError,
@@ -560,7 +561,9 @@ def test_kernel_input_checks_match_python(solvers, robot):
             solve(s, ModeSolver(s), bad, Pose())
         assert [(v.leg, v.joint, v.side) for v in exc2.value.violations] == [("B", "tangential", "upper")]
         assert solve(s, ModeSolver(s), bad, Pose(), check_travel=False).residual <= ROUND_TRIP
-        for shape_bad in (np.zeros(5), np.zeros((2, 3)), "abc"):
+        with pytest.raises(ArgumentTypeError):  # a string is no array of numbers
+            solve(s, ModeSolver(s), "abc", Pose())
+        for shape_bad in (np.zeros(5), np.zeros((2, 3))):
             with pytest.raises(ShapeError):
                 solve(s, ModeSolver(s), shape_bad, Pose())
         with pytest.raises(ShapeError):  # a bad q_active is reported before a bad guess

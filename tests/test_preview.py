@@ -21,7 +21,7 @@ import pytest
 import umsgpack
 from conftest import random_poses_within_travel
 
-from smarpod_pin import NonFiniteInputError, Pose, ShapeError
+from smarpod_pin import ArgumentTypeError, NonFiniteInputError, Pose, ShapeError
 from smarpod_pin.exceptions import ClosureError, InvalidInputError
 from smarpod_pin.preview import Camera, Preview, close_server, placement_from_joints, server_pid
 
@@ -194,7 +194,8 @@ def test_actuator_adapter_warm_starts_along_a_trajectory(robot):
         (np.zeros(6), ShapeError),  # a pose or six actuator values? refused
         (np.zeros((2, 3)), ShapeError),
         (np.full((3, 3), np.nan), NonFiniteInputError),
-        ("home", ShapeError),
+        ("home", ArgumentTypeError),  # a string is not an array of numbers
+        ((1 + 2j) * np.ones((3, 3)), ArgumentTypeError),
     ],
 )
 def test_bad_targets_raise_typed_errors(robot, target, error):

@@ -39,6 +39,13 @@ def calibrated() -> SmarPod:
     return _calibrated()
 
 
+def _open_loops(q_pin: np.ndarray) -> np.ndarray:
+    """``q_pin`` with every leg joint moved by 0.1 mm (the loops open; the platform unchanged)."""
+    q = q_pin.copy()
+    q[:9] += 1e-4
+    return q
+
+
 def _calls(robot: SmarPod) -> dict[str, list]:
     """Per public solver, a list of zero-argument calls on ``robot`` (the same inputs every time)."""
     P = random_poses_within_travel(robot, 12, seed=41)
@@ -52,7 +59,7 @@ def _calls(robot: SmarPod) -> dict[str, list]:
         "igm_batch": [lambda k=k: robot.igm_batch(P[k : k + 4]) for k in range(0, 12, 4)],
         "igm_projection": [lambda p=p: robot.igm_projection(p) for p in poses[:6]],
         "configuration": [lambda p=p: robot.configuration(p) for p in poses],
-        "closure_residual": [lambda q=q: robot.closure_residual(q + 1e-4) for q in q_pins],
+        "closure_residual": [lambda q=q: robot.closure_residual(_open_loops(q)) for q in q_pins],
         "dgm": [lambda a=a: robot.dgm(a) for a in qa]
         + [lambda a=a, p=p: robot.dgm(a, p) for a, p in zip(qa, poses)],
         "dgm_all": [lambda a=a: robot.dgm_all(a) for a in qa[:6]],

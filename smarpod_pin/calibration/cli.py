@@ -18,6 +18,7 @@ import json
 from pathlib import Path
 from typing import Any
 
+from ..atomic import check_output
 from ..exceptions import InvalidInputError
 from ..geometry import Geometry
 from .identifiability import RANK_RTOL
@@ -26,17 +27,23 @@ from .measurements import load_measurements
 from .solver import TOL
 
 
-def add_subparser(subparsers: Any) -> argparse.ArgumentParser:
-    """Register ``calibrate`` on an ``argparse`` subparsers object; returns its parser."""
+def add_subparser(subparsers: Any, **kwargs: Any) -> argparse.ArgumentParser:
+    """Register ``calibrate`` on an ``argparse`` subparsers object; returns its parser.
+
+    ``kwargs`` go to ``add_parser`` (e.g. ``parents`` with the global options, ``epilog``).
+    """
     p = subparsers.add_parser(
-        "calibrate",
+        "calibrate", **kwargs,
         help="identify the robot's geometry from measurements; write a calibrated geometry TOML",
         description="Weighted nonlinear least squares of the leg deviations from pose, interferometer "
         "and distance measurements (JSON files, see smarpod_pin.calibration.measurements). "
         "Unidentifiable parameters are held at their base values and named in the report.",
     )
     p.add_argument("measurements", nargs="+", type=Path, help="measurement JSON file(s)")
-    p.add_argument("--output-toml", type=Path, required=True, help="calibrated geometry file to write")
+    p.add_argument("--output-toml", type=Path, required=True,
+                   help="calibrated geometry file to write (an existing one is replaced; never an input)")
+    p.add_argument("--no-auto-fix", action="store_true",
+                   help="refuse parameters the data cannot identify (default: hold them at base values)")
     p.add_argument("--base-geometry", type=Path, default=None,
                    help="starting geometry TOML (default: the global --geometry, else the nominal one)")
     p.add_argument("--estimate", action="append", metavar="GLOB", default=None,
@@ -66,8 +73,16 @@ def _check(args: argparse.Namespace) -> None:
 
 
 def cmd_calibrate(args: argparse.Namespace) -> int:
-    """Run the calibration described by the parsed ``args``; returns the exit status (0)."""
+    """Run the calibration described by the parsed ``args``; returns the exit status (0).
+
+    The output is checked first (writable, none of the inputs), so a bad output path fails
+    before the fit, and nothing is written when the calibration is refused.
+    """
     _check(args)
+    inputs = [*args.measurements] + [
+        p for p in (args.base_geometry, getattr(args, "geometry", None), getattr(args, "urdf", None)) if p
+    ]
+    check_output(args.output_toml, "--output-toml", inputs)
     base_path = args.base_geometry if args.base_geometry is not None else getattr(args, "geometry", None)
     base = Geometry.nominal() if base_path is None else Geometry.from_file(base_path)
     mset = load_measurements(args.measurements[0], base.leg_names)
@@ -79,6 +94,7 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
         fix=tuple(args.fix) if args.fix else (),
         rtol=args.rank_rtol, tol=args.step_tol_sigma, max_iter=args.max_iter,
         progress=not args.no_progress, name=args.name, urdf=getattr(args, "urdf", None),
+        auto_fix=not args.no_auto_fix,
     )
     out = result.save(args.output_toml)
     if args.json:

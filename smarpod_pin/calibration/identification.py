@@ -16,18 +16,38 @@ Given measurements (:mod:`.measurements`) and candidate parameters
    the stated sigmas; :attr:`CalibrationResult.variance_factor` =
    :math:`\chi^2/(m - r)` tells whether they were right) and the residuals before
    and after.
+
+What it refuses
+---------------
+- Fewer residuals than estimated parameters plus one (:math:`m - r < 1`, no redundancy: the
+  fit would reproduce every measurement exactly whatever the noise, and its covariance
+  would mean nothing): :class:`~smarpod_pin.exceptions.CalibrationError` naming the
+  shortfall; nothing is estimated.
+- With ``auto_fix=False``, candidates the data cannot identify (rank below the number of
+  candidates): :class:`~smarpod_pin.exceptions.CalibrationError` naming them, instead of
+  holding them at their base values.
+
+A variance factor :math:`\hat\sigma^2 = \chi^2/(m - r)` outside the two-sided 99 % range of
+:math:`\chi^2_{m-r}/(m - r)` is reported as a
+:class:`~smarpod_pin.exceptions.CalibrationWarning`: above it, the model does not explain the
+data to the stated sigmas (geometry the error model cannot absorb, sensor non-linearity,
+outliers) or the sigmas are too small; below it, the sigmas are too large. Fewer than two
+residuals per estimated parameter is also a warning (weak redundancy).
 """
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.special import gammaincinv
 
 from .._validate import option
-from ..exceptions import CalibrationError
+from ..atomic import write_text
+from ..exceptions import CalibrationError, CalibrationWarning
 from ..geometry import Geometry
 from ..robot import SmarPod
 from .identifiability import RANK_RTOL, Identifiability, analyse
@@ -234,6 +254,30 @@ class CalibrationResult:
         """A-posteriori variance factor :math:`\\chi^2 / (m - r)` (about 1 when the sigmas are right)."""
         return self.after.chi2 / max(1, self.dof)
 
+    @property
+    def variance_factor_range(self) -> tuple[float, float]:
+        """Two-sided 99 % range of the variance factor when model and sigmas are right [-].
+
+        :math:`[\\chi^2_{\\nu}(0.005), \\chi^2_{\\nu}(0.995)] / \\nu` with :math:`\\nu` = :attr:`dof`.
+        """
+        nu = max(1, self.dof)
+        # chi2 quantile: F^-1(p; nu) = 2 P^-1(nu / 2, p), P the regularised lower incomplete gamma.
+        return float(2.0 * gammaincinv(nu / 2, 0.005) / nu), float(2.0 * gammaincinv(nu / 2, 0.995) / nu)
+
+    def variance_factor_note(self) -> str | None:
+        """What a variance factor outside :attr:`variance_factor_range` means, or ``None`` inside it."""
+        lo, hi = self.variance_factor_range
+        v = self.variance_factor
+        where = f"its 99 % range [{lo:.3g}, {hi:.3g}] for {self.dof} degrees of freedom"
+        if v > hi:
+            return (f"variance factor {v:.3g} above {where}: the model does not explain the data to the "
+                    "stated sigmas (model mismatch: geometry the error model cannot absorb, sensor "
+                    "non-linearity, outliers) or the sigmas are too small")
+        if v < lo:
+            return (f"variance factor {v:.3g} below {where}: the stated sigmas are too large "
+                    "(the covariance is pessimistic)")
+        return None
+
     def value(self, name: str) -> tuple[float, float]:
         """``(estimate, std)`` of one estimated parameter [SI]."""
         if name not in self.estimated.names:
@@ -247,10 +291,15 @@ class CalibrationResult:
         return SmarPod(self.geometry)
 
     def save(self, path: str | Path) -> Path:
-        """Write the calibrated geometry (TOML, SI, exact round trip); returns the path."""
-        p = Path(path)
-        p.write_text(self.geometry.to_toml(), encoding="utf-8")
-        return p
+        """Write the calibrated geometry (TOML, SI, exact round trip); returns the path.
+
+        Written atomically (:func:`smarpod_pin.atomic.write_text`): the file holds either its
+        old content or the whole new one, and an existing file keeps its permissions.
+
+        Raises:
+            OutputFileError: ``path`` is a folder, its folder does not exist, or the write failed.
+        """
+        return write_text(path, self.geometry.to_toml())
 
     def parameter_lines(self) -> list[str]:
         """One line per estimated parameter: value and std in um / urad / ppm."""
@@ -279,7 +328,9 @@ class CalibrationResult:
             f"Levenberg-Marquardt: {sol.iterations} iterations, last Gauss-Newton step "
             f"{sol.step_sigma:.2e} standard deviations",
             f"chi2 {self.after.chi2:.6g} for {self.dof} degrees of freedom: variance factor "
-            f"{self.variance_factor:.4g}",
+            f"{self.variance_factor:.4g} (99 % range {self.variance_factor_range[0]:.3g} to "
+            f"{self.variance_factor_range[1]:.3g})",
+            *([f"warning: {note}"] if (note := self.variance_factor_note()) else []),
             "estimated parameters (std from the stated sigmas):",
             *self.parameter_lines(),
             "residuals before (base geometry):",
@@ -303,6 +354,7 @@ def identify(
     name: str | None = None,
     urdf: object = None,
     analyse_at: str = "nominal",
+    auto_fix: bool = True,
 ) -> CalibrationResult:
     """Calibrate: estimate the identifiable deviations from ``measurements``.
 
@@ -321,10 +373,17 @@ def identify(
         urdf: One-leg URDF (default: the packaged one).
         analyse_at: Where the identifiable subset is decided (:meth:`Problem.identifiability`):
             ``"nominal"`` (default) or ``"base"``.
+        auto_fix: Hold the candidates the data cannot identify at their base values (the
+            default); ``False`` refuses them instead.
 
     Raises:
-        CalibrationError: no measurements, fewer residuals than identifiable parameters,
-            or nothing identifiable.
+        CalibrationError: no measurements, no redundancy (residuals <= estimated
+            parameters), nothing identifiable, or (``auto_fix=False``) unidentifiable
+            candidates. Nothing is estimated then.
+
+    Warns:
+        CalibrationWarning: a variance factor outside its 99 % range, or fewer than two
+            residuals per estimated parameter.
         IdentificationConvergenceError: the tolerance not reached.
     """
     if parameters is None:
@@ -333,9 +392,24 @@ def identify(
     theta_c = parameters.values()
     r0, _, before = prob.evaluate(theta_c, jacobian=False)
     ident = prob.identifiability(rtol, analyse_at)
+    if not auto_fix and ident.unidentifiable:
+        raise CalibrationError(
+            f"{len(ident.unidentifiable)} of the {len(parameters)} candidate parameters are not identifiable "
+            f"from these measurements (rank {ident.rank}): {', '.join(ident.unidentifiable)}; fix them "
+            "(--fix) or let them be held automatically"
+        )
     est = parameters.subset(ident.identifiable)
-    if r0.size < len(est):
-        raise CalibrationError(f"{r0.size} residuals cannot determine {len(est)} parameters")
+    if r0.size <= len(est):
+        raise CalibrationError(
+            f"{r0.size} residuals for {len(est)} identifiable parameters: no redundancy (a fit would "
+            f"reproduce every measurement exactly); at least {len(est) + 1 - r0.size} more residual(s) "
+            "needed, or fewer parameters (--estimate/--fix)"
+        )
+    if r0.size < 2 * len(est):
+        warnings.warn(
+            f"only {r0.size} residuals for {len(est)} estimated parameters (fewer than two per parameter): "
+            "weak redundancy, the estimates follow the noise", CalibrationWarning, stacklevel=2,
+        )
     theta0 = est.values()
     s = est.typical
 
@@ -350,7 +424,7 @@ def identify(
     _, J_all, after = prob.evaluate(est.full_vector(theta)[parameters.index])
     rank_sol = analyse(J_all, parameters, rtol).rank  # type: ignore[arg-type]
     gname = name if name is not None else f"{parameters.base.name} calibrated"
-    return CalibrationResult(
+    result = CalibrationResult(
         geometry=est.geometry(theta, name=gname),
         parameters=parameters,
         estimated=est,
@@ -363,3 +437,7 @@ def identify(
         after=after,
         solver=sol,
     )
+    note = result.variance_factor_note()
+    if note is not None:
+        warnings.warn(note, CalibrationWarning, stacklevel=2)
+    return result

@@ -68,12 +68,17 @@ from numpy.typing import ArrayLike, NDArray
 
 from .._validate import finite_array
 from ..assembly import JOINTS
+from ..atomic import write_text
 from ..exceptions import InvalidInputError, MeasurementFileError
+from ..geometry import did_you_mean, nesting_too_deep, utf8_reason
 from ..rotations import CONVENTIONS, check_convention
 from ..units import DEG, MM, NM, UM, URAD
 
 FORMAT = "smarpod-pin calibration measurements"
 SCHEMA = 1
+#: Deepest nesting of objects and arrays the format has (the file itself counts 1):
+#: file > ``distances`` > ``rows`` > row > ``a`` > ``q_active_mm``.
+MAX_DEPTH = 6
 _POSE_SCALE = np.array([MM, MM, MM, DEG, DEG, DEG])
 
 
@@ -312,9 +317,11 @@ class _Reader:
             raise self.fail(where, f"must be an object {{...}}, got {_show(obj)}", obj)
         unknown = [k for k in obj if k not in required and k not in optional]
         if unknown:
-            valid = ", ".join([*required, *optional])
+            names = [*required, *optional]
+            hint = did_you_mean(unknown[0], names)
             raise self.fail(f"{where}.{unknown[0]}" if where else unknown[0],
-                            f"unknown field {unknown[0]!r}; valid fields: {valid}", unknown[0])
+                            f"unknown field {unknown[0]!r}{hint}; valid fields: {', '.join(names)}",
+                            unknown[0])
         for k in required:
             if k not in obj:
                 raise self.fail(f"{where}.{k}" if where else k, "missing field")
@@ -379,7 +386,8 @@ def _joint(rd: _Reader, row: dict, w: str, leg_names: Sequence[str]) -> tuple[in
     v = row["joint"]
     valid = [f"{leg}.{j}" for leg in leg_names for j in JOINTS]
     if not isinstance(v, str) or v not in valid:
-        raise rd.fail(f"{w}.joint", f"must be one of {', '.join(valid)}, got {_show(v)}", v)
+        hint = did_you_mean(v, valid) if isinstance(v, str) else ""
+        raise rd.fail(f"{w}.joint", f"must be one of {', '.join(valid)}, got {_show(v)}{hint}", v)
     leg, joint = v.split(".")
     return list(leg_names).index(leg), JOINTS.index(joint)
 
@@ -400,30 +408,50 @@ def load_measurements(path: str | Path, leg_names: Sequence[str] = ("A", "B", "C
         path: The JSON file.
         leg_names: Leg names the ``joint`` fields may use.
 
+    Checked against the schema: UTF-8 text (else the byte offset of the first bad byte),
+    valid JSON without NaN/Infinity or a field given twice in one object, nesting at most
+    :data:`MAX_DEPTH` deep (deeper, or too deep to parse, is rejected), the known fields only
+    (the nearest valid name is suggested), ``format``, ``schema`` (the integer 1) and
+    ``convention``, then every field's type (numbers are not booleans or strings), count,
+    finiteness and sign.
+
     Raises:
-        MeasurementFileError: unreadable file, JSON syntax error (line and column),
-            wrong format or schema, unknown or missing field, wrong type, count,
-            non-finite or non-positive value (field path and value), no rows at all.
+        MeasurementFileError: unreadable file, not UTF-8, JSON syntax error (line and column),
+            nesting too deep, wrong format or schema, unknown, repeated or missing field, wrong
+            type, count, non-finite or non-positive value (field path and value), no rows at all.
     """
     p = Path(path)
     rd = _Reader(str(p))
     try:
-        text = p.read_text(encoding="utf-8")
+        raw = p.read_bytes()
     except OSError as exc:
         raise rd.fail("", f"cannot read file: {exc.strerror or exc}") from exc
     try:
-        data = json.loads(text, parse_constant=lambda c: _reject_constant(rd, c))
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise rd.fail(f"byte {exc.start}", utf8_reason(raw, exc, "a JSON")) from exc
+    try:
+        data = json.loads(text, parse_constant=lambda c: _reject_constant(rd, c),
+                          object_pairs_hook=lambda pairs: _unique_fields(rd, pairs))
     except json.JSONDecodeError as exc:
         raise rd.fail(f"line {exc.lineno}, column {exc.colno}", f"not valid JSON: {exc.msg}") from exc
+    except RecursionError as exc:
+        raise rd.fail("", f"objects or arrays nested too deep to parse; expected at most {MAX_DEPTH} levels "
+                      "(file > distances > rows > row > a > q_active_mm)") from exc
+    deep = nesting_too_deep(data, MAX_DEPTH)
+    if deep is not None:
+        raise rd.fail(deep, f"objects or arrays nested deeper than the format's {MAX_DEPTH} levels "
+                      "(file > distances > rows > row > a > q_active_mm)")
     top = rd.table(data, "", ("format", "schema", "convention"),
                    ("poses", "joint_displacements", "distances"))
     if top["format"] != FORMAT:
         raise rd.fail("format", f"must be {FORMAT!r}, got {_show(top['format'])}", top["format"])
-    if top["schema"] != SCHEMA or isinstance(top["schema"], bool):
-        raise rd.fail("schema", f"must be {SCHEMA}, got {_show(top['schema'])}", top["schema"])
+    if type(top["schema"]) is not int or top["schema"] != SCHEMA:
+        raise rd.fail("schema", f"must be {SCHEMA} (an integer), got {_show(top['schema'])}", top["schema"])
     conv = top["convention"]
-    if conv not in CONVENTIONS:
-        raise rd.fail("convention", f"must be one of {', '.join(CONVENTIONS)}, got {_show(conv)}", conv)
+    if not isinstance(conv, str) or conv not in CONVENTIONS:
+        hint = did_you_mean(conv, CONVENTIONS) if isinstance(conv, str) else ""
+        raise rd.fail("convention", f"must be one of {', '.join(CONVENTIONS)}, got {_show(conv)}{hint}", conv)
 
     poses = disp = dist = None
     if "poses" in top:
@@ -489,6 +517,16 @@ def load_measurements(path: str | Path, leg_names: Sequence[str] = ("A", "B", "C
 
 def _reject_constant(rd: _Reader, c: str) -> float:
     raise rd.fail("", f"not valid JSON: {c} is not a number")
+
+
+def _unique_fields(rd: _Reader, pairs: list[tuple[str, Any]]) -> dict[str, Any]:
+    """A JSON object, rejected when a field is given twice (JSON would keep only the last)."""
+    out: dict[str, Any] = {}
+    for k, v in pairs:
+        if k in out:
+            raise rd.fail(k, f"field {k!r} given twice in one object; expected it once", v)
+        out[k] = v
+    return out
 
 
 def _f(x: float) -> float:
@@ -558,7 +596,12 @@ def to_json(mset: MeasurementSet, leg_names: Sequence[str] = ("A", "B", "C")) ->
 def save_measurements(
     path: str | Path, mset: MeasurementSet, leg_names: Sequence[str] = ("A", "B", "C")
 ) -> Path:
-    """Write ``mset`` to ``path`` in the file format; returns the path."""
-    p = Path(path)
-    p.write_text(to_json(mset, leg_names) + "\n", encoding="utf-8")
-    return p
+    """Write ``mset`` to ``path`` in the file format (UTF-8); returns the path.
+
+    Written atomically (:func:`smarpod_pin.atomic.write_text`): the file holds either its
+    old content or the whole new one, and an existing file keeps its permissions.
+
+    Raises:
+        OutputFileError: ``path`` is a folder, its folder does not exist, or the write failed.
+    """
+    return write_text(path, to_json(mset, leg_names) + "\n")

@@ -84,7 +84,7 @@ def random_poses(
         P = rng.uniform(-1.0, 1.0, (m, 6)) * h
         Q = robot.igm_batch(P, convention)
         R, _ = rigid_motions(P, robot.home_position, PoseOptions.make(convention))
-        ok = robot.limits.within(Q) & (rotule_tilt(R) <= robot.limits.rotule_tilt_max)
+        ok = robot.limits.within(Q) & (rotule_tilt(R) <= robot.limits.accept_tilt)
         out.append(P[ok])
         got += int(ok.sum())
         tried += m

@@ -37,17 +37,18 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .._validate import finite_array
+from .._validate import finite_array, real_array
 from ..assembly import BASE_PLATE, Assembly
 from ..exceptions import (
     ActuatorLimitError,
+    ArgumentTypeError,
     InvalidInputError,
     LimitViolation,
     NonFiniteInputError,
     ShapeError,
 )
 from ..leg_maps import LegAffineMaps
-from ..limits import Limits
+from ..limits import LIMIT_TOL, TILT_TOL, Limits
 from ..pose import Pose
 from ..rotations import triangle_frame
 from .result import DGMResult, ResultFrame
@@ -134,11 +135,16 @@ class DGMEquations:
         self._inv2d = (0.5 / self.d).tolist()
         self._uu = [float(u[i] @ u[i]) for i in range(3)]
         self._uij = [float(u[i] @ u[j]) for i, j in PAIRS]
-        self._lo = self.actuator_lower.ravel().tolist()
-        self._hi = self.actuator_upper.ravel().tolist()
-        self._plo = self.passive_lower.tolist()
-        self._phi = self.passive_upper.tolist()
-        self._cos_tilt = math.cos(self.tilt_max)
+        # The bounds every check compares with (Python path and compiled kernel alike): the
+        # travels widened by LIMIT_TOL [m] and the tilt limit by TILT_TOL [rad]
+        # (smarpod_pin.limits), so a value beyond its limit by at most the tolerance is within;
+        # the violations report the true limits (actuator_lower, ..., tilt_max).
+        self._lo = (self.actuator_lower - LIMIT_TOL).ravel().tolist()
+        self._hi = (self.actuator_upper + LIMIT_TOL).ravel().tolist()
+        self._plo = (self.passive_lower - LIMIT_TOL).tolist()
+        self._phi = (self.passive_upper + LIMIT_TOL).tolist()
+        # Feasible when R_zz >= cos(tilt_max + TILT_TOL), i.e. tilt <= tilt_max + TILT_TOL.
+        self._cos_tilt = math.cos(self.tilt_max + TILT_TOL)
         self._step_floor = 8.0 * _EPS * self.scale
         # Home triangle frame of the platform points (joint frame) and its centroid.
         vp = self.v_platform
@@ -162,8 +168,8 @@ class DGMEquations:
             axis_radial=tuple(self._arf),
             axis_tangential=tuple(self._atf),
             axis_passive=tuple(self._uf),
-            passive_lower=(self._plo[0], self._plo[1], self._plo[2]),
-            passive_upper=(self._phi[0], self._phi[1], self._phi[2]),
+            passive_lower=tuple(self.passive_lower.tolist()),
+            passive_upper=tuple(self.passive_upper.tolist()),
             cos_tilt=self._cos_tilt,
             tilt_max=self.tilt_max,
             base_top=self.base_top,
@@ -176,12 +182,11 @@ class DGMEquations:
         Raises:
             ShapeError: not (3, 2) or (6,).
             NonFiniteInputError: NaN or infinity (its index and value).
-            ActuatorLimitError: a value out of travel (every one named), if ``check_travel``.
+            ActuatorLimitError: a value out of travel by more than
+                :data:`~smarpod_pin.limits.LIMIT_TOL` (every one named, with its true
+                limit), if ``check_travel``.
         """
-        try:
-            arr = np.asarray(q_active, dtype=float)
-        except (TypeError, ValueError) as exc:
-            raise ShapeError("q_active", "(3, 2) or (6,) [m]", np.shape(q_active)) from exc
+        arr = real_array("q_active", q_active, "(3, 2) or (6,) [m]")
         if arr.shape != (3, 2) and arr.shape != (6,):
             raise ShapeError("q_active", "(3, 2) or (6,) [m]", arr.shape)
         qa = arr.ravel().tolist()
@@ -196,25 +201,29 @@ class DGMEquations:
         return qa
 
     def _raise_travel(self, qa: list[float], sample: int | None = None) -> None:
+        """Raise the :class:`ActuatorLimitError` naming each actuator beyond its widened bound.
+
+        Compared with the bounds of :meth:`actuators` (travel -+ ``LIMIT_TOL``); each
+        violation reports the value and the true limit [m].
+        """
         out = []
+        lo, hi = self.actuator_lower.ravel().tolist(), self.actuator_upper.ravel().tolist()
         for k, x in enumerate(qa):
             leg, joint = self.leg_names[k // 2], ("radial", "tangential")[k % 2]
             if x < self._lo[k]:
-                out.append(LimitViolation(leg, joint, x, self._lo[k], "lower", "m"))
+                out.append(LimitViolation(leg, joint, x, lo[k], "lower", "m"))
             elif x > self._hi[k]:
-                out.append(LimitViolation(leg, joint, x, self._hi[k], "upper", "m"))
+                out.append(LimitViolation(leg, joint, x, hi[k], "upper", "m"))
         raise ActuatorLimitError(out, np.array(qa).reshape(3, 2), sample)
 
     def actuators_batch(self, Q: ArrayLike, check_travel: bool = True) -> NDArray:
         """Checked actuator values (N, 3, 2) [m] from (N, 3, 2) or (N, 6).
 
         Raises:
-            ShapeError, NonFiniteInputError, ActuatorLimitError (with the first offending sample).
+            ShapeError, NonFiniteInputError, ActuatorLimitError (with the first offending sample;
+            out of travel by more than :data:`~smarpod_pin.limits.LIMIT_TOL`, as :meth:`actuators`).
         """
-        try:
-            arr = np.asarray(Q, dtype=float)
-        except (TypeError, ValueError) as exc:
-            raise ShapeError("Q", "(N, 3, 2) or (N, 6) [m]", np.shape(Q)) from exc
+        arr = real_array("Q", Q, "(N, 3, 2) or (N, 6) [m]")
         if arr.ndim == 2 and arr.shape[1] == 6:
             arr = arr.reshape(-1, 3, 2)
         if arr.ndim != 3 or arr.shape[1:] != (3, 2):
@@ -223,7 +232,9 @@ class DGMEquations:
             n, i, j = np.argwhere(~np.isfinite(arr))[0]
             raise NonFiniteInputError(f"Q[{n}, {i}, {j}]", float(arr[n, i, j]))
         if check_travel:
-            bad = np.any((arr < self.actuator_lower) | (arr > self.actuator_upper), axis=(1, 2))
+            lo = self.actuator_lower - LIMIT_TOL  # the same floats as self._lo, self._hi
+            hi = self.actuator_upper + LIMIT_TOL
+            bad = np.any((arr < lo) | (arr > hi), axis=(1, 2))
             if bad.any():
                 n = int(np.argmax(bad))
                 self._raise_travel(arr[n].ravel().tolist(), n)
@@ -282,13 +293,10 @@ class DGMEquations:
             return j[2], j[5], j[8]
         if isinstance(guess, Pose):
             return self.passive_of_pose(guess)
-        try:
-            arr = np.asarray(guess, dtype=float)
-        except (TypeError, ValueError) as exc:
-            raise InvalidInputError(
-                "guess must be a DGMResult, a Pose, joint values (3, 3) [m] or passive values (3,) [m], "
-                f"got {type(guess).__name__}"
-            ) from exc
+        expected = "a DGMResult, a Pose, joint values (3, 3) [m] or passive values (3,) [m]"
+        if not isinstance(guess, (list, tuple, np.ndarray)):
+            raise ArgumentTypeError("guess", guess, expected)
+        arr = real_array("guess", guess, "(3, 3) or (3,) [m]")
         if arr.shape not in ((3, 3), (3,)):
             raise ShapeError("guess", "(3, 3) or (3,) [m]", arr.shape)
         s = finite_array("guess", arr, arr.shape, "(3, 3) or (3,) [m]")

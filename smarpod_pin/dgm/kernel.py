@@ -62,16 +62,16 @@ K_FLOOR = 48  #: step floor of Newton [m]
 K_FH = 49  #: home triangle frame of the platform points (9)
 K_CJ = 58  #: centroid of the platform points (3) [m]
 K_V = 61  #: platform points in the joint frame (9) [m]
-K_PLO = 70  #: passive lower limits (3) [m]
-K_PHI = 73  #: passive upper limits (3) [m]
-K_COS_TILT = 76  #: cos of the rotule tilt limit
+K_PLO = 70  #: passive lower limits minus LIMIT_TOL (3) [m] (the bounds feasibility compares with)
+K_PHI = 73  #: passive upper limits plus LIMIT_TOL (3) [m]
+K_COS_TILT = 76  #: cos(rotule tilt limit + TILT_TOL)
 K_TOP = 77  #: base top height [m]
 K_HR = 78  #: home rotation of P (9)
 K_E0 = 87  #: E at home (3) [m]
 K_JRP = 90  #: rotation of P in the platform joint frame (9)
 K_JTP = 99  #: translation of P in the platform joint frame (3) [m]
-K_LO = 102  #: actuator lower limits (6) [m]
-K_HI = 108  #: actuator upper limits (6) [m]
+K_LO = 102  #: actuator lower limits minus LIMIT_TOL (6) [m] (the bounds of the input check)
+K_HI = 108  #: actuator upper limits plus LIMIT_TOL (6) [m]
 K_JP_ID = 114  #: 1.0 when jMP is the identity
 K_HOME_ID = 115  #: 1.0 when the home rotation is the identity
 K_SIZE = 116
@@ -442,7 +442,10 @@ def track(
 def constants(dgm: DGMEquations) -> np.ndarray:
     """The constants vector ``K`` (:data:`K_SIZE`,) of a robot's DGM equations.
 
-    ``dgm``: a :class:`~smarpod_pin.dgm.equations.DGMEquations`.
+    ``dgm``: a :class:`~smarpod_pin.dgm.equations.DGMEquations`. The limits are its
+    comparison bounds, already widened by the shared tolerance
+    (:data:`~smarpod_pin.limits.LIMIT_TOL`, :data:`~smarpod_pin.limits.TILT_TOL`), so the
+    kernel's feasibility and travel check are those of the Python path, float for float.
     """
     K = np.zeros(K_SIZE)
     d = dgm

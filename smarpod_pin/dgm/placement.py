@@ -30,7 +30,18 @@ Feasibility
 :math:`\arccos R_{zz}` at most ``rotule_tilt_max``, and every rotule centre above the
 base top (:math:`z > 0` in ``B``, the base plate's top face). The actuators are
 checked on input (out of travel raises
-:class:`~smarpod_pin.exceptions.ActuatorLimitError`).
+:class:`~smarpod_pin.exceptions.ActuatorLimitError`). The travels and the tilt are
+judged with the tolerance every limit check shares (:mod:`smarpod_pin.limits`):
+
+.. math:: s_{lo} - \varepsilon_q \le s \le s_{hi} + \varepsilon_q, \qquad
+          R_{zz} \ge \cos(\theta_{max} + \varepsilon_\theta),
+
+:math:`\varepsilon_q` = :data:`~smarpod_pin.limits.LIMIT_TOL` [m],
+:math:`\varepsilon_\theta` = :data:`~smarpod_pin.limits.TILT_TOL` [rad] (the bounds
+:class:`~smarpod_pin.dgm.equations.DGMEquations` prepares, which the compiled kernel
+reads too), so a pose :meth:`Limits.check <smarpod_pin.limits.Limits.check>` accepts
+has a feasible mode. The base height is a strict test (no tolerance: it is not a
+travel limit).
 """
 
 from __future__ import annotations
@@ -133,7 +144,7 @@ def finish(
     h = eq._hRf
     Rzz = RP[6] * h[6] + RP[7] * h[7] + RP[8] * h[8]
     sA, sB, sC = s
-    plo, phi, top = eq._plo, eq._phi, eq.base_top
+    plo, phi, top = eq._plo, eq._phi, eq.base_top  # travels widened by LIMIT_TOL, _cos_tilt by TILT_TOL
     feasible = (
         plo[0] <= sA <= phi[0] and plo[1] <= sB <= phi[1] and plo[2] <= sC <= phi[2]
         and Rzz >= eq._cos_tilt and P[2] > top and P[5] > top and P[8] > top
@@ -176,8 +187,8 @@ def result_batch(
     # relative: t = p - c + R c; fixed: t = R^T (p - c) + c.
     t = p - c + R @ c if options.pivot_mode == "relative" else np.einsum("nji,nj->ni", R, p - c) + c
     poses = np.concatenate([t, angles(R, options.convention)], axis=1)
-    feasible = (
-        np.all((s_pass >= eq.passive_lower) & (s_pass <= eq.passive_upper), axis=1)
+    feasible = (  # the bounds of finish(): travels widened by LIMIT_TOL, the tilt by TILT_TOL
+        np.all((s_pass >= eq._plo) & (s_pass <= eq._phi), axis=1)
         & (R[:, 2, 2] >= eq._cos_tilt)
         & np.all(P[:, :, 2] > eq.base_top, axis=1)
     )

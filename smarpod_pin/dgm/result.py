@@ -18,13 +18,14 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from ..exceptions import LimitViolation
+from ..limits import LIMIT_TOL
 from ..pose import DEFAULT_POSE_OPTIONS, Pose, PoseOptions
 from ..rotations import angles_of_entries, matrix_entries
 
 
 @dataclass(frozen=True)
 class ResultFrame:
-    """Robot constants a result needs to express its pose and list its violated limits.
+    r"""Robot constants a result needs to express its pose and list its violated limits.
 
     Attributes:
         home_rotation: Rotation of ``P`` in ``B`` at home, 9 floats row-major.
@@ -32,9 +33,11 @@ class ResultFrame:
         leg_names: Leg names, rows of ``q``.
         p0, axis_radial, axis_tangential, axis_passive: Rotule centres at home and the
             joint axes in ``B``, 9 floats each (row-major (3, 3), rows legs) [m, -].
-        passive_lower, passive_upper: Passive travel (3 floats each) [m].
-        cos_tilt: Cosine of the rotule tilt limit.
-        tilt_max: Rotule tilt limit [rad].
+        passive_lower, passive_upper: Passive travel (3 floats each) [m] (the true limits).
+        cos_tilt: :math:`\cos(\theta_{max} + \varepsilon_\theta)`, the bound of
+            feasibility :math:`R_{zz} \ge` ``cos_tilt`` (tilt limit widened by
+            :data:`~smarpod_pin.limits.TILT_TOL`).
+        tilt_max: Rotule tilt limit [rad] (the true limit).
         base_top: Height of the base plate's top face in ``B`` [m].
     """
 
@@ -85,7 +88,12 @@ class ResultFrame:
         return new_pose(x, y, z, rx, ry, rz, options, Rm)
 
     def violations_of(self, q: NDArray, Rzz: float) -> tuple[LimitViolation, ...]:
-        """Violated limits of joint values ``q`` (3, 3) [m] with motion ``R_zz`` (passive, tilt, height)."""
+        """Violated limits of joint values ``q`` (3, 3) [m] with motion ``R_zz`` (passive, tilt, height).
+
+        The passive travel is violated beyond :data:`~smarpod_pin.limits.LIMIT_TOL` [m] and the
+        tilt when :math:`R_{zz} <` :attr:`cos_tilt` (the DGM's feasibility, the same floats);
+        each violation reports the value and the true limit.
+        """
         qa = q[:, :2].ravel().tolist()
         s = q[:, 2].tolist()
         p, ar, at, u = self.p0, self.axis_radial, self.axis_tangential, self.axis_passive
@@ -96,9 +104,9 @@ class ResultFrame:
         viol: list[LimitViolation] = []
         names, plo, phi = self.leg_names, self.passive_lower, self.passive_upper
         for i in range(3):
-            if s[i] < plo[i]:
+            if s[i] < plo[i] - LIMIT_TOL:
                 viol.append(LimitViolation(names[i], "passive", s[i], plo[i], "lower", "m"))
-            elif s[i] > phi[i]:
+            elif s[i] > phi[i] + LIMIT_TOL:
                 viol.append(LimitViolation(names[i], "passive", s[i], phi[i], "upper", "m"))
         if Rzz < self.cos_tilt:
             tilt = math.acos(max(-1.0, min(1.0, Rzz)))

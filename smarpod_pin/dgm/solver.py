@@ -208,11 +208,13 @@ class DGMSolver(DGMEquations):
             res.__dict__["pose"] = self.frame.pose_of(res.platform[:9], res.platform[9:], options)
             return res
         try:
-            arr = np.asarray(q_active, dtype=float)
-        except (TypeError, ValueError):
-            arr = None
-        if arr is None or (arr.shape != (3, 2) and arr.shape != (6,)):
-            self.actuators(q_active, check_travel)  # raises the ShapeError
+            raw = np.asarray(q_active)
+        except (TypeError, ValueError):  # ragged
+            raw = None
+        if raw is None or raw.dtype.kind not in "iuf" or (raw.shape != (3, 2) and raw.shape != (6,)):
+            self.actuators(q_active, check_travel)  # raises the typed error (or accepts real objects)
+            raw = np.asarray(self.actuators(q_active, False))
+        arr = raw.astype(float)
         k = self._e0f if options.pivot is None else options.pivot
         out = np.empty(kern.OUT_SIZE)  # per call (thread safety); indices below: kern.OUT_*
         status = kern.track(

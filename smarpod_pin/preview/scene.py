@@ -30,6 +30,7 @@ from pinocchio.visualize import MeshcatVisualizer
 
 from .._validate import finite_array
 from ..assembly import Assembly
+from ..atomic import check_target, write_text
 from ..exceptions import InvalidInputError
 from . import overlays as ov
 from . import server
@@ -87,6 +88,8 @@ class Preview:
         if not 0.0 <= op <= 1.0:
             raise InvalidInputError(f"opacity must be in [0, 1], got {opacity!r}")
         self.assembly = assembly
+        #: Title of the saved page (``None``: meshcat's). Set it to say what the page shows.
+        self.title: str | None = None
         self.opacity = op
         self._Q = Q
         self._Q.flags.writeable = False
@@ -320,16 +323,30 @@ class Preview:
         self.camera.apply(vis)
 
     def html(self) -> str:
-        """The standalone HTML page of the scene (viewer, drawing commands and animation inline)."""
+        """The standalone HTML page of the scene (viewer, drawing commands and animation inline).
+
+        Its ``<title>`` is :attr:`title` (HTML-escaped) when one is set.
+        """
         with server.session() as vis:
             self.render(vis)
-            return vis.static_html()
+            page = vis.static_html()
+        if self.title:
+            page = page.replace("<title>MeshCat</title>", f"<title>{html_lib.escape(self.title)}</title>", 1)
+        return page
 
     def save_html(self, path: str | Path) -> Path:
-        """Write :meth:`html` to ``path`` (UTF-8) and return the path."""
-        out = Path(path)
-        out.write_text(self.html(), encoding="utf-8")
-        return out
+        """Write :meth:`html` to ``path`` (UTF-8) and return the path.
+
+        The target is checked before the scene is rendered, and written atomically
+        (:func:`smarpod_pin.atomic.write_text`): it holds either its old content or the
+        whole page, never part of it, and an existing file keeps its permissions.
+
+        Raises:
+            OutputFileError: ``path`` is a folder, its folder does not exist, or the write failed.
+            PreviewError: the meshcat server could not render the scene.
+        """
+        out = check_target(path)
+        return write_text(out, self.html())
 
     def url(self) -> str:
         """Draw the scene in the running meshcat server and return its address on ``127.0.0.1``.

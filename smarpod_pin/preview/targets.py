@@ -82,6 +82,14 @@ def placement_from_joints(
     return pin.SE3(R, R @ np.asarray(e_home, dtype=float) + p)
 
 
+def _ndim(name: str, value: Any, expected: str) -> int:
+    """Number of dimensions of an array-like, or :class:`ShapeError` for ragged input."""
+    try:
+        return int(np.ndim(value))
+    except (TypeError, ValueError) as exc:
+        raise ShapeError(name, expected, ()) from exc
+
+
 def _from_actuators(
     asm: Assembly, dgm: DirectModel | None, q_active: NDArray, guess: Any
 ) -> tuple[NDArray, Any]:
@@ -132,7 +140,7 @@ def configuration_of(
         return asm.configuration(closed_form(maps, target, e_home)[0], target.to_se3(e_home))
     nq = model.nq
     expected = f"a Pose, joint values (3, 3) [m], actuator values (3, 2) [m] or a configuration ({nq},)"
-    arr = finite_array("target", target, (None,) * np.ndim(target), expected)
+    arr = finite_array("target", target, (None,) * _ndim("target", target, expected), expected)
     if arr.shape == (3, 3):
         return asm.configuration(arr, placement_from_joints(maps, e_home, arr, tol))
     if arr.shape == (3, 2):
@@ -182,7 +190,8 @@ def trajectory_configurations(
         if not frames:
             raise ShapeError("trajectory", "at least one frame", (0,))
         return np.array(frames)
-    arr = finite_array("trajectory", trajectory, (None,) * np.ndim(trajectory), expected)
+    ndim = _ndim("trajectory", trajectory, expected)
+    arr = finite_array("trajectory", trajectory, (None,) * ndim, expected)
     if arr.ndim < 2 or arr.shape[0] == 0:
         raise ShapeError("trajectory", expected + ", with at least one frame", arr.shape)
     shape = arr.shape[1:]

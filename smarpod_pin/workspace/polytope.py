@@ -29,6 +29,20 @@ relative pivot, the displacement of the pivot from its home position.
 The rotule tilt depends on :math:`R` only, so it holds on the whole polytope or
 nowhere (:attr:`ConstantOrientationWorkspace.tilt_ok`); collisions are not convex
 and are checked on top, pose by pose (:meth:`ConstantOrientationWorkspace.check`).
+
+Tolerance: the polytope itself (half-spaces, vertices, volume, extents) is the exact
+set of the travels. The membership tests (:meth:`~ConstantOrientationWorkspace.contains`,
+:meth:`~ConstantOrientationWorkspace.violated`, :attr:`~ConstantOrientationWorkspace.tilt_ok`,
+the origin test of :meth:`~ConstantOrientationWorkspace.line_range`) accept, as every
+limit check does (:mod:`smarpod_pin.limits`), a slack down to
+:math:`-\varepsilon_q` (:data:`~smarpod_pin.limits.LIMIT_TOL`; the slack
+:math:`h - H t` is a joint value's margin to its limit [m]) and a tilt up to
+:math:`\theta_{max} + \varepsilon_\theta` (:data:`~smarpod_pin.limits.TILT_TOL`), so
+they agree with :meth:`~ConstantOrientationWorkspace.check` and
+:meth:`SmarPod.reachable_batch <smarpod_pin.robot.SmarPod.reachable_batch>` on the
+boundary, where the slack and the IGM round differently. Widening the polytope itself
+by :math:`10^{-12}` m would change its volume by about its area times that, far below
+what the vertices resolve, and make it no longer the set of the travels.
 """
 
 from __future__ import annotations
@@ -45,7 +59,7 @@ from scipy.spatial import ConvexHull, HalfspaceIntersection, QhullError
 from .._validate import finite_array
 from ..exceptions import ConvergenceError, EmptyWorkspaceError, InvalidInputError
 from ..leg_maps import LegAffineMaps
-from ..limits import rotule_tilt
+from ..limits import LIMIT_TOL, TILT_TOL, rotule_tilt
 from ..pose import DEFAULT_POSE_OPTIONS, PoseOptions
 from ..rotations import matrices, matrix
 from ..units import MM
@@ -187,8 +201,11 @@ class ConstantOrientationWorkspace:
 
     @property
     def tilt_ok(self) -> bool:
-        """Whether the orientation's rotule tilt is within its limit (then it is on the whole polytope)."""
-        return self.tilt <= self.tilt_max
+        """Whether the orientation's rotule tilt is within its limit (then it is on the whole polytope).
+
+        Within: at most ``tilt_max + TILT_TOL`` [rad] (:data:`~smarpod_pin.limits.TILT_TOL`).
+        """
+        return self.tilt <= self.tilt_max + TILT_TOL
 
     # -- geometry ------------------------------------------------------------------------
     @cached_property
@@ -264,14 +281,21 @@ class ConstantOrientationWorkspace:
         t = self._points(points)
         return self.h - t @ self.H.T
 
-    def violated(self, points: ArrayLike) -> NDArray:
-        """(N, m) bool: the half-spaces (labelled :attr:`labels`) each translation violates."""
-        return self.slack(points) < 0.0
+    def violated(self, points: ArrayLike, tol: float = LIMIT_TOL) -> NDArray:
+        """(N, m) bool: the half-spaces (labelled :attr:`labels`) each translation violates.
 
-    def contains(self, points: ArrayLike, tol: float = 0.0) -> NDArray:
+        Violated: slack below ``-tol`` [m] (default :data:`~smarpod_pin.limits.LIMIT_TOL`,
+        the tolerance of every limit check); ``contains(points, tol)`` is ``~violated(points, tol).any(1)``.
+        """
+        return self.slack(points) < -tol
+
+    def contains(self, points: ArrayLike, tol: float = LIMIT_TOL) -> NDArray:
         """(N,) bool: translations ``points`` (N, 3) [m] within every travel limit (+ ``tol`` [m]).
 
-        This is the travel limits only; see :attr:`tilt_ok` and :meth:`check`.
+        ``tol`` defaults to :data:`~smarpod_pin.limits.LIMIT_TOL`, the tolerance of every
+        limit check, so that the verdict is that of :meth:`check` and
+        :meth:`SmarPod.reachable_batch <smarpod_pin.robot.SmarPod.reachable_batch>` (``tol=0``:
+        the exact polytope). This is the travel limits only; see :attr:`tilt_ok` and :meth:`check`.
         """
         return np.all(self.slack(points) >= -tol, axis=1)
 
@@ -320,15 +344,16 @@ class ConstantOrientationWorkspace:
     def line_range(self, direction: ArrayLike, origin: ArrayLike | None = None) -> tuple[float, float]:
         """Exact ``(s_min, s_max)`` [m] with ``origin + s u`` inside, ``u`` = ``direction`` / norm.
 
-        Each half-space bounds ``s`` by :math:`(h_k - H_k o) / (H_k u)`.
+        Each half-space bounds ``s`` by :math:`(h_k - H_k o) / (H_k u)` (the exact polytope).
 
         Raises:
-            EmptyWorkspaceError: ``origin`` (default 0) is not inside.
+            EmptyWorkspaceError: ``origin`` (default 0) is not inside (:meth:`contains`, with
+                its tolerance :data:`~smarpod_pin.limits.LIMIT_TOL`).
         """
         u = self._unit(direction)
         o = np.zeros(3) if origin is None else finite_array("origin", origin, (3,), "(3,) [m]")
         slack = self.h - self.H @ o
-        if np.any(slack < 0):
+        if np.any(slack < -LIMIT_TOL):
             raise EmptyWorkspaceError(self.angles, f"the origin {o.tolist()} m is outside the polytope")
         rate = self.H @ u
         with np.errstate(divide="ignore"):

@@ -7,6 +7,11 @@ A pose is reachable when
 2. the rotule tilt :math:`\theta = \arccos(R_{zz})` is at most ``rotule_tilt_max`` [rad];
 3. no checked pair of bodies collides (:mod:`smarpod_pin.workspace.collisions`).
 
+The limits are judged with the tolerance every check shares
+(:data:`~smarpod_pin.limits.LIMIT_TOL` [m], :data:`~smarpod_pin.limits.TILT_TOL` [rad]:
+a value beyond its limit by at most that is within), so the verdicts are those of
+:meth:`Limits.check <smarpod_pin.limits.Limits.check>` and of the DGM's feasibility.
+
 The SmarAct controller's ``Smarpod_IsPoseReachable`` answers yes or no; here every
 violated limit (:class:`~smarpod_pin.exceptions.LimitViolation`: leg, joint, value,
 limit, side, unit) and every colliding pair
@@ -276,15 +281,21 @@ class PoseEvaluator:
         return q_pin
 
     def evaluate_rigid(self, R: NDArray, p: NDArray, collisions: str = "all") -> BatchReachability:
-        """Judge the rigid motions ``v -> R v + p``: ``R`` (N, 3, 3), ``p`` (N, 3) [m]."""
+        """Judge the rigid motions ``v -> R v + p``: ``R`` (N, 3, 3), ``p`` (N, 3) [m].
+
+        A limit is violated beyond its tolerance (:data:`~smarpod_pin.limits.LIMIT_TOL`,
+        :data:`~smarpod_pin.limits.TILT_TOL`); :meth:`BatchReachability.reasons` reports
+        the true value and limit.
+        """
         option("collisions", collisions, COLLISION_MODES)
         qj = self.maps.joints_batch(R, p)  # (N, 3, 3)
         lim = self.limits
         n = qj.shape[0]
         viol = np.empty((n, 19), dtype=bool)
-        viol[:, :18] = np.stack([qj < lim.lower, qj > lim.upper], axis=-1).reshape(n, 18)
+        # Within the shared tolerance: violated beyond lower - LIMIT_TOL, upper + LIMIT_TOL [m].
+        viol[:, :18] = np.stack([qj < lim.accept_lower, qj > lim.accept_upper], axis=-1).reshape(n, 18)
         tilt = np.arccos(np.clip(R[:, 2, 2], -1.0, 1.0))
-        viol[:, 18] = tilt > lim.rotule_tilt_max
+        viol[:, 18] = tilt > lim.accept_tilt  # rotule_tilt_max + TILT_TOL [rad]
         if collisions == "none":
             checked = np.zeros(n, dtype=bool)
         elif collisions == "feasible":

@@ -47,8 +47,8 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.stats import qmc
 from tqdm.auto import tqdm
 
-from .._validate import finite_array, option
-from ..exceptions import InvalidInputError
+from .._validate import finite_array, flag, option
+from ..exceptions import ArgumentTypeError, InvalidInputError
 from ..limits import rotule_tilt
 from ..pose import DEFAULT_POSE_OPTIONS, PoseOptions
 from ..rotations import matrices
@@ -93,9 +93,13 @@ def _check_box(name: str, box: ArrayLike, d: int, unit: str) -> NDArray:
     return b
 
 
-def _positive_int(name: str, value: int, minimum: int = 1) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum:
-        raise InvalidInputError(f"{name} must be an integer >= {minimum}, got {value!r}")
+#: Largest sample count of one sweep (about 10 GB of poses and verdicts): beyond, split it.
+MAX_SAMPLES: int = 10**8
+
+
+def _positive_int(name: str, value: int, minimum: int = 1, maximum: int = MAX_SAMPLES) -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or not minimum <= value <= maximum:
+        raise InvalidInputError(f"{name} must be an integer in [{minimum}, {maximum}], got {value!r}")
     return int(value)
 
 
@@ -112,6 +116,7 @@ def sample_box(
     """
     option("method", method, METHODS)
     n = _positive_int("n", n)
+    seed = _positive_int("seed", seed, 0, 2**63 - 1)
     d = box.shape[0]
     lo, hi = box[:, 0], box[:, 1]
     if method == "grid":
@@ -186,6 +191,9 @@ def run_chunks(
     workers once, each chunk is one task, and the results come back in the order of
     ``chunks``.
     """
+    progress = flag("progress", progress)
+    if client is not None and not callable(getattr(client, "submit", None)):
+        raise ArgumentTypeError("client", client, "a dask.distributed Client (or None)")
     extra = dict(scatter or {})
     if client is None:
         out = []
@@ -438,7 +446,7 @@ def integrated_volume(
         {"evaluator": evaluator},
     )
     vols = np.concatenate(parts)
-    tilt_ok = rotule_tilt(matrices(ang, options.convention)) <= evaluator.limits.rotule_tilt_max
+    tilt_ok = rotule_tilt(matrices(ang, options.convention)) <= evaluator.limits.accept_tilt
     f = np.where(tilt_ok, vols, 0.0)
     vb = float(np.prod(np.diff(box, axis=1)))
     k = len(f)
