@@ -17,7 +17,9 @@ from __future__ import annotations
 
 import math
 import numbers
+import os
 from collections.abc import Sequence
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -163,3 +165,14 @@ def option(name: str, value: str, valid: Sequence[str]) -> str:
     if not isinstance(value, str) or value not in valid:
         raise UnknownOptionError(name, value, valid)
     return value
+
+
+def path_arg(name: str, value: Any) -> Path:
+    """``value`` (a ``str`` or ``os.PathLike``) as a :class:`~pathlib.Path`.
+
+    Raises:
+        ArgumentTypeError: anything else, or an empty string.
+    """
+    if isinstance(value, (str, os.PathLike)) and str(value) != "":
+        return Path(value)
+    raise ArgumentTypeError(name, value, "a file path (str or pathlib.Path)")

@@ -45,6 +45,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
+from ._validate import path_arg
 from .atomic import write_text
 from .exceptions import GeometryFileError
 from .geometry import Geometry, LegDeviation, did_you_mean, utf8_reason
@@ -381,7 +382,7 @@ def load_leg(urdf: str | Path) -> tuple[pin.Model, pin.GeometryModel, pin.Geomet
         GeometryFileError: naming the file, the element or attribute (e.g. ``joint radial
             axis``, ``joint passive limit``) and what was expected.
     """
-    path = Path(urdf)
+    path = path_arg("urdf", urdf)
     if not path.is_file():
         raise GeometryFileError(path, "", "URDF file not found")
     try:

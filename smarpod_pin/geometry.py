@@ -36,6 +36,7 @@ import tomllib
 from numpy.typing import NDArray
 
 from . import resources
+from ._validate import path_arg
 from .exceptions import GeometryFileError
 from .units import FACTORS
 
@@ -197,7 +198,7 @@ class Geometry:
             GeometryFileError: missing file, not UTF-8, TOML syntax error, nesting too deep,
                 or any schema error of :meth:`from_dict`.
         """
-        p = Path(path)
+        p = path_arg("path", path)
         try:
             raw = p.read_bytes()
         except OSError as exc:

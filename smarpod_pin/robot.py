@@ -22,7 +22,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from . import accuracy as _accuracy
 from . import resources, singularity, velocity
-from ._validate import finite_array, flag, integer, positive, real
+from ._validate import finite_array, flag, integer, path_arg, positive, real
 from .assembly import Assembly, build_assembly
 from .closure import ClosureEquations
 from .dgm import (
@@ -124,7 +124,9 @@ class SmarPod:
     """
 
     def __init__(self, geometry: Geometry, urdf: str | Path | None = None) -> None:
-        path = Path(urdf) if urdf is not None else resources.leg_urdf_path()
+        if not isinstance(geometry, Geometry):
+            raise ArgumentTypeError("geometry", geometry, "a smarpod_pin.Geometry (from Geometry.from_file)")
+        path = path_arg("urdf", urdf) if urdf is not None else resources.leg_urdf_path()
         self._setup(geometry, path, urdf is not None, build_assembly(geometry, path))
 
     def _setup(

@@ -15,11 +15,13 @@ import math
 import numpy as np
 import pinocchio as pin
 import pytest
+import tomllib
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from smarpod_pin import (
     ArgumentTypeError,
+    Geometry,
     InvalidInputError,
     NonFiniteInputError,
     OutOfRangeError,
@@ -27,8 +29,10 @@ from smarpod_pin import (
     ShapeError,
     SmarPod,
     SmarPodError,
+    resources,
 )
 from smarpod_pin.accuracy import ErrorSource
+from smarpod_pin.calibration import load_measurements
 
 
 @pytest.fixture(scope="module")
@@ -39,7 +43,13 @@ def calls(robot: SmarPod) -> dict:
     poses = np.array([P.as_array(), Pose.from_mm_deg(y=0.3).as_array()])
     opts = {"convention": "thesis", "pivot": None, "pivot_mode": "relative"}
     r = robot
+    geo = resources.nominal_geometry_path()
+    data = tomllib.loads(geo.read_text(encoding="utf-8"))
     return {
+        "SmarPod.from_files": (SmarPod.from_files, {"geometry_toml": geo, "urdf": None}),
+        "Geometry.from_file": (Geometry.from_file, {"path": geo}),
+        "Geometry.from_dict": (Geometry.from_dict, {"data": data, "path": "<dict>"}),
+        "load_measurements": (load_measurements, {"path": geo, "leg_names": ("A", "B", "C")}),
         "Pose": (Pose, {"x": 0.0, "y": 0.0, "z": 0.0, "rx": 0.0, "ry": 0.0, "rz": 0.0, **opts}),
         "Pose.from_mm_deg": (Pose.from_mm_deg, {"x": 0.1, "z": -1.0, "rz": 2.0, "convention": "thesis",
                                                 "pivot_mm": None, "pivot_mode": "relative"}),

@@ -66,10 +66,10 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .._validate import finite_array
+from .._validate import finite_array, path_arg
 from ..assembly import JOINTS
 from ..atomic import write_text
-from ..exceptions import InvalidInputError, MeasurementFileError
+from ..exceptions import ArgumentTypeError, InvalidInputError, MeasurementFileError
 from ..geometry import did_you_mean, nesting_too_deep, utf8_reason
 from ..rotations import CONVENTIONS, check_convention
 from ..units import DEG, MM, NM, UM, URAD
@@ -420,7 +420,10 @@ def load_measurements(path: str | Path, leg_names: Sequence[str] = ("A", "B", "C
             nesting too deep, wrong format or schema, unknown, repeated or missing field, wrong
             type, count, non-finite or non-positive value (field path and value), no rows at all.
     """
-    p = Path(path)
+    p = path_arg("path", path)
+    if (isinstance(leg_names, (str, bytes)) or not isinstance(leg_names, (list, tuple))
+            or not all(isinstance(n, str) for n in leg_names)):
+        raise ArgumentTypeError("leg_names", leg_names, "a sequence of leg names (strings)")
     rd = _Reader(str(p))
     try:
         raw = p.read_bytes()
