@@ -290,6 +290,10 @@ def cmd_workspace(args: argparse.Namespace) -> int:
     ws = robot.constant_orientation_workspace(
         args.rx_deg * DEG, args.ry_deg * DEG, args.rz_deg * DEG, convention=args.convention
     )
+    if ws.is_empty:  # the answer is no: no translation reaches this orientation
+        at = f"rx={args.rx_deg:g} ry={args.ry_deg:g} rz={args.rz_deg:g} deg ({args.convention})"
+        print(f"smarpod-pin workspace: no pose at {at} is within every joint travel", file=sys.stderr)
+        return NO
     ext = ws.axis_extents() / MM
     out = {
         "angles_deg": [args.rx_deg, args.ry_deg, args.rz_deg],

@@ -130,6 +130,8 @@ def test_exit_codes_follow_one_rule(tmp_path):
         out = run(*bad, check=False)
         assert out.returncode == 2, bad
         _one_line(out)
+    out = run("workspace", "--rz-deg", "90", check=False)  # no translation within travel: the answer is no
+    assert out.returncode == 1 and "no pose" in _one_line(out)
     assert "exit status" in run("--help").stdout and "replaced" in run("preview", "--help").stdout
 
 
