@@ -14,7 +14,7 @@ from __future__ import annotations
 
 from functools import cached_property
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pinocchio as pin
@@ -25,36 +25,29 @@ from . import resources, singularity, velocity
 from ._validate import finite_array, flag, integer, path_arg, positive, real
 from .assembly import Assembly, build_assembly
 from .closure import ClosureEquations
-from .dgm import (
-    CasadiDGM,
-    DGMBatchResult,
-    DGMProjection,
-    DGMResult,
-    DGMSolver,
-    ModeSolver,
-    solve,
-    solve_batch,
-)
+from .dgm.modes import ModeSolver
+from .dgm.projection import DGMProjection
+from .dgm.result import DGMBatchResult, DGMResult
+from .dgm.selection import solve, solve_batch
+from .dgm.solver import DGMSolver
 from .exceptions import ArgumentTypeError, InvalidInputError, OutOfRangeError
 from .geometry import Geometry
 from .igm import ProjectionResult, ProjectionSolver, closed_form, closed_form_batch
 from .leg_maps import LegAffineMaps
 from .limits import Limits
 from .pose import Pose, PoseOptions, poses_in_range, rigid_motions
-from .preview import Preview, configuration_of, trajectory_configurations
-from .workspace import (
-    BatchReachability,
-    CollisionChecker,
-    ConstantOrientationWorkspace,
-    IntegratedVolume,
-    PoseEvaluator,
-    Reachability,
-    SingleAxisRanges,
-    WorkspaceSample,
-)
-from .workspace.polytope import constant_orientation_workspace
-from .workspace.ranges import single_axis_ranges
-from .workspace.sampling import integrated_volume, orientation_workspace, workspace_6d
+from .workspace.collisions import CollisionChecker
+from .workspace.polytope import ConstantOrientationWorkspace, constant_orientation_workspace
+from .workspace.ranges import SingleAxisRanges, single_axis_ranges
+from .workspace.reachability import BatchReachability, PoseEvaluator, Reachability
+
+if TYPE_CHECKING:
+    from .dgm.casadi_model import CasadiDGM
+    from .preview.scene import Preview
+    from .workspace.sampling import IntegratedVolume, WorkspaceSample
+
+# Start-up: CasADi (``dgm_casadi``), meshcat and trimesh (previews) and scipy.stats (sampled
+# workspaces) are imported by the methods that need them, on first use, not with the package.
 
 
 def _pose_arg(pose: Pose, name: str = "pose") -> Pose:
@@ -229,6 +222,8 @@ class SmarPod:
 
     @cached_property
     def _dgm_casadi(self) -> CasadiDGM:
+        from .dgm.casadi_model import CasadiDGM
+
         return CasadiDGM(self.assembly, self._dgm)
 
     @cached_property
@@ -722,6 +717,8 @@ class SmarPod:
         (``angle_box``, ``n``, ``method``, ``collisions``, ``client``...), and ``convention``,
         ``pivot``, ``pivot_mode`` as :class:`Pose`.
         """
+        from .workspace.sampling import orientation_workspace
+
         return orientation_workspace(self.pose_evaluator, position, **_options_from(kwargs))
 
     def workspace_6d(self, box: ArrayLike | None = None, **kwargs: Any) -> WorkspaceSample:
@@ -729,6 +726,8 @@ class SmarPod:
 
         Keyword arguments as :func:`smarpod_pin.workspace.sampling.workspace_6d`.
         """
+        from .workspace.sampling import workspace_6d
+
         return workspace_6d(self.pose_evaluator, box, **_options_from(kwargs))
 
     def integrated_workspace_volume(
@@ -738,6 +737,8 @@ class SmarPod:
 
         Keyword arguments as :func:`smarpod_pin.workspace.sampling.integrated_volume`.
         """
+        from .workspace.sampling import integrated_volume
+
         return integrated_volume(self.pose_evaluator, angle_box, **_options_from(kwargs))
 
     def single_axis_ranges(self, **kwargs: Any) -> SingleAxisRanges:
@@ -767,6 +768,8 @@ class SmarPod:
         Returns:
             A :class:`~smarpod_pin.preview.Preview`: add overlays, then ``.save_html(path)``.
         """
+        from .preview import Preview, configuration_of
+
         opacity = real("opacity", opacity, lo=0.0, hi=1.0)
         collisions = flag("collisions", collisions)
         tol = positive("tol", tol, "m", hi=1e-3)
@@ -801,6 +804,8 @@ class SmarPod:
             convention, pivot, pivot_mode: How to read (F, 6) poses (as :class:`Pose`).
             tol: Largest rotule residual [m] accepted for joint values.
         """
+        from .preview import Preview, trajectory_configurations
+
         options = PoseOptions.make(convention, pivot, pivot_mode)
         fps = positive("fps", fps, "1/s", hi=1e4)
         loop, trace, collisions = flag("loop", loop), flag("trace", trace), flag("collisions", collisions)

@@ -128,13 +128,12 @@ def test_batch_enumeration_matches_single(robot):
         assert np.isnan(S[k][~valid[k]]).all()
 
 
-def test_numpy_eig_fallback(robot, monkeypatch):
+def test_numpy_eig_fallback(robot):
     ms = ModeSolver(DGMSolver(robot.assembly, robot.maps, robot.limits))
     b = ms.dgm.lines(robot.igm(Pose.from_mm_deg(x=-1.0, rx=2.0))[:, :2].ravel().tolist())
-    fast = np.array([r[:3] for r in ms.real_passive(b)])
-    monkeypatch.setattr(dm, "_dgeev", None)
-    slow = np.array([r[:3] for r in ms.real_passive(b)])
-    assert _same_sets(fast, slow)
+    A = ms.multiplication_matrix(ms.coefficients(b))
+    roots = [(V[1:4] / V[0]).T.real for V in (dm.eigenvectors(A), dm.eigenvectors(A, lapack=False))]
+    assert _same_sets(roots[0], roots[1])
 
 
 def test_census_of_poses_within_travel(robot):

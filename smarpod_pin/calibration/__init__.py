@@ -33,30 +33,68 @@ Example:
     33
 """
 
-from .design import (
-    CandidateSet,
-    Design,
-    MeasurementCount,
-    PositionStd,
-    d_optimal,
-    distance_candidates,
-    interferometer_candidates,
-    measurements_needed,
-    parameter_std,
-    pose_candidates,
-)
-from .identifiability import Combination, Identifiability, analyse
-from .identification import CalibrationResult, Problem, ResidualReport, identify
-from .measurements import (
-    DistanceMeasurements,
-    JointDisplacementMeasurements,
-    MeasurementSet,
-    PoseMeasurements,
-    load_measurements,
-    save_measurements,
-)
-from .parameters import ParameterSet, all_names
-from .validation import PredictionErrors, displacement_prediction_errors, pose_prediction_errors
+from typing import TYPE_CHECKING
+
+from .._lazy import lazy_exports
+
+if TYPE_CHECKING:  # the names, for type checkers and readers; imported on first use at run time
+    from .design import (
+        CandidateSet,
+        Design,
+        MeasurementCount,
+        PositionStd,
+        d_optimal,
+        distance_candidates,
+        interferometer_candidates,
+        measurements_needed,
+        parameter_std,
+        pose_candidates,
+    )
+    from .identifiability import Combination, Identifiability, analyse
+    from .identification import CalibrationResult, Problem, ResidualReport, identify
+    from .measurements import (
+        DistanceMeasurements,
+        JointDisplacementMeasurements,
+        MeasurementSet,
+        PoseMeasurements,
+        load_measurements,
+        save_measurements,
+    )
+    from .parameters import ParameterSet, all_names
+    from .validation import PredictionErrors, displacement_prediction_errors, pose_prediction_errors
+
+#: Public name -> the module that defines it (imported on first use: start-up).
+_EXPORTS = {
+    "CandidateSet": ".design",
+    "Design": ".design",
+    "MeasurementCount": ".design",
+    "PositionStd": ".design",
+    "d_optimal": ".design",
+    "distance_candidates": ".design",
+    "interferometer_candidates": ".design",
+    "measurements_needed": ".design",
+    "parameter_std": ".design",
+    "pose_candidates": ".design",
+    "Combination": ".identifiability",
+    "Identifiability": ".identifiability",
+    "analyse": ".identifiability",
+    "CalibrationResult": ".identification",
+    "Problem": ".identification",
+    "ResidualReport": ".identification",
+    "identify": ".identification",
+    "DistanceMeasurements": ".measurements",
+    "JointDisplacementMeasurements": ".measurements",
+    "MeasurementSet": ".measurements",
+    "PoseMeasurements": ".measurements",
+    "load_measurements": ".measurements",
+    "save_measurements": ".measurements",
+    "ParameterSet": ".parameters",
+    "all_names": ".parameters",
+    "PredictionErrors": ".validation",
+    "displacement_prediction_errors": ".validation",
+    "pose_prediction_errors": ".validation",
+}
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)
 
 __all__ = [
     "CalibrationResult",

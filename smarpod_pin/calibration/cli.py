@@ -22,8 +22,6 @@ from ..atomic import check_output
 from ..exceptions import InvalidInputError
 from ..geometry import Geometry
 from .identifiability import RANK_RTOL
-from .identification import identify
-from .measurements import load_measurements
 from .solver import TOL
 
 
@@ -78,6 +76,10 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     The output is checked first (writable, none of the inputs), so a bad output path fails
     before the fit, and nothing is written when the calibration is refused.
     """
+    # Start-up: the fit's modules (scipy, the robot) load when the command runs, not with the CLI.
+    from .identification import identify
+    from .measurements import load_measurements
+
     _check(args)
     inputs = [*args.measurements] + [
         p for p in (args.base_geometry, getattr(args, "geometry", None), getattr(args, "urdf", None)) if p

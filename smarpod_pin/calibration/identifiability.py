@@ -30,7 +30,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg
 from numpy.typing import NDArray
 
 from ..exceptions import CalibrationError
@@ -131,6 +130,8 @@ def analyse(jacobian: NDArray, params: ParameterSet, rtol: float = RANK_RTOL) ->
     rank = int(np.sum(s_full > rtol * s_full[0])) if s_full[0] > 0 else 0
     if rank == 0:
         raise CalibrationError("the measurements determine none of the parameters (rank 0)")
+    import scipy.linalg  # start-up: loads with the first analysis, not with the calibrate CLI
+
     _, _R, piv = scipy.linalg.qr(Js, mode="economic", pivoting=True)
     ident = np.sort(piv[:rank])
     dep = np.sort(piv[rank:])
@@ -144,7 +145,9 @@ def analyse(jacobian: NDArray, params: ParameterSet, rtol: float = RANK_RTOL) ->
         keep = [j] + [i for i in ident if abs(z[i]) > _SHOW_MIN]
         phys = z * params.typical / params.typical[j]
         combos.append(Combination(params.names[j], tuple(params.names[i] for i in keep), phys[keep]))
-    _, _, Vt = np.linalg.svd(np.vstack([Js, np.zeros((max(0, n - Js.shape[0]), n))]))
+    # Economic SVD: only Vt (n, n) is needed (rows padded to n when m < n); the full one built
+    # an unused (m, m) U, 5760 x 5760 for 960 poses.
+    _, _, Vt = np.linalg.svd(np.vstack([Js, np.zeros((max(0, n - Js.shape[0]), n))]), full_matrices=False)
     null = Vt[rank:].T * params.typical[:, None]
     return Identifiability(
         names=params.names,

@@ -27,13 +27,45 @@ the :class:`~smarpod_pin.limits.Limits`), never from the :class:`~smarpod_pin.ro
 facade, which builds them once and delegates to them.
 """
 
-from .casadi_model import CasadiDGM, CasadiSolution, ParameterLayout
-from .equations import MAX_ITER, PAIRS, TOL, DGMEquations
-from .modes import DEDUP, Census, ModeSolver, census
-from .projection import DGMProjection
-from .result import DGMBatchResult, DGMResult, ResultFrame
-from .selection import SELECT, SELECT_RULES, select, solve, solve_batch
-from .solver import HAS_KERNEL, DGMSolver
+from typing import TYPE_CHECKING
+
+from .._lazy import lazy_exports
+
+if TYPE_CHECKING:  # the names, for type checkers and readers; imported on first use at run time
+    from .casadi_model import CasadiDGM, CasadiSolution, ParameterLayout
+    from .equations import MAX_ITER, PAIRS, TOL, DGMEquations
+    from .modes import DEDUP, Census, ModeSolver, census
+    from .projection import DGMProjection
+    from .result import DGMBatchResult, DGMResult, ResultFrame
+    from .selection import SELECT, SELECT_RULES, select, solve, solve_batch
+    from .solver import HAS_KERNEL, DGMSolver
+
+#: Public name -> the module that defines it (imported on first use: start-up).
+_EXPORTS = {
+    "CasadiDGM": ".casadi_model",
+    "CasadiSolution": ".casadi_model",
+    "ParameterLayout": ".casadi_model",
+    "MAX_ITER": ".equations",
+    "PAIRS": ".equations",
+    "TOL": ".equations",
+    "DGMEquations": ".equations",
+    "DEDUP": ".modes",
+    "Census": ".modes",
+    "ModeSolver": ".modes",
+    "census": ".modes",
+    "DGMProjection": ".projection",
+    "DGMBatchResult": ".result",
+    "DGMResult": ".result",
+    "ResultFrame": ".result",
+    "SELECT": ".selection",
+    "SELECT_RULES": ".selection",
+    "select": ".selection",
+    "solve": ".selection",
+    "solve_batch": ".selection",
+    "HAS_KERNEL": ".solver",
+    "DGMSolver": ".solver",
+}
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)
 
 __all__ = [
     "DEDUP",

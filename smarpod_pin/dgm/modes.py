@@ -76,18 +76,16 @@ the limits is code 7.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from tqdm.auto import tqdm
 
-try:  # LAPACK's dgeev directly: 7 us less than numpy.linalg.eig on 8 x 8 (optional).
-    from scipy.linalg.lapack import dgeev as _dgeev
-except ImportError:  # pragma: no cover - numpy fallback
-    _dgeev = None
 from ..exceptions import ConvergenceError, InvalidInputError, NoAssemblyError
 from ..pose import DEFAULT_POSE_OPTIONS, PoseOptions
 from .equations import PAIRS, TOL
@@ -107,8 +105,23 @@ _BASIS = ((0, 0, 0), (1, 0, 0), (0, 1, 0), (0, 0, 1), (1, 1, 0), (0, 1, 1), (1, 
 _VARS = ((1, 0, 0), (0, 1, 0), (0, 0, 1))
 
 
-def _eigenvectors(A: NDArray) -> NDArray:
-    """Right eigenvectors (n, n) complex of a real square ``A``: LAPACK dgeev when scipy is there."""
+@functools.cache
+def _lapack_dgeev() -> Any:
+    """LAPACK's dgeev (7 us less than numpy.linalg.eig on 8 x 8), or ``None`` without scipy.
+
+    Imported on the first eigenvalue problem, not with the module (scipy.linalg: start-up).
+    """
+    try:
+        from scipy.linalg.lapack import dgeev
+    except ImportError:  # pragma: no cover - numpy fallback
+        return None
+    return dgeev
+
+
+def eigenvectors(A: NDArray, lapack: bool = True) -> NDArray:
+    """Right eigenvectors (n, n) complex of a real square ``A``: LAPACK dgeev (``lapack`` and
+    scipy there), else :func:`numpy.linalg.eig` (the fallback, same vectors up to scale)."""
+    _dgeev = _lapack_dgeev() if lapack else None
     if _dgeev is None:
         return np.linalg.eig(A)[1]
     _, wi, _, vr, info = _dgeev(A, compute_vl=0, compute_vr=1)
@@ -283,7 +296,7 @@ class ModeSolver:
     def _roots_from_varying(self, var: NDArray) -> NDArray:
         M = self._M_const.copy()
         M[self._var_ri, self._var_ci] = var[self._var_which]
-        V = _eigenvectors(self._reduce_one(M))
+        V = eigenvectors(self._reduce_one(M))
         return (V[1:4] / V[0]).T * self.scale
 
     def roots(self, b: Sequence[float]) -> NDArray:

@@ -23,6 +23,7 @@ global, not an attribute).
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Sequence
 from types import ModuleType
 
@@ -41,7 +42,8 @@ from .equations import MAX_ITER, TOL, DGMEquations
 from .result import DGMBatchResult, DGMResult, new_pose, new_result
 
 
-def _load_kernel() -> ModuleType | None:
+@functools.cache
+def kernel_module() -> ModuleType | None:
     """The compiled kernel module, or ``None`` when numba is missing."""
     try:
         from . import kernel
@@ -50,10 +52,14 @@ def _load_kernel() -> ModuleType | None:
     return kernel
 
 
-_kernel: ModuleType | None = _load_kernel()
 
-#: ``True`` when numba imports and the compiled kernel is available.
-HAS_KERNEL: bool = _kernel is not None
+def __getattr__(name: str) -> object:
+    # HAS_KERNEL (``True`` when numba imports and the compiled kernel is available) is read
+    # on demand: importing this module does not import numba (start-up); the first solver does.
+    if name == "HAS_KERNEL":
+        return kernel_module() is not None
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
 
 #: ConvergenceError names of the kernel's Newton failure codes.
 _KERNEL_FAILURES = {3: "DGM Newton", 4: "DGM Newton (singular Jacobian)", 5: "DGM Newton (line search)"}
@@ -76,6 +82,7 @@ class DGMSolver(DGMEquations):
         self, assembly: Assembly, maps: LegAffineMaps, limits: Limits, kernel: bool | None = None
     ) -> None:
         super().__init__(assembly, maps, limits)
+        _kernel = None if kernel is False else kernel_module()
         if kernel and _kernel is None:
             raise ImportError("the compiled DGM kernel needs numba (pip install 'smarpod-pin[fast]')")
         self.uses_kernel: bool = _kernel is not None and kernel is not False
@@ -104,7 +111,7 @@ class DGMSolver(DGMEquations):
                 iterations, or a singular Jacobian.
         """
         if self.uses_kernel:
-            knewton = _kernel.newton  # type: ignore[union-attr]
+            knewton = kernel_module().newton  # type: ignore[union-attr]
             try:  # numba converts ints and numpy scalars itself
                 x, y, z, it, err, status = knewton(self._K, *b, s[0], s[1], s[2], tol, max_iter)
             except TypeError:  # anything else float() takes (0-d arrays, ...)
@@ -134,6 +141,7 @@ class DGMSolver(DGMEquations):
         """DGM result at passive values ``s``: pose from the three rotules, feasibility, mode."""
         if self.uses_kernel:
             sA, sB, sC = s
+            _kernel = kernel_module()
             out = np.empty(_kernel.OUT_SIZE)  # type: ignore[union-attr]
             _kernel.result(self._K, *b, float(sA), float(sB), float(sC), out)  # type: ignore[union-attr]
             o = out.tolist()
@@ -195,7 +203,7 @@ class DGMSolver(DGMEquations):
             ShapeError, NonFiniteInputError, ActuatorLimitError: bad actuator values
                 (as :meth:`actuators`).
         """
-        kern = _kernel if self.uses_kernel else None
+        kern = kernel_module() if self.uses_kernel else None
         if kern is None:
             qa = self.actuators(q_active, check_travel)
             b = self.lines(qa)

@@ -22,20 +22,45 @@ Example:
     >>> robot.preview(Pose.from_mm_deg(z=-2.0, rx=5.0)).save_html("pose.html")  # doctest: +SKIP
 """
 
-from .camera import Camera
-from .overlays import (
-    Mesh,
-    PointCloud,
-    Polyline,
-    colours_from_values,
-    convex_hull,
-    mesh,
-    point_cloud,
-    polyline,
-)
-from .scene import Preview
-from .server import close_server, server_pid
-from .targets import configuration_of, placement_from_joints, trajectory_configurations
+from typing import TYPE_CHECKING
+
+from .._lazy import lazy_exports
+
+if TYPE_CHECKING:  # the names, for type checkers and readers; imported on first use at run time
+    from .camera import Camera
+    from .overlays import (
+        Mesh,
+        PointCloud,
+        Polyline,
+        colours_from_values,
+        convex_hull,
+        mesh,
+        point_cloud,
+        polyline,
+    )
+    from .scene import Preview
+    from .server import close_server, server_pid
+    from .targets import configuration_of, placement_from_joints, trajectory_configurations
+
+#: Public name -> the module that defines it (imported on first use: start-up).
+_EXPORTS = {
+    "Camera": ".camera",
+    "Mesh": ".overlays",
+    "PointCloud": ".overlays",
+    "Polyline": ".overlays",
+    "colours_from_values": ".overlays",
+    "convex_hull": ".overlays",
+    "mesh": ".overlays",
+    "point_cloud": ".overlays",
+    "polyline": ".overlays",
+    "Preview": ".scene",
+    "close_server": ".server",
+    "server_pid": ".server",
+    "configuration_of": ".targets",
+    "placement_from_joints": ".targets",
+    "trajectory_configurations": ".targets",
+}
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)
 
 __all__ = [
     "Camera",

@@ -27,27 +27,62 @@ The maths:
 Units: metres and radians inside; plots and tables say mm and deg where they use them.
 """
 
-from .collisions import Collision, CollisionChecker, CollisionPairInfo
-from .polytope import (
-    ConstantOrientationWorkspace,
-    constant_orientation_workspace,
-    from_rotation,
-    polygon_area,
-    volumes_batch,
-    volumes_from_halfspaces,
-)
-from .ranges import AxisRange, SingleAxisRanges, axis_range, single_axis_ranges
-from .reachability import BatchReachability, PoseEvaluator, Reachability, limit_labels
-from .sampling import (
-    IntegratedVolume,
-    VolumeEstimate,
-    WorkspaceSample,
-    estimate_volume,
-    integrated_volume,
-    orientation_workspace,
-    sample_box,
-    workspace_6d,
-)
+from typing import TYPE_CHECKING
+
+from .._lazy import lazy_exports
+
+if TYPE_CHECKING:  # the names, for type checkers and readers; imported on first use at run time
+    from .collisions import Collision, CollisionChecker, CollisionPairInfo
+    from .polytope import (
+        ConstantOrientationWorkspace,
+        constant_orientation_workspace,
+        from_rotation,
+        polygon_area,
+        volumes_batch,
+        volumes_from_halfspaces,
+    )
+    from .ranges import AxisRange, SingleAxisRanges, axis_range, single_axis_ranges
+    from .reachability import BatchReachability, PoseEvaluator, Reachability, limit_labels
+    from .sampling import (
+        IntegratedVolume,
+        VolumeEstimate,
+        WorkspaceSample,
+        estimate_volume,
+        integrated_volume,
+        orientation_workspace,
+        sample_box,
+        workspace_6d,
+    )
+
+#: Public name -> the module that defines it (imported on first use: start-up).
+_EXPORTS = {
+    "Collision": ".collisions",
+    "CollisionChecker": ".collisions",
+    "CollisionPairInfo": ".collisions",
+    "ConstantOrientationWorkspace": ".polytope",
+    "constant_orientation_workspace": ".polytope",
+    "from_rotation": ".polytope",
+    "polygon_area": ".polytope",
+    "volumes_batch": ".polytope",
+    "volumes_from_halfspaces": ".polytope",
+    "AxisRange": ".ranges",
+    "SingleAxisRanges": ".ranges",
+    "axis_range": ".ranges",
+    "single_axis_ranges": ".ranges",
+    "BatchReachability": ".reachability",
+    "PoseEvaluator": ".reachability",
+    "Reachability": ".reachability",
+    "limit_labels": ".reachability",
+    "IntegratedVolume": ".sampling",
+    "VolumeEstimate": ".sampling",
+    "WorkspaceSample": ".sampling",
+    "estimate_volume": ".sampling",
+    "integrated_volume": ".sampling",
+    "orientation_workspace": ".sampling",
+    "sample_box": ".sampling",
+    "workspace_6d": ".sampling",
+}
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)
 
 __all__ = [
     "AxisRange",

@@ -50,11 +50,10 @@ from __future__ import annotations
 import itertools
 import math
 from functools import cached_property
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.optimize import linprog
-from scipy.spatial import ConvexHull, HalfspaceIntersection, QhullError
 
 from .._validate import finite_array
 from ..exceptions import ConvergenceError, EmptyWorkspaceError, InvalidInputError
@@ -215,6 +214,8 @@ class ConstantOrientationWorkspace:
         The linear programme :math:`\\max r` s.t. :math:`H_k t + r \\lVert H_k \\rVert \\le h_k`,
         solved in millimetres by HiGHS.
         """
+        from scipy.optimize import linprog  # start-up: scipy.optimize loads with the first polytope
+
         norms = np.linalg.norm(self.H, axis=1)
         A_ub = np.hstack([self.H, norms[:, None]])
         res = linprog(
@@ -236,7 +237,10 @@ class ConstantOrientationWorkspace:
         return self.chebyshev[1] <= EMPTY_RADIUS
 
     @cached_property
-    def _hull(self) -> ConvexHull | None:
+    def _hull(self) -> Any:
+        """The qhull ``ConvexHull`` of the vertices [mm], or ``None`` when empty (or flat)."""
+        from scipy.spatial import ConvexHull, HalfspaceIntersection, QhullError  # start-up: on first use
+
         if self.is_empty:
             return None
         centre, _ = self.chebyshev
@@ -498,6 +502,8 @@ def volumes_from_halfspaces(H: NDArray, h: NDArray) -> NDArray:
     slack = hm[:, None, :] - np.einsum("kcj,kmj->kcm", V, H)
     tol = 1e-9 * np.max(np.abs(hm), axis=1)
     feas = good & np.all(slack >= -tol[:, None, None], axis=2)
+    from scipy.spatial import ConvexHull, QhullError  # start-up: on first use
+
     out = np.zeros(K)
     for k in range(K):
         pts = V[k, feas[k]]

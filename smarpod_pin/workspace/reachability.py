@@ -32,7 +32,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.spatial.transform import Rotation
 
 from .._validate import finite_array, option
 from ..assembly import Assembly
@@ -277,6 +276,8 @@ class PoseEvaluator:
         Rrel = np.einsum("ji,njk->nik", self.H, R)  # H^T R
         t = np.einsum("nij,j->ni", R, self.E0) + p - self.E0
         q_pin[:, k : k + 3] = t @ self.H
+        from scipy.spatial.transform import Rotation  # start-up: scipy.spatial loads on first use
+
         q_pin[:, k + 3 : k + 7] = Rotation.from_matrix(Rrel).as_quat()  # (x, y, z, w) as Pinocchio
         return q_pin
 
