@@ -47,6 +47,7 @@ from scipy.special import gammaincinv
 
 from .._validate import option
 from ..atomic import write_text
+from ..blas import blas_threads as _blas_threads
 from ..exceptions import CalibrationError, CalibrationWarning
 from ..geometry import Geometry
 from ..robot import SmarPod
@@ -355,6 +356,7 @@ def identify(
     urdf: object = None,
     analyse_at: str = "nominal",
     auto_fix: bool = True,
+    blas_threads: int | None = 1,
 ) -> CalibrationResult:
     """Calibrate: estimate the identifiable deviations from ``measurements``.
 
@@ -375,6 +377,8 @@ def identify(
             ``"nominal"`` (default) or ``"base"``.
         auto_fix: Hold the candidates the data cannot identify at their base values (the
             default); ``False`` refuses them instead.
+        blas_threads: BLAS threads during the fit (default 1: faster on these small
+            matrices, :mod:`smarpod_pin.blas`); ``None`` leaves the pool as it is.
 
     Raises:
         CalibrationError: no measurements, no redundancy (residuals <= estimated
@@ -386,6 +390,27 @@ def identify(
             residuals per estimated parameter.
         IdentificationConvergenceError: the tolerance not reached.
     """
+    with _blas_threads(blas_threads):
+        return _identify(measurements, base, estimate, fix, parameters, rtol, tol, max_iter, progress, name,
+                         urdf, analyse_at, auto_fix)
+
+
+def _identify(
+    measurements: MeasurementSet,
+    base: Geometry | None,
+    estimate: tuple[str, ...],
+    fix: tuple[str, ...],
+    parameters: ParameterSet | None,
+    rtol: float,
+    tol: float,
+    max_iter: int,
+    progress: bool,
+    name: str | None,
+    urdf: object,
+    analyse_at: str,
+    auto_fix: bool,
+) -> CalibrationResult:
+    """:func:`identify` in the caller's BLAS pool."""
     if parameters is None:
         parameters = ParameterSet.make(Geometry.nominal() if base is None else base, estimate, fix)
     prob = Problem(measurements, parameters, urdf)
@@ -408,7 +433,7 @@ def identify(
     if r0.size < 2 * len(est):
         warnings.warn(
             f"only {r0.size} residuals for {len(est)} estimated parameters (fewer than two per parameter): "
-            "weak redundancy, the estimates follow the noise", CalibrationWarning, stacklevel=2,
+            "weak redundancy, the estimates follow the noise", CalibrationWarning, stacklevel=3,
         )
     theta0 = est.values()
     s = est.typical
@@ -439,5 +464,5 @@ def identify(
     )
     note = result.variance_factor_note()
     if note is not None:
-        warnings.warn(note, CalibrationWarning, stacklevel=2)
+        warnings.warn(note, CalibrationWarning, stacklevel=3)
     return result
