@@ -84,7 +84,6 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from tqdm.auto import tqdm
 
 from ..exceptions import ConvergenceError, InvalidInputError, NoAssemblyError
 from ..pose import DEFAULT_POSE_OPTIONS, PoseOptions
@@ -439,6 +438,8 @@ def census(ms: ModeSolver, Q: ArrayLike, chunk: int = 2000, progress: bool = Tru
 
     Vectorised per chunk (:meth:`ModeSolver.solve_batch`), with a tqdm bar.
     """
+    from tqdm.auto import tqdm  # start-up: the progress bar loads with the first census
+
     dgm = ms.dgm
     Qa = dgm.actuators_batch(Q, check_travel=False)
     n = Qa.shape[0]
