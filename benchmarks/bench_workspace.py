@@ -3,7 +3,8 @@ throughput (limits only, and with collisions), single reachability latency, and 
 plain Monte Carlo samples the exact-in-position estimator saves.
 
 Run: ``.venv/bin/python benchmarks/bench_workspace.py`` (pins numpy's BLAS to one thread).
-Add ``--dask`` to time the same orientation sweep on a local in-process Dask cluster.
+Add ``--dask`` to time an orientation sweep of 2^18 samples on a local Dask cluster of worker
+processes (the robot's evaluator shipped by pickling) against one process.
 """
 
 from __future__ import annotations
@@ -92,13 +93,19 @@ def main() -> None:
     if "--dask" in sys.argv:
         from distributed import Client, LocalCluster
 
-        with LocalCluster(n_workers=1, threads_per_worker=2, processes=False, dashboard_address=None) as c, \
-                Client(c) as client:
-            kw = {"n": 2**14, "chunk_size": 2048, "progress": False}
-            t_loc = best_of(lambda: robot.orientation_workspace(**kw), repeat=2)
-            t_dk = best_of(lambda: robot.orientation_workspace(client=client, **kw), repeat=2)
-            print(f"orientation sweep n = {kw['n']} with collisions: local {fmt_time(t_loc)}, "
-                  f"Dask (in-process, 2 threads) {fmt_time(t_dk)}")
+        workers = 2
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                               dashboard_address=None)
+        with cluster as c, Client(c) as client:
+            kw = {"n": 2**18, "chunk_size": 2**14, "progress": False}
+            local = robot.orientation_workspace(**kw)
+            t_loc = best_of(lambda: robot.orientation_workspace(**kw), repeat=1)
+            remote = robot.orientation_workspace(client=client, **kw)
+            t_dk = best_of(lambda: robot.orientation_workspace(client=client, **kw), repeat=1)
+            same = bool(np.array_equal(local.result.q, remote.result.q) and local.volume == remote.volume)
+            print(f"orientation sweep n = {kw['n']} with collisions: one process {fmt_time(t_loc)}, "
+                  f"Dask ({workers} worker processes) {fmt_time(t_dk)}: speed-up {t_loc / t_dk:.2f}x; "
+                  f"results identical: {same}")
 
 
 if __name__ == "__main__":

@@ -173,8 +173,9 @@ def test_sample_plot(ows):
 
 
 def test_dask_gives_identical_results(robot, ows):
+    """On worker processes (the evaluator shipped by pickling: rebuilt from geometry and URDF)."""
     distributed = pytest.importorskip("distributed")
-    with distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=False,
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
                                   dashboard_address=None) as cluster, distributed.Client(cluster) as client:
         d = robot.orientation_workspace(position=(0.5 * MM, -0.3 * MM, 0.2 * MM), angle_box=ANGLES, n=4096,
                                         chunk_size=700, progress=False, client=client)
