@@ -20,8 +20,9 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _timing import best_of, fmt_time
 
-from smarpod_pin import Geometry, SmarPod
+from smarpod_pin import CalibrationWarning, Geometry, SmarPod
 from smarpod_pin import calibration as cal
+from smarpod_pin.blas import blas_threads
 from smarpod_pin.calibration import synthetic as syn
 from smarpod_pin.calibration.parameters import deviation_vector
 
@@ -61,11 +62,23 @@ def main() -> None:
         t_fd = best_of(fd, repeat=1)
         print(f"Jacobian, {name:<22}: analytic {fmt_time(t_an)}, finite differences {fmt_time(t_fd)} "
               f"({t_fd / t_an:.0f} x)")
-    t_id = best_of(lambda: cal.identify(data["poses (60)"], g, progress=False), repeat=3)
-    print(f"identify, 60 poses, 42 candidates: {fmt_time(t_id)}")
-    cands = cal.pose_candidates(params, syn.random_poses(nominal, 1000, 7))
-    t_d = best_of(lambda: cal.d_optimal(cands, 60, progress=False), repeat=1)
-    print(f"D-optimal, 60 of 1000 candidates: {fmt_time(t_d)}")
+    import warnings
+
+    warnings.simplefilter("ignore", CalibrationWarning)  # noise-free parts: variance-factor notes
+    times = {}
+    for n in (60, 480):
+        m = cal.MeasurementSet(poses=syn.simulate_poses(true, syn.random_poses(true, n, 2), seed=3))
+        for threads in (1, None):  # the library's default (one BLAS thread), then the machine's pool
+            times[n, threads] = best_of(
+                lambda m=m, t=threads: cal.identify(m, g, progress=False, blas_threads=t), repeat=3
+            )
+        print(f"identify, {n} poses, 42 candidates: {fmt_time(times[n, 1])} with one BLAS thread, "
+              f"{fmt_time(times[n, None])} with the default pool ({times[n, None] / times[n, 1]:.1f}x)")
+    print(f"  growth 480 / 60 poses: {times[480, 1] / times[60, 1]:.1f}x (target <= 10x; 480 poses <= 0.5 s)")
+    cands = cal.pose_candidates(params, syn.random_poses(nominal, 2000, 7))
+    with blas_threads(1):
+        t_d = best_of(lambda: cal.d_optimal(cands, 60, progress=False), repeat=1)
+    print(f"D-optimal, 60 of 2000 candidates: {fmt_time(t_d)} (target <= 2 s)")
 
     print("\n== rank per measurement kind (60 random poses; 42 candidates)")
     for name, m in data.items():
