@@ -49,23 +49,7 @@ def finite_array(name: str, value: ArrayLike, shape: Sequence[int | None], expec
         ShapeError: ragged input, wrong number of dimensions or size.
         NonFiniteInputError: NaN or infinity anywhere.
     """
-    if isinstance(value, (str, bytes)) or value is None:
-        raise ArgumentTypeError(name, value, f"an array of real numbers of shape {expected}")
-    try:
-        raw = np.asarray(value)
-    except (TypeError, ValueError) as exc:  # ragged
-        raise ShapeError(name, expected, _safe_shape(value)) from exc
-    kind = raw.dtype.kind
-    if kind == "c":
-        raise ArgumentTypeError(name, value, f"real numbers (not complex) of shape {expected}")
-    if kind == "b":
-        raise ArgumentTypeError(name, value, f"numbers (not booleans) of shape {expected}")
-    if kind not in "iuf":
-        if kind == "O" and all(_is_real(v) for v in raw.ravel().tolist()):
-            pass
-        else:
-            raise ArgumentTypeError(name, value, f"an array of real numbers of shape {expected}")
-    arr = raw.astype(float)
+    arr = real_array(name, value, expected)
     if arr.ndim != len(shape) or any(s is not None and s != a for s, a in zip(shape, arr.shape)):
         raise ShapeError(name, expected, arr.shape)
     if not np.isfinite(arr).all():
@@ -87,10 +71,8 @@ def real_array(name: str, value: ArrayLike, expected: str) -> NDArray:
     except (TypeError, ValueError) as exc:  # ragged
         raise ShapeError(name, expected, _safe_shape(value)) from exc
     kind = raw.dtype.kind
-    if kind in "iuf":
-        return raw.astype(float)
-    if kind == "O" and all(_is_real(v) for v in raw.ravel().tolist()):
-        return raw.astype(float)
+    if kind in "iuf" or (kind == "O" and all(_is_real(v) for v in raw.ravel().tolist())):
+        return np.asarray(raw, dtype=float)  # no copy of a float64 array (as numpy's asarray)
     what = {"c": "real numbers (not complex)", "b": "numbers (not booleans)"}.get(kind, "real numbers")
     raise ArgumentTypeError(name, value, f"an array of {what} of shape {expected}")
 

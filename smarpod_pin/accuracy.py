@@ -37,6 +37,7 @@ rotations about the pivot with the last three columns.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -176,10 +177,11 @@ class AccuracyReport:
         )
 
 
-def accuracy(direct: NDArray, sources: tuple[ErrorSource, ...]) -> AccuracyReport:
+def accuracy(direct: NDArray, sources: Sequence[ErrorSource]) -> AccuracyReport:
     """Propagate every source through the direct Jacobian(s) ``direct`` (..., 6, 6)."""
-    if isinstance(sources, ErrorSource) or not all(isinstance(x, ErrorSource) for x in sources):
-        raise ArgumentTypeError("sources", sources, "a tuple of ErrorSource")
+    if not isinstance(sources, (list, tuple)) or not all(isinstance(x, ErrorSource) for x in sources):
+        raise ArgumentTypeError("sources", sources, "a sequence (list or tuple) of ErrorSource")
+    sources = tuple(sources)
     if not sources:
         raise InvalidInputError("at least one error source is needed")
     names = [s.name for s in sources]

@@ -45,9 +45,9 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
-from ._validate import path_arg
+from ._validate import finite_array, path_arg
 from .atomic import write_text
-from .exceptions import GeometryFileError
+from .exceptions import GeometryFileError, OutOfRangeError
 from .geometry import Geometry, LegDeviation, did_you_mean, utf8_reason
 from .rotations import rot_z
 
@@ -121,16 +121,24 @@ class Assembly:
             raise TypeError("this Assembly does not know what it was built from, so it cannot be pickled")
         return _rebuild_assembly, self.source
 
-    def constraint_vectors(self) -> tuple[pin.StdVec_ConstraintModel, pin.StdVec_ConstraintData]:
-        """New ``(models, datas)`` vectors of the closures, as Pinocchio's algorithms take them."""
-        cms = pin.StdVec_ConstraintModel()
-        cds = pin.StdVec_ConstraintData()
-        for cm in self.constraint_models:
-            cms.append(cm)
-            cds.append(cm.createData())
-        return cms, cds
-
     # -- the configuration layout ------------------------------------------------------------
+    def checked_configuration(self, q_pin: Any, name: str = "q_pin") -> NDArray:
+        """``q_pin`` as a configuration (nq,): finite, its platform quaternion of unit norm (to 1e-6).
+
+        Raises:
+            ShapeError, NonFiniteInputError, ArgumentTypeError: not a finite (nq,) array.
+            OutOfRangeError: the quaternion's norm is not 1 (a zero quaternion, say).
+        """
+        nq = self.model.nq
+        qp = finite_array(name, q_pin, (nq,), f"({nq},) full configuration")
+        k = self.platform_idx_q
+        norm = float(np.linalg.norm(qp[k + 3 : k + 7]))
+        if abs(norm - 1.0) > 1e-6:
+            raise OutOfRangeError(
+                f"|{name}[{k + 3}:{k + 7}]| (the platform quaternion's norm)", norm, "[1 - 1e-6, 1 + 1e-6]"
+            )
+        return qp
+
     def configuration(self, q: NDArray, placement: pin.SE3) -> NDArray:
         """Full configuration (nq,) from joint values ``q`` (3, 3) [m] and the SE3 of ``P`` in ``B``."""
         q_pin = np.zeros(self.model.nq)

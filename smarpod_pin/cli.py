@@ -161,13 +161,13 @@ def cmd_demo(args: argparse.Namespace) -> int:
 def cmd_igm(args: argparse.Namespace) -> int:
     robot = _robot(args)
     pose = _pose(args)
+    q = robot.igm(pose)
     if args.strict:  # only the verdict: one line on stderr when a limit is violated
         try:
-            q = robot.igm(pose, strict=True)
+            robot.limits.check(q, pose.rotation, strict=True, context=f"IGM of {pose}")
         except LimitError as exc:
             _say(args, exc)
             return NO
-    q = robot.igm(pose)
     viol = robot.check_limits(q, pose)
     if args.json:
         print(json.dumps({
@@ -198,15 +198,12 @@ def cmd_preview(args: argparse.Namespace) -> int:
     robot = _robot(args)
     if args.q_mm is not None:
         res = robot.dgm(_q_active(args), check_travel=not args.allow_out_of_travel)
-        target: object = np.asarray(res.q)
         pose, reasons = res.pose, [str(v) for v in res.violations]
         preview = robot.preview(robot.configuration_from(res.q, res.placement), collisions=args.collisions)
     else:
         pose = _pose(args)
-        target = pose
-        check = robot.reachable(pose)
-        reasons = [str(r) for r in check.reasons]
-        preview = robot.preview(target, collisions=args.collisions)
+        reasons = [str(r) for r in robot.reachable(pose).reasons]
+        preview = robot.preview(pose, collisions=args.collisions)
     verdict = "reachable" if not reasons else "NOT reachable: " + "; ".join(reasons)
     x, y, z, rx, ry, rz = pose.to_mm_deg()
     preview.title = (f"SmarPod at x={x:g} y={y:g} z={z:g} mm, rx={rx:g} ry={ry:g} rz={rz:g} deg: {verdict}")

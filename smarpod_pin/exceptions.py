@@ -85,9 +85,6 @@ class ArgumentTypeError(InvalidInputError, TypeError):
             self, f"{name} must be {expected}, got {type(value).__name__} {_short(value)}"
         )
 
-    def __str__(self) -> str:
-        return str(self.args[0])
-
 
 class OutOfRangeError(InvalidInputError):
     """A number is outside the range its argument accepts.

@@ -45,8 +45,6 @@ class LegAffineMaps:
         v: The platform's rotule points in ``B`` with the platform at home (3, 3) [m].
         axes: Joint axes in ``B`` (3, 3, 3): ``axes[i][:, k]`` is joint ``k`` of leg ``i``.
         axes_inv: ``inv(axes[i])`` (3, 3, 3).
-        block_inv: Block-diagonal (9, 9) of ``axes_inv``: :math:`q = \\mathrm{blockdiag}(M_i^{-1})\\,
-            (R v_i + p - p_{0,i})_i`, the IGM leg by leg (the IGM itself runs on ``W, G, b``).
         W, G, b: Batched IGM :math:`Q = \\mathrm{vec}(R) W + p G + b`, shapes (9, 9), (3, 9), (9,).
         WG: ``[W; G]`` (12, 9), derived: :math:`Q = [\\mathrm{vec}(R)\\ p]\\, [W; G] + b` as one product.
     """
@@ -58,7 +56,6 @@ class LegAffineMaps:
     W: NDArray
     G: NDArray
     b: NDArray
-    block_inv: NDArray
     WG: NDArray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
@@ -86,10 +83,7 @@ class LegAffineMaps:
         W = np.einsum("iaj,ik->jkia", axes_inv, v).reshape(9, 9)
         G = np.einsum("iaj->jia", axes_inv).reshape(3, 9)
         b = -np.einsum("iaj,ij->ia", axes_inv, p0).reshape(9)
-        block_inv = np.zeros((9, 9))
-        for i in range(3):
-            block_inv[3 * i : 3 * i + 3, 3 * i : 3 * i + 3] = axes_inv[i]
-        return cls(p0=p0, v=v, axes=axes, axes_inv=axes_inv, W=W, G=G, b=b, block_inv=block_inv)
+        return cls(p0=p0, v=v, axes=axes, axes_inv=axes_inv, W=W, G=G, b=b)
 
     def joints(self, R: NDArray, p: NDArray) -> NDArray:
         """Joint values (3, 3) [m] for one rigid motion ``v -> R v + p``.

@@ -127,11 +127,8 @@ class Pose:
             object.__setattr__(self, name, real(name, getattr(self, name), "m", lo=-t, hi=t))
         for name in ("rx", "ry", "rz"):
             object.__setattr__(self, name, real(name, getattr(self, name), "rad", lo=-a, hi=a))
-        rotations.check_convention(self.convention)
-        option("pivot_mode", self.pivot_mode, PIVOT_MODES)
-        if self.pivot is not None:
-            c = finite_array("pivot", self.pivot, (3,), "(3,) [m]")
-            object.__setattr__(self, "pivot", (float(c[0]), float(c[1]), float(c[2])))
+        # Convention, pivot mode and pivot: checked (and the pivot normalised) as PoseOptions does.
+        object.__setattr__(self, "pivot", PoseOptions(self.convention, self.pivot, self.pivot_mode).pivot)
         object.__setattr__(self, "_R", rotations.matrix(self.rx, self.ry, self.rz, self.convention))
 
     # -- construction ------------------------------------------------------------------

@@ -22,7 +22,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from . import accuracy as _accuracy
 from . import resources, singularity, velocity
-from ._validate import finite_array, flag, integer, path_arg, positive, real
+from ._validate import finite_array, flag, integer, path_arg, positive
 from .assembly import Assembly, build_assembly
 from .closure import ClosureEquations
 from .dgm.modes import ModeSolver
@@ -30,7 +30,7 @@ from .dgm.projection import DGMProjection
 from .dgm.result import DGMBatchResult, DGMResult
 from .dgm.selection import solve, solve_batch
 from .dgm.solver import DGMSolver
-from .exceptions import ArgumentTypeError, InvalidInputError, OutOfRangeError
+from .exceptions import ArgumentTypeError, InvalidInputError
 from .geometry import Geometry
 from .igm import ProjectionResult, ProjectionSolver, closed_form, closed_form_batch
 from .leg_maps import LegAffineMaps
@@ -63,12 +63,6 @@ TOL_MAX: float = 1e-6
 
 def _tol(value: Any, name: str = "tol") -> float:
     return positive(name, value, "m", hi=TOL_MAX)
-
-
-def _sources(sources: Any) -> tuple[_accuracy.ErrorSource, ...]:
-    if isinstance(sources, (str, bytes, _accuracy.ErrorSource)) or not hasattr(sources, "__iter__"):
-        raise ArgumentTypeError("sources", sources, "a sequence of ErrorSource")
-    return tuple(sources)
 
 
 def _options_from(kwargs: dict[str, Any]) -> dict[str, Any]:
@@ -146,7 +140,9 @@ class SmarPod:
         return cls(Geometry.from_file(geometry_toml), urdf)
 
     def __repr__(self) -> str:
-        return f"SmarPod({self.geometry.name!r}, urdf={str(self.urdf_path)!r})"
+        # The packaged URDF by its name: a repr (notebook outputs, logs) names no machine's folders.
+        urdf = str(self.urdf_path) if self._urdf_given else f"<packaged {self.urdf_path.name}>"
+        return f"SmarPod({self.geometry.name!r}, urdf={urdf!r})"
 
     def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:
         """Pickle as the geometry and the URDF (path and text); the Pinocchio side is rebuilt."""
@@ -313,16 +309,8 @@ class SmarPod:
         return self.assembly.configuration(qj, placement)
 
     def _q_pin(self, q_pin: ArrayLike, name: str = "q_pin") -> NDArray:
-        """A checked configuration (nq,): finite, with a unit platform quaternion (to 1e-6)."""
-        nq = self.model.nq
-        qp = finite_array(name, q_pin, (nq,), f"({nq},) full configuration")
-        k = self.assembly.platform_idx_q
-        norm = float(np.linalg.norm(qp[k + 3 : k + 7]))
-        if abs(norm - 1.0) > 1e-6:
-            raise OutOfRangeError(
-                f"|{name}[{k + 3}:{k + 7}]| (the platform quaternion's norm)", norm, "[1 - 1e-6, 1 + 1e-6]"
-            )
-        return qp
+        """A checked configuration (:meth:`Assembly.checked_configuration`)."""
+        return self.assembly.checked_configuration(q_pin, name)
 
     def joints_of(self, q_pin: ArrayLike) -> NDArray:
         """Joint values (3, 3) [m] of a full configuration."""
@@ -400,8 +388,6 @@ class SmarPod:
         options = PoseOptions.make(convention, pivot, pivot_mode)
         n = integer("max_iter", max_iter, lo=1, hi=10_000)
         ct = flag("check_travel", check_travel)
-        if guess is not None and not isinstance(guess, (Pose, DGMResult)):
-            guess = self._q_pin(guess, "guess")
         return self._dgm_projection.solve(q_active, guess, _tol(tol), n, options, ct)
 
     def dgm_all(
@@ -538,10 +524,7 @@ class SmarPod:
         ``length``: characteristic length [m], default :attr:`characteristic_length`.
         """
         poses = poses_in_range(poses)
-        if length is None:
-            L = self.characteristic_length
-        else:
-            L = positive("length (characteristic length)", length, "m")
+        L = self.characteristic_length if length is None else length  # checked by measures_batch
         options = PoseOptions.make(convention, pivot, pivot_mode)
         return singularity.measures_batch(self.maps, poses, self._E0, L, options)
 
@@ -593,7 +576,7 @@ class SmarPod:
         The error is a small twist about the reference point (:meth:`jacobian`): [m] then [rad].
         ``sources`` default to :meth:`error_sources` with ``encoder_accuracy`` [m].
         """
-        src = self.error_sources(encoder_accuracy) if sources is None else _sources(sources)
+        src = self.error_sources(encoder_accuracy) if sources is None else sources
         return _accuracy.accuracy(self.direct_jacobian(pose), src)
 
     def accuracy_map(
@@ -607,7 +590,7 @@ class SmarPod:
     ) -> _accuracy.AccuracyReport:
         """Vectorised :meth:`accuracy` over ``poses`` (N, 6) [m, rad]: arrays with a leading axis N."""
         poses = poses_in_range(poses)
-        src = self.error_sources(encoder_accuracy) if sources is None else _sources(sources)
+        src = self.error_sources(encoder_accuracy) if sources is None else sources
         return _accuracy.accuracy(self.direct_jacobian_batch(poses, convention, pivot, pivot_mode), src)
 
     def compare_with_datasheet(
@@ -621,15 +604,9 @@ class SmarPod:
         """Actuator speed limit [m/s] (``datasheet.actuator_max_speed``)."""
         return float(self.geometry.value("datasheet.actuator_max_speed"))
 
-    def _vmax(self, vmax: float | None) -> float:
-        """``vmax`` [m/s] checked, or the datasheet's actuator speed when ``None``."""
-        if vmax is None:
-            return self.actuator_max_speed
-        return positive("vmax (actuator speed limit)", vmax, "m/s", hi=10.0)
-
     def velocity_limits(self, pose: Pose, vmax: float | None = None) -> _accuracy.VelocityLimits:
         """Platform speeds reachable with every actuator within ``vmax`` [m/s] (default datasheet)."""
-        v = self._vmax(vmax)
+        v = self.actuator_max_speed if vmax is None else vmax  # checked by the accuracy module
         return _accuracy.velocity_limits(self.jacobian(pose), v)
 
     def velocity_limits_batch(
@@ -642,12 +619,12 @@ class SmarPod:
     ) -> _accuracy.VelocityLimits:
         """Vectorised :meth:`velocity_limits` over ``poses`` (N, 6) [m, rad]."""
         poses = poses_in_range(poses)
-        v = self._vmax(vmax)
+        v = self.actuator_max_speed if vmax is None else vmax  # checked by the accuracy module
         return _accuracy.velocity_limits(self.jacobian_batch(poses, convention, pivot, pivot_mode), v)
 
     def max_speeds(self, pose: Pose, directions: ArrayLike, vmax: float | None = None) -> NDArray:
         """Largest ``s`` per twist direction (M, 6) with every actuator rate within ``vmax`` [m/s]."""
-        v = self._vmax(vmax)
+        v = self.actuator_max_speed if vmax is None else vmax  # checked by the accuracy module
         return _accuracy.max_speeds(self.jacobian(pose), directions, v)
 
     # -- workspace, collisions, reachability -------------------------------------------
@@ -770,9 +747,6 @@ class SmarPod:
         """
         from .preview import Preview, configuration_of
 
-        opacity = real("opacity", opacity, lo=0.0, hi=1.0)
-        collisions = flag("collisions", collisions)
-        tol = positive("tol", tol, "m", hi=1e-3)
         q_pin = configuration_of(self.assembly, self.maps, target, tol, self._dgm_for_preview)
         return Preview(self.assembly, q_pin[None], collisions=collisions, opacity=opacity)
 
@@ -807,10 +781,7 @@ class SmarPod:
         from .preview import Preview, trajectory_configurations
 
         options = PoseOptions.make(convention, pivot, pivot_mode)
-        fps = positive("fps", fps, "1/s", hi=1e4)
-        loop, trace, collisions = flag("loop", loop), flag("trace", trace), flag("collisions", collisions)
-        opacity = real("opacity", opacity, lo=0.0, hi=1.0)
-        tol = positive("tol", tol, "m", hi=1e-3)
+        trace = flag("trace", trace)
         Q = trajectory_configurations(
             self.assembly, self.maps, trajectory, tol, options, self._dgm_for_preview
         )

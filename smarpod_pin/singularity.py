@@ -341,7 +341,7 @@ def first_crossings(
     open_ = np.ones(m, dtype=bool)
     steps = range(1, n_steps + 1)
     if progress:
-        from tqdm.auto import tqdm
+        from .progress import tqdm
 
         steps = tqdm(steps, desc="singularity scan", unit="step")
     for k in steps:

@@ -33,11 +33,11 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from tqdm import tqdm
 
 from .._validate import finite_array
 from ..exceptions import CalibrationError, InvalidInputError
 from ..pose import rigid_motions
+from ..progress import tqdm
 from ..robot import SmarPod
 from .identifiability import RANK_RTOL, Identifiability, analyse
 from .identification import nominal_sensitivity

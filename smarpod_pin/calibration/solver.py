@@ -20,9 +20,9 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
-from tqdm import tqdm
 
 from ..exceptions import IdentificationConvergenceError
+from ..progress import tqdm
 
 #: Default stopping tolerance: Mahalanobis length of the Gauss-Newton step [standard deviations].
 TOL: float = 1e-3

@@ -438,7 +438,7 @@ def census(ms: ModeSolver, Q: ArrayLike, chunk: int = 2000, progress: bool = Tru
 
     Vectorised per chunk (:meth:`ModeSolver.solve_batch`), with a tqdm bar.
     """
-    from tqdm.auto import tqdm  # start-up: the progress bar loads with the first census
+    from ..progress import tqdm  # start-up: the progress bar loads with the first census
 
     dgm = ms.dgm
     Qa = dgm.actuators_batch(Q, check_travel=False)

@@ -27,7 +27,6 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
-from .._validate import finite_array
 from ..assembly import Assembly
 from ..closure import ClosureEquations
 from ..exceptions import ConvergenceError
@@ -85,8 +84,7 @@ class DGMProjection:
         elif isinstance(guess, Pose):
             q = asm.configuration(closed_form(self.maps, guess, self.e_home)[0], guess.to_se3(self.e_home))
         else:
-            nq = self.model.nq
-            q = finite_array("guess", guess, (nq,), f"({nq},) full configuration").copy()
+            q = asm.checked_configuration(guess, "guess").copy()
         q[self.idx_act_q] = qa
         return q
 

@@ -220,8 +220,8 @@ class DGMSolver(DGMEquations):
         except (TypeError, ValueError):  # ragged
             raw = None
         if raw is None or raw.dtype.kind not in "iuf" or (raw.shape != (3, 2) and raw.shape != (6,)):
-            self.actuators(q_active, check_travel)  # raises the typed error (or accepts real objects)
-            raw = np.asarray(self.actuators(q_active, False))
+            # Raises the typed error; an object array of real numbers is accepted, as floats.
+            raw = np.asarray(self.actuators(q_active, check_travel))
         arr = raw.astype(float)
         k = self._e0f if options.pivot is None else options.pivot
         out = np.empty(kern.OUT_SIZE)  # per call (thread safety); indices below: kern.OUT_*

@@ -28,7 +28,7 @@ import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 from pinocchio.visualize import MeshcatVisualizer
 
-from .._validate import finite_array
+from .._validate import finite_array, flag, positive, real
 from ..assembly import Assembly
 from ..atomic import check_target, write_text
 from ..exceptions import InvalidInputError
@@ -81,12 +81,8 @@ class Preview:
         Q = np.array(finite_array("configurations", configurations, (None, nq), f"(F, {nq})"))
         if len(Q) == 0:
             raise InvalidInputError("a preview needs at least one configuration")
-        f = float(fps)
-        if not (math.isfinite(f) and f > 0.0):
-            raise InvalidInputError(f"fps must be a finite positive rate [1/s], got {fps!r}")
-        op = float(opacity)
-        if not 0.0 <= op <= 1.0:
-            raise InvalidInputError(f"opacity must be in [0, 1], got {opacity!r}")
+        f = positive("fps", fps, "1/s", hi=1e4)
+        op = real("opacity", opacity, lo=0.0, hi=1.0)
         self.assembly = assembly
         #: Title of the saved page (``None``: meshcat's). Set it to say what the page shows.
         self.title: str | None = None
@@ -94,8 +90,8 @@ class Preview:
         self._Q = Q
         self._Q.flags.writeable = False
         self.fps = f
-        self.loop = bool(loop)
-        self._collisions = bool(collisions)
+        self.loop = flag("loop", loop)
+        self._collisions = flag("collisions", collisions)
         self._robot_box: NDArray | None = None
         self._overlays: dict[str, ov.Overlay] = {}
         self._camera: Camera | None = None

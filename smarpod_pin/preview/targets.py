@@ -35,7 +35,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
-from .._validate import finite_array
+from .._validate import finite_array, positive
 from ..assembly import Assembly
 from ..exceptions import ClosureError, InvalidInputError, ShapeError
 from ..igm import closed_form
@@ -132,6 +132,7 @@ def configuration_of(
         ShapeError: an array of none of these shapes.
         ClosureError: joint values that do not close the loops.
     """
+    tol = positive("tol", tol, "m", hi=1e-3)
     model = asm.model
     e_home = np.array(asm.home_placement.translation)
     if target is None:
@@ -177,6 +178,7 @@ def trajectory_configurations(
     Raises:
         ShapeError: no frame, or an array of none of these shapes.
     """
+    tol = positive("tol", tol, "m", hi=1e-3)
     model = asm.model
     nq = model.nq
     expected = (

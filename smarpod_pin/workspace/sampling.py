@@ -45,12 +45,12 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.stats import qmc
-from tqdm.auto import tqdm
 
-from .._validate import finite_array, flag, option
+from .._validate import finite_array, flag, integer, option
 from ..exceptions import ArgumentTypeError, InvalidInputError
 from ..limits import rotule_tilt
 from ..pose import DEFAULT_POSE_OPTIONS, PoseOptions
+from ..progress import tqdm
 from ..rotations import matrices
 from ..units import DEG, MM
 from .polytope import volumes_batch
@@ -97,12 +97,6 @@ def _check_box(name: str, box: ArrayLike, d: int, unit: str) -> NDArray:
 MAX_SAMPLES: int = 10**8
 
 
-def _positive_int(name: str, value: int, minimum: int = 1, maximum: int = MAX_SAMPLES) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or not minimum <= value <= maximum:
-        raise InvalidInputError(f"{name} must be an integer in [{minimum}, {maximum}], got {value!r}")
-    return int(value)
-
-
 def sample_box(
     box: NDArray, n: int, method: str = "sobol", seed: int = 0, replicates: int = 8
 ) -> tuple[NDArray, NDArray, tuple[int, ...] | None]:
@@ -115,8 +109,8 @@ def sample_box(
         with :math:`R\\,2^m \\ge n`.
     """
     option("method", method, METHODS)
-    n = _positive_int("n", n)
-    seed = _positive_int("seed", seed, 0, 2**63 - 1)
+    n = integer("n", n, lo=1, hi=MAX_SAMPLES)
+    seed = integer("seed", seed, lo=0, hi=2**63 - 1)
     d = box.shape[0]
     lo, hi = box[:, 0], box[:, 1]
     if method == "grid":
@@ -127,7 +121,7 @@ def sample_box(
     if method == "random":
         u = np.random.default_rng(seed).random((n, d))
         return lo + u * (hi - lo), np.zeros(n, dtype=int), None
-    R = _positive_int("replicates", replicates, 2)
+    R = integer("replicates", replicates, lo=2, hi=MAX_SAMPLES)
     m = max(1, math.ceil(math.log2(math.ceil(n / R))))
     seeds = np.random.SeedSequence(seed).spawn(R)
     u = np.concatenate(
@@ -210,7 +204,7 @@ def run_chunks(
 
 
 def _chunks(a: NDArray, size: int) -> list[NDArray]:
-    size = _positive_int("chunk_size", size)
+    size = integer("chunk_size", size, lo=1, hi=MAX_SAMPLES)
     return [a[s : s + size] for s in range(0, len(a), size)] or [a]
 
 
