@@ -36,6 +36,7 @@ from .igm import ProjectionResult, ProjectionSolver, closed_form, closed_form_ba
 from .leg_maps import LegAffineMaps
 from .limits import Limits
 from .pose import Pose, PoseOptions, poses_in_range, rigid_motions
+from .workers import check_workers
 from .workspace.collisions import CollisionChecker
 from .workspace.polytope import ConstantOrientationWorkspace, constant_orientation_workspace
 from .workspace.ranges import SingleAxisRanges, single_axis_ranges
@@ -416,16 +417,21 @@ class SmarPod:
         pivot_mode: str = "relative",
         tol: float = 1e-15,
         check_travel: bool = True,
+        workers: int | None = None,
     ) -> DGMBatchResult:
         """Vectorised DGM over ``Q`` (N, 3, 2) or (N, 6) [m] (:func:`smarpod_pin.dgm.solve_batch`).
 
-        ``warm_start=True`` follows a trajectory: each sample takes the mode nearest its
-        predecessor's. Returns a :class:`~smarpod_pin.dgm.DGMBatchResult`.
+        Each sample gets what :meth:`dgm` gives it with the same ``guess`` and ``select``,
+        from one fused loop (compiled with numba, the ``fast`` extra; vectorised numpy
+        otherwise). ``warm_start=True`` follows a trajectory: each sample takes the mode
+        nearest its predecessor's. ``workers``: threads over row ranges (the compiled
+        loop releases the GIL); results do not depend on it. Returns a
+        :class:`~smarpod_pin.dgm.DGMBatchResult`.
         """
         options = PoseOptions.make(convention, pivot, pivot_mode)
         return solve_batch(
             self._dgm, self._dgm_modes, Q, guess, flag("warm_start", warm_start), select, options, _tol(tol),
-            flag("check_travel", check_travel),
+            flag("check_travel", check_travel), check_workers(workers),
         )
 
     def dgm_casadi(self) -> CasadiDGM:

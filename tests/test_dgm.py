@@ -398,11 +398,11 @@ def test_fast_constructors_equal_the_checked_ones(robot):
 
 # -- the compiled kernel (numba) against the Python path ------------------------------------
 # Both paths do the same IEEE double operations in the same order (numba without fastmath
-# fuses nothing into FMAs); only the libm behind the angles' trigonometry could differ, by
-# an ulp. So they must agree to rounding, asserted as 1e-15 m (bitwise equality is what
-# is observed on the nominal robot). Where numpy products enter (non-identity
-# platform or home frames) the sums are ordered differently: a few ulp of O(1) values.
-KERNEL_AGREE = 1e-15
+# fuses nothing into FMAs; the 3x3 products of turned platform or home frames are written
+# out in plain floats in both), and both call the C library's trigonometry. So they agree
+# bitwise, on the nominal robot and on calibrated ones with turned frames: the solver may
+# switch from one to the other in a process (the kernel once loaded) unseen.
+KERNEL_AGREE = 0.0
 
 
 def solver_of(bot: SmarPod, kernel: bool | None = None) -> DGMSolver:
@@ -431,7 +431,7 @@ def test_kernel_output_layout_is_the_one_read(solvers):
     # DGMSolver.track and .result read these indices of the kernel's output.
     assert (kern.OUT_JOINTS, kern.OUT_PLATFORM, kern.OUT_RESIDUAL, kern.OUT_ITER) == (0, 9, 21, 22)
     assert (kern.OUT_FEASIBLE, kern.OUT_MODE, kern.OUT_POSE, kern.OUT_POSE_R) == (23, 24, 25, 31)
-    assert kern.OUT_SIZE == 41 and kern.constants(solvers[0]).shape == (kern.K_SIZE,)
+    assert kern.OUT_CERT == 41 and kern.OUT_SIZE == 42 and kern.constants(solvers[0]).shape == (kern.K_SIZE,)
 
 
 def _everything(r: DGMResult) -> np.ndarray:
@@ -509,7 +509,6 @@ def test_kernel_agrees_on_other_geometry_and_frames(solvers, poses):
     assert not kern.frame.home_identity
     opts = PoseOptions.make("smaract", (1e-3, 0.0, 0.01), "fixed")
     for q in Q[:50]:
-        # numpy's 3x3 products (Python path) sum in another order: agree to a few ulp.
         _assert_same(kern.track(q[:, :2], options=opts), py.track(q[:, :2], options=opts))
         a, b = kern.result(q[:, :2].ravel().tolist(), kern.lines(q[:, :2].ravel().tolist()), q[:, 2], 0), \
             py.result(q[:, :2].ravel().tolist(), py.lines(q[:, :2].ravel().tolist()), q[:, 2], 0)

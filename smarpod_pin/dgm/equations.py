@@ -51,6 +51,7 @@ from ..leg_maps import LegAffineMaps
 from ..limits import LIMIT_TOL, TILT_TOL, Limits
 from ..pose import Pose
 from ..rotations import triangle_frame
+from .kernel_layout import lipschitz
 from .result import DGMResult, ResultFrame
 
 #: Default stopping tolerance of the Newton solvers on the distance errors [m].
@@ -106,6 +107,8 @@ class DGMEquations:
         jMP = model.frames[asm.platform_frame_id].placement
         self._jRP = np.array(jMP.rotation)
         self._jtP = np.array(jMP.translation)
+        self._jRPf: list[float] = self._jRP.ravel().tolist()  # the same, plain floats row-major
+        self._jtPf: list[float] = self._jtP.tolist()
         home = asm.home_placement
         self._hR = np.array(home.rotation)
         self.e_home = np.array(home.translation)
@@ -146,6 +149,8 @@ class DGMEquations:
         # Feasible when R_zz >= cos(tilt_max + TILT_TOL), i.e. tilt <= tilt_max + TILT_TOL.
         self._cos_tilt = math.cos(self.tilt_max + TILT_TOL)
         self._step_floor = 8.0 * _EPS * self.scale
+        # Lipschitz constant of the Newton Jacobian [1/m] (the nearest-root certificate).
+        self._lipschitz = lipschitz(self)
         # Home triangle frame of the platform points (joint frame) and its centroid.
         vp = self.v_platform
         self._vf = vp.ravel().tolist()

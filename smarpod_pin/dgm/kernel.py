@@ -40,64 +40,59 @@ same results (tested to 1e-15 m).
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING
 
 import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
-if TYPE_CHECKING:
-    from .equations import DGMEquations
-
-# -- layout of the constants vector K (float64) --------------------------------------------
-K_P0 = 0  #: rotule centres at home (9) [m]
-K_AR = 9  #: radial axes (9)
-K_AT = 18  #: tangential axes (9)
-K_U = 27  #: passive axes (9)
-K_D2 = 36  #: squared distances (3) [m^2]
-K_INV2D = 39  #: 1 / (2 d) (3) [1/m]
-K_UU = 42  #: u_i . u_i (3)
-K_UIJ = 45  #: u_i . u_j per pair (3)
-K_FLOOR = 48  #: step floor of Newton [m]
-K_FH = 49  #: home triangle frame of the platform points (9)
-K_CJ = 58  #: centroid of the platform points (3) [m]
-K_V = 61  #: platform points in the joint frame (9) [m]
-K_PLO = 70  #: passive lower limits minus LIMIT_TOL (3) [m] (the bounds feasibility compares with)
-K_PHI = 73  #: passive upper limits plus LIMIT_TOL (3) [m]
-K_COS_TILT = 76  #: cos(rotule tilt limit + TILT_TOL)
-K_TOP = 77  #: base top height [m]
-K_HR = 78  #: home rotation of P (9)
-K_E0 = 87  #: E at home (3) [m]
-K_JRP = 90  #: rotation of P in the platform joint frame (9)
-K_JTP = 99  #: translation of P in the platform joint frame (3) [m]
-K_LO = 102  #: actuator lower limits minus LIMIT_TOL (6) [m] (the bounds of the input check)
-K_HI = 108  #: actuator upper limits plus LIMIT_TOL (6) [m]
-K_JP_ID = 114  #: 1.0 when jMP is the identity
-K_HOME_ID = 115  #: 1.0 when the home rotation is the identity
-K_SIZE = 116
-
-# -- layout of the output vector of track (float64) ----------------------------------------
-OUT_JOINTS = 0  #: joint values (9) row-major (3, 3) [m]
-OUT_PLATFORM = 9  #: rotation of P (9) row-major then E (3) [m]
-OUT_RESIDUAL = 21  #: closure residual [m]
-OUT_ITER = 22  #: Newton iterations
-OUT_FEASIBLE = 23  #: 1.0 inside every limit
-OUT_MODE = 24  #: mode code 0..7
-OUT_POSE = 25  #: x, y, z, rx, ry, rz [m, rad]
-OUT_POSE_R = 31  #: rotations.matrix of the pose's angles (9) row-major
-OUT_ERR = 40  #: max |e| [m] (the error of a failed Newton)
-OUT_SIZE = 41
-
-# -- status codes --------------------------------------------------------------------------
-OK = 0
-NON_FINITE = 1  #: an actuator value is NaN or infinite
-OUT_OF_TRAVEL = 2  #: an actuator value is out of travel
-MAX_ITER = 3  #: Newton did not reach tol in max_iter iterations
-SINGULAR = 4  #: singular Newton Jacobian
-LINE_SEARCH = 5  #: the backtracking found no decrease in 30 halvings
-
-#: Convention codes of :func:`track`.
-CONVENTIONS: dict[str, int] = {"thesis": 0, "smaract": 1}
+from .kernel_layout import (  # noqa: F401 - the kernel's API
+    CERT_MARGIN,
+    CONVENTIONS,
+    K_AR,
+    K_AT,
+    K_CJ,
+    K_COS_TILT,
+    K_D2,
+    K_E0,
+    K_FH,
+    K_FLOOR,
+    K_HI,
+    K_HOME_ID,
+    K_HR,
+    K_INV2D,
+    K_JP_ID,
+    K_JRP,
+    K_JTP,
+    K_LIP,
+    K_LO,
+    K_P0,
+    K_PHI,
+    K_PLO,
+    K_SIZE,
+    K_TOP,
+    K_U,
+    K_UIJ,
+    K_UU,
+    K_V,
+    LINE_SEARCH,
+    MAX_ITER,
+    NON_FINITE,
+    OK,
+    OUT_CERT,
+    OUT_ERR,
+    OUT_FEASIBLE,
+    OUT_ITER,
+    OUT_JOINTS,
+    OUT_MODE,
+    OUT_OF_TRAVEL,
+    OUT_PLATFORM,
+    OUT_POSE,
+    OUT_POSE_R,
+    OUT_RESIDUAL,
+    OUT_SIZE,
+    SINGULAR,
+    constants,
+)
 
 
 @njit(cache=True, inline="always")
@@ -173,6 +168,66 @@ def _newton(
             return x, y, z, it, err, LINE_SEARCH
         x, y, z, e0, e1, e2, err = nx, ny, nz, f0, f1, f2, ferr
     return x, y, z, it, err, OK
+
+@njit(cache=True)
+def _certified(
+    K: NDArray, c0: float, c1: float, c2: float, c3: float, c4: float, c5: float, c6: float, c7: float,
+    c8: float, x0: float, y0: float, z0: float, x: float, y: float, z: float,
+) -> bool:
+    r"""Whether the root found, ``s = (x, y, z)``, is provably the nearest real root to the start ``s0``.
+
+    Kantorovich's theorem applied at ``s`` itself: with
+    :math:`\beta \ge \lVert J(s)^{-1}\rVert_2` (the Frobenius norm of the inverse),
+    :math:`\eta = \lVert J(s)^{-1} e(s)\rVert_2` (the rounding-level Newton step left
+    at ``s``) and :math:`L` = ``K[K_LIP]`` a Lipschitz constant of :math:`J` (each
+    :math:`e_{ij}` is quadratic: its Hessian in :math:`(s_i, s_j)` is
+    :math:`\frac{1}{d_{ij}} \begin{pmatrix} u_i\cdot u_i & -u_i\cdot u_j \\
+    -u_i\cdot u_j & u_j\cdot u_j \end{pmatrix}`, of norm its largest eigenvalue
+    :math:`\lambda_{ij}`; :math:`L = (\sum \lambda_{ij}^2)^{1/2}`), if
+    :math:`h = \beta L \eta \le 1/2` exactly one root lies within
+    :math:`r_- = (1 - \sqrt{1 - 2h})/(\beta L)` of ``s`` (the true root ``s`` rounds)
+    and no other within :math:`r_+ = (1 + \sqrt{1 - 2h})/(\beta L)`. Any other real
+    root :math:`s'` is then at least :math:`r_+ - \lVert s - s_0\rVert` from
+    :math:`s_0`, and the true root at most :math:`\lVert s - s_0\rVert + r_-`: it is
+    the nearest when :math:`2 \lVert s - s_0\rVert + r_- < r_+`. Both inequalities
+    are tested with the relative margin :data:`CERT_MARGIN`. This is the ``"nearest"``
+    mode without enumerating the eight (about 10 float operations per pose more than
+    Newton).
+    """
+    uA, uB, uC = K[K_UU], K[K_UU + 1], K[K_UU + 2]
+    kAB, kBC, kCA = K[K_UIJ], K[K_UIJ + 1], K[K_UIJ + 2]
+    iAB, iBC, iCA = K[K_INV2D], K[K_INV2D + 1], K[K_INV2D + 2]
+    g = (c0, c1, c2, c3, c4, c5, c6, c7, c8, uA, uB, uC, kAB, kBC, kCA, iAB, iBC, iCA)
+    e0, e1, e2, _ = _errors(g, x, y, z)
+    a0 = 2.0 * (c1 + x * uA - y * kAB) * iAB
+    b0 = 2.0 * (-c2 + y * uB - x * kAB) * iAB
+    a1 = 2.0 * (c4 + y * uB - z * kBC) * iBC
+    b1 = 2.0 * (-c5 + z * uC - y * kBC) * iBC
+    a2 = 2.0 * (c7 + z * uC - x * kCA) * iCA
+    b2 = 2.0 * (-c8 + x * uA - z * kCA) * iCA
+    det = a0 * a1 * a2 + b0 * b1 * b2
+    if det == 0.0 or not math.isfinite(det):
+        return False
+    # adj(J): J^-1 = adj / det for J = [[a0, b0, 0], [0, a1, b1], [b2, 0, a2]]
+    m00, m01, m02 = a1 * a2, -b0 * a2, b0 * b1
+    m10, m11, m12 = b1 * b2, a0 * a2, -a0 * b1
+    m20, m21, m22 = -a1 * b2, b0 * b2, a0 * a1
+    beta = math.sqrt(
+        m00 * m00 + m01 * m01 + m02 * m02 + m10 * m10 + m11 * m11 + m12 * m12
+        + m20 * m20 + m21 * m21 + m22 * m22
+    ) / abs(det)
+    n0 = (m00 * e0 + m01 * e1 + m02 * e2) / det
+    n1 = (m10 * e0 + m11 * e1 + m12 * e2) / det
+    n2 = (m20 * e0 + m21 * e1 + m22 * e2) / det
+    eta = math.sqrt(n0 * n0 + n1 * n1 + n2 * n2)
+    bl = beta * K[K_LIP]
+    h = bl * eta
+    if not h <= 0.5 * (1.0 - CERT_MARGIN):
+        return False
+    root = math.sqrt(1.0 - 2.0 * h)
+    dx, dy, dz = x - x0, y - y0, z - z0
+    dist = math.sqrt(dx * dx + dy * dy + dz * dz)
+    return 2.0 * dist + (1.0 - root) / bl < (1.0 + root) / bl * (1.0 - CERT_MARGIN)
 
 
 @njit(cache=True)
@@ -383,6 +438,44 @@ def _pose(K: NDArray, out: NDArray, conv: int, fixed: bool, k0: float, k1: float
         R[6], R[7], R[8] = -sy, cy * sx, cy * cx
 
 
+@njit(cache=True)
+def _track(
+    K: NDArray, qa: NDArray, x: float, y: float, z: float, tol: float, max_iter: int, check_travel: bool,
+    conv: int, fixed: bool, k0: float, k1: float, k2: float, out: NDArray,
+) -> int:
+    """:func:`track` (the body, shared with :func:`track_batch`)."""
+    for k in range(6):
+        if not math.isfinite(qa[k]):
+            return NON_FINITE
+    if check_travel:
+        for k in range(6):
+            if qa[k] < K[K_LO + k] or qa[k] > K[K_HI + k]:
+                return OUT_OF_TRAVEL
+    b = np.empty(9)
+    for i in range(3):
+        qr, qt = qa[2 * i], qa[2 * i + 1]
+        for c in range(3):
+            k = 3 * i + c
+            b[k] = K[K_P0 + k] + K[K_AR + k] * qr + K[K_AT + k] * qt
+    c0, c1, c2, c3, c4, c5, c6, c7, c8 = _coefficients(
+        K, b[0], b[1], b[2], b[3], b[4], b[5], b[6], b[7], b[8]
+    )
+    sA, sB, sC, it, err, status = _newton(K, c0, c1, c2, c3, c4, c5, c6, c7, c8, x, y, z, tol, max_iter)
+    out[OUT_ITER] = it
+    out[OUT_ERR] = err
+    if status != OK:
+        return status
+    cert = _certified(K, c0, c1, c2, c3, c4, c5, c6, c7, c8, x, y, z, sA, sB, sC)
+    out[OUT_CERT] = 1.0 if cert else 0.0
+    j = OUT_JOINTS
+    out[j], out[j + 1], out[j + 2] = qa[0], qa[1], sA
+    out[j + 3], out[j + 4], out[j + 5] = qa[2], qa[3], sB
+    out[j + 6], out[j + 7], out[j + 8] = qa[4], qa[5], sC
+    _result(K, b, sA, sB, sC, out)
+    _pose(K, out, conv, fixed, k0, k1, k2)
+    return OK
+
+
 @njit(
     "int64(float64[::1], float64[:], float64, float64, float64, float64, int64, boolean, int64, boolean,"
     " float64, float64, float64, float64[::1])",
@@ -408,69 +501,57 @@ def track(
     Returns:
         Status: :data:`OK`, an input failure (:data:`NON_FINITE`, :data:`OUT_OF_TRAVEL`:
         nothing else written) or a Newton failure (``out[OUT_ITER]``, ``out[OUT_ERR]`` set).
+        ``out[OUT_CERT]`` says whether the root is certified the nearest to the start.
     """
-    for k in range(6):
-        if not math.isfinite(qa[k]):
-            return NON_FINITE
-    if check_travel:
-        for k in range(6):
-            if qa[k] < K[K_LO + k] or qa[k] > K[K_HI + k]:
-                return OUT_OF_TRAVEL
+    return _track(K, qa, x, y, z, tol, max_iter, check_travel, conv, fixed, k0, k1, k2, out)
+
+
+@njit(
+    "void(float64[::1], float64[:, ::1], float64[:, ::1], float64, int64, int64, boolean,"
+    " float64, float64, float64, float64[:, ::1], int64[::1])",
+    cache=True,
+    nogil=True,
+)
+def track_batch(
+    K: NDArray, Q: NDArray, S0: NDArray, tol: float, max_iter: int, conv: int, fixed: bool,
+    k0: float, k1: float, k2: float, out: NDArray, status: NDArray,
+) -> None:
+    """:func:`track` over N rows: actuators ``Q`` (N, 6) [m] (checked by the caller), starts
+    ``S0`` (N, 3) [m], into ``out`` (N, :data:`OUT_SIZE`) and ``status`` (N,).
+
+    One fused loop, without the GIL (``nogil``): threads may run disjoint row ranges.
+    """
+    for n in range(Q.shape[0]):
+        status[n] = _track(
+            K, Q[n], S0[n, 0], S0[n, 1], S0[n, 2], tol, max_iter, False, conv, fixed, k0, k1, k2, out[n]
+        )
+
+
+@njit(
+    "void(float64[::1], float64[:, ::1], float64[:, ::1], int64, boolean, float64, float64, float64,"
+    " float64[:, ::1])",
+    cache=True,
+    nogil=True,
+)
+def result_batch(
+    K: NDArray, Q: NDArray, S: NDArray, conv: int, fixed: bool, k0: float, k1: float, k2: float,
+    out: NDArray,
+) -> None:
+    """:func:`result` and the pose over N rows: actuators ``Q`` (N, 6), passive values ``S``
+    (N, 3) [m], into ``out`` (N, :data:`OUT_SIZE`) (joints, placement, residual,
+    feasibility, mode, pose)."""
     b = np.empty(9)
-    for i in range(3):
-        qr, qt = qa[2 * i], qa[2 * i + 1]
-        for c in range(3):
-            k = 3 * i + c
-            b[k] = K[K_P0 + k] + K[K_AR + k] * qr + K[K_AT + k] * qt
-    c0, c1, c2, c3, c4, c5, c6, c7, c8 = _coefficients(
-        K, b[0], b[1], b[2], b[3], b[4], b[5], b[6], b[7], b[8]
-    )
-    sA, sB, sC, it, err, status = _newton(K, c0, c1, c2, c3, c4, c5, c6, c7, c8, x, y, z, tol, max_iter)
-    out[OUT_ITER] = it
-    out[OUT_ERR] = err
-    if status != OK:
-        return status
-    j = OUT_JOINTS
-    out[j], out[j + 1], out[j + 2] = qa[0], qa[1], sA
-    out[j + 3], out[j + 4], out[j + 5] = qa[2], qa[3], sB
-    out[j + 6], out[j + 7], out[j + 8] = qa[4], qa[5], sC
-    _result(K, b, sA, sB, sC, out)
-    _pose(K, out, conv, fixed, k0, k1, k2)
-    return OK
-
-
-def constants(dgm: DGMEquations) -> np.ndarray:
-    """The constants vector ``K`` (:data:`K_SIZE`,) of a robot's DGM equations.
-
-    ``dgm``: a :class:`~smarpod_pin.dgm.equations.DGMEquations`. The limits are its
-    comparison bounds, already widened by the shared tolerance
-    (:data:`~smarpod_pin.limits.LIMIT_TOL`, :data:`~smarpod_pin.limits.TILT_TOL`), so the
-    kernel's feasibility and travel check are those of the Python path, float for float.
-    """
-    K = np.zeros(K_SIZE)
-    d = dgm
-    K[K_P0 : K_P0 + 9] = d._p0f
-    K[K_AR : K_AR + 9] = d._arf
-    K[K_AT : K_AT + 9] = d._atf
-    K[K_U : K_U + 9] = d._uf
-    K[K_D2 : K_D2 + 3] = d._d2
-    K[K_INV2D : K_INV2D + 3] = d._inv2d
-    K[K_UU : K_UU + 3] = d._uu
-    K[K_UIJ : K_UIJ + 3] = d._uij
-    K[K_FLOOR] = d._step_floor
-    K[K_FH : K_FH + 9] = d._Fhf
-    K[K_CJ : K_CJ + 3] = d._cJf
-    K[K_V : K_V + 9] = d._vf
-    K[K_PLO : K_PLO + 3] = d._plo
-    K[K_PHI : K_PHI + 3] = d._phi
-    K[K_COS_TILT] = d._cos_tilt
-    K[K_TOP] = d.base_top
-    K[K_HR : K_HR + 9] = d._hRf
-    K[K_E0 : K_E0 + 3] = d._e0f
-    K[K_JRP : K_JRP + 9] = np.asarray(d._jRP).ravel()
-    K[K_JTP : K_JTP + 3] = np.asarray(d._jtP).ravel()
-    K[K_LO : K_LO + 6] = d._lo
-    K[K_HI : K_HI + 6] = d._hi
-    K[K_JP_ID] = 1.0 if d._jP_identity else 0.0
-    K[K_HOME_ID] = 1.0 if d._home_identity else 0.0
-    return K
+    for n in range(Q.shape[0]):
+        qa, o = Q[n], out[n]
+        for i in range(3):
+            qr, qt = qa[2 * i], qa[2 * i + 1]
+            for c in range(3):
+                k = 3 * i + c
+                b[k] = K[K_P0 + k] + K[K_AR + k] * qr + K[K_AT + k] * qt
+        sA, sB, sC = S[n, 0], S[n, 1], S[n, 2]
+        j = OUT_JOINTS
+        o[j], o[j + 1], o[j + 2] = qa[0], qa[1], sA
+        o[j + 3], o[j + 4], o[j + 5] = qa[2], qa[3], sB
+        o[j + 6], o[j + 7], o[j + 8] = qa[4], qa[5], sC
+        _result(K, b, sA, sB, sC, o)
+        _pose(K, o, conv, fixed, k0, k1, k2)

@@ -20,6 +20,7 @@ from numpy.typing import NDArray
 
 from ..exceptions import ConvergenceError
 from .equations import MAX_ITER, TOL, DGMEquations
+from .kernel_layout import CERT_MARGIN
 
 
 def newton(
@@ -95,6 +96,55 @@ def newton(
         x, y, z, e0, e1, e2 = X, Y, Z, f0, f1, f2
         err = max(abs(e0), abs(e1), abs(e2))
     return x, y, z, it, err
+
+
+def certified(
+    eq: DGMEquations, cf: Sequence[float], s0: Sequence[float], s: Sequence[float]
+) -> bool:
+    r"""Whether the root ``s`` [m] is certified the nearest real root to the start ``s0`` [m].
+
+    The Kantorovich test of the compiled kernel (``_certified`` in
+    :mod:`smarpod_pin.dgm.kernel`, where it is derived), in plain floats, operation for
+    operation: :math:`h = \beta L \eta \le 1/2` at ``s`` and
+    :math:`2 \lVert s - s_0\rVert_2 + r_- < r_+`, each with the margin
+    :data:`~smarpod_pin.dgm.kernel_layout.CERT_MARGIN`. ``cf``: :meth:`DGMEquations.coefficients`.
+    """
+    c0, c1, c2, c3, c4, c5, c6, c7, c8 = cf
+    uA, uB, uC = eq._uu
+    kAB, kBC, kCA = eq._uij
+    iAB, iBC, iCA = eq._inv2d
+    x, y, z = float(s[0]), float(s[1]), float(s[2])
+    e0 = (c0 + 2.0 * (x * c1 - y * c2) + x * x * uA + y * y * uB - 2.0 * x * y * kAB) * iAB
+    e1 = (c3 + 2.0 * (y * c4 - z * c5) + y * y * uB + z * z * uC - 2.0 * y * z * kBC) * iBC
+    e2 = (c6 + 2.0 * (z * c7 - x * c8) + z * z * uC + x * x * uA - 2.0 * z * x * kCA) * iCA
+    a0 = 2.0 * (c1 + x * uA - y * kAB) * iAB
+    b0 = 2.0 * (-c2 + y * uB - x * kAB) * iAB
+    a1 = 2.0 * (c4 + y * uB - z * kBC) * iBC
+    b1 = 2.0 * (-c5 + z * uC - y * kBC) * iBC
+    a2 = 2.0 * (c7 + z * uC - x * kCA) * iCA
+    b2 = 2.0 * (-c8 + x * uA - z * kCA) * iCA
+    det = a0 * a1 * a2 + b0 * b1 * b2
+    if det == 0.0 or not math.isfinite(det):
+        return False
+    m00, m01, m02 = a1 * a2, -b0 * a2, b0 * b1
+    m10, m11, m12 = b1 * b2, a0 * a2, -a0 * b1
+    m20, m21, m22 = -a1 * b2, b0 * b2, a0 * a1
+    beta = math.sqrt(
+        m00 * m00 + m01 * m01 + m02 * m02 + m10 * m10 + m11 * m11 + m12 * m12
+        + m20 * m20 + m21 * m21 + m22 * m22
+    ) / abs(det)
+    n0 = (m00 * e0 + m01 * e1 + m02 * e2) / det
+    n1 = (m10 * e0 + m11 * e1 + m12 * e2) / det
+    n2 = (m20 * e0 + m21 * e1 + m22 * e2) / det
+    eta = math.sqrt(n0 * n0 + n1 * n1 + n2 * n2)
+    bl = beta * eq._lipschitz
+    h = bl * eta
+    if not h <= 0.5 * (1.0 - CERT_MARGIN):
+        return False
+    root = math.sqrt(1.0 - 2.0 * h)
+    dx, dy, dz = x - float(s0[0]), y - float(s0[1]), z - float(s0[2])
+    dist = math.sqrt(dx * dx + dy * dy + dz * dz)
+    return 2.0 * dist + (1.0 - root) / bl < (1.0 + root) / bl * (1.0 - CERT_MARGIN)
 
 
 def newton_batch(

@@ -51,12 +51,11 @@ from collections.abc import Sequence
 
 import numpy as np
 import pinocchio as pin
-from numpy.typing import NDArray
 
 from ..pose import DEFAULT_POSE_OPTIONS, PoseOptions
-from ..rotations import angles, triangle_frame, triangle_frames
+from ..rotations import triangle_frame
 from .equations import DGMEquations
-from .result import DGMBatchResult, DGMResult, new_result
+from .result import DGMResult, new_result
 
 
 def result(
@@ -136,10 +135,14 @@ def finish(
     # Platform frame P in B: oMP = oMj * jMP.
     if eq._jP_identity:
         RP, tP = RJ, tJ
-    else:
-        RJa = np.array(RJ).reshape(3, 3)
-        RP = (RJa @ eq._jRP).ravel().tolist()
-        tP = (RJa @ eq._jtP + np.array(tJ)).tolist()
+    else:  # in plain floats, the kernel's order (smarpod_pin.dgm.kernel._result)
+        jR, jt = eq._jRPf, eq._jtPf
+        RP = [
+            RJ[3 * i] * jR[j] + RJ[3 * i + 1] * jR[3 + j] + RJ[3 * i + 2] * jR[6 + j]
+            for i in range(3)
+            for j in range(3)
+        ]
+        tP = [RJ[3 * i] * jt[0] + RJ[3 * i + 1] * jt[1] + RJ[3 * i + 2] * jt[2] + tJ[i] for i in range(3)]
     # R_zz of the motion from home R = R_P R_h^T (the tilt).
     h = eq._hRf
     Rzz = RP[6] * h[6] + RP[7] * h[7] + RP[8] * h[8]
@@ -166,36 +169,4 @@ def finish(
         (*RP, *tP),
         options,
         eq.frame,
-    )
-
-
-def result_batch(
-    eq: DGMEquations, Qa: NDArray, Bl: NDArray, s_pass: NDArray, iterations: NDArray, options: PoseOptions
-) -> DGMBatchResult:
-    """Vectorised :func:`result`."""
-    P = Bl + s_pass[:, :, None] * eq.u  # (N, 3, 3) rotules
-    Fc = triangle_frames(P[:, 0], P[:, 1], P[:, 2])
-    RJ = Fc @ eq._Fh.T
-    tJ = P.mean(axis=1) - RJ @ eq._cJ
-    closure = np.einsum("nij,kj->nki", RJ, eq.v_platform) + tJ[:, None, :] - P
-    residual = np.linalg.norm(closure, axis=2).max(axis=1)
-    RP = RJ @ eq._jRP
-    tP = RJ @ eq._jtP + tJ
-    R = RP @ eq._hR.T
-    p = tP - R @ eq.e_home
-    c = eq.e_home if options.pivot is None else np.array(options.pivot)
-    # relative: t = p - c + R c; fixed: t = R^T (p - c) + c.
-    t = p - c + R @ c if options.pivot_mode == "relative" else np.einsum("nji,nj->ni", R, p - c) + c
-    poses = np.concatenate([t, angles(R, options.convention)], axis=1)
-    feasible = (  # the bounds of finish(): travels widened by LIMIT_TOL, the tilt by TILT_TOL
-        np.all((s_pass >= eq._plo) & (s_pass <= eq._phi), axis=1)
-        & (R[:, 2, 2] >= eq._cos_tilt)
-        & np.all(P[:, :, 2] > eq.base_top, axis=1)
-    )
-    side = np.einsum("nik,ik->ni", P - tP[:, None, :], eq.u) > 0.0
-    mode = side @ np.array([1, 2, 4])
-    q = np.concatenate([Qa, s_pass[:, :, None]], axis=2)
-    return DGMBatchResult(
-        poses=poses, q=q, residual=residual, iterations=iterations, feasible=feasible,
-        mode=mode, rotation=RP, translation=tP, options=options,
     )

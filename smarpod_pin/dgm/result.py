@@ -21,6 +21,7 @@ from ..exceptions import LimitViolation
 from ..limits import LIMIT_TOL
 from ..pose import DEFAULT_POSE_OPTIONS, Pose, PoseOptions
 from ..rotations import angles_of_entries, matrix_entries
+from .kernel_layout import OUT_FEASIBLE, OUT_JOINTS, OUT_MODE, OUT_PLATFORM, OUT_POSE, OUT_RESIDUAL
 
 
 @dataclass(frozen=True)
@@ -67,7 +68,15 @@ class ResultFrame:
     def pose_of(self, RP: Sequence[float], tP: Sequence[float], options: PoseOptions) -> Pose:
         """Pose (in ``options``) of the platform at rotation ``RP`` (row-major) with ``E`` at ``tP`` [m]."""
         # Rigid motion of the platform from home: R = R_P R_h^T, p = t_P - R t_h.
-        R = RP if self.home_identity else (np.array(RP).reshape(3, 3) @ self.home_matrix.T).ravel().tolist()
+        if self.home_identity:
+            R = RP
+        else:  # R_P R_h^T in plain floats, the kernel's order (smarpod_pin.dgm.kernel._pose)
+            h = self.home_rotation
+            R = [
+                RP[3 * i] * h[3 * j] + RP[3 * i + 1] * h[3 * j + 1] + RP[3 * i + 2] * h[3 * j + 2]
+                for i in range(3)
+                for j in range(3)
+            ]
         m00, m01, m02, m10, m11, m12, m20, m21, m22 = R
         e0, e1, e2 = self.e_home
         p0 = tP[0] - (m00 * e0 + m01 * e1 + m02 * e2)
@@ -252,6 +261,25 @@ class DGMBatchResult:
         """Pose of sample ``n`` as a :class:`Pose`."""
         o = self.options
         return Pose(*self.poses[n].tolist(), o.convention, o.pivot, o.pivot_mode)  # type: ignore[arg-type]
+
+
+def batch_result(out: NDArray, iterations: NDArray, options: PoseOptions) -> DGMBatchResult:
+    """The :class:`DGMBatchResult` of N rows of the kernel's output ``out`` (N, ``OUT_SIZE``).
+
+    ``iterations`` (N,) int: Newton's, as the caller counts them.
+    """
+    n = out.shape[0]
+    return DGMBatchResult(
+        poses=out[:, OUT_POSE : OUT_POSE + 6].copy(),
+        q=out[:, OUT_JOINTS : OUT_JOINTS + 9].reshape(n, 3, 3).copy(),
+        residual=out[:, OUT_RESIDUAL].copy(),
+        iterations=iterations,
+        feasible=out[:, OUT_FEASIBLE] != 0.0,
+        mode=out[:, OUT_MODE].astype(int),
+        rotation=out[:, OUT_PLATFORM : OUT_PLATFORM + 9].reshape(n, 3, 3).copy(),
+        translation=out[:, OUT_PLATFORM + 9 : OUT_PLATFORM + 12].copy(),
+        options=options,
+    )
 
 
 # -- trusted constructors of the hot path ------------------------------------------------

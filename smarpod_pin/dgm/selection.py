@@ -23,8 +23,9 @@ from .._validate import option
 from ..exceptions import ConvergenceError, NoAssemblyError, NoFeasibleAssemblyError, SmarPodError
 from ..pose import DEFAULT_POSE_OPTIONS, PoseOptions
 from .equations import MAX_ITER, TOL
+from .kernel_layout import OK, OUT_CERT, OUT_FEASIBLE, OUT_ITER
 from .modes import ModeSolver
-from .result import DGMBatchResult, DGMResult
+from .result import DGMBatchResult, DGMResult, batch_result
 from .solver import DGMSolver
 
 #: Selection rules of :func:`select` (among all modes).
@@ -110,6 +111,12 @@ def solve(
         rule = "nearest"  # Newton failed: the real mode nearest the guess
     qa = dgm.actuators(q_active, check_travel)
     s0 = (0.0, 0.0, 0.0) if guess is None else dgm.guess_passive(guess)
+    if rule != "track":
+        # Newton from s0; its root is the one chosen when certified the nearest real root
+        # to s0 (and feasible, for "feasible"): no enumeration of the eight.
+        res = dgm.track(qa, s0, tol, MAX_ITER, options, False, require_certificate=True)
+        if res is not None and (rule == "nearest" or res.feasible):
+            return res
     found = modes.solve(qa, options, tol, check_travel=False)
     return _pick(found, rule, s0)
 
@@ -124,13 +131,18 @@ def solve_batch(
     options: PoseOptions = DEFAULT_POSE_OPTIONS,
     tol: float = TOL,
     check_travel: bool = True,
+    workers: int | None = None,
 ) -> DGMBatchResult:
     """Vectorised DGM over actuator values ``Q`` (N, 3, 2) or (N, 6) [m].
 
     - ``warm_start=False``: each sample as :func:`solve` with the same ``guess`` and
-      ``select``: ``"track"`` is one vectorised Newton from the guess (fallback to the
-      nearest mode where it fails), ``"nearest"`` and ``"feasible"`` enumerate every
-      mode of every sample at once (batched eigenvalue method).
+      ``select``, in one fused loop over the batch (the compiled kernel, or its numpy
+      twin without numba; ``workers`` threads over row ranges): Newton from the guess;
+      ``"track"`` keeps its root (fallback to the nearest mode where it fails);
+      ``"nearest"`` and ``"feasible"`` keep it where it is certified the nearest real
+      root to the guess (Kantorovich, :func:`smarpod_pin.dgm.newton.certified`; and
+      feasible, for ``"feasible"``), and enumerate the modes of the other samples at
+      once (batched eigenvalue method).
     - ``warm_start=True`` (trajectories): sample 0 as :func:`solve`; then each sample
       takes the real mode nearest (passive values, 2-norm) to its predecessor's. All
       modes of all samples are enumerated at once and the chain of nearest-mode maps
@@ -144,11 +156,11 @@ def solve_batch(
     rule = _rule(select, guess)
     Qa = dgm.actuators_batch(Q, check_travel)
     n = Qa.shape[0]
-    Bl = dgm.lines_batch(Qa)
     s0 = np.zeros(3) if guess is None else np.array(dgm.guess_passive(guess))
     if n == 0:
-        return dgm.result_batch(Qa, Bl, np.zeros((0, 3)), np.zeros(0, dtype=int), options)
+        return dgm.result_batch(Qa, None, np.zeros((0, 3)), np.zeros(0, dtype=int), options)
     if warm_start:
+        Bl = dgm.lines_batch(Qa)
         first = solve(dgm, modes, Qa[0], guess, rule, options, tol, check_travel=False)
         S_all, it_all, valid = modes.solve_batch(Bl, tol)
         _require_real(valid, Qa)
@@ -172,32 +184,53 @@ def solve_batch(
         rows = np.arange(n)
         S, it = S_all[rows, chosen], it_all[rows, chosen]
         S[0] = ref  # the exact solution of sample 0 (same mode, equal to DEDUP)
-        return dgm.result_batch(Qa, Bl, S, it, options)
-    if rule == "track":
-        S, it, ok = dgm.newton_batch(Bl, np.broadcast_to(s0, (n, 3)), tol)
-        if not ok.all():
-            bad = np.flatnonzero(~ok)
-            Sb, itb = _select_batch(dgm, modes, Qa[bad], Bl[bad], "nearest", s0, tol)
-            S[bad], it[bad] = Sb, itb
-        return dgm.result_batch(Qa, Bl, S, it, options)
-    S, it = _select_batch(dgm, modes, Qa, Bl, rule, s0, tol)
-    return dgm.result_batch(Qa, Bl, S, it, options)
+        return dgm.result_batch(Qa, None, S, it, options, workers)
+    # Every rule: one fused Newton from s0 over the batch. "track" keeps each converged
+    # root; "nearest" and "feasible" keep the roots certified the nearest real root to s0
+    # (and feasible); the other rows enumerate their modes (batched eigenvalue method).
+    out, status = dgm.track_batch(Qa, s0, tol, MAX_ITER, options, workers)
+    keep = status == OK
+    if rule != "track":
+        keep &= out[:, OUT_CERT] != 0.0
+        if rule == "feasible":
+            keep &= out[:, OUT_FEASIBLE] != 0.0
+    it = out[:, OUT_ITER].astype(int)
+    bad = np.flatnonzero(~keep)
+    if bad.size:
+        Qb = Qa[bad]
+        fallback = "nearest" if rule == "track" else rule
+        Sb, itb = _select_batch(dgm, modes, Qb, dgm.lines_batch(Qb), fallback, s0, tol, bad)
+        out[bad] = dgm.result_rows(Qb, Sb, options, workers)
+        it[bad] = itb
+    return batch_result(out, it, options)
 
 
-def _require_real(valid: NDArray, Qa: NDArray) -> None:
+def _require_real(valid: NDArray, Qa: NDArray, index: NDArray | None = None) -> None:
+    """Raise for the first row without a real mode (``index``: the rows' sample numbers)."""
     none = ~valid.any(axis=1)
     if none.any():
         k = int(np.argmax(none))
-        raise NoAssemblyError(Qa[k].copy(), f"sample {k}: the 8 complex roots are all non-real")
+        sample = k if index is None else int(index[k])
+        raise NoAssemblyError(Qa[k].copy(), f"sample {sample}: the 8 complex roots are all non-real")
 
 
 def _select_batch(
-    dgm: DGMSolver, modes: ModeSolver, Qa: NDArray, Bl: NDArray, rule: str, s0: NDArray, tol: float
+    dgm: DGMSolver,
+    modes: ModeSolver,
+    Qa: NDArray,
+    Bl: NDArray,
+    rule: str,
+    s0: NDArray,
+    tol: float,
+    index: NDArray | None = None,
 ) -> tuple[NDArray, NDArray]:
-    """Per sample, the mode nearest ``s0`` (among the feasible ones for ``"feasible"``)."""
+    """Per sample, the mode nearest ``s0`` (among the feasible ones for ``"feasible"``).
+
+    ``index``: the sample numbers of the rows, for the errors (default ``0..N-1``).
+    """
     n = Qa.shape[0]
     S_all, it_all, valid = modes.solve_batch(Bl, tol)
-    _require_real(valid, Qa)
+    _require_real(valid, Qa, index)
     dist = np.linalg.norm(np.nan_to_num(S_all - s0, nan=np.inf), axis=2)
     dist[~valid] = np.inf
     if rule == "feasible":

@@ -36,21 +36,27 @@ from ..exceptions import ConvergenceError, InvalidInputError
 from ..leg_maps import LegAffineMaps
 from ..limits import Limits
 from ..pose import DEFAULT_POSE_OPTIONS, PoseOptions
+from ..workers import in_chunks
 from . import newton as _newton
-from . import placement
+from . import placement, rows
 from .equations import MAX_ITER, TOL, DGMEquations
-from .result import DGMBatchResult, DGMResult, new_pose, new_result
+from .kernel_layout import CONVENTIONS, OUT_CERT, OUT_SIZE, constants
+from .result import DGMBatchResult, DGMResult, batch_result, new_pose, new_result
+
+#: The compiled kernel module once imported in this process (``None`` before).
+_LOADED: ModuleType | None = None
 
 
 @functools.cache
 def kernel_module() -> ModuleType | None:
-    """The compiled kernel module, or ``None`` when numba is missing."""
+    """The compiled kernel module, or ``None`` when numba is missing (imports it on the first call)."""
+    global _LOADED
     try:
         from . import kernel
     except ImportError:
         return None
+    _LOADED = kernel
     return kernel
-
 
 
 def __getattr__(name: str) -> object:
@@ -70,24 +76,45 @@ class DGMSolver(DGMEquations):
 
     Args:
         assembly, maps, limits: The robot's parts (as :class:`DGMEquations`).
-        kernel: Use the compiled kernel in :meth:`track`, :meth:`newton` and
-            :meth:`result`: ``None`` when numba imports, ``True`` always (``ImportError``
-            without numba), ``False`` never.
+        kernel: Use the compiled kernel (numba): ``None`` (default) when numba imports,
+            ``True`` always (``ImportError`` without numba, loaded now), ``False`` never.
+
+    With ``kernel=None`` the batches (:meth:`track_batch`, :meth:`result_batch`) load
+    the compiled kernel on their first call (numba's import and the cached machine
+    code, about 0.5 s once per process); the single calls (:meth:`track`,
+    :meth:`newton`, :meth:`result`) use it once it is loaded and the Python path
+    before, so the first DGM of a process has no set-up. The two paths do the same
+    IEEE operations in the same order (bitwise equal, tested on nominal and
+    calibrated robots): which one ran cannot be seen in the results.
 
     Attributes:
-        uses_kernel: ``True`` when the compiled kernel is used.
+        uses_kernel: ``True`` when the compiled kernel is (or will be) used.
     """
 
     def __init__(
         self, assembly: Assembly, maps: LegAffineMaps, limits: Limits, kernel: bool | None = None
     ) -> None:
         super().__init__(assembly, maps, limits)
-        _kernel = None if kernel is False else kernel_module()
-        if kernel and _kernel is None:
+        if kernel is True and kernel_module() is None:
             raise ImportError("the compiled DGM kernel needs numba (pip install 'smarpod-pin[fast]')")
-        self.uses_kernel: bool = _kernel is not None and kernel is not False
-        # The constants packed for the compiled kernel.
-        self._K = None if not self.uses_kernel else _kernel.constants(self)  # type: ignore[union-attr]
+        self._kernel_choice = kernel
+        # The constants packed for the kernel and its numpy twin (smarpod_pin.dgm.rows).
+        self._K = constants(self)
+
+    @property
+    def uses_kernel(self) -> bool:
+        """``True`` when the compiled kernel is used (``kernel=None``: whenever numba imports)."""
+        return self._kernel_choice is not False and kernel_module() is not None
+
+    def _single_kernel(self) -> ModuleType | None:
+        """The kernel for a single call: loaded already (or ``kernel=True``), else ``None``."""
+        if self._kernel_choice is None:
+            return _LOADED
+        return kernel_module() if self._kernel_choice else None
+
+    def _batch_kernel(self) -> ModuleType | None:
+        """The kernel for a batch (loads it with ``kernel=None``), ``None`` for the numpy rows."""
+        return None if self._kernel_choice is False else kernel_module()
 
     # -- Newton and the result, compiled or in Python --------------------------------------
     def newton(
@@ -110,8 +137,9 @@ class DGMSolver(DGMEquations):
             ConvergenceError: ``tol`` not reached (nor the rounding floor) in ``max_iter``
                 iterations, or a singular Jacobian.
         """
-        if self.uses_kernel:
-            knewton = kernel_module().newton  # type: ignore[union-attr]
+        kern = self._single_kernel()
+        if kern is not None:
+            knewton = kern.newton
             try:  # numba converts ints and numpy scalars itself
                 x, y, z, it, err, status = knewton(self._K, *b, s[0], s[1], s[2], tol, max_iter)
             except TypeError:  # anything else float() takes (0-d arrays, ...)
@@ -139,11 +167,11 @@ class DGMSolver(DGMEquations):
         options: PoseOptions = DEFAULT_POSE_OPTIONS,
     ) -> DGMResult:
         """DGM result at passive values ``s``: pose from the three rotules, feasibility, mode."""
-        if self.uses_kernel:
+        _kernel = self._single_kernel()
+        if _kernel is not None:
             sA, sB, sC = s
-            _kernel = kernel_module()
-            out = np.empty(_kernel.OUT_SIZE)  # type: ignore[union-attr]
-            _kernel.result(self._K, *b, float(sA), float(sB), float(sC), out)  # type: ignore[union-attr]
+            out = np.empty(OUT_SIZE)
+            _kernel.result(self._K, *b, float(sA), float(sB), float(sC), out)
             o = out.tolist()
             return new_result(
                 o[21], iterations, o[23] != 0.0, int(o[24]),
@@ -163,11 +191,97 @@ class DGMSolver(DGMEquations):
         """DGM result from a platform-joint placement found elsewhere (the projection path)."""
         return placement.result_from_placement(self, qa, s, oMj, residual, iterations, options)
 
+    def result_rows(
+        self, Qa: NDArray, s_pass: NDArray, options: PoseOptions, workers: int | None = None
+    ) -> NDArray:
+        """:meth:`result` over N rows into the kernel's layout: (N, ``OUT_SIZE``).
+
+        Actuators ``Qa`` (N, 3, 2) [m] (checked), passive values ``s_pass`` (N, 3) [m];
+        the compiled kernel (:func:`smarpod_pin.dgm.kernel.result_batch`) or its numpy
+        twin (:func:`smarpod_pin.dgm.rows.result_rows`).
+        """
+        n = Qa.shape[0]
+        Q = np.array(Qa, dtype=float, order="C").reshape(n, 6)  # copies: writable and contiguous
+        S = np.array(s_pass, dtype=float, order="C").reshape(n, 3)
+        out = np.zeros((n, OUT_SIZE))
+        conv, fixed, k = self._pose_codes(options)
+        kern = self._batch_kernel()
+        fn = rows.result_rows if kern is None else kern.result_batch
+        K = self._K
+
+        def run(a: int, b: int) -> None:
+            fn(K, Q[a:b], S[a:b], conv, fixed, k[0], k[1], k[2], out[a:b])
+
+        in_chunks(n, workers, run)
+        return out
+
     def result_batch(
-        self, Qa: NDArray, Bl: NDArray, s_pass: NDArray, iterations: NDArray, options: PoseOptions
+        self,
+        Qa: NDArray,
+        Bl: NDArray | None,
+        s_pass: NDArray,
+        iterations: NDArray,
+        options: PoseOptions,
+        workers: int | None = None,
     ) -> DGMBatchResult:
-        """Vectorised :meth:`result` (:func:`smarpod_pin.dgm.placement.result_batch`)."""
-        return placement.result_batch(self, Qa, Bl, s_pass, iterations, options)
+        """:meth:`result_rows` as a :class:`DGMBatchResult`, with Newton's ``iterations`` (N,).
+
+        ``Bl`` (the line origins) is accepted for callers that have it and recomputed
+        from ``Qa`` (the same floats).
+        """
+        del Bl
+        out = self.result_rows(Qa, s_pass, options, workers)
+        return batch_result(out, np.asarray(iterations, dtype=int).copy(), options)
+
+    def track_batch(
+        self,
+        Qa: NDArray,
+        S0: NDArray,
+        tol: float = TOL,
+        max_iter: int = MAX_ITER,
+        options: PoseOptions = DEFAULT_POSE_OPTIONS,
+        workers: int | None = None,
+    ) -> tuple[NDArray, NDArray]:
+        """:meth:`track` over N rows, as one fused loop: ``(out, status)``.
+
+        Args:
+            Qa: Actuator values (N, 3, 2) [m], already checked (:meth:`actuators_batch`).
+            S0: Newton starts (N, 3) or (3,) [m].
+            tol, max_iter, options: As :meth:`track`.
+            workers: Threads over disjoint row ranges (``None``: one); the compiled loop
+                releases the GIL.
+
+        Returns:
+            ``out`` (N, ``OUT_SIZE``) in the kernel's layout
+            (:mod:`smarpod_pin.dgm.kernel_layout`: joints, placement, residual,
+            iterations, feasibility, mode, pose, certificate) and ``status`` (N,) (``OK``
+            or a Newton failure code). The compiled kernel
+            (:func:`smarpod_pin.dgm.kernel.track_batch`) or its numpy twin
+            (:func:`smarpod_pin.dgm.rows.track_rows`), bitwise equal but for the pose
+            angles' trigonometry (:mod:`smarpod_pin.dgm.rows`).
+        """
+        n = Qa.shape[0]
+        Q = np.array(Qa, dtype=float, order="C").reshape(n, 6)  # a copy: writable and contiguous
+        S = np.empty((n, 3))  # writable and contiguous, as the compiled signature wants
+        S[:] = S0
+        out = np.zeros((n, OUT_SIZE))
+        status = np.zeros(n, dtype=np.int64)
+        conv, fixed, k = self._pose_codes(options)
+        kern = self._batch_kernel()
+        fn = rows.track_rows if kern is None else kern.track_batch
+        K, tol, max_iter = self._K, float(tol), int(max_iter)
+
+        def run(a: int, b: int) -> None:
+            fn(K, Q[a:b], S[a:b], tol, max_iter, conv, fixed, k[0], k[1], k[2], out[a:b], status[a:b])
+
+        in_chunks(n, workers, run)
+        return out, status
+
+    def _pose_codes(self, options: PoseOptions) -> tuple[int, bool, tuple[float, float, float]]:
+        """The kernel's convention code, fixed-pivot flag and pivot [m] for ``options``."""
+        k = self._e0f if options.pivot is None else options.pivot
+        pivot = (float(k[0]), float(k[1]), float(k[2]))
+        return CONVENTIONS[options.convention], options.pivot_mode == "fixed", pivot
 
     def solve(
         self,
@@ -192,26 +306,31 @@ class DGMSolver(DGMEquations):
         max_iter: int = MAX_ITER,
         options: PoseOptions = DEFAULT_POSE_OPTIONS,
         check_travel: bool = True,
+        require_certificate: bool = False,
     ) -> DGMResult | None:
         """The warm DGM: :meth:`solve` with its pose built, ``None`` when Newton fails.
 
-        One call of the compiled kernel (:func:`smarpod_pin.dgm.kernel.track`) when
-        :attr:`uses_kernel`, else :meth:`actuators`, :meth:`lines`, :meth:`newton`,
-        :meth:`result` and :meth:`pose_of` in Python.
+        One call of the compiled kernel (:func:`smarpod_pin.dgm.kernel.track`) once
+        loaded, else :meth:`actuators`, :meth:`lines`, :meth:`newton`, :meth:`result`
+        and :meth:`pose_of` in Python. ``require_certificate``: also ``None`` unless the
+        root is certified the nearest real root to ``s0`` (:func:`.newton.certified`).
 
         Raises:
             ShapeError, NonFiniteInputError, ActuatorLimitError: bad actuator values
                 (as :meth:`actuators`).
         """
-        kern = kernel_module() if self.uses_kernel else None
+        kern = self._single_kernel()
         if kern is None:
             qa = self.actuators(q_active, check_travel)
             b = self.lines(qa)
+            cf = self.coefficients(b)
             try:
-                x, y, z, it, _ = self.newton(b, s0, tol, max_iter)
+                x, y, z, it, _ = _newton.newton(self, b, s0, tol, max_iter, cf)
             except ConvergenceError:
                 return None
-            res = self.result(qa, b, (x, y, z), it, options)
+            if require_certificate and not _newton.certified(self, cf, s0, (x, y, z)):
+                return None
+            res = placement.result(self, qa, b, (x, y, z), it, options)
             # One result the caller will read: build its pose now (cached_property slot).
             res.__dict__["pose"] = self.frame.pose_of(res.platform[:9], res.platform[9:], options)
             return res
@@ -223,17 +342,19 @@ class DGMSolver(DGMEquations):
             # Raises the typed error; an object array of real numbers is accepted, as floats.
             raw = np.asarray(self.actuators(q_active, check_travel))
         arr = raw.astype(float)
-        k = self._e0f if options.pivot is None else options.pivot
-        out = np.empty(kern.OUT_SIZE)  # per call (thread safety); indices below: kern.OUT_*
+        conv, fixed, k = self._pose_codes(options)
+        out = np.empty(OUT_SIZE)  # per call (thread safety); indices below: OUT_*
         status = kern.track(
             self._K, arr.reshape(6), float(s0[0]), float(s0[1]), float(s0[2]), tol, max_iter, check_travel,
-            kern.CONVENTIONS[options.convention], options.pivot_mode == "fixed", k[0], k[1], k[2], out,
+            conv, fixed, k[0], k[1], k[2], out,
         )
         if status != kern.OK:
             if status == kern.NON_FINITE or status == kern.OUT_OF_TRAVEL:
                 # The same checks as actuators(), which raises the typed error with the values.
                 self.actuators(q_active, check_travel)
                 raise InvalidInputError(f"DGM kernel rejected q_active (status {status})")  # unreachable
+            return None
+        if require_certificate and out[OUT_CERT] == 0.0:
             return None
         o = out.tolist()
         res = new_result(

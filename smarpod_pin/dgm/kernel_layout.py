@@ -1,0 +1,133 @@
+r"""The layouts the DGM kernel reads and writes, and its constants vector (no numba needed).
+
+The compiled kernel (:mod:`smarpod_pin.dgm.kernel`) and its numpy twin
+(:mod:`smarpod_pin.dgm.rows`) share these: the constants of a robot packed in one
+vector ``K`` (:func:`constants`, layout ``K_*``), the per-row output layout ``OUT_*``,
+the status codes and the convention codes.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from .equations import DGMEquations
+
+# -- layout of the constants vector K (float64) --------------------------------------------
+K_P0 = 0  #: rotule centres at home (9) [m]
+K_AR = 9  #: radial axes (9)
+K_AT = 18  #: tangential axes (9)
+K_U = 27  #: passive axes (9)
+K_D2 = 36  #: squared distances (3) [m^2]
+K_INV2D = 39  #: 1 / (2 d) (3) [1/m]
+K_UU = 42  #: u_i . u_i (3)
+K_UIJ = 45  #: u_i . u_j per pair (3)
+K_FLOOR = 48  #: step floor of Newton [m]
+K_FH = 49  #: home triangle frame of the platform points (9)
+K_CJ = 58  #: centroid of the platform points (3) [m]
+K_V = 61  #: platform points in the joint frame (9) [m]
+K_PLO = 70  #: passive lower limits minus LIMIT_TOL (3) [m] (the bounds feasibility compares with)
+K_PHI = 73  #: passive upper limits plus LIMIT_TOL (3) [m]
+K_COS_TILT = 76  #: cos(rotule tilt limit + TILT_TOL)
+K_TOP = 77  #: base top height [m]
+K_HR = 78  #: home rotation of P (9)
+K_E0 = 87  #: E at home (3) [m]
+K_JRP = 90  #: rotation of P in the platform joint frame (9)
+K_JTP = 99  #: translation of P in the platform joint frame (3) [m]
+K_LO = 102  #: actuator lower limits minus LIMIT_TOL (6) [m] (the bounds of the input check)
+K_HI = 108  #: actuator upper limits plus LIMIT_TOL (6) [m]
+K_JP_ID = 114  #: 1.0 when jMP is the identity
+K_HOME_ID = 115  #: 1.0 when the home rotation is the identity
+K_LIP = 116  #: Lipschitz constant L of the Newton Jacobian (the uniqueness certificate) [1/m]
+K_SIZE = 117
+
+# -- layout of the output vector of track (float64) ----------------------------------------
+OUT_JOINTS = 0  #: joint values (9) row-major (3, 3) [m]
+OUT_PLATFORM = 9  #: rotation of P (9) row-major then E (3) [m]
+OUT_RESIDUAL = 21  #: closure residual [m]
+OUT_ITER = 22  #: Newton iterations
+OUT_FEASIBLE = 23  #: 1.0 inside every limit
+OUT_MODE = 24  #: mode code 0..7
+OUT_POSE = 25  #: x, y, z, rx, ry, rz [m, rad]
+OUT_POSE_R = 31  #: rotations.matrix of the pose's angles (9) row-major
+OUT_ERR = 40  #: max |e| [m] (the error of a failed Newton)
+OUT_CERT = 41  #: 1.0 when the root is certified the nearest to the start (:func:`_certified`)
+OUT_SIZE = 42
+
+#: Relative margin of the uniqueness certificate (:func:`_certified`): covers the rounding
+#: of its constants (about 1e-15 relative) many times over.
+CERT_MARGIN = 1e-6
+
+# -- status codes --------------------------------------------------------------------------
+OK = 0
+NON_FINITE = 1  #: an actuator value is NaN or infinite
+OUT_OF_TRAVEL = 2  #: an actuator value is out of travel
+MAX_ITER = 3  #: Newton did not reach tol in max_iter iterations
+SINGULAR = 4  #: singular Newton Jacobian
+LINE_SEARCH = 5  #: the backtracking found no decrease in 30 halvings
+
+#: Convention codes of :func:`track`.
+CONVENTIONS: dict[str, int] = {"thesis": 0, "smaract": 1}
+
+
+def constants(dgm: DGMEquations) -> np.ndarray:
+    """The constants vector ``K`` (:data:`K_SIZE`,) of a robot's DGM equations.
+
+    ``dgm``: a :class:`~smarpod_pin.dgm.equations.DGMEquations`. The limits are its
+    comparison bounds, already widened by the shared tolerance
+    (:data:`~smarpod_pin.limits.LIMIT_TOL`, :data:`~smarpod_pin.limits.TILT_TOL`), so the
+    kernel's feasibility and travel check are those of the Python path, float for float.
+    """
+    K = np.zeros(K_SIZE)
+    d = dgm
+    K[K_P0 : K_P0 + 9] = d._p0f
+    K[K_AR : K_AR + 9] = d._arf
+    K[K_AT : K_AT + 9] = d._atf
+    K[K_U : K_U + 9] = d._uf
+    K[K_D2 : K_D2 + 3] = d._d2
+    K[K_INV2D : K_INV2D + 3] = d._inv2d
+    K[K_UU : K_UU + 3] = d._uu
+    K[K_UIJ : K_UIJ + 3] = d._uij
+    K[K_FLOOR] = d._step_floor
+    K[K_FH : K_FH + 9] = d._Fhf
+    K[K_CJ : K_CJ + 3] = d._cJf
+    K[K_V : K_V + 9] = d._vf
+    K[K_PLO : K_PLO + 3] = d._plo
+    K[K_PHI : K_PHI + 3] = d._phi
+    K[K_COS_TILT] = d._cos_tilt
+    K[K_TOP] = d.base_top
+    K[K_HR : K_HR + 9] = d._hRf
+    K[K_E0 : K_E0 + 3] = d._e0f
+    K[K_JRP : K_JRP + 9] = np.asarray(d._jRP).ravel()
+    K[K_JTP : K_JTP + 3] = np.asarray(d._jtP).ravel()
+    K[K_LO : K_LO + 6] = d._lo
+    K[K_HI : K_HI + 6] = d._hi
+    K[K_JP_ID] = 1.0 if d._jP_identity else 0.0
+    K[K_HOME_ID] = 1.0 if d._home_identity else 0.0
+    K[K_LIP] = d._lipschitz
+    return K
+
+
+def lipschitz(dgm: DGMEquations) -> float:
+    r"""Lipschitz constant :math:`L` [1/m] of the Jacobian of the distance errors.
+
+    :math:`e_{ij}` is quadratic in :math:`(s_i, s_j)` with constant Hessian
+    :math:`2 \cdot rac{1}{2 d_{ij}} G_{ij}`, :math:`G_{ij} = egin{pmatrix}
+    u_i\cdot u_i & -u_i\cdot u_j \ -u_i\cdot u_j & u_j\cdot u_j\end{pmatrix}`
+    (positive semi-definite), so row :math:`ij` of :math:`J(s) - J(s')` has norm at most
+    :math:`\lambda_{ij} \lVert s - s'
+Vert` with :math:`\lambda_{ij}` the largest
+    eigenvalue of that Hessian, and :math:`\lVert J(s) - J(s')
+Vert_2 \le
+    (\sum \lambda_{ij}^2)^{1/2} \lVert s - s'
+Vert`. Rounded up by one part in 1e12.
+    """
+    total = 0.0
+    for k, (i, j) in enumerate(((0, 1), (1, 2), (2, 0))):
+        a, c, kij = dgm._uu[i], dgm._uu[j], dgm._uij[k]
+        lam = 2.0 * dgm._inv2d[k] * ((a + c) / 2.0 + math.sqrt(((a - c) / 2.0) ** 2 + kij * kij))
+        total += lam * lam
+    return math.sqrt(total) * (1.0 + 1e-12)
