@@ -90,6 +90,7 @@ from .kernel_layout import (  # noqa: F401 - the kernel's API
     OUT_POSE_R,
     OUT_RESIDUAL,
     OUT_SIZE,
+    SIGMA_ITER,
     SINGULAR,
     constants,
 )
@@ -177,7 +178,9 @@ def _certified(
     r"""Whether the root found, ``s = (x, y, z)``, is provably the nearest real root to the start ``s0``.
 
     Kantorovich's theorem applied at ``s`` itself: with
-    :math:`\beta \ge \lVert J(s)^{-1}\rVert_2` (the Frobenius norm of the inverse),
+    :math:`\beta \ge \lVert J(s)^{-1}\rVert_2 = 1/\sigma_{min}(J)` (a lower bound of
+    :math:`\sigma_{min}^2` by :data:`SIGMA_ITER` monotone Newton steps on the
+    characteristic polynomial of :math:`J^\top J`),
     :math:`\eta = \lVert J(s)^{-1} e(s)\rVert_2` (the rounding-level Newton step left
     at ``s``) and :math:`L` = ``K[K_LIP]`` a Lipschitz constant of :math:`J` (each
     :math:`e_{ij}` is quadratic: its Hessian in :math:`(s_i, s_j)` is
@@ -212,10 +215,25 @@ def _certified(
     m00, m01, m02 = a1 * a2, -b0 * a2, b0 * b1
     m10, m11, m12 = b1 * b2, a0 * a2, -a0 * b1
     m20, m21, m22 = -a1 * b2, b0 * b2, a0 * a1
-    beta = math.sqrt(
+    # sigma_min(J)^2 >= lam: Newton from 0 on the characteristic polynomial of J^T J
+    # (p(l) = l^3 - t l^2 + m l - det^2: t = |J|_F^2, m = |adj J|_F^2, all roots real and
+    # positive, p concave below its smallest root, so every iterate stays below it; the
+    # first is det^2 / m, the Frobenius bound).
+    t = a0 * a0 + b0 * b0 + a1 * a1 + b1 * b1 + a2 * a2 + b2 * b2
+    m = (
         m00 * m00 + m01 * m01 + m02 * m02 + m10 * m10 + m11 * m11 + m12 * m12
         + m20 * m20 + m21 * m21 + m22 * m22
-    ) / abs(det)
+    )
+    d2 = det * det
+    lam = 0.0
+    for _ in range(SIGMA_ITER):
+        dp = (3.0 * lam - 2.0 * t) * lam + m
+        if not dp > 0.0:
+            break
+        lam = lam - (((lam - t) * lam + m) * lam - d2) / dp
+    if not lam > 0.0:
+        return False
+    beta = 1.0 / math.sqrt(lam * (1.0 - CERT_MARGIN))
     n0 = (m00 * e0 + m01 * e1 + m02 * e2) / det
     n1 = (m10 * e0 + m11 * e1 + m12 * e2) / det
     n2 = (m20 * e0 + m21 * e1 + m22 * e2) / det

@@ -60,6 +60,8 @@ OUT_SIZE = 42
 #: Relative margin of the uniqueness certificate (:func:`_certified`): covers the rounding
 #: of its constants (about 1e-15 relative) many times over.
 CERT_MARGIN = 1e-6
+#: Newton steps of the certificate's lower bound of sigma_min(J)^2 (each one a valid bound).
+SIGMA_ITER = 6
 
 # -- status codes --------------------------------------------------------------------------
 OK = 0

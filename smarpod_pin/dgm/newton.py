@@ -20,7 +20,7 @@ from numpy.typing import NDArray
 
 from ..exceptions import ConvergenceError
 from .equations import MAX_ITER, TOL, DGMEquations
-from .kernel_layout import CERT_MARGIN
+from .kernel_layout import CERT_MARGIN, SIGMA_ITER
 
 
 def newton(
@@ -129,10 +129,21 @@ def certified(
     m00, m01, m02 = a1 * a2, -b0 * a2, b0 * b1
     m10, m11, m12 = b1 * b2, a0 * a2, -a0 * b1
     m20, m21, m22 = -a1 * b2, b0 * b2, a0 * a1
-    beta = math.sqrt(
+    t = a0 * a0 + b0 * b0 + a1 * a1 + b1 * b1 + a2 * a2 + b2 * b2
+    m = (
         m00 * m00 + m01 * m01 + m02 * m02 + m10 * m10 + m11 * m11 + m12 * m12
         + m20 * m20 + m21 * m21 + m22 * m22
-    ) / abs(det)
+    )
+    d2 = det * det
+    lam = 0.0
+    for _ in range(SIGMA_ITER):
+        dp = (3.0 * lam - 2.0 * t) * lam + m
+        if not dp > 0.0:
+            break
+        lam = lam - (((lam - t) * lam + m) * lam - d2) / dp
+    if not lam > 0.0:
+        return False
+    beta = 1.0 / math.sqrt(lam * (1.0 - CERT_MARGIN))
     n0 = (m00 * e0 + m01 * e1 + m02 * e2) / det
     n1 = (m10 * e0 + m11 * e1 + m12 * e2) / det
     n2 = (m20 * e0 + m21 * e1 + m22 * e2) / det

@@ -181,10 +181,21 @@ def _certified(
     m00, m01, m02 = a1 * a2, -b0 * a2, b0 * b1
     m10, m11, m12 = b1 * b2, a0 * a2, -a0 * b1
     m20, m21, m22 = -a1 * b2, b0 * b2, a0 * a1
-    beta = np.sqrt(
+    t = a0 * a0 + b0 * b0 + a1 * a1 + b1 * b1 + a2 * a2 + b2 * b2
+    m = (
         m00 * m00 + m01 * m01 + m02 * m02 + m10 * m10 + m11 * m11 + m12 * m12
         + m20 * m20 + m21 * m21 + m22 * m22
-    ) / np.abs(det)
+    )
+    d2 = det * det
+    lam = np.zeros_like(t)
+    going = np.ones(t.shape, dtype=bool)
+    for _ in range(lay.SIGMA_ITER):
+        dp = (3.0 * lam - 2.0 * t) * lam + m
+        going &= dp > 0.0
+        step = (((lam - t) * lam + m) * lam - d2) / np.where(going, dp, 1.0)
+        lam = np.where(going, lam - step, lam)
+    good &= lam > 0.0
+    beta = 1.0 / np.sqrt(np.where(good, lam, 1.0) * (1.0 - lay.CERT_MARGIN))
     n0 = (m00 * e0 + m01 * e1 + m02 * e2) / det
     n1 = (m10 * e0 + m11 * e1 + m12 * e2) / det
     n2 = (m20 * e0 + m21 * e1 + m22 * e2) / det
