@@ -9,7 +9,8 @@ Each leg's rotule centre is affine in its three joint values
 
 for the rigid motion :math:`v \mapsto R v + p` of the pose (:mod:`smarpod_pin.pose`),
 valid for any geometry the model holds (calibrated axes included):
-:func:`closed_form` for one pose, :func:`closed_form_batch` for N (two matrix products).
+:func:`closed_form` for one pose, :func:`closed_form_batch` for N (one fused compiled
+loop with numba, elementwise numpy otherwise; the same floats as the single call).
 
 Projection
 ----------
@@ -30,9 +31,11 @@ from numpy.typing import ArrayLike, NDArray
 
 from .assembly import Assembly
 from .closure import ClosureEquations, ClosureWorkspace
+from .compiled import batch_kernel, pose_codes
 from .exceptions import ConvergenceError
 from .leg_maps import LegAffineMaps
-from .pose import DEFAULT_POSE_OPTIONS, Pose, PoseOptions, rigid_motions
+from .pose import DEFAULT_POSE_OPTIONS, Pose, PoseOptions, poses_array, rigid_motions
+from .workers import in_chunks
 
 
 def closed_form(maps: LegAffineMaps, pose: Pose, e_home: NDArray) -> tuple[NDArray, NDArray]:
@@ -45,11 +48,36 @@ def closed_form(maps: LegAffineMaps, pose: Pose, e_home: NDArray) -> tuple[NDArr
 
 
 def closed_form_batch(
-    maps: LegAffineMaps, poses: ArrayLike, e_home: NDArray, options: PoseOptions = DEFAULT_POSE_OPTIONS
+    maps: LegAffineMaps,
+    poses: ArrayLike,
+    e_home: NDArray,
+    options: PoseOptions = DEFAULT_POSE_OPTIONS,
+    workers: int | None = None,
+    compiled: bool | None = None,
 ) -> NDArray:
-    """Joint values (N, 3, 3) [m] at ``poses`` (N, 6) [m, rad] read in ``options``, vectorised."""
-    R, p = rigid_motions(poses, e_home, options)
-    return maps.joints_batch(R, p)
+    """Joint values (N, 3, 3) [m] at ``poses`` (N, 6) [m, rad] read in ``options``.
+
+    One fused compiled loop (:func:`smarpod_pin.batch_kernel.igm_batch`) when numba
+    imports, else :func:`~smarpod_pin.pose.rigid_motions` and
+    :meth:`~smarpod_pin.leg_maps.LegAffineMaps.joints_batch` vectorised: the same
+    floats, those of :func:`closed_form` per pose (``compiled``: :mod:`smarpod_pin.compiled`).
+    ``workers``: threads over row ranges (:mod:`smarpod_pin.workers`).
+    """
+    kern = batch_kernel(compiled)
+    if kern is None:
+        R, p = rigid_motions(poses, e_home, options)
+        return maps.joints_batch(R, p)
+    P = np.ascontiguousarray(poses_array(poses))
+    n = P.shape[0]
+    out = np.empty((n, 9))
+    C = maps.kernel_constants
+    conv, fixed, c0, c1, c2 = pose_codes(options, e_home)
+
+    def run(a: int, b: int) -> None:
+        kern.igm_batch(C, P[a:b], conv, fixed, c0, c1, c2, out[a:b])
+
+    in_chunks(n, workers, run)
+    return out.reshape(n, 3, 3)
 
 
 @dataclass(frozen=True)

@@ -15,16 +15,18 @@ and, batched with :math:`R` flattened row-major to :math:`\mathrm{vec}(R)` (N, 9
 :math:`Q = \mathrm{vec}(R)\, W + p\, G + b`. The IGM, the velocity kinematics, the
 singularity measures, the workspace polytopes and the DGM all read these maps.
 
-One pose and a batch give the same floats, bit for bit: both evaluate
-:math:`Q = [\mathrm{vec}(R)\ p]\, [W; G] + b`, one (1, 12) by (12, 9) product per pose
-(:meth:`LegAffineMaps.joints` on one, :meth:`LegAffineMaps.joints_batch` on a stack of
-them: numpy runs the same vector-matrix kernel on each, whatever the batch size, where a
-single (N, 12) by (12, 9) product would round differently with N), then the same sum.
+One pose and a batch give the same floats, bit for bit: both evaluate, per leg and
+coordinate, :math:`w = ((R_{j0} v_0 + R_{j1} v_1) + R_{j2} v_2 + p_j) - p_{0,j}` and
+:math:`q_a = (M^{-1}_{a0} w_0 + M^{-1}_{a1} w_1) + M^{-1}_{a2} w_2`, left to right:
+:meth:`LegAffineMaps.joints` in plain floats, :meth:`LegAffineMaps.joints_batch`
+elementwise over the poses (numpy's ``+ - *`` are correctly rounded and never fused),
+and the compiled batch IGM (:mod:`smarpod_pin.batch_kernel`) in a loop. No matrix
+product (BLAS sums in an order of its own, which may change with N) is involved.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
@@ -45,8 +47,8 @@ class LegAffineMaps:
         v: The platform's rotule points in ``B`` with the platform at home (3, 3) [m].
         axes: Joint axes in ``B`` (3, 3, 3): ``axes[i][:, k]`` is joint ``k`` of leg ``i``.
         axes_inv: ``inv(axes[i])`` (3, 3, 3).
-        W, G, b: Batched IGM :math:`Q = \\mathrm{vec}(R) W + p G + b`, shapes (9, 9), (3, 9), (9,).
-        WG: ``[W; G]`` (12, 9), derived: :math:`Q = [\\mathrm{vec}(R)\\ p]\\, [W; G] + b` as one product.
+        W, G, b: The IGM as one affine map :math:`Q = \\mathrm{vec}(R) W + p G + b`, shapes
+            (9, 9), (3, 9), (9,) (for analyses that want it as a matrix).
     """
 
     p0: NDArray
@@ -56,11 +58,13 @@ class LegAffineMaps:
     W: NDArray
     G: NDArray
     b: NDArray
-    WG: NDArray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         # Built here, not lazily: the maps pickle the same bytes whenever they are pickled.
-        object.__setattr__(self, "WG", np.ascontiguousarray(np.vstack([self.W, self.G])))
+        # Plain-float copies (row-major) for the per-pose arithmetic of joints().
+        object.__setattr__(self, "_vf", np.asarray(self.v, dtype=float).ravel().tolist())
+        object.__setattr__(self, "_p0f", np.asarray(self.p0, dtype=float).ravel().tolist())
+        object.__setattr__(self, "_mf", np.asarray(self.axes_inv, dtype=float).ravel().tolist())
 
     @classmethod
     def from_assembly(cls, asm: Assembly) -> LegAffineMaps:
@@ -90,34 +94,54 @@ class LegAffineMaps:
 
         Bit for bit :meth:`joints_batch` of the same motion (module docstring).
         """
-        x = np.empty((1, 12))
-        x[0, :9] = R.reshape(9)
-        x[0, 9:] = p
-        Q = x @ self.WG  # (1, 12) @ (12, 9), the kernel joints_batch runs per pose
-        Q += self.b
-        return Q.reshape(3, 3)
+        r = R.ravel().tolist()
+        p0_, p1_, p2_ = p.tolist()
+        out = []
+        for i in range(3):
+            v0, v1, v2 = self._vf[3 * i : 3 * i + 3]
+            h0, h1, h2 = self._p0f[3 * i : 3 * i + 3]
+            m = self._mf[9 * i : 9 * i + 9]
+            w0 = r[0] * v0 + r[1] * v1 + r[2] * v2 + p0_ - h0
+            w1 = r[3] * v0 + r[4] * v1 + r[5] * v2 + p1_ - h1
+            w2 = r[6] * v0 + r[7] * v1 + r[8] * v2 + p2_ - h2
+            out.append((
+                m[0] * w0 + m[1] * w1 + m[2] * w2,
+                m[3] * w0 + m[4] * w1 + m[5] * w2,
+                m[6] * w0 + m[7] * w1 + m[8] * w2,
+            ))
+        return np.array(out)
 
     def joints_batch(self, R: NDArray, p: NDArray) -> NDArray:
         """Joint values (N, 3, 3) [m] for rigid motions ``R`` (N, 3, 3), ``p`` (N, 3).
 
-        A stack of (1, 12) @ (12, 9) products, so each pose's joints are those of
-        :meth:`joints`, bit for bit, for any ``N``.
+        Elementwise over the poses, one block of :data:`_BLOCK` poses at a time (its
+        arrays stay in cache), with each pose's operations those of :meth:`joints`, in
+        their order: the same floats for any ``N``.
         """
         n = R.shape[0]
-        Rf = R.reshape(n, 9)
-        pf = np.broadcast_to(p, (n, 3))
-        WG = self.WG
-        Q = np.empty((n, 1, 9))
-        X = np.empty((min(n, _BLOCK), 1, 12))  # rows [vec(R), p], one block at a time
+        r = R.reshape(n, 9).T  # (9, N)
+        pt = np.broadcast_to(p, (n, 3)).T  # (3, N)
+        Q = np.empty((n, 9))
         for s in range(0, n, _BLOCK):
             e = min(s + _BLOCK, n)
-            x = X[: e - s]
-            x[:, 0, :9] = Rf[s:e]
-            x[:, 0, 9:] = pf[s:e]
-            np.matmul(x, WG, out=Q[s:e])
-        Q = Q.reshape(n, 9)
-        Q += self.b
+            rb = [r[k, s:e] for k in range(9)]
+            pb = [pt[k, s:e] for k in range(3)]
+            for i in range(3):
+                v0, v1, v2 = self._vf[3 * i : 3 * i + 3]
+                h0, h1, h2 = self._p0f[3 * i : 3 * i + 3]
+                m = self._mf[9 * i : 9 * i + 9]
+                w0 = rb[0] * v0 + rb[1] * v1 + rb[2] * v2 + pb[0] - h0
+                w1 = rb[3] * v0 + rb[4] * v1 + rb[5] * v2 + pb[1] - h1
+                w2 = rb[6] * v0 + rb[7] * v1 + rb[8] * v2 + pb[2] - h2
+                Q[s:e, 3 * i] = m[0] * w0 + m[1] * w1 + m[2] * w2
+                Q[s:e, 3 * i + 1] = m[3] * w0 + m[4] * w1 + m[5] * w2
+                Q[s:e, 3 * i + 2] = m[6] * w0 + m[7] * w1 + m[8] * w2
         return Q.reshape(n, 3, 3)
+
+    @property
+    def kernel_constants(self) -> NDArray:
+        """``[v (9), p0 (9), axes_inv (27)]`` row-major, float64: what the compiled IGM reads."""
+        return np.array(self._vf + self._p0f + self._mf)
 
     def rotule_points(self, q: NDArray) -> NDArray:
         """Rotule centres in ``B`` (3, 3) [m] for joint values ``q`` (3, 3): the legs' forward maps."""

@@ -225,12 +225,28 @@ class Pose:
         return self._motion(_home(e_home))
 
     def _motion(self, E0: NDArray) -> tuple[NDArray, NDArray]:
-        """:meth:`rigid_motion` for a checked ``E0`` (3,) [m] (the hot path of the IGM)."""
-        c = E0 if self.pivot is None else np.array(self.pivot)
+        """:meth:`rigid_motion` for a checked ``E0`` (3,) [m] (the hot path of the IGM).
+
+        In plain floats, the operations of :func:`motion_translations` in their order.
+        """
+        c0, c1, c2 = E0.tolist() if self.pivot is None else self.pivot
         R = self._R
-        t = self.translation
-        p = c + t - R @ c if self.pivot_mode == "relative" else R @ (t - c) + c
-        return R, p
+        r = R.ravel().tolist()
+        x, y, z = self.x, self.y, self.z
+        if self.pivot_mode == "relative":  # p = (c + t) - R c
+            p = [
+                (c0 + x) - (r[0] * c0 + r[1] * c1 + r[2] * c2),
+                (c1 + y) - (r[3] * c0 + r[4] * c1 + r[5] * c2),
+                (c2 + z) - (r[6] * c0 + r[7] * c1 + r[8] * c2),
+            ]
+        else:  # p = R (t - c) + c
+            u0, u1, u2 = x - c0, y - c1, z - c2
+            p = [
+                r[0] * u0 + r[1] * u1 + r[2] * u2 + c0,
+                r[3] * u0 + r[4] * u1 + r[5] * u2 + c1,
+                r[6] * u0 + r[7] * u1 + r[8] * u2 + c2,
+            ]
+        return R, np.array(p)
 
     def to_se3(self, e_home: ArrayLike) -> pin.SE3:
         """SE3 of the platform frame ``P`` in ``B``; ``e_home`` as in :meth:`from_se3`.
@@ -278,10 +294,28 @@ def rigid_motions(
     E0 = _home(e_home)
     c = options.pivot_point(E0)
     R = rotations.matrices(P[:, 3:], options.convention)
-    t = P[:, :3]
-    if options.pivot_mode == "relative":
-        # R c as one matrix product: (R c)_j = sum_k vec(R)_{3j+k} c_k
-        p = (c + t) - R.reshape(-1, 9) @ np.kron(np.eye(3), c).T
+    return R, motion_translations(R, P[:, :3], c, options.pivot_mode)
+
+
+def motion_translations(R: NDArray, t: NDArray, c: NDArray, pivot_mode: str) -> NDArray:
+    r"""Translations ``p`` (N, 3) [m] of the rigid motions of poses with rotations ``R`` (N, 3, 3).
+
+    ``t`` (N, 3) [m]: the poses' translations; ``c`` (3,) [m]: their pivot at home.
+    ``"relative"``: :math:`p = (c + t) - R c`; ``"fixed"``: :math:`p = R (t - c) + c`.
+    Each entry is summed left to right (:math:`(R c)_j = (R_{j0} c_0 + R_{j1} c_1) +
+    R_{j2} c_2`), elementwise over the poses: the operations, in their order, of the
+    single pose (:meth:`Pose.rigid_motion`) and of the compiled batch IGM
+    (:mod:`smarpod_pin.batch_kernel`), so all three give the same floats.
+    """
+    n = t.shape[0]
+    r = R.reshape(n, 9).T  # (9, N): rows contiguous when R comes from rotations.matrices
+    c0, c1, c2 = (float(v) for v in c)
+    p = np.empty((n, 3))
+    if pivot_mode == "relative":
+        for j, cj in enumerate((c0, c1, c2)):
+            p[:, j] = (cj + t[:, j]) - (r[3 * j] * c0 + r[3 * j + 1] * c1 + r[3 * j + 2] * c2)
     else:
-        p = np.einsum("nij,nj->ni", R, t - c) + c
-    return R, p
+        u0, u1, u2 = t[:, 0] - c0, t[:, 1] - c1, t[:, 2] - c2
+        for j, cj in enumerate((c0, c1, c2)):
+            p[:, j] = r[3 * j] * u0 + r[3 * j + 1] * u1 + r[3 * j + 2] * u2 + cj
+    return p

@@ -279,13 +279,19 @@ class SmarPod:
         convention: str = "thesis",
         pivot: ArrayLike | None = None,
         pivot_mode: str = "relative",
+        *,
+        workers: int | None = None,
     ) -> NDArray:
         """Vectorised closed-form IGM over ``poses`` (N, 6) [m, rad]; returns (N, 3, 3) [m].
 
         ``convention``, ``pivot``, ``pivot_mode`` apply to every pose (see :class:`Pose`).
+        One fused compiled loop with numba (the ``fast`` extra), vectorised numpy
+        otherwise: the same floats, those of :meth:`igm` per pose. ``workers``: threads
+        over row ranges (the compiled loop releases the GIL); results do not depend on it.
         """
         poses = poses_in_range(poses)
-        return closed_form_batch(self.maps, poses, self._E0, PoseOptions.make(convention, pivot, pivot_mode))
+        options = PoseOptions.make(convention, pivot, pivot_mode)
+        return closed_form_batch(self.maps, poses, self._E0, options, check_workers(workers))
 
     def igm_projection(self, pose: Pose, q0: ArrayLike | None = None, tol: float = 1e-14) -> ProjectionResult:
         """IGM by projection on the Pinocchio model (the general path that checks :meth:`igm`).
@@ -487,11 +493,17 @@ class SmarPod:
         convention: str = "thesis",
         pivot: ArrayLike | None = None,
         pivot_mode: str = "relative",
+        *,
+        workers: int | None = None,
     ) -> NDArray:
-        """Vectorised :meth:`jacobian` over ``poses`` (N, 6) [m, rad]; returns (N, 6, 6)."""
+        """Vectorised :meth:`jacobian` over ``poses`` (N, 6) [m, rad]; returns (N, 6, 6).
+
+        One fused compiled loop with numba, vectorised numpy otherwise (the same floats);
+        ``workers`` as in :meth:`igm_batch`.
+        """
         poses = poses_in_range(poses)
         options = PoseOptions.make(convention, pivot, pivot_mode)
-        return velocity.closed_form_batch(self.maps, poses, self._E0, options)[0]
+        return velocity.closed_form_batch(self.maps, poses, self._E0, options, check_workers(workers))[0]
 
     def direct_jacobian(self, pose: Pose) -> NDArray:
         r"""Direct kinematic Jacobian (6, 6): :math:`\nu = J^{-1} \dot q_a` (twist as :meth:`jacobian`).
@@ -524,15 +536,18 @@ class SmarPod:
         pivot: ArrayLike | None = None,
         pivot_mode: str = "relative",
         length: float | None = None,
+        *,
+        workers: int | None = None,
     ) -> singularity.SingularityMeasure:
         """Scale-consistent type I / type II measures over ``poses`` (N, 6) [m, rad], vectorised.
 
-        ``length``: characteristic length [m], default :attr:`characteristic_length`.
+        ``length``: characteristic length [m], default :attr:`characteristic_length`;
+        ``workers`` as in :meth:`igm_batch`.
         """
         poses = poses_in_range(poses)
         L = self.characteristic_length if length is None else length  # checked by measures_batch
         options = PoseOptions.make(convention, pivot, pivot_mode)
-        return singularity.measures_batch(self.maps, poses, self._E0, L, options)
+        return singularity.measures_batch(self.maps, poses, self._E0, L, options, check_workers(workers))
 
     def classify_singularity(
         self, pose: Pose, tol: float = 1e-9, length: float | None = None

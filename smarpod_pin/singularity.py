@@ -68,9 +68,10 @@ from ._validate import finite_array, flag, integer, positive, real
 from .exceptions import InvalidInputError
 from .leg_maps import LegAffineMaps
 from .limits import Limits, rotule_tilt
-from .pose import DEFAULT_POSE_OPTIONS, PoseOptions, rigid_motions
+from .pose import DEFAULT_POSE_OPTIONS, PoseOptions
 from .rotations import check_convention, matrices
-from .velocity import joint_rate_matrices, length_scaled, reference_points, rotule_offsets
+from .velocity import joint_rate_matrices, length_scaled, offsets_batch
+from .workers import in_chunks
 
 #: Singularity kinds returned by :attr:`SingularityClass.kind`.
 KINDS: tuple[str, ...] = ("regular", "type I", "type II", "type I and II")
@@ -179,16 +180,28 @@ def measures_batch(
     e_home: ArrayLike,
     length: float,
     options: PoseOptions = DEFAULT_POSE_OPTIONS,
+    workers: int | None = None,
+    compiled: bool | None = None,
 ) -> SingularityMeasure:
-    """Vectorised measures over ``poses`` (N, 6) [m, rad] in ``options``; twists about each pose's pivot."""
+    """Vectorised measures over ``poses`` (N, 6) [m, rad] in ``options``; twists about each pose's pivot.
+
+    The rotule offsets come from one compiled loop when numba imports
+    (:func:`smarpod_pin.velocity.offsets_batch`, the same floats as numpy's); the
+    singular values from numpy's batched LAPACK SVD (``workers`` threads over row
+    ranges of both).
+    """
     L = _length(length)
-    R, p = rigid_motions(poses, e_home, options)
-    c = reference_points(poses, e_home, options)
-    rho = rotule_offsets(maps, R, p, c)
-    A, _ = gosselin_angeles(maps, rho)
-    sA = np.linalg.svd(length_scaled(A, L), compute_uv=False)
-    G = joint_rate_matrices(maps, rho)
-    sJ = np.linalg.svd(length_scaled(G[:, :, :2, :].reshape(-1, 6, 6), L), compute_uv=False)
+    rho = offsets_batch(maps, poses, e_home, options, workers, compiled)
+    n = rho.shape[0]
+    sA, sJ = np.empty((n, 6)), np.empty((n, 6))
+
+    def run(a: int, b: int) -> None:
+        A, _ = gosselin_angeles(maps, rho[a:b])
+        sA[a:b] = np.linalg.svd(length_scaled(A, L), compute_uv=False)
+        G = joint_rate_matrices(maps, rho[a:b])
+        sJ[a:b] = np.linalg.svd(length_scaled(G[:, :, :2, :].reshape(-1, 6, 6), L), compute_uv=False)
+
+    in_chunks(n, workers, run)
     with np.errstate(divide="ignore"):
         cond = np.where(sJ[:, -1] > 0, sJ[:, 0] / sJ[:, -1], np.inf)
     serial = np.broadcast_to(serial_measure(maps), (sA.shape[0], 3)).copy()

@@ -58,10 +58,12 @@ from numpy.typing import ArrayLike, NDArray
 from ._validate import finite_array
 from .assembly import Assembly
 from .closure import ClosureEquations
+from .compiled import batch_kernel, pose_codes
 from .exceptions import SingularPoseError
 from .leg_maps import LegAffineMaps
 from .pose import DEFAULT_POSE_OPTIONS, Pose, PoseOptions, poses_array, rigid_motions
 from .rotations import check_convention, matrices
+from .workers import in_chunks
 
 #: Order of the twist components (columns of the Jacobian).
 TWIST_COMPONENTS: tuple[str, ...] = ("vx", "vy", "vz", "wx", "wy", "wz")
@@ -194,8 +196,50 @@ def rotule_offsets(maps: LegAffineMaps, R: NDArray, p: NDArray, c: NDArray) -> N
     """Offsets ``rho`` (N, 3, 3) [m] from the reference points ``c`` (N, 3) to the rotules.
 
     ``R`` (N, 3, 3), ``p`` (N, 3): the rigid motions ``v -> R v + p`` of the poses.
+    Elementwise, :math:`\\rho_{ij} = ((R_{j0} v_{i0} + R_{j1} v_{i1}) + R_{j2} v_{i2} + p_j) - c_j`,
+    the operations of the compiled loop (:func:`smarpod_pin.batch_kernel.rotule_offsets_batch`).
     """
-    return np.einsum("nij,kj->nki", R, maps.v) + (p - c)[:, None, :]
+    n = R.shape[0]
+    r = R.reshape(n, 9).T
+    pt, ct = np.broadcast_to(p, (n, 3)).T, np.broadcast_to(c, (n, 3)).T
+    vf = maps.v.ravel().tolist()
+    out = np.empty((n, 3, 3))
+    for i in range(3):
+        v0, v1, v2 = vf[3 * i : 3 * i + 3]
+        for j in range(3):
+            out[:, i, j] = r[3 * j] * v0 + r[3 * j + 1] * v1 + r[3 * j + 2] * v2 + pt[j] - ct[j]
+    return out
+
+
+def offsets_batch(
+    maps: LegAffineMaps,
+    poses: ArrayLike,
+    e_home: ArrayLike,
+    options: PoseOptions = DEFAULT_POSE_OPTIONS,
+    workers: int | None = None,
+    compiled: bool | None = None,
+) -> NDArray:
+    """Rotule offsets ``rho`` (N, 3, 3) [m] from each pose's reference point (its pivot where it is now).
+
+    The compiled loop (:func:`smarpod_pin.batch_kernel.rotule_offsets_batch`) when numba
+    imports, else :func:`rigid_motions`, :func:`reference_points` and :func:`rotule_offsets`:
+    the same floats (``compiled``: :mod:`smarpod_pin.compiled`).
+    """
+    kern = batch_kernel(compiled)
+    if kern is None:
+        R, p = rigid_motions(poses, e_home, options)
+        return rotule_offsets(maps, R, p, reference_points(poses, e_home, options))
+    P = np.ascontiguousarray(poses_array(poses))
+    n = P.shape[0]
+    out = np.empty((n, 9))
+    C = maps.kernel_constants
+    conv, fixed, c0, c1, c2 = pose_codes(options, np.asarray(e_home, dtype=float))
+
+    def run(a: int, b: int) -> None:
+        kern.rotule_offsets_batch(C, P[a:b], conv, fixed, c0, c1, c2, out[a:b])
+
+    in_chunks(n, workers, run)
+    return out.reshape(n, 3, 3)
 
 
 def closed_form_batch(
@@ -203,30 +247,52 @@ def closed_form_batch(
     poses: ArrayLike,
     e_home: ArrayLike,
     options: PoseOptions = DEFAULT_POSE_OPTIONS,
+    workers: int | None = None,
+    compiled: bool | None = None,
 ) -> tuple[NDArray, NDArray]:
-    """Inverse (N, 6, 6) and passive (N, 3, 6) Jacobians over ``poses`` (N, 6) [m, rad], vectorised."""
-    R, p = rigid_motions(poses, e_home, options)
-    c = reference_points(poses, e_home, options)
-    G = joint_rate_matrices(maps, rotule_offsets(maps, R, p, c))
+    """Inverse (N, 6, 6) and passive (N, 3, 6) Jacobians over ``poses`` (N, 6) [m, rad].
+
+    One fused compiled loop (:func:`smarpod_pin.batch_kernel.jacobian_batch`) when numba
+    imports, else :func:`offsets_batch` and :func:`joint_rate_matrices` vectorised: the
+    same floats (``compiled``: :mod:`smarpod_pin.compiled`; ``workers``: threads).
+    """
+    kern = batch_kernel(compiled)
+    if kern is None:
+        G = joint_rate_matrices(maps, offsets_batch(maps, poses, e_home, options, compiled=False))
+    else:
+        P = np.ascontiguousarray(poses_array(poses))
+        n = P.shape[0]
+        G = np.empty((n, 3, 3, 6))
+        C = maps.kernel_constants
+        conv, fixed, c0, c1, c2 = pose_codes(options, np.asarray(e_home, dtype=float))
+
+        def run(a: int, b: int) -> None:
+            kern.jacobian_batch(C, P[a:b], conv, fixed, c0, c1, c2, G[a:b])
+
+        in_chunks(n, workers, run)
     return G[:, :, :2, :].reshape(-1, 6, 6), G[:, :, 2, :]
 
 
 def closed_form(maps: LegAffineMaps, pose: Pose, e_home: ArrayLike) -> tuple[NDArray, NDArray]:
-    """Inverse (6, 6) and passive (3, 6) Jacobians at one ``pose`` (the hot single-pose path)."""
+    """Inverse (6, 6) and passive (3, 6) Jacobians at one ``pose`` (the hot single-pose path).
+
+    The operations of :func:`closed_form_batch` for one pose, in plain floats.
+    """
     R, p = pose.rigid_motion(e_home)
-    rho = maps.v @ R.T + (p - reference_point(pose, e_home))  # (3 legs, 3)
-    ai = maps.axes_inv  # (3 legs, 3 joints, 3)
-    # rho_i x m_ik, written out: cheaper than np.cross on tiny arrays
-    r0, r1, r2 = rho[:, 0:1], rho[:, 1:2], rho[:, 2:3]
-    ang = np.stack(
-        [
-            r1 * ai[..., 2] - r2 * ai[..., 1],
-            r2 * ai[..., 0] - r0 * ai[..., 2],
-            r0 * ai[..., 1] - r1 * ai[..., 0],
-        ],
-        axis=-1,
-    )
-    G = np.concatenate([ai, ang], axis=-1)  # (3, 3, 6)
+    r = R.ravel().tolist()
+    p0, p1, p2 = p.tolist()
+    k0, k1, k2 = reference_point(pose, e_home).tolist()
+    vf = maps.v.ravel().tolist()
+    mf = maps.axes_inv.ravel().tolist()
+    G = np.empty((3, 3, 6))
+    for i in range(3):
+        v0, v1, v2 = vf[3 * i : 3 * i + 3]
+        h0 = r[0] * v0 + r[1] * v1 + r[2] * v2 + p0 - k0
+        h1 = r[3] * v0 + r[4] * v1 + r[5] * v2 + p1 - k1
+        h2 = r[6] * v0 + r[7] * v1 + r[8] * v2 + p2 - k2
+        for k in range(3):
+            m0, m1, m2 = mf[9 * i + 3 * k : 9 * i + 3 * k + 3]
+            G[i, k] = (m0, m1, m2, h1 * m2 - h2 * m1, h2 * m0 - h0 * m2, h0 * m1 - h1 * m0)
     return G[:, :2, :].reshape(6, 6), G[:, 2, :].copy()
 
 

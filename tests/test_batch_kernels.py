@@ -1,0 +1,108 @@
+"""The compiled batch loops (IGM, Jacobians, rotule offsets) against their numpy forms and the single calls.
+
+Both paths do each pose's IEEE operations in the same order (no BLAS products, no FMA),
+so they are compared bitwise. The one input they do not share is the trigonometry of
+the angles: the compiled loop and the single calls call the C library's ``sin``/``cos``,
+the numpy path numpy's. Where numpy's equal the C library's on this machine (checked
+first, on 10^5 angles) the comparison is bitwise; elsewhere (SIMD builds may differ by
+an ulp) it is to 4 ulp of the joint values (|q| < 0.02 m: 4 * 3.5e-18 m).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from conftest import random_poses_within_travel
+from test_deviations import perturbed_geometry
+
+from smarpod_pin import Pose, SmarPod
+from smarpod_pin.compiled import batch_kernel
+from smarpod_pin.igm import closed_form_batch
+from smarpod_pin.pose import PoseOptions
+from smarpod_pin.singularity import measures_batch
+from smarpod_pin.velocity import closed_form_batch as jacobians_batch
+from smarpod_pin.velocity import offsets_batch
+
+OPTIONS = [
+    PoseOptions.make(),
+    PoseOptions.make("smaract"),
+    PoseOptions.make("thesis", (1e-3, -2e-3, 0.01), "fixed"),
+    PoseOptions.make("smaract", (2e-3, 1e-3, 0.03), "relative"),
+]
+
+
+def _numpy_trig_is_libm() -> bool:
+    x = np.random.default_rng(0).uniform(-0.5, 0.5, 100_000)
+    return bool(
+        np.array_equal(np.cos(x), [math.cos(v) for v in x.tolist()])
+        and np.array_equal(np.sin(x), [math.sin(v) for v in x.tolist()])
+    )
+
+
+SAME_TRIG = _numpy_trig_is_libm()
+
+
+def _assert_equal(a: np.ndarray, b: np.ndarray, scale: float) -> None:
+    if SAME_TRIG:
+        np.testing.assert_array_equal(a, b)
+    else:  # pragma: no cover - machines whose numpy sin/cos differ from the C library's
+        np.testing.assert_allclose(a, b, rtol=0, atol=4 * np.spacing(scale))
+
+
+@pytest.fixture(scope="module", params=["nominal", "perturbed"])
+def bot(request, robot):
+    return robot if request.param == "nominal" else SmarPod(perturbed_geometry(3))
+
+
+@pytest.fixture(scope="module")
+def poses(bot):
+    return random_poses_within_travel(bot, 2000, seed=4)
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _needs_numba():
+    if batch_kernel() is None:
+        pytest.skip("numba does not import: only the numpy path runs")
+
+
+@pytest.mark.parametrize("options", OPTIONS, ids=lambda o: f"{o.convention}-{o.pivot_mode}-{o.pivot is None}")
+def test_igm_compiled_numpy_and_single_agree(bot, poses, options):
+    a = closed_form_batch(bot.maps, poses, bot.home_position, options, compiled=True)
+    b = closed_form_batch(bot.maps, poses, bot.home_position, options, compiled=False)
+    _assert_equal(a, b, 0.02)
+    o = options
+    single = np.array([bot.igm(Pose(*p, o.convention, o.pivot, o.pivot_mode)) for p in poses[:300].tolist()])
+    np.testing.assert_array_equal(single, a[:300])  # both the C library's trigonometry
+    facade = bot.igm_batch(poses, o.convention, o.pivot, o.pivot_mode)
+    np.testing.assert_array_equal(facade, a)
+
+
+@pytest.mark.parametrize("options", OPTIONS, ids=lambda o: f"{o.convention}-{o.pivot_mode}-{o.pivot is None}")
+def test_jacobians_and_offsets_compiled_and_numpy_agree(bot, poses, options):
+    J1, Jp1 = jacobians_batch(bot.maps, poses, bot.home_position, options, compiled=True)
+    J2, Jp2 = jacobians_batch(bot.maps, poses, bot.home_position, options, compiled=False)
+    _assert_equal(J1, J2, 0.1)
+    _assert_equal(Jp1, Jp2, 0.1)
+    o = options
+    for n, p in enumerate(poses[:200].tolist()):
+        np.testing.assert_array_equal(bot.jacobian(Pose(*p, o.convention, o.pivot, o.pivot_mode)), J1[n])
+    r1 = offsets_batch(bot.maps, poses, bot.home_position, options, compiled=True)
+    r2 = offsets_batch(bot.maps, poses, bot.home_position, options, compiled=False)
+    _assert_equal(r1, r2, 0.02)
+    L = bot.characteristic_length
+    m1 = measures_batch(bot.maps, poses, bot.home_position, L, options, compiled=True)
+    m2 = measures_batch(bot.maps, poses, bot.home_position, L, options, compiled=False)
+    if SAME_TRIG:
+        np.testing.assert_array_equal(m1.parallel, m2.parallel)
+        np.testing.assert_array_equal(m1.condition, m2.condition)
+
+
+def test_workers_give_the_same_floats(robot):
+    P = random_poses_within_travel(robot, 20_000, seed=8)
+    np.testing.assert_array_equal(robot.igm_batch(P, workers=2), robot.igm_batch(P))
+    np.testing.assert_array_equal(robot.jacobian_batch(P, workers=2), robot.jacobian_batch(P))
+    a, b = robot.singularity_measures(P, workers=2), robot.singularity_measures(P)
+    np.testing.assert_array_equal(a.parallel, b.parallel)
+    np.testing.assert_array_equal(a.condition, b.condition)
