@@ -2,17 +2,21 @@
 
 Run: ``.venv/bin/python benchmarks/bench_calibration.py`` (about 30 s on 2 cores).
 
-Prints: the cost of a robot rebuild, of one identification Jacobian (analytic, against
-central finite differences on rebuilt robots), of a full identification and of a D-optimal
-design; the rank per measurement kind; and the validation errors of the nominal and the
-calibrated models for several campaign sizes and rotation noises (perturbed robot: offsets
-and platform points 50 um, tilts 2 mrad, scales 1 %; noise: sensors 1 nm, vision 1 um,
-interferometer 0.1 um).
+Prints: the cost of a robot rebuild against the fit's model copy
+(:class:`~smarpod_pin.calibration.kinematics.KinematicsEvaluator`), of one evaluation of
+the residuals and Jacobian with each (the old path rebuilt the robot at every evaluation),
+of one identification Jacobian (analytic, against central finite differences), of a full
+identification (new and old path) and of a D-optimal design; the rank per measurement
+kind; and the validation errors of the nominal and the calibrated models for several
+campaign sizes and rotation noises (perturbed robot: offsets and platform points 50 um,
+tilts 2 mrad, scales 1 %; noise: sensors 1 nm, vision 1 um, interferometer 0.1 um).
 """
 
 from __future__ import annotations
 
+import contextlib
 import sys
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
@@ -24,9 +28,30 @@ from smarpod_pin import CalibrationWarning, Geometry, SmarPod
 from smarpod_pin import calibration as cal
 from smarpod_pin.blas import blas_threads
 from smarpod_pin.calibration import synthetic as syn
-from smarpod_pin.calibration.parameters import deviation_vector
+from smarpod_pin.calibration.kinematics import Kinematics, KinematicsEvaluator
+from smarpod_pin.calibration.models import ModelState
+from smarpod_pin.calibration.parameters import deviation_vector, with_deviation_vector
 
 SEEDS = 4
+
+
+def _rebuilt_state(
+    self: cal.Problem, theta: np.ndarray, params: cal.ParameterSet | None = None
+) -> ModelState:
+    """The old path of :meth:`Problem.state`: a SmarPod rebuilt from the geometry at every evaluation."""
+    ps = self.parameters if params is None else params
+    return ModelState.of(SmarPod(ps.geometry(theta), self.urdf), self.sensitivity)
+
+
+@contextlib.contextmanager
+def rebuilding() -> Iterator[None]:
+    """Evaluate on rebuilt robots (the old path) inside the block."""
+    new = cal.Problem.state
+    cal.Problem.state = _rebuilt_state  # type: ignore[method-assign]
+    try:
+        yield
+    finally:
+        cal.Problem.state = new  # type: ignore[method-assign]
 
 
 def main() -> None:
@@ -39,6 +64,24 @@ def main() -> None:
     print("== speed")
     t_build = best_of(lambda: SmarPod(g), repeat=5, number=5)
     print(f"SmarPod(geometry) rebuild: {fmt_time(t_build)}")
+    ev = KinematicsEvaluator(g)
+    th_true = deviation_vector(true.geometry)
+    with blas_threads(1):
+        t_old = best_of(lambda: Kinematics.of(SmarPod(with_deviation_vector(g, th_true))).dgm, 5, 5)
+        t_new = best_of(lambda: ev.at(th_true).dgm, repeat=5, number=20)
+    print(f"robot at theta, with its DGM solver: rebuilt {fmt_time(t_old)}, model copy "
+          f"(KinematicsEvaluator.at) {fmt_time(t_new)} ({t_old / t_new:.1f}x)")
+    theta0 = params.values()
+    for n in (60, 480):
+        m = cal.MeasurementSet(poses=syn.simulate_poses(true, syn.random_poses(true, n, 2), seed=3))
+        prob = cal.Problem(m, params)
+        with blas_threads(1):
+            prob.evaluate(theta0)
+            t_ev_new = best_of(lambda prob=prob: prob.evaluate(theta0), repeat=5)
+            with rebuilding():
+                t_ev_old = best_of(lambda prob=prob: prob.evaluate(theta0), repeat=5)
+        print(f"one evaluation (residuals and Jacobian), {n} poses, 42 candidates: rebuilt robot "
+              f"{fmt_time(t_ev_old)}, model copy {fmt_time(t_ev_new)} ({t_ev_old / t_ev_new:.2f}x)")
     data = {
         "poses (60)": cal.MeasurementSet(poses=syn.simulate_poses(true, P60, seed=2)),
         "interferometer (300)": cal.MeasurementSet(joint_displacements=syn.simulate_joint_displacements(
@@ -72,8 +115,11 @@ def main() -> None:
             times[n, threads] = best_of(
                 lambda m=m, t=threads: cal.identify(m, g, progress=False, blas_threads=t), repeat=3
             )
+        with rebuilding():
+            t_old = best_of(lambda m=m: cal.identify(m, g, progress=False), repeat=3)
         print(f"identify, {n} poses, 42 candidates: {fmt_time(times[n, 1])} with one BLAS thread, "
-              f"{fmt_time(times[n, None])} with the default pool ({times[n, None] / times[n, 1]:.1f}x)")
+              f"{fmt_time(times[n, None])} with the default pool ({times[n, None] / times[n, 1]:.1f}x); "
+              f"old path (robot rebuilt per evaluation, one thread) {fmt_time(t_old)}")
     print(f"  growth 480 / 60 poses: {times[480, 1] / times[60, 1]:.1f}x (target <= 10x; 480 poses <= 0.5 s)")
     cands = cal.pose_candidates(params, syn.random_poses(nominal, 2000, 7))
     with blas_threads(1):

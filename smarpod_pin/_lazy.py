@@ -8,7 +8,10 @@ module then, and only then). Used by the subpackages' ``__init__`` (PEP 562).
 from __future__ import annotations
 
 import importlib
+import importlib.util
+import sys
 from collections.abc import Callable
+from types import ModuleType
 from typing import Any
 
 Getattr = Callable[[str], Any]
@@ -30,3 +33,21 @@ def lazy_exports(package: str, exports: dict[str, str]) -> tuple[Getattr, Callab
         return sorted(set(namespace) | set(exports))
 
     return getattr_, dir_
+
+
+def lazy_module(name: str) -> ModuleType:
+    """Module ``name``, executed on its first attribute access (:class:`importlib.util.LazyLoader`).
+
+    The module already imported is returned as it is.
+    """
+    if name in sys.modules:
+        return sys.modules[name]
+    spec = importlib.util.find_spec(name)
+    if spec is None or spec.loader is None:  # pragma: no cover - a name of this package
+        raise ImportError(f"no module named {name!r}")
+    loader = importlib.util.LazyLoader(spec.loader)
+    spec.loader = loader
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module
+    loader.exec_module(module)
+    return module

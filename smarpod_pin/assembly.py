@@ -353,7 +353,7 @@ def _check_leg_axes(path: Path, model: pin.Model) -> None:
     pin.forwardKinematics(model, data, pin.neutral(model))
     axes = []
     for j in range(1, len(JOINTS) + 1):
-        a = data.oMi[j].rotation @ _prismatic_axis(model.joints[j])
+        a = data.oMi[j].rotation @ prismatic_axis(model.joints[j])
         n = float(np.linalg.norm(a))
         if n < 1e-12:
             raise GeometryFileError(
@@ -444,7 +444,7 @@ def _prefixed(
     return m, out[0], out[1]
 
 
-def _prismatic_axis(jm: pin.JointModel) -> NDArray:
+def prismatic_axis(jm: pin.JointModel) -> NDArray:
     """Axis of a prismatic joint model, in its joint frame."""
     kind = jm.shortname()
     if kind == "JointModelPrismaticUnaligned":
@@ -452,17 +452,25 @@ def _prismatic_axis(jm: pin.JointModel) -> NDArray:
     return np.eye(3)["XYZ".index(kind[-1])]
 
 
-def tilted_axis(a: NDArray, up: NDArray, tilt: NDArray) -> NDArray:
-    r"""Axis ``a`` (unit) tilted by ``tilt = (theta_1, theta_2)`` [rad] (see :class:`LegDeviation`).
-
-    :math:`n_1 = up \times a / |up \times a|`, :math:`n_2 = a \times n_1`,
-    :math:`a' = \cos|\theta|\, a + \sin|\theta|\, (\theta_1 n_1 + \theta_2 n_2) / |\theta|`.
-    """
+def tilt_basis(a: NDArray, up: NDArray) -> tuple[NDArray, NDArray]:
+    r"""The tilt directions :math:`(n_1, n_2)` of the unit axis ``a`` about ``up`` (:func:`tilted_axis`)."""
     n1 = np.cross(up, a)
     if np.linalg.norm(n1) < 1e-9:  # axis along up: use the joint frame's x
         n1 = np.cross(a, np.cross(np.array([1.0, 0.0, 0.0]), a))
     n1 /= np.linalg.norm(n1)
-    n2 = np.cross(a, n1)
+    return n1, np.cross(a, n1)
+
+
+def tilted_axis(
+    a: NDArray, up: NDArray, tilt: NDArray, basis: tuple[NDArray, NDArray] | None = None
+) -> NDArray:
+    r"""Axis ``a`` (unit) tilted by ``tilt = (theta_1, theta_2)`` [rad] (see :class:`LegDeviation`).
+
+    :math:`n_1 = up \times a / |up \times a|`, :math:`n_2 = a \times n_1`,
+    :math:`a' = \cos|\theta|\, a + \sin|\theta|\, (\theta_1 n_1 + \theta_2 n_2) / |\theta|`.
+    ``basis``: :func:`tilt_basis` of ``a`` and ``up`` when already computed (the same floats).
+    """
+    n1, n2 = tilt_basis(a, up) if basis is None else basis
     th = float(np.hypot(tilt[0], tilt[1]))
     if th == 0.0:
         return a.copy()
@@ -477,7 +485,7 @@ def _deviated(model: pin.Model, dev: LegDeviation) -> pin.Model:
     d = m.createData()
     pin.forwardKinematics(m, d, pin.neutral(m))
     for j in range(1, m.njoints):
-        a = _prismatic_axis(m.joints[j])
+        a = prismatic_axis(m.joints[j])
         up = d.oMi[j].rotation.T @ np.array([0.0, 0.0, 1.0])  # leg z in the joint frame
         axis = tilted_axis(a / np.linalg.norm(a), up, np.asarray(dev.axis_tilt[j - 1]))
         if j - 1 < len(dev.scale):
@@ -518,9 +526,16 @@ def _append_geometry_object(
         gm.addGeometryObject(go)
 
 
-def build_assembly(geometry: Geometry, urdf: str | Path) -> Assembly:
-    """Assemble the closed-chain SmarPod from a geometry and the one-leg URDF."""
-    leg_model, leg_collision, leg_visual = load_leg(urdf)
+def build_assembly(
+    geometry: Geometry,
+    urdf: str | Path,
+    leg: tuple[pin.Model, pin.GeometryModel, pin.GeometryModel] | None = None,
+) -> Assembly:
+    """Assemble the closed-chain SmarPod from a geometry and the one-leg URDF.
+
+    ``leg``: :func:`load_leg` of ``urdf`` when the caller has already parsed it (not modified).
+    """
+    leg_model, leg_collision, leg_visual = load_leg(urdf) if leg is None else leg
     leg_data = leg_model.createData()
     pin.framesForwardKinematics(leg_model, leg_data, pin.neutral(leg_model))
     rho = leg_data.oMf[leg_model.getFrameId(ROTULE_FRAME, pin.BODY)].translation.copy()

@@ -22,14 +22,13 @@ import sys
 import traceback
 from collections.abc import Sequence
 from pathlib import Path
-from typing import NoReturn
+from typing import TYPE_CHECKING, NoReturn
 
 import numpy as np
 
 from . import __version__
 from .atomic import check_output, save_figure
 from .calibration.cli import add_subparser as add_calibrate
-from .dgm import DGMResult
 from .exceptions import (
     ActuatorLimitError,
     InvalidInputError,
@@ -42,6 +41,9 @@ from .geometry import Geometry
 from .pose import Pose
 from .robot import SmarPod
 from .units import DEG, MM
+
+if TYPE_CHECKING:
+    from .dgm import DGMResult
 
 #: Exit statuses (see the module docstring).
 YES, NO, BAD_REQUEST, INTERRUPTED, BROKEN_PIPE = 0, 1, 2, 130, 141

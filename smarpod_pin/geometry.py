@@ -23,7 +23,6 @@ was expected.
 
 from __future__ import annotations
 
-import difflib
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
@@ -496,6 +495,8 @@ _ACTIVE_JOINTS: tuple[str, str] = ("radial", "tangential")
 
 def did_you_mean(name: Any, valid: Sequence[str]) -> str:
     """``" (did you mean 'x'?)"`` with ``x`` the valid name nearest to ``name`` (difflib), or ``""``."""
+    import difflib  # start-up: only for an error message
+
     close = difflib.get_close_matches(str(name), [str(v) for v in valid], n=1, cutoff=0.6)
     return f" (did you mean {close[0]!r}?)" if close else ""
 

@@ -20,16 +20,11 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
-from . import accuracy as _accuracy
-from . import resources, singularity, velocity
+from . import resources
+from ._lazy import lazy_module
 from ._validate import finite_array, flag, integer, path_arg, positive
 from .assembly import Assembly, build_assembly
 from .closure import ClosureEquations
-from .dgm.modes import ModeSolver
-from .dgm.projection import DGMProjection
-from .dgm.result import DGMBatchResult, DGMResult
-from .dgm.selection import solve, solve_batch
-from .dgm.solver import DGMSolver
 from .exceptions import ArgumentTypeError, InvalidInputError
 from .geometry import Geometry
 from .igm import ProjectionResult, ProjectionSolver, closed_form, closed_form_batch
@@ -37,18 +32,29 @@ from .leg_maps import LegAffineMaps
 from .limits import Limits
 from .pose import Pose, PoseOptions, poses_in_range, rigid_motions
 from .workers import check_workers
-from .workspace.collisions import CollisionChecker
-from .workspace.polytope import ConstantOrientationWorkspace, constant_orientation_workspace
-from .workspace.ranges import SingleAxisRanges, single_axis_ranges
-from .workspace.reachability import BatchReachability, PoseEvaluator, Reachability
 
 if TYPE_CHECKING:
+    from . import accuracy as _accuracy
+    from . import singularity, velocity
     from .dgm.casadi_model import CasadiDGM
+    from .dgm.modes import ModeSolver
+    from .dgm.projection import DGMProjection
+    from .dgm.result import DGMBatchResult, DGMResult
+    from .dgm.solver import DGMSolver
     from .preview.scene import Preview
+    from .workspace.collisions import CollisionChecker
+    from .workspace.polytope import ConstantOrientationWorkspace
+    from .workspace.ranges import SingleAxisRanges
+    from .workspace.reachability import BatchReachability, PoseEvaluator, Reachability
     from .workspace.sampling import IntegratedVolume, WorkspaceSample
+else:  # start-up: loaded on first attribute access (the IGM needs none of them)
+    _accuracy = lazy_module("smarpod_pin.accuracy")
+    singularity = lazy_module("smarpod_pin.singularity")
+    velocity = lazy_module("smarpod_pin.velocity")
 
-# Start-up: CasADi (``dgm_casadi``), meshcat and trimesh (previews) and scipy.stats (sampled
-# workspaces) are imported by the methods that need them, on first use, not with the package.
+# Start-up: the DGM, the workspace and collision modules, CasADi (``dgm_casadi``), meshcat and
+# trimesh (previews) and scipy.stats (sampled workspaces) are imported by the methods that
+# need them, on first use, not with the package: ``smarpod-pin igm`` loads the IGM's modules only.
 
 
 def _pose_arg(pose: Pose, name: str = "pose") -> Pose:
@@ -207,14 +213,20 @@ class SmarPod:
 
     @cached_property
     def _dgm(self) -> DGMSolver:
+        from .dgm.solver import DGMSolver
+
         return DGMSolver(self.assembly, self.maps, self.limits)
 
     @cached_property
     def _dgm_modes(self) -> ModeSolver:
+        from .dgm.modes import ModeSolver
+
         return ModeSolver(self._dgm)
 
     @cached_property
     def _dgm_projection(self) -> DGMProjection:
+        from .dgm.projection import DGMProjection
+
         return DGMProjection(self.assembly, self.maps, self._dgm)
 
     @cached_property
@@ -373,6 +385,8 @@ class SmarPod:
         """
         options = PoseOptions.make(convention, pivot, pivot_mode)
         ct = flag("check_travel", check_travel)
+        from .dgm.selection import solve
+
         return solve(self._dgm, self._dgm_modes, q_active, guess, select, options, _tol(tol), ct)
 
     def dgm_projection(
@@ -435,6 +449,8 @@ class SmarPod:
         :class:`~smarpod_pin.dgm.DGMBatchResult`.
         """
         options = PoseOptions.make(convention, pivot, pivot_mode)
+        from .dgm.selection import solve_batch
+
         return solve_batch(
             self._dgm, self._dgm_modes, Q, guess, flag("warm_start", warm_start), select, options, _tol(tol),
             flag("check_travel", check_travel), check_workers(workers),
@@ -581,15 +597,19 @@ class SmarPod:
         )
 
     def error_sources(
-        self, encoder_accuracy: float = _accuracy.ENCODER_ACCURACY
+        self, encoder_accuracy: float | None = None
     ) -> tuple[_accuracy.ErrorSource, ...]:
-        """Default actuator error sources (sensor resolution, step width, encoder accuracy [m])."""
-        return _accuracy.default_sources(self.geometry, encoder_accuracy)
+        """Default actuator error sources (sensor resolution, step width, encoder accuracy [m]).
+
+        ``encoder_accuracy`` [m]: default :data:`smarpod_pin.accuracy.ENCODER_ACCURACY` (1 um).
+        """
+        e = _accuracy.ENCODER_ACCURACY if encoder_accuracy is None else encoder_accuracy
+        return _accuracy.default_sources(self.geometry, e)
 
     def accuracy(
         self,
         pose: Pose,
-        encoder_accuracy: float = _accuracy.ENCODER_ACCURACY,
+        encoder_accuracy: float | None = None,
         sources: tuple[_accuracy.ErrorSource, ...] | None = None,
     ) -> _accuracy.AccuracyReport:
         """Platform pose error at ``pose`` from actuator errors: worst case and covariance.
@@ -603,7 +623,7 @@ class SmarPod:
     def accuracy_map(
         self,
         poses: ArrayLike,
-        encoder_accuracy: float = _accuracy.ENCODER_ACCURACY,
+        encoder_accuracy: float | None = None,
         sources: tuple[_accuracy.ErrorSource, ...] | None = None,
         convention: str = "thesis",
         pivot: ArrayLike | None = None,
@@ -656,11 +676,15 @@ class SmarPod:
         Its ``pairs`` are checked, its ``excluded`` pairs (touching by construction) are listed
         with the reason; it owns its Pinocchio datas (one per thread).
         """
+        from .workspace.collisions import CollisionChecker
+
         return CollisionChecker(self.assembly)
 
     @cached_property
     def pose_evaluator(self) -> PoseEvaluator:
         """Judge of poses (limits, tilt, collisions) that pickles, for sweeps and Dask workers."""
+        from .workspace.reachability import PoseEvaluator
+
         return PoseEvaluator.from_assembly(self.assembly, self.maps, self.limits, self.collision_checker)
 
     def constant_orientation_workspace(
@@ -680,6 +704,8 @@ class SmarPod:
         clips it. See :mod:`smarpod_pin.workspace.polytope`.
         """
         options = PoseOptions.make(convention, pivot, pivot_mode)
+        from .workspace.polytope import constant_orientation_workspace
+
         return constant_orientation_workspace(self.pose_evaluator, rx, ry, rz, options, box)
 
     def reachable(self, pose: Pose, collisions: str = "all") -> Reachability:
@@ -748,6 +774,8 @@ class SmarPod:
             np.asarray(self.geometry.value("datasheet.full_travel_translation"), dtype=float),
             np.asarray(self.geometry.value("datasheet.full_travel_rotation"), dtype=float),
         ])
+        from .workspace.ranges import single_axis_ranges
+
         return single_axis_ranges(self.pose_evaluator, full, **kwargs)
 
     # -- previews ----------------------------------------------------------------------

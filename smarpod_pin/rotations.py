@@ -247,3 +247,37 @@ def jlog3(R: NDArray) -> NDArray:
     k = np.where(small, 1.0 / 12.0 + th**2 / 720.0, big)
     K = hat(w)
     return np.eye(3) + 0.5 * K + k[..., None, None] * (K @ K)
+
+
+def quaternions(R: NDArray) -> NDArray:
+    r"""Unit quaternions ``(x, y, z, w)`` (N, 4) of rotation matrices ``R`` (N, 3, 3), ``w >= 0``.
+
+    Shepperd's method, vectorised: per matrix, the largest of :math:`1 + \mathrm{tr} R`,
+    :math:`1 + 2 R_{kk} - \mathrm{tr} R` gives the component computed from a square root
+    (never below 1/2 in magnitude, so no cancellation), the others from the off-diagonal
+    sums and differences; then normalised. Pinocchio's free-flyer order ``(x, y, z, w)``.
+    """
+    R = np.asarray(R, dtype=float)
+    m00, m01, m02 = R[:, 0, 0], R[:, 0, 1], R[:, 0, 2]
+    m10, m11, m12 = R[:, 1, 0], R[:, 1, 1], R[:, 1, 2]
+    m20, m21, m22 = R[:, 2, 0], R[:, 2, 1], R[:, 2, 2]
+    tr = m00 + m11 + m22
+    k = np.argmax(np.stack([tr, m00, m11, m22]), axis=0)
+    q = np.empty((R.shape[0], 4))
+    for case, big in enumerate((1.0 + tr, 1.0 + 2.0 * m00 - tr, 1.0 + 2.0 * m11 - tr, 1.0 + 2.0 * m22 - tr)):
+        sel = k == case
+        if not sel.any():
+            continue
+        s = 2.0 * np.sqrt(big[sel])  # 4 times the largest component
+        a01, a10, a02, a20, a12, a21 = m01[sel], m10[sel], m02[sel], m20[sel], m12[sel], m21[sel]
+        if case == 0:  # w largest
+            q[sel] = np.stack([(a21 - a12) / s, (a02 - a20) / s, (a10 - a01) / s, s / 4.0], axis=1)
+        elif case == 1:  # x
+            q[sel] = np.stack([s / 4.0, (a01 + a10) / s, (a02 + a20) / s, (a21 - a12) / s], axis=1)
+        elif case == 2:  # y
+            q[sel] = np.stack([(a01 + a10) / s, s / 4.0, (a12 + a21) / s, (a02 - a20) / s], axis=1)
+        else:  # z
+            q[sel] = np.stack([(a02 + a20) / s, (a12 + a21) / s, s / 4.0, (a10 - a01) / s], axis=1)
+    q /= np.linalg.norm(q, axis=1, keepdims=True)
+    q[q[:, 3] < 0.0] *= -1.0
+    return q

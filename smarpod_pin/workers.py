@@ -9,7 +9,6 @@ computed by the same operations whatever the split, so results do not depend on
 from __future__ import annotations
 
 from collections.abc import Callable
-from concurrent.futures import ThreadPoolExecutor
 
 from ._validate import integer
 
@@ -32,6 +31,8 @@ def in_chunks(n: int, workers: int | None, run: Callable[[int, int], None]) -> N
     if w <= 1:
         run(0, n)
         return
+    from concurrent.futures import ThreadPoolExecutor  # start-up: with the first threaded batch
+
     step = -(-n // w)
     bounds = [(a, min(a + step, n)) for a in range(0, n, step)]
     with ThreadPoolExecutor(max_workers=len(bounds)) as pool:

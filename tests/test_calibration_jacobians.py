@@ -1,4 +1,9 @@
-"""Calibration Jacobians against central finite differences on rebuilt robots; SO(3) helpers; DGM inverse."""
+"""Calibration Jacobians against central finite differences on rebuilt robots; SO(3) helpers; DGM inverse.
+
+The analytic Jacobians are taken on the fit's path (the evaluator's model copy at the
+deviations, :class:`~smarpod_pin.calibration.kinematics.KinematicsEvaluator`), the finite
+differences on robots rebuilt from the geometry (``SmarPod``): an independent check of both.
+"""
 
 from __future__ import annotations
 
@@ -9,6 +14,7 @@ import pytest
 from smarpod_pin import Geometry, SmarPod
 from smarpod_pin.calibration import synthetic as syn
 from smarpod_pin.calibration.identification import nominal_sensitivity
+from smarpod_pin.calibration.kinematics import KinematicsEvaluator
 from smarpod_pin.calibration.models import (
     DistanceModel,
     JointDisplacementModel,
@@ -32,6 +38,11 @@ def setup():
     return nom, true, g, nominal_sensitivity(nomg)
 
 
+def _state(g, sens):
+    """The fit's state at ``g``: the nominal assembly's model copy with ``g``'s deviations (no rebuild)."""
+    return ModelState.of(KinematicsEvaluator(Geometry.nominal()).of(g), sens)
+
+
 def _fd(model, g, sens):
     th = deviation_vector(g)
     cols = []
@@ -39,8 +50,8 @@ def _fd(model, g, sens):
         tp, tm = th.copy(), th.copy()
         tp[c] += H
         tm[c] -= H
-        rp = model.evaluate(ModelState.build(with_deviation_vector(g, tp), sens), False).whitened
-        rm = model.evaluate(ModelState.build(with_deviation_vector(g, tm), sens), False).whitened
+        rp = model.evaluate(ModelState.of(SmarPod(with_deviation_vector(g, tp)), sens), False).whitened
+        rm = model.evaluate(ModelState.of(SmarPod(with_deviation_vector(g, tm)), sens), False).whitened
         cols.append((rp - rm) / (2 * H))
     return np.stack(cols, axis=1)
 
@@ -146,7 +157,7 @@ def test_pose_model_jacobian(setup):
     nom, true, g, sens = setup
     P = syn.random_poses(nom, 12, 1)
     model = PoseModel(syn.simulate_poses(true, P, 1e-6, 20e-6, 1e-9, seed=3))
-    J = model.evaluate(ModelState.build(g, sens)).jacobian
+    J = model.evaluate(_state(g, sens)).jacobian
     _check(J, _fd(model, g, sens), 1e-6)
 
 
@@ -156,7 +167,7 @@ def test_joint_displacement_model_jacobian(setup):
     rows = syn.interferometer_rows(P, ((0, 0), (0, 1), (1, 0), (1, 1), (2, 0), (2, 1), (1, 2)),
                                    reference=P[0])
     model = JointDisplacementModel(syn.simulate_joint_displacements(true, *rows, seed=4))
-    J = model.evaluate(ModelState.build(g, sens)).jacobian
+    J = model.evaluate(_state(g, sens)).jacobian
     _check(J, _fd(model, g, sens), 1e-7)
 
 
@@ -168,5 +179,5 @@ def test_distance_model_jacobian(setup, to_platform):
     tb = np.tile([3e-3, -1e-3, 4e-3], (10, 1)) if to_platform else np.tile([0.0, 0.0, -20e-3], (10, 1))
     m = syn.simulate_distances(true, P, ta, tb, poses_b=P[::-1] if to_platform else None, seed=5)
     model = DistanceModel(m)
-    J = model.evaluate(ModelState.build(g, sens)).jacobian
+    J = model.evaluate(_state(g, sens)).jacobian
     _check(J, _fd(model, g, sens), 1e-6)

@@ -11,6 +11,8 @@ Pipeline (one module per step):
   which entries are estimated, vector :math:`\leftrightarrow` :class:`~smarpod_pin.geometry.Geometry`;
 - :mod:`.measurements` -- typed containers and the JSON file of (a) poses at actuator
   readings, (b) interferometer stage displacements between commanded poses, (c) distances;
+- :mod:`.kinematics` -- the robot at any :math:`\theta` without a rebuild: one URDF parse and one
+  assembly, the deviations written into a copy of its Pinocchio model per evaluation;
 - :mod:`.sensitivity`, :mod:`.models` -- predictions :math:`h(\theta)` (IGM, DGM) and analytic
   Jacobians :math:`\partial h/\partial\theta` (implicit function theorem through the DGM);
 - :mod:`.identifiability` -- rank of the whitened, scaled Jacobian (SVD), identifiable subset

@@ -77,8 +77,7 @@ class CandidateSet:
 
 
 def _blocks(robot: SmarPod, params: ParameterSet, mset: MeasurementSet, k: int) -> NDArray:
-    sens = nominal_sensitivity(params.base, robot.urdf_path)
-    state = ModelState(robot, sens.at(robot.geometry))
+    state = ModelState.of(robot, nominal_sensitivity(params.base, robot.urdf_path))
     (model,) = models_for(mset)
     model.prepare(state)
     J = model.evaluate(state).jacobian[:, params.index] * params.typical  # type: ignore[index]
@@ -283,8 +282,7 @@ class PositionStd:
         P = finite_array("poses", poses, (None, 6), "(V, 6) [m, rad]")
         R, p = rigid_motions(P, rob.home_position)
         f = Forward(R=R, E=p + R @ rob.home_position, p=p, passive=np.zeros((len(P), 3)))
-        sens = nominal_sensitivity(params.base, rob.urdf_path)
-        G = twist_parameter_jacobian(ModelState(rob, sens.at(rob.geometry)), f)
+        G = twist_parameter_jacobian(ModelState.of(rob, nominal_sensitivity(params.base, rob.urdf_path)), f)
         self.G = G[:, :, params.index[design.columns]]
 
     def covariances(self, cov: NDArray) -> NDArray:

@@ -9,8 +9,10 @@ Given measurements (:mod:`.measurements`) and candidate parameters
    (:func:`~.identifiability.analyse`), holding the others at their base values;
 3. solves :math:`\min_\theta \tfrac12 \sum |L^{-1}(y - h(\theta))|^2` by
    Levenberg-Marquardt (:mod:`.solver`) in the scaled variables
-   :math:`z = (\theta - \theta_0)/s`, each evaluation on a robot rebuilt from
-   :math:`\theta` (so the prediction is the Pinocchio model's);
+   :math:`z = (\theta - \theta_0)/s`, each evaluation on the Pinocchio model at
+   :math:`\theta` (a copy of one assembly's model with the deviations written in,
+   :class:`~.kinematics.KinematicsEvaluator`: the prediction is the Pinocchio model's,
+   and no robot is rebuilt);
 4. returns the calibrated geometry, the covariance
    :math:`C = (\tilde J^\top \tilde J)^{-1}` of the estimated parameters (a priori:
    the stated sigmas; :attr:`CalibrationResult.variance_factor` =
@@ -52,6 +54,7 @@ from ..exceptions import CalibrationError, CalibrationWarning
 from ..geometry import Geometry
 from ..robot import SmarPod
 from .identifiability import RANK_RTOL, Identifiability, analyse
+from .kinematics import KinematicsEvaluator
 from .measurements import MeasurementSet
 from .models import Model, ModelState, models_for
 from .parameters import PER_LEG, ParameterSet, with_deviation_vector
@@ -142,18 +145,25 @@ def _report(models: list[Model], evs: list) -> ResidualReport:
 
 
 def nominal_sensitivity(base: Geometry, urdf: object = None) -> GeometrySensitivity:
-    """Axis derivatives for ``base``'s assembly (built from it with every deviation removed)."""
-    bare = with_deviation_vector(base, np.zeros(3 * PER_LEG))
-    return GeometrySensitivity(SmarPod(bare, urdf).maps)  # type: ignore[arg-type]
+    """Axis derivatives for ``base``'s assembly (its kinematics with every deviation removed)."""
+    return KinematicsEvaluator(base, urdf).nominal_sensitivity  # type: ignore[arg-type]
 
 
 class Problem:
     """Measurements bound to candidate parameters: residuals and Jacobians at any deviations.
 
+    The URDF is parsed and the assembly built once (:attr:`kinematics`); each evaluation
+    writes its deviations into a copy of that Pinocchio model
+    (:meth:`~.kinematics.KinematicsEvaluator.at`): no robot is rebuilt.
+
     Args:
         measurements: The measurements.
         parameters: Candidate parameters (base geometry and names).
         urdf: One-leg URDF (default: the packaged one).
+
+    Attributes:
+        kinematics: The evaluator of the base geometry's assembly at any deviations.
+        sensitivity: Axis derivatives of that assembly.
     """
 
     def __init__(self, measurements: MeasurementSet, parameters: ParameterSet, urdf: object = None) -> None:
@@ -162,14 +172,25 @@ class Problem:
         self.measurements = measurements
         self.parameters = parameters
         self.urdf = urdf
-        self.sensitivity = nominal_sensitivity(parameters.base, urdf)
+        self.kinematics = KinematicsEvaluator(parameters.base, urdf)  # type: ignore[arg-type]
+        self.sensitivity = self.kinematics.nominal_sensitivity
         self.models = models_for(measurements)
         self._prepared = False
 
     def state(self, theta: NDArray, params: ParameterSet | None = None) -> ModelState:
-        """The robot at estimated values ``theta`` of ``params`` (default: the candidates)."""
+        """The robot at estimated values ``theta`` of ``params`` (default: the candidates).
+
+        Raises:
+            CalibrationError: ``params`` on another assembly than the candidates' (a base
+                geometry differing in more than its deviations).
+        """
         ps = self.parameters if params is None else params
-        return ModelState.build(ps.geometry(theta), self.sensitivity, self.urdf)
+        if not self.kinematics.compatible(ps.base):
+            raise CalibrationError(
+                f"parameters on geometry {ps.base.name!r}, not the problem's assembly "
+                f"{self.parameters.base.name!r} with other deviations")
+        full = ps.full_vector(theta)
+        return ModelState(self.kinematics.at(full), self.sensitivity.at_vector(full))
 
     def prepare(self) -> None:
         """Fix every model's weights on the base robot."""

@@ -1,7 +1,9 @@
 r"""Measurement models: predictions, whitened residuals and their Jacobians in the deviations.
 
-Each model binds one block of measurements (:mod:`.measurements`) and evaluates, on a
-robot built from the current deviations, the residuals *measured - predicted* and their
+Each model binds one block of measurements (:mod:`.measurements`) and evaluates, on the
+robot at the current deviations (:class:`~.kinematics.Kinematics`: its Pinocchio model holds
+them, written by :class:`~.kinematics.KinematicsEvaluator` without a rebuild), the residuals
+*measured - predicted* and their
 Jacobian with respect to the full deviation vector :math:`\theta` (42,)
 (:mod:`.sensitivity`). Residuals are whitened, :math:`\tilde r = L^{-1} r` with
 :math:`L L^\top = \Sigma` the residual covariance, so the weighted least-squares cost
@@ -40,12 +42,12 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from ..dgm import DGMSolver
+from ..dgm import TOL, solve
 from ..exceptions import CalibrationError, SmarPodError
-from ..geometry import Geometry
 from ..pose import DEFAULT_POSE_OPTIONS, PoseOptions, rigid_motions
 from ..robot import SmarPod
 from ..rotations import hat, jlog3, log3
+from .kinematics import Kinematics
 from .measurements import (
     DistanceMeasurements,
     JointDisplacementMeasurements,
@@ -57,23 +59,28 @@ from .sensitivity import GeometrySensitivity, LegSensitivity, joint_parameter_ja
 
 NP = 3 * PER_LEG
 
+#: A robot the models predict with: a built :class:`~smarpod_pin.robot.SmarPod`, or the
+#: :class:`~.kinematics.Kinematics` of one at some deviations.
+RobotLike = SmarPod | Kinematics
 
-@dataclass
+
+@dataclass(frozen=True)
 class ModelState:
-    """A robot at some deviations, with the derivatives the models need.
+    """A robot at some deviations, with the derivatives the models need (one evaluation's).
 
     Attributes:
-        robot: The SmarPod built from the geometry (its Pinocchio model holds the deviations).
+        kinematics: The robot's kinematics (its Pinocchio model holds the deviations).
         sens: Axis derivatives at those deviations.
     """
 
-    robot: SmarPod
+    kinematics: Kinematics
     sens: LegSensitivity
 
     @classmethod
-    def build(cls, geometry: Geometry, sensitivity: GeometrySensitivity, urdf: object = None) -> ModelState:
-        """Build the robot of ``geometry`` and its derivatives."""
-        return cls(SmarPod(geometry, urdf), sensitivity.at(geometry))  # type: ignore[arg-type]
+    def of(cls, robot: RobotLike, sensitivity: GeometrySensitivity) -> ModelState:
+        """The state of a robot at its own deviations, with ``sensitivity``'s derivatives there."""
+        kin = Kinematics.of(robot)
+        return cls(kin, sensitivity.at(kin.geometry))
 
 
 @dataclass(frozen=True)
@@ -93,20 +100,23 @@ class Forward:
     passive: NDArray
 
 
-def forward(robot: SmarPod, q_active: NDArray, guess: NDArray | None = None) -> Forward:
+def forward(robot: RobotLike, q_active: NDArray, guess: NDArray | None = None) -> Forward:
     """DGM of ``robot`` at actuator readings (N, 3, 2) [m], warm-started from passive values (N, 3).
 
     The package's DGM (:mod:`smarpod_pin.dgm`, the solver behind :meth:`SmarPod.dgm
-    <smarpod_pin.robot.SmarPod.dgm>`): one vectorised Newton from each sample's own
-    guess (tracking its assembly mode; default: the passive values 0 of home), stopped
-    at 1e-15 m on the rotule distances. A sample where it fails goes through
-    ``robot.dgm`` with that guess (the nearest real mode). Readings are not checked
-    against the travels: a measured reading is what it is.
+    <smarpod_pin.robot.SmarPod.dgm>`, on the robot's model: :attr:`Kinematics.dgm
+    <.kinematics.Kinematics.dgm>`): one vectorised Newton from each sample's own guess
+    (tracking its assembly mode; default: the passive values 0 of home), stopped at
+    1e-15 m on the rotule distances. A sample where it fails goes through
+    :func:`smarpod_pin.dgm.solve` with that guess (what ``SmarPod.dgm`` runs: the nearest
+    real mode). Readings are not checked against the travels: a measured reading is
+    what it is.
 
     Raises:
         CalibrationError: the DGM fails on a reading (which one, and why).
     """
-    solver = DGMSolver(robot.assembly, robot.maps, robot.limits)
+    kin = Kinematics.of(robot)
+    solver = kin.dgm
     Qa = np.asarray(q_active, dtype=float)
     n = Qa.shape[0]
     S0 = np.zeros((n, 3)) if guess is None else np.asarray(guess, dtype=float)
@@ -114,7 +124,8 @@ def forward(robot: SmarPod, q_active: NDArray, guess: NDArray | None = None) -> 
     S, it, ok = solver.newton_batch(Bl, S0)
     for k in np.flatnonzero(~ok):
         try:
-            res = robot.dgm(Qa[k], np.concatenate([Qa[k], S0[k][:, None]], axis=1), check_travel=False)
+            res = solve(solver, kin.modes, Qa[k], np.concatenate([Qa[k], S0[k][:, None]], axis=1), None,
+                        DEFAULT_POSE_OPTIONS, TOL, check_travel=False)
         except SmarPodError as exc:
             raise CalibrationError(
                 f"DGM failed at actuator reading {k} {Qa[k].ravel().tolist()} m: {exc}") from exc
@@ -122,12 +133,12 @@ def forward(robot: SmarPod, q_active: NDArray, guess: NDArray | None = None) -> 
     res = solver.result_batch(Qa, Bl, S, it, DEFAULT_POSE_OPTIONS)
     R = np.asarray(res.rotation)
     E = np.asarray(res.translation)
-    return Forward(R=R, E=E, p=E - R @ robot.home_position, passive=S)
+    return Forward(R=R, E=E, p=E - R @ kin.home_position, passive=S)
 
 
 def _actuated_jacobians(state: ModelState, f: Forward) -> tuple[NDArray, NDArray]:
     """Inverse kinematic Jacobian (N, 6, 6) and actuated IGM sensitivity (N, 6, 42) at placements ``f``."""
-    maps = state.robot.maps
+    maps = state.kinematics.maps
     q = maps.joints_batch(f.R, f.p)
     Jt = joint_twist_jacobian(maps, f.R, f.p, f.E)[:, :, :2, :].reshape(-1, 6, 6)
     Jq = joint_parameter_jacobian(maps, state.sens, f.R, q)[:, :, :2, :].reshape(-1, 6, NP)
@@ -184,28 +195,30 @@ class PoseModel:
     def __len__(self) -> int:
         return len(self.meas)
 
-    def measured(self, robot: SmarPod) -> tuple[NDArray, NDArray]:
+    def measured(self, robot: RobotLike) -> tuple[NDArray, NDArray]:
         """Measured rotations (N, 3, 3) and platform origins ``E`` (N, 3) [m] in ``B``."""
-        R, p = rigid_motions(self.meas.poses, robot.home_position, PoseOptions.make(self.meas.convention))
-        return R, p + R @ robot.home_position
+        E0 = robot.home_position
+        R, p = rigid_motions(self.meas.poses, E0, PoseOptions.make(self.meas.convention))
+        return R, p + R @ E0
 
-    def _initial_guess(self, robot: SmarPod) -> NDArray:
+    def _initial_guess(self, robot: RobotLike) -> NDArray:
         Rm, Em = self.measured(robot)
         q = robot.maps.joints_batch(Rm, Em - Rm @ robot.home_position)
         return q[:, :, 2]
 
-    def predict(self, robot: SmarPod) -> Forward:
+    def predict(self, robot: RobotLike) -> Forward:
         """Predicted placements at the actuator readings (DGM, warm-started from the last call,
         first from the passive values of the measured poses)."""
+        kin = Kinematics.of(robot)
         if self._guess is None:
-            self._guess = self._initial_guess(robot)
-        f = forward(robot, self.meas.q_active, self._guess)
+            self._guess = self._initial_guess(kin)
+        f = forward(kin, self.meas.q_active, self._guess)
         self._guess = f.passive
         return f
 
     def _parts(self, state: ModelState) -> tuple[Forward, NDArray, NDArray, NDArray, NDArray]:
-        f = self.predict(state.robot)
-        Rm, Em = self.measured(state.robot)
+        f = self.predict(state.kinematics)
+        Rm, Em = self.measured(state.kinematics)
         A = Rm @ np.swapaxes(f.R, 1, 2)
         r = np.concatenate([Em - f.E, log3(A)], axis=1)  # (N, 6)
         Jl = jlog3(A)
@@ -257,13 +270,14 @@ class JointDisplacementModel:
     def prepare(self, state: ModelState) -> None:
         """Nothing to fix: the weights are the interferometer's sigmas."""
 
-    def _motions(self, robot: SmarPod) -> tuple[NDArray, NDArray, NDArray, NDArray]:
+    def _motions(self, robot: RobotLike) -> tuple[NDArray, NDArray, NDArray, NDArray]:
         m = self.meas
-        R1, p1 = rigid_motions(m.pose_from, robot.home_position, PoseOptions.make(m.convention))
-        R2, p2 = rigid_motions(m.pose_to, robot.home_position, PoseOptions.make(m.convention))
+        E0 = robot.home_position
+        R1, p1 = rigid_motions(m.pose_from, E0, PoseOptions.make(m.convention))
+        R2, p2 = rigid_motions(m.pose_to, E0, PoseOptions.make(m.convention))
         return R1, p1, R2, p2
 
-    def predict(self, robot: SmarPod) -> NDArray:
+    def predict(self, robot: RobotLike) -> NDArray:
         """Predicted displacements (N,) [m]."""
         maps = robot.maps
         R1, p1, R2, p2 = self._motions(robot)
@@ -274,8 +288,8 @@ class JointDisplacementModel:
     def evaluate(self, state: ModelState, jacobian: bool = True) -> Evaluation:
         """Whitened residuals (one per row) and their Jacobian."""
         m = self.meas
-        maps = state.robot.maps
-        R1, p1, R2, p2 = self._motions(state.robot)
+        maps = state.kinematics.maps
+        R1, p1, R2, p2 = self._motions(state.kinematics)
         n = np.arange(len(self))
         q1, q2 = maps.joints_batch(R1, p1), maps.joints_batch(R2, p2)
         dq = (q2 - q1)[n, m.leg, m.joint]
@@ -317,19 +331,20 @@ class DistanceModel:
     def __len__(self) -> int:
         return len(self.meas)
 
-    def _forward(self, robot: SmarPod, key: str, qa: NDArray) -> Forward:
+    def _forward(self, robot: RobotLike, key: str, qa: NDArray) -> Forward:
         f = forward(robot, qa, self._guess.get(key))
         self._guess[key] = f.passive
         return f
 
-    def _points(self, robot: SmarPod) -> tuple[NDArray, NDArray, Forward, Forward | None]:
+    def _points(self, robot: RobotLike) -> tuple[NDArray, NDArray, Forward, Forward | None]:
+        kin = Kinematics.of(robot)  # one DGM solver for both ends
         m = self.meas
-        fa = self._forward(robot, "a", m.q_active_a)
+        fa = self._forward(kin, "a", m.q_active_a)
         xa = fa.E + np.einsum("nij,nj->ni", fa.R, m.point_a)
         xb = m.point_b.copy()
         fb = None
         if self._onb.size:
-            fb = self._forward(robot, "b", m.q_active_b[self._onb])
+            fb = self._forward(kin, "b", m.q_active_b[self._onb])
             xb[self._onb] = fb.E + np.einsum("nij,nj->ni", fb.R, m.point_b[self._onb])
         return xa, xb, fa, fb
 
@@ -341,7 +356,7 @@ class DistanceModel:
         Jinv = np.linalg.inv(Jt)
         return -X @ (Jinv @ Jq), X @ Jinv
 
-    def predict(self, robot: SmarPod) -> NDArray:
+    def predict(self, robot: RobotLike) -> NDArray:
         """Predicted distances (N,) [m]."""
         xa, xb, _, _ = self._points(robot)
         return np.linalg.norm(xa - xb, axis=1)
@@ -349,7 +364,7 @@ class DistanceModel:
     def prepare(self, state: ModelState) -> None:
         """Fix the weights: the distance sigma plus the actuator noise of each platform end."""
         m = self.meas
-        xa, xb, fa, fb = self._points(state.robot)
+        xa, xb, fa, fb = self._points(state.kinematics)
         nvec = (xa - xb) / np.linalg.norm(xa - xb, axis=1, keepdims=True)
         _, Ka = self._point_jacobians(state, fa, m.point_a)
         var = m.sigma**2 + m.sigma_actuator**2 * np.sum(np.einsum("ni,nij->nj", nvec, Ka) ** 2, axis=1)
@@ -365,7 +380,7 @@ class DistanceModel:
         if self._w is None:
             self.prepare(state)
         m = self.meas
-        xa, xb, fa, fb = self._points(state.robot)
+        xa, xb, fa, fb = self._points(state.kinematics)
         d = np.linalg.norm(xa - xb, axis=1)
         r = m.distance - d
         rw = r * self._w

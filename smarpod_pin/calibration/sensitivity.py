@@ -36,8 +36,9 @@ and for a small platform twist (:math:`\delta E` [m] of the platform origin ``E`
           \rho_i = R v_i + p - E .
 
 The values (:math:`p_0, v, A`) are always read from the Pinocchio model of the robot
-being evaluated (:attr:`SmarPod.maps <smarpod_pin.robot.SmarPod.maps>`); only their
-derivatives are computed here, from the nominal unit axes.
+being evaluated (:attr:`SmarPod.maps <smarpod_pin.robot.SmarPod.maps>`, or in the fit the
+maps of its model copy, :class:`~.kinematics.Kinematics`); only their derivatives are
+computed here, from the nominal unit axes (the nine axes of one evaluation at once).
 """
 
 from __future__ import annotations
@@ -57,34 +58,57 @@ _UP = np.array([0.0, 0.0, 1.0])
 _OFFSET, _TILT, _SCALE, _POINT = 0, 3, 9, 11
 
 
-def tilted_axis_and_jacobian(a: NDArray, up: NDArray, tilt: NDArray) -> tuple[NDArray, NDArray]:
-    r"""Tilted unit axis :math:`t(\hat a, \theta)` (3,) and :math:`\partial t/\partial\theta` (3, 2).
+def tilt_directions(a: NDArray, up: NDArray) -> NDArray:
+    r"""The tilt directions :math:`N = [n_1\ n_2]` (..., 3, 2) of unit axes ``a`` about ``up`` (..., 3).
 
-    ``a`` is the unit nominal axis, ``up`` the leg's vertical (both in one frame),
-    ``tilt`` :math:`\theta = (\theta_1, \theta_2)` [rad]. Same tilt as
-    :func:`smarpod_pin.assembly.tilted_axis`.
+    :math:`n_1 = up \times a / |up \times a|`, :math:`n_2 = a \times n_1` (as
+    :func:`smarpod_pin.assembly.tilt_basis`).
 
     Raises:
-        CalibrationError: ``a`` parallel to ``up`` (the tilt basis then depends on the
-            joint frame, which this module does not know).
+        CalibrationError: an ``a`` parallel to its ``up`` (the tilt basis then depends on
+            the joint frame, which this module does not know).
     """
+    a = np.asarray(a, dtype=float)
     n1 = np.cross(up, a)
-    if np.linalg.norm(n1) < 1e-9:
+    nn = np.linalg.norm(n1, axis=-1, keepdims=True)
+    if np.any(nn < 1e-9):
         raise CalibrationError("a vertical joint axis: its tilt basis is not defined in the base frame")
-    n1 /= np.linalg.norm(n1)
-    n2 = np.cross(a, n1)
-    N = np.stack([n1, n2], axis=1)  # (3, 2)
+    n1 = n1 / nn
+    return np.stack([n1, np.cross(a, n1)], axis=-1)
+
+
+def tilted_axis_and_jacobian(
+    a: NDArray, up: NDArray | None, tilt: NDArray, N: NDArray | None = None
+) -> tuple[NDArray, NDArray]:
+    r"""Tilted unit axes :math:`t(\hat a, \theta)` (..., 3) and :math:`\partial t/\partial\theta` (..., 3, 2).
+
+    ``a`` the unit nominal axes (..., 3), ``up`` the legs' verticals (..., 3) (both in one
+    frame per axis), ``tilt`` :math:`\theta = (\theta_1, \theta_2)` (..., 2) [rad]; one axis
+    or a stack of them. ``N``: :func:`tilt_directions` of ``a`` and ``up`` when already
+    computed (``up`` is then not read). Same tilt as :func:`smarpod_pin.assembly.tilted_axis`.
+    Below :math:`s = |\theta| = 10^{-4}` rad, sinc and :math:`\mathrm{sinc}'(s)/s` are their
+    series to :math:`s^4` (truncation :math:`s^6/5040 < 2 \cdot 10^{-28}`, far below the
+    rounding of 1).
+
+    Raises:
+        CalibrationError: an ``a`` parallel to its ``up`` (:func:`tilt_directions`).
+    """
+    a = np.asarray(a, dtype=float)
+    if N is None:
+        N = tilt_directions(a, up)  # type: ignore[arg-type]
     th = np.asarray(tilt, dtype=float)
-    s = float(np.hypot(th[0], th[1]))
-    if s < 1e-4:  # series: sinc = 1 - s^2/6 + s^4/120, sinc'/s = -1/3 + s^2/30 - s^4/840
-        s2 = s * s
-        sinc = 1.0 - s2 / 6.0 + s2 * s2 / 120.0
-        dsinc_s = -1.0 / 3.0 + s2 / 30.0 - s2 * s2 / 840.0
-    else:
-        sinc = np.sin(s) / s
-        dsinc_s = (s * np.cos(s) - np.sin(s)) / s**3
-    t = np.cos(s) * a + sinc * (N @ th)
-    J = -sinc * np.outer(a, th) + sinc * N + dsinc_s * np.outer(N @ th, th)
+    s = np.hypot(th[..., 0], th[..., 1])
+    small = s < 1e-4
+    s2 = s * s
+    big = np.where(small, 1.0, s)  # no 0/0 where the series is taken
+    # series: sinc = 1 - s^2/6 + s^4/120, sinc'/s = -1/3 + s^2/30 - s^4/840
+    sinc = np.where(small, 1.0 - s2 / 6.0 + s2 * s2 / 120.0, np.sin(big) / big)
+    dsinc_s = np.where(small, -1.0 / 3.0 + s2 / 30.0 - s2 * s2 / 840.0,
+                       (big * np.cos(big) - np.sin(big)) / big**3)
+    Nth = np.einsum("...ij,...j->...i", N, th)
+    t = np.cos(s)[..., None] * a + sinc[..., None] * Nth
+    J = (-sinc[..., None, None] * (a[..., :, None] * th[..., None, :]) + sinc[..., None, None] * N
+         + dsinc_s[..., None, None] * (Nth[..., :, None] * th[..., None, :]))
     return t, J
 
 
@@ -117,24 +141,27 @@ class GeometrySensitivity:
         a = np.array(nominal_maps.axes, dtype=float)  # (3 legs, 3 xyz, 3 joints)
         self.norms = np.linalg.norm(a, axis=1)  # (3 legs, 3 joints)
         self.unit_axes = a / self.norms[:, None, :]
+        self._unit = np.swapaxes(self.unit_axes, 1, 2).copy()  # (leg, joint, xyz)
+        self._N = tilt_directions(self._unit, np.broadcast_to(_UP, self._unit.shape))  # (leg, joint, xyz, 2)
 
     def at(self, geometry: Geometry) -> LegSensitivity:
         """Axis derivatives at the deviations of ``geometry``."""
-        theta = deviation_vector(geometry).reshape(3, PER_LEG)
+        return self.at_vector(deviation_vector(geometry))
+
+    def at_vector(self, theta: NDArray) -> LegSensitivity:
+        """Axis derivatives at the full deviation vector ``theta`` (42,) [m, rad, -] (nine axes at once)."""
+        th = np.asarray(theta, dtype=float).reshape(3, PER_LEG)
+        tilts = th[:, _TILT : _TILT + 6].reshape(3, 3, 2)  # (leg, joint, n1|n2)
+        t, Jt = tilted_axis_and_jacobian(self._unit, None, tilts, self._N)
+        # actuators: length |a| (1 + scale); passive slide: unit axis (as smarpod_pin.assembly builds it)
+        f = np.ones((3, 3))
+        f[:, :2] = self.norms[:, :2] * (1.0 + th[:, _SCALE : _SCALE + 2])
+        axes = np.swapaxes(f[:, :, None] * t, 1, 2)  # (leg, xyz, joint)
         daxes = np.zeros((3, 3, 3, PER_LEG))
-        axes = np.empty((3, 3, 3))
-        for i in range(3):
-            for k in range(3):
-                tilt = theta[i, _TILT + 2 * k : _TILT + 2 * k + 2]
-                t, Jt = tilted_axis_and_jacobian(self.unit_axes[i, :, k], _UP, tilt)
-                if k < 2:  # actuator: length |a| (1 + scale)
-                    f = self.norms[i, k] * (1.0 + theta[i, _SCALE + k])
-                    axes[i, :, k] = f * t
-                    daxes[i, :, k, _TILT + 2 * k : _TILT + 2 * k + 2] = f * Jt
-                    daxes[i, :, k, _SCALE + k] = self.norms[i, k] * t
-                else:  # passive slide: unit axis (as smarpod_pin.assembly builds it)
-                    axes[i, :, k] = t
-                    daxes[i, :, k, _TILT + 2 * k : _TILT + 2 * k + 2] = Jt
+        for k in range(3):
+            daxes[:, :, k, _TILT + 2 * k : _TILT + 2 * k + 2] = f[:, k, None, None] * Jt[:, k]
+            if k < 2:
+                daxes[:, :, k, _SCALE + k] = self.norms[:, k, None] * t[:, k]
         return LegSensitivity(daxes=daxes, axes=axes)
 
 

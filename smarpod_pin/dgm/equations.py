@@ -51,7 +51,7 @@ from ..leg_maps import LegAffineMaps
 from ..limits import LIMIT_TOL, TILT_TOL, Limits
 from ..pose import Pose
 from ..rotations import triangle_frame
-from .kernel_layout import lipschitz
+from . import kernel_layout as lay
 from .result import DGMResult, ResultFrame
 
 #: Default stopping tolerance of the Newton solvers on the distance errors [m].
@@ -370,3 +370,63 @@ class DGMEquations:
             J[:, k, i] = 2.0 * self._inv2d[k] * (v @ self.u[i])
             J[:, k, j] = -2.0 * self._inv2d[k] * (v @ self.u[j])
         return J
+
+
+def kernel_constants(dgm: DGMEquations) -> np.ndarray:
+    """The constants vector ``K`` (:data:`lay.K_SIZE`,) of a robot's DGM equations.
+
+    ``dgm``: a :class:`~smarpod_pin.dgm.equations.DGMEquations`. The limits are its
+    comparison bounds, already widened by the shared tolerance
+    (:data:`~smarpod_pin.limits.LIMIT_TOL`, :data:`~smarpod_pin.limits.TILT_TOL`), so the
+    kernel's feasibility and travel check are those of the Python path, float for float.
+    """
+    K = np.zeros(lay.K_SIZE)
+    d = dgm
+    K[lay.K_P0 : lay.K_P0 + 9] = d._p0f
+    K[lay.K_AR : lay.K_AR + 9] = d._arf
+    K[lay.K_AT : lay.K_AT + 9] = d._atf
+    K[lay.K_U : lay.K_U + 9] = d._uf
+    K[lay.K_D2 : lay.K_D2 + 3] = d._d2
+    K[lay.K_INV2D : lay.K_INV2D + 3] = d._inv2d
+    K[lay.K_UU : lay.K_UU + 3] = d._uu
+    K[lay.K_UIJ : lay.K_UIJ + 3] = d._uij
+    K[lay.K_FLOOR] = d._step_floor
+    K[lay.K_FH : lay.K_FH + 9] = d._Fhf
+    K[lay.K_CJ : lay.K_CJ + 3] = d._cJf
+    K[lay.K_V : lay.K_V + 9] = d._vf
+    K[lay.K_PLO : lay.K_PLO + 3] = d._plo
+    K[lay.K_PHI : lay.K_PHI + 3] = d._phi
+    K[lay.K_COS_TILT] = d._cos_tilt
+    K[lay.K_TOP] = d.base_top
+    K[lay.K_HR : lay.K_HR + 9] = d._hRf
+    K[lay.K_E0 : lay.K_E0 + 3] = d._e0f
+    K[lay.K_JRP : lay.K_JRP + 9] = np.asarray(d._jRP).ravel()
+    K[lay.K_JTP : lay.K_JTP + 3] = np.asarray(d._jtP).ravel()
+    K[lay.K_LO : lay.K_LO + 6] = d._lo
+    K[lay.K_HI : lay.K_HI + 6] = d._hi
+    K[lay.K_JP_ID] = 1.0 if d._jP_identity else 0.0
+    K[lay.K_HOME_ID] = 1.0 if d._home_identity else 0.0
+    K[lay.K_LIP] = d._lipschitz
+    return K
+
+
+def lipschitz(dgm: DGMEquations) -> float:
+    r"""Lipschitz constant :math:`L` [1/m] of the Jacobian of the distance errors.
+
+    :math:`e_{ij}` is quadratic in :math:`(s_i, s_j)` with constant Hessian
+    :math:`2 \cdot rac{1}{2 d_{ij}} G_{ij}`, :math:`G_{ij} = egin{pmatrix}
+    u_i\cdot u_i & -u_i\cdot u_j \ -u_i\cdot u_j & u_j\cdot u_j\end{pmatrix}`
+    (positive semi-definite), so row :math:`ij` of :math:`J(s) - J(s')` has norm at most
+    :math:`\lambda_{ij} \lVert s - s'
+Vert` with :math:`\lambda_{ij}` the largest
+    eigenvalue of that Hessian, and :math:`\lVert J(s) - J(s')
+Vert_2 \le
+    (\sum \lambda_{ij}^2)^{1/2} \lVert s - s'
+Vert`. Rounded up by one part in 1e12.
+    """
+    total = 0.0
+    for k, (i, j) in enumerate(((0, 1), (1, 2), (2, 0))):
+        a, c, kij = dgm._uu[i], dgm._uu[j], dgm._uij[k]
+        lam = 2.0 * dgm._inv2d[k] * ((a + c) / 2.0 + math.sqrt(((a - c) / 2.0) ** 2 + kij * kij))
+        total += lam * lam
+    return math.sqrt(total) * (1.0 + 1e-12)

@@ -45,6 +45,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
+from .equations import kernel_constants as constants  # noqa: F401 - the kernel's API
 from .kernel_layout import (  # noqa: F401 - the kernel's API
     CERT_MARGIN,
     CONVENTIONS,
@@ -92,7 +93,6 @@ from .kernel_layout import (  # noqa: F401 - the kernel's API
     OUT_SIZE,
     SIGMA_ITER,
     SINGULAR,
-    constants,
 )
 
 

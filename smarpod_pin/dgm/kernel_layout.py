@@ -3,18 +3,11 @@ r"""The layouts the DGM kernel reads and writes, and its constants vector (no nu
 The compiled kernel (:mod:`smarpod_pin.dgm.kernel`) and its numpy twin
 (:mod:`smarpod_pin.dgm.rows`) share these: the constants of a robot packed in one
 vector ``K`` (:func:`constants`, layout ``K_*``), the per-row output layout ``OUT_*``,
-the status codes and the convention codes.
+the status codes and the convention codes. The constants vector itself is packed by
+:func:`smarpod_pin.dgm.equations.kernel_constants`.
 """
 
 from __future__ import annotations
-
-import math
-from typing import TYPE_CHECKING
-
-import numpy as np
-
-if TYPE_CHECKING:
-    from .equations import DGMEquations
 
 # -- layout of the constants vector K (float64) --------------------------------------------
 K_P0 = 0  #: rotule centres at home (9) [m]
@@ -73,63 +66,3 @@ LINE_SEARCH = 5  #: the backtracking found no decrease in 30 halvings
 
 #: Convention codes of :func:`track`.
 CONVENTIONS: dict[str, int] = {"thesis": 0, "smaract": 1}
-
-
-def constants(dgm: DGMEquations) -> np.ndarray:
-    """The constants vector ``K`` (:data:`K_SIZE`,) of a robot's DGM equations.
-
-    ``dgm``: a :class:`~smarpod_pin.dgm.equations.DGMEquations`. The limits are its
-    comparison bounds, already widened by the shared tolerance
-    (:data:`~smarpod_pin.limits.LIMIT_TOL`, :data:`~smarpod_pin.limits.TILT_TOL`), so the
-    kernel's feasibility and travel check are those of the Python path, float for float.
-    """
-    K = np.zeros(K_SIZE)
-    d = dgm
-    K[K_P0 : K_P0 + 9] = d._p0f
-    K[K_AR : K_AR + 9] = d._arf
-    K[K_AT : K_AT + 9] = d._atf
-    K[K_U : K_U + 9] = d._uf
-    K[K_D2 : K_D2 + 3] = d._d2
-    K[K_INV2D : K_INV2D + 3] = d._inv2d
-    K[K_UU : K_UU + 3] = d._uu
-    K[K_UIJ : K_UIJ + 3] = d._uij
-    K[K_FLOOR] = d._step_floor
-    K[K_FH : K_FH + 9] = d._Fhf
-    K[K_CJ : K_CJ + 3] = d._cJf
-    K[K_V : K_V + 9] = d._vf
-    K[K_PLO : K_PLO + 3] = d._plo
-    K[K_PHI : K_PHI + 3] = d._phi
-    K[K_COS_TILT] = d._cos_tilt
-    K[K_TOP] = d.base_top
-    K[K_HR : K_HR + 9] = d._hRf
-    K[K_E0 : K_E0 + 3] = d._e0f
-    K[K_JRP : K_JRP + 9] = np.asarray(d._jRP).ravel()
-    K[K_JTP : K_JTP + 3] = np.asarray(d._jtP).ravel()
-    K[K_LO : K_LO + 6] = d._lo
-    K[K_HI : K_HI + 6] = d._hi
-    K[K_JP_ID] = 1.0 if d._jP_identity else 0.0
-    K[K_HOME_ID] = 1.0 if d._home_identity else 0.0
-    K[K_LIP] = d._lipschitz
-    return K
-
-
-def lipschitz(dgm: DGMEquations) -> float:
-    r"""Lipschitz constant :math:`L` [1/m] of the Jacobian of the distance errors.
-
-    :math:`e_{ij}` is quadratic in :math:`(s_i, s_j)` with constant Hessian
-    :math:`2 \cdot rac{1}{2 d_{ij}} G_{ij}`, :math:`G_{ij} = egin{pmatrix}
-    u_i\cdot u_i & -u_i\cdot u_j \ -u_i\cdot u_j & u_j\cdot u_j\end{pmatrix}`
-    (positive semi-definite), so row :math:`ij` of :math:`J(s) - J(s')` has norm at most
-    :math:`\lambda_{ij} \lVert s - s'
-Vert` with :math:`\lambda_{ij}` the largest
-    eigenvalue of that Hessian, and :math:`\lVert J(s) - J(s')
-Vert_2 \le
-    (\sum \lambda_{ij}^2)^{1/2} \lVert s - s'
-Vert`. Rounded up by one part in 1e12.
-    """
-    total = 0.0
-    for k, (i, j) in enumerate(((0, 1), (1, 2), (2, 0))):
-        a, c, kij = dgm._uu[i], dgm._uu[j], dgm._uij[k]
-        lam = 2.0 * dgm._inv2d[k] * ((a + c) / 2.0 + math.sqrt(((a - c) / 2.0) ** 2 + kij * kij))
-        total += lam * lam
-    return math.sqrt(total) * (1.0 + 1e-12)

@@ -40,7 +40,8 @@ from ..workers import in_chunks
 from . import newton as _newton
 from . import placement, rows
 from .equations import MAX_ITER, TOL, DGMEquations
-from .kernel_layout import CONVENTIONS, OUT_CERT, OUT_SIZE, constants
+from .equations import kernel_constants as constants
+from .kernel_layout import CONVENTIONS, OUT_CERT, OUT_SIZE
 from .result import DGMBatchResult, DGMResult, batch_result, new_pose, new_result
 
 #: The compiled kernel module once imported in this process (``None`` before).
