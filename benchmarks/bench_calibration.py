@@ -54,6 +54,37 @@ def rebuilding() -> Iterator[None]:
         cal.Problem.state = new  # type: ignore[method-assign]
 
 
+def results() -> list[dict[str, object]]:
+    """Rows of the performance table: identify at 60 and 480 poses, D-optimal 60 of 2000."""
+    import warnings
+
+    warnings.simplefilter("ignore", CalibrationWarning)  # noise-free parts: variance-factor notes
+    g = Geometry.nominal()
+    nominal, true = SmarPod(g), SmarPod(syn.perturbed_geometry(g, seed=1))
+    params = cal.ParameterSet.make(g)
+    t = {}
+    for n in (60, 480):
+        m = cal.MeasurementSet(poses=syn.simulate_poses(true, syn.random_poses(true, n, 2), seed=3))
+        for threads in (1, None):
+            t[n, threads] = best_of(
+                lambda m=m, k=threads: cal.identify(m, g, progress=False, blas_threads=k), repeat=3
+            )
+    cands = cal.pose_candidates(params, syn.random_poses(nominal, 2000, 7))
+    with blas_threads(1):
+        t_d = best_of(lambda: cal.d_optimal(cands, 60, progress=False), repeat=1)
+    growth = t[480, 1] / t[60, 1]
+    return [
+        {"what": "`identify`, 60 poses, 42 parameters", "figure": fmt_time(t[60, 1]),
+         "baseline": f"default BLAS thread pool {fmt_time(t[60, None])}",
+         "ratio": f"{t[60, None] / t[60, 1]:.1f}x faster", "target": "", "ok": True},
+        {"what": "`identify`, 480 poses, 42 parameters", "figure": fmt_time(t[480, 1]),
+         "baseline": f"60 poses {fmt_time(t[60, 1])}", "ratio": f"{growth:.1f}x (growth)",
+         "target": "<= 0.5 s, growth <= 10x", "ok": t[480, 1] <= 0.5 and growth <= 10},
+        {"what": "D-optimal design, 60 of 2000 candidates", "figure": fmt_time(t_d), "baseline": "",
+         "ratio": "", "target": "<= 2 s", "ok": t_d <= 2.0},
+    ]
+
+
 def main() -> None:
     g = Geometry.nominal()
     nominal = SmarPod(g)

@@ -218,6 +218,50 @@ def compare_fsolve(robot: SmarPod, solvers: dict[str, DGMSolver], qa_list: list[
     print(f"  fsolve from home (s ~ 0): ier {ier0}, error {err0:.1e} m ({msg.strip()[:60]}...)")
 
 
+def results(n: int = 100_000) -> list[dict[str, object]]:
+    """Rows of the performance table: warm dgm, dgm_batch per pose, fsolve on the same equations."""
+    from conftest import random_poses_within_travel
+
+    robot = SmarPod.nominal()
+    P = random_poses_within_travel(robot, n, seed=3)
+    Q = robot.igm_batch(P)[:, :, :2].copy()
+    robot.dgm_batch(Q[:10])  # loads the compiled kernel (once per process)
+    prev = robot.dgm(Q[0])
+    t_warm = best_of(lambda: robot.dgm(Q[1], guess=prev).pose, repeat=7, number=20000)
+    t_cold = best_of(lambda: robot.dgm(Q[1]).pose, repeat=7, number=20000)
+    t_b = best_of(lambda: robot.dgm_batch(Q), repeat=3) / n
+    t_w = best_of(lambda: robot.dgm_batch(Q, workers=2), repeat=3) / n
+    py = DGMSolver(robot.assembly, robot.maps, robot.limits, kernel=False)
+    from smarpod_pin.dgm.selection import solve_batch
+
+    t_np = best_of(lambda: solve_batch(py, ModeSolver(py), Q), repeat=3) / n
+    dgm = robot._dgm
+    nxt = Q[2]
+    b = dgm.lines(nxt.ravel().tolist())
+    s0 = robot.dgm(Q[1]).passive
+    fun, jac = lean_callbacks(dgm, b)
+    t_fs = best_of(lambda: fsolve(fun, s0, fprime=jac, xtol=1e-14), repeat=7, number=500)
+    t_core = best_of(lambda: dgm.newton(b, tuple(s0.tolist())), repeat=7, number=20000)
+    rows = [
+        {"what": "`dgm`, warm (guess = previous result)", "figure": fmt_time(t_warm), "baseline": "",
+         "ratio": "", "target": "<= 30 us", "ok": t_warm <= 30e-6},
+        {"what": "`dgm`, no guess (the feasible mode nearest home)", "figure": fmt_time(t_cold),
+         "baseline": "", "ratio": "", "target": "", "ok": True},
+        {"what": f"`dgm_batch`, N = {n:.0e} within travel, default selection, per pose",
+         "figure": fmt_time(t_b),
+         "baseline": f"warm `dgm` {fmt_time(t_warm)}", "ratio": f"{t_b / t_warm:.2f}x", "target": "<= 0.33x",
+         "ok": t_b <= t_warm / 3},
+        {"what": "`dgm_batch`, `workers=2`, per pose", "figure": fmt_time(t_w), "baseline": f"one thread "
+         f"{fmt_time(t_b)}", "ratio": f"{t_b / t_w:.2f}x", "target": "", "ok": True},
+        {"what": "`dgm_batch`, numpy path (no numba), per pose", "figure": fmt_time(t_np), "baseline": "",
+         "ratio": "", "target": "", "ok": True},
+        {"what": "DGM Newton on the 3 distance equations", "figure": fmt_time(t_core),
+         "baseline": f"`scipy.optimize.fsolve`, analytic Jacobian {fmt_time(t_fs)}",
+         "ratio": f"{t_fs / t_core:.0f}x faster", "target": ">= 20x", "ok": t_fs / t_core >= 20},
+    ]
+    return rows
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--census", action="store_true", help="also count the modes over the workspace")

@@ -78,6 +78,8 @@ def real_array(name: str, value: ArrayLike, expected: str) -> NDArray:
 
 
 def _is_real(value: object) -> bool:
+    if type(value) is float or type(value) is int:  # the common cases, without the ABC check
+        return True
     return isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_))
 
 

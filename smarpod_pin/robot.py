@@ -36,6 +36,7 @@ from .workers import check_workers
 if TYPE_CHECKING:
     from . import accuracy as _accuracy
     from . import singularity, velocity
+    from .dgm import selection as _selection
     from .dgm.casadi_model import CasadiDGM
     from .dgm.modes import ModeSolver
     from .dgm.projection import DGMProjection
@@ -49,6 +50,7 @@ if TYPE_CHECKING:
     from .workspace.sampling import IntegratedVolume, WorkspaceSample
 else:  # start-up: loaded on first attribute access (the IGM needs none of them)
     _accuracy = lazy_module("smarpod_pin.accuracy")
+    _selection = lazy_module("smarpod_pin.dgm.selection")
     singularity = lazy_module("smarpod_pin.singularity")
     velocity = lazy_module("smarpod_pin.velocity")
 
@@ -385,9 +387,7 @@ class SmarPod:
         """
         options = PoseOptions.make(convention, pivot, pivot_mode)
         ct = flag("check_travel", check_travel)
-        from .dgm.selection import solve
-
-        return solve(self._dgm, self._dgm_modes, q_active, guess, select, options, _tol(tol), ct)
+        return _selection.solve(self._dgm, self._dgm_modes, q_active, guess, select, options, _tol(tol), ct)
 
     def dgm_projection(
         self,
@@ -449,9 +449,7 @@ class SmarPod:
         :class:`~smarpod_pin.dgm.DGMBatchResult`.
         """
         options = PoseOptions.make(convention, pivot, pivot_mode)
-        from .dgm.selection import solve_batch
-
-        return solve_batch(
+        return _selection.solve_batch(
             self._dgm, self._dgm_modes, Q, guess, flag("warm_start", warm_start), select, options, _tol(tol),
             flag("check_travel", check_travel), check_workers(workers),
         )
