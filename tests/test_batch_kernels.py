@@ -94,9 +94,14 @@ def test_jacobians_and_offsets_compiled_and_numpy_agree(bot, poses, options):
     L = bot.characteristic_length
     m1 = measures_batch(bot.maps, poses, bot.home_position, L, options, compiled=True)
     m2 = measures_batch(bot.maps, poses, bot.home_position, L, options, compiled=False)
-    if SAME_TRIG:
-        np.testing.assert_array_equal(m1.parallel, m2.parallel)
-        np.testing.assert_array_equal(m1.condition, m2.condition)
+    # One-sided Jacobi (compiled) against LAPACK's gesdd (numpy): gesdd's error bound is
+    # p(n) eps sigma_max with p(n) a modest function of n; measured here up to 23 eps
+    # (sigma_max(A_L) = sqrt(3)), where Jacobi was within 1 ulp of a 40-digit reference
+    # (mpmath, checked once): 64 eps * sigma_max. The condition number's relative error is
+    # that over sigma_min: 64 eps * condition.
+    eps = np.finfo(float).eps
+    np.testing.assert_allclose(m1.parallel, m2.parallel, rtol=0, atol=64 * eps * np.sqrt(3.0))
+    assert np.all(np.abs(m1.condition - m2.condition) <= 64 * eps * m2.condition**2)
 
 
 def test_workers_give_the_same_floats(robot):
