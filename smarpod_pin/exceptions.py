@@ -388,3 +388,74 @@ class IdentificationConvergenceError(ConvergenceError):
             f"{solver} did not converge: Gauss-Newton step {self.residual:.3e} standard deviations "
             f"> tolerance {self.tolerance:.1e} after {self.iterations} iterations",
         )
+
+
+# -- scenes (samples on the platform, obstacles in the chamber) -------------------
+class SceneNameError(InvalidInputError):
+    """A scene body's name is refused: not a valid name, already taken in the scene, one of the
+    robot's geometry names or prefixes, or (on a look-up) no body of the scene.
+
+    Attributes:
+        name: The name received.
+        reason: Why it is refused.
+    """
+
+    def __init__(self, name: Any, reason: str) -> None:
+        self.name = name
+        self.reason = reason
+        super().__init__(f"scene body name {_short(name)}: {reason}")
+
+
+class PlacementError(InvalidInputError):
+    """A placement is not a rigid transformation: its rotation is not orthonormal, or is a reflection.
+
+    Attributes:
+        name: Which placement (e.g. ``"placement of body 'stub'"``).
+        reason: What is wrong.
+        deviation: The measured defect (``max |R^T R - I|``, or ``det R``) [-], ``None`` if none.
+        tolerance: The largest defect accepted [-], ``None`` if none.
+    """
+
+    def __init__(
+        self, name: str, reason: str, deviation: float | None = None, tolerance: float | None = None
+    ) -> None:
+        self.name = name
+        self.reason = reason
+        self.deviation = None if deviation is None else float(deviation)
+        self.tolerance = None if tolerance is None else float(tolerance)
+        super().__init__(f"{name}: {reason}")
+
+
+class MeshFileError(GeometryFileError):
+    """A mesh file (STL, OBJ) is missing, unreadable, empty or not a mesh coal can load.
+
+    Attributes:
+        path: The mesh file.
+        key: ``""``.
+        reason: What is wrong.
+    """
+
+    def __init__(self, path: Any, reason: str) -> None:
+        super().__init__(path, "", reason)
+
+
+class SceneFileError(GeometryFileError):
+    """A scene (TOML) file is missing, malformed or inconsistent.
+
+    A subclass of :class:`GeometryFileError`: a scene file describes geometry (of the
+    chamber and the samples), fails the same way (a path, a key, a reason), and whoever
+    already reports geometry file errors reports this one too.
+
+    Attributes:
+        path: The scene file.
+        key: The key at fault, e.g. ``"body[2].radius_mm"`` (may be empty).
+        reason: What is wrong.
+        body: Name of the body concerned (``""`` when none, or not yet known).
+    """
+
+    def __init__(self, path: Any, key: str, reason: str, body: str = "") -> None:
+        super().__init__(path, key, reason)
+        self.body = body
+        if body:
+            where = f" [{key}]" if key else ""
+            self.args = (f"{self.path}{where} (body {body!r}): {reason}",)
