@@ -55,6 +55,14 @@ class ResultFrame:
     tilt_max: float
     base_top: float
 
+    def __getstate__(self) -> dict[str, object]:
+        # The fields only: the cached properties below depend on which calls ran before,
+        # and a result's pickle may not (results of equal calls pickle to equal bytes).
+        return {f.name: getattr(self, f.name) for f in fields(self)}
+
+    def __setstate__(self, state: dict[str, object]) -> None:
+        self.__dict__.update(state)
+
     @cached_property
     def home_identity(self) -> bool:
         """``True`` when the home rotation is exactly the identity."""

@@ -23,21 +23,44 @@ excluded and listed with the reason (:attr:`CollisionChecker.excluded`):
   underside at home, with :math:`c` the geometry file's ``platform_clearance``. Their
   contact is what the rotule tilt limit (:mod:`smarpod_pin.limits`) stands for.
 
-A pair collides when coal's collision test says so; its penetration depth [m] is
-:math:`-d` with :math:`d` the signed distance of :func:`pinocchio.computeDistance`
-(coal's GJK/EPA, ``gjk_tolerance`` and ``epa_tolerance`` 1e-6 m by default), floored at 0.
+A pair collides when coal's collision test (through Pinocchio) says so, with the GJK
+tolerance :data:`GJK_TOLERANCE` (1e-10 m): coal then reports a collision when the shapes
+touch or overlap, to coal's precision (about 1e-10 m for boxes and spheres, 1e-7 m for the
+platform disc; :mod:`~smarpod_pin.workspace.collision_shapes` gives the measurements).
+Coal's default tolerance, 1e-6 m, lets GJK stop early and report no collision: it missed
+overlaps of up to 1 mm in 5 to 8 of 1e4 poses of the workspace sweeps
+(tests/test_collision_verdicts.py, benchmarks/bench_collisions.py). A pair's penetration
+depth [m] is :math:`-d` with :math:`d` the signed distance of
+:func:`pinocchio.computeDistance` (coal's GJK/EPA, ``gjk_tolerance`` and ``epa_tolerance``
+1e-6 m by default), floored at 0.
+
+**Batches** (:meth:`CollisionChecker.in_collision_batch`, :meth:`~CollisionChecker.colliding_batch`,
+:meth:`~CollisionChecker.penetrations_batch`, behind every reachability sweep) decide
+each pair first by exact tests (:mod:`smarpod_pin.workspace.collision_shapes`: a broad
+phase of bounding spheres and axis-aligned boxes, then separating axes for two boxes,
+closest points for a box and a sphere, distances of spheres, the axis gap of a box and a
+cylinder), compiled with numba (:mod:`smarpod_pin.workspace.collision_kernel`, the
+``fast`` extra) or vectorised with numpy; a pair within its band of contact goes to
+coal (1e-9 m for boxes and spheres, 1.8e-6 m with the platform disc: coal's own precision,
+:mod:`~smarpod_pin.workspace.collision_shapes`). Outside the bands the exact tests and coal
+agree, so the verdicts are coal's: the single-pose methods
+(:meth:`~CollisionChecker.in_collision`, :meth:`~CollisionChecker.penetrations`, one coal
+pass over every pair) are their reference, tested equal on 1e5 poses. Penetration
+depths are computed, by coal as above, only for the pairs found colliding.
 
 The Pinocchio ``Data`` and ``GeometryData`` are created once per thread and reused
 by every call (the checker can be shared by the threads of a Dask worker); coal's
 GJK starts from its default guess at every call, so an answer does not depend on the
-configurations checked before it.
+configurations checked before it. The batch kernels work on arrays made by each call.
 """
 
 from __future__ import annotations
 
+import functools
 import threading
 import warnings
 from dataclasses import dataclass
+from types import ModuleType
 from typing import Any
 
 import coal
@@ -47,9 +70,31 @@ from numpy.typing import ArrayLike, NDArray
 
 from .._validate import finite_array
 from ..assembly import BASE_PLATE, Assembly
+from . import collision_shapes as shapes
+from .collision_shapes import COLLIDES, FREE, GJK_TOLERANCE, UNDECIDED, CollisionTables, collision_tables
 
 #: Categories of the checked pairs.
 ACTIVE_CATEGORIES: tuple[str, ...] = ("leg-leg", "leg-platform", "platform-base", "leg-base")
+#: Batches of fewer poses go through coal pose by pose unless the compiled kernel is loaded
+#: (or asked for): numba's first import (about 0.5 s) and the numpy path's fixed cost (about
+#: 1 ms) are not worth it for them; the verdicts are the same.
+SMALL_BATCH = 128
+
+_NO_NUMBA = "the compiled collision kernel needs numba (pip install 'smarpod-pin[fast]')"
+#: The compiled kernel module once imported in this process (``None`` before).
+_LOADED: ModuleType | None = None
+
+
+@functools.cache
+def kernel_module() -> ModuleType | None:
+    """The compiled collision kernel, or ``None`` when numba is missing (imports it on the first call)."""
+    global _LOADED
+    try:
+        from . import collision_kernel
+    except ImportError:
+        return None
+    _LOADED = collision_kernel
+    return collision_kernel
 
 
 @dataclass(frozen=True)
@@ -159,12 +204,29 @@ def _history_free(gdata: pin.GeometryData) -> pin.GeometryData:
     return gdata
 
 
+def _exact_verdicts(gdata: pin.GeometryData) -> pin.GeometryData:
+    """Collision requests with :data:`GJK_TOLERANCE`: a verdict is the geometry's (module docstring).
+
+    The distance requests keep coal's defaults (penetration depths as before, to 1e-6 m).
+    """
+    for req in gdata.collisionRequests:
+        req.gjk_tolerance = GJK_TOLERANCE
+    return gdata
+
+
 class CollisionChecker:
-    """Collision checks of the SmarPod's bodies (coal, through Pinocchio).
+    """Collision checks of the SmarPod's bodies (coal, through Pinocchio; exact tests in batches).
 
     Args:
         assembly: The robot's :class:`~smarpod_pin.assembly.Assembly`. Its collision
             model is copied; the robot's own is not modified.
+        kernel: Batches through the compiled kernel (numba): ``None`` (default) when numba
+            imports, ``True`` always (``ImportError`` without numba, loaded now), ``False``
+            never (the numpy path). Same verdicts either way (module docstring).
+
+    With ``kernel=None`` a batch of :data:`SMALL_BATCH` poses or more loads the kernel
+    (numba's import and its cached machine code, about 0.5 s once per process); smaller
+    batches use it once it is loaded and coal pose by pose before.
 
     Attributes:
         model: The Pinocchio model (shared with the robot).
@@ -173,9 +235,13 @@ class CollisionChecker:
         pairs: Every checked pair (:class:`CollisionPairInfo`), in the order of
             ``geometry_model.collisionPairs``.
         excluded: Every excluded pair with its reason.
+        tables: The exact tests' arrays (``None`` when a joint type has none: coal for every pose).
     """
 
-    def __init__(self, assembly: Assembly) -> None:
+    def __init__(self, assembly: Assembly, kernel: bool | None = None) -> None:
+        if kernel is True and kernel_module() is None:
+            raise ImportError(_NO_NUMBA)
+        self._kernel_choice = kernel
         self.model = assembly.model
         gm = assembly.collision_model.copy()
         gm.removeAllCollisionPairs()
@@ -207,6 +273,7 @@ class CollisionChecker:
         )
         self._first = np.array([i for i, *_ in active], dtype=int)
         self._second = np.array([j for _, j, *_ in active], dtype=int)
+        self.tables: CollisionTables | None = collision_tables(self.model, gm)
 
     def _home_distances(self, asm: Assembly, pairs: list[tuple[int, int]]) -> NDArray:
         gm = self.geometry_model.copy()
@@ -234,7 +301,7 @@ class CollisionChecker:
         loc = self._local
         if not hasattr(loc, "data"):
             loc.data = self.model.createData()
-            loc.gdata = _history_free(pin.GeometryData(self.geometry_model))
+            loc.gdata = _exact_verdicts(_history_free(pin.GeometryData(self.geometry_model)))
         return loc.data, loc.gdata
 
     @property
@@ -250,6 +317,7 @@ class CollisionChecker:
     def _q(self, q_pin: ArrayLike) -> NDArray:
         return finite_array("q_pin", q_pin, (self.model.nq,), f"({self.model.nq},)")
 
+    # -- one pose: one coal pass over every pair (the reference of the batches) ---------------
     def in_collision(self, q_pin: ArrayLike) -> bool:
         """Whether any checked pair collides in configuration ``q_pin`` (nq,); stops at the first."""
         data, gdata = self.thread_datas
@@ -259,6 +327,12 @@ class CollisionChecker:
         """Penetration depth (P,) [m] of each checked pair in ``q_pin``; ``nan`` where it does not collide."""
         return self._penetrations(self._q(q_pin))
 
+    def _colliding(self, q_pin: NDArray) -> NDArray:
+        """(P,) bool: coal's verdict on every checked pair."""
+        data, gdata = self.thread_datas
+        pin.computeCollisions(self.model, data, self.geometry_model, gdata, q_pin, False)
+        return np.array([res.isCollision() for res in gdata.collisionResults], dtype=bool)
+
     def _penetrations(self, q_pin: NDArray) -> NDArray:
         data, gdata = self.thread_datas
         out = np.full(self.n_pairs, np.nan)
@@ -266,9 +340,12 @@ class CollisionChecker:
             return out
         for k, res in enumerate(gdata.collisionResults):
             if res.isCollision():
-                d = pin.computeDistance(self.geometry_model, gdata, k).min_distance
-                out[k] = max(0.0, -d)
+                out[k] = self._depth(gdata, k)
         return out
+
+    def _depth(self, gdata: pin.GeometryData, k: int) -> float:
+        """Penetration depth [m] of colliding pair ``k`` at the placements in ``gdata``: ``max(0, -d)``."""
+        return max(0.0, -pin.computeDistance(self.geometry_model, gdata, k).min_distance)
 
     def collisions(self, q_pin: ArrayLike) -> list[Collision]:
         """Every colliding checked pair in configuration ``q_pin`` (nq,), with its penetration [m]."""
@@ -278,15 +355,146 @@ class CollisionChecker:
             for k in np.flatnonzero(~np.isnan(pen))
         ]
 
-    def penetrations_batch(self, q_pins: ArrayLike, mask: NDArray | None = None) -> NDArray:
+    # -- batches: the exact tests first, coal within the band -------------------------------
+    @property
+    def uses_kernel(self) -> bool:
+        """``True`` when large batches use the compiled kernel (``kernel=None``: whenever numba imports)."""
+        return self.tables is not None and self._kernel_choice is not False and kernel_module() is not None
+
+    def _path(self, n: int) -> tuple[str, ModuleType | None]:
+        """How ``n`` poses are judged: ``("kernel", module)``, ``("numpy", None)`` or ``("coal", None)``."""
+        if self.tables is None:
+            return "coal", None
+        choice = self._kernel_choice
+        if choice is True or (choice is None and n >= SMALL_BATCH):
+            kern = kernel_module()
+        else:
+            kern = _LOADED if choice is None else None
+        if kern is not None:
+            return "kernel", kern
+        return ("numpy" if n >= SMALL_BATCH else "coal"), None
+
+    def _batch(self, q_pins: ArrayLike, mask: ArrayLike | None) -> tuple[NDArray, NDArray]:
+        """Checked configurations (N, nq) and the mask (N,) bool of those to judge."""
+        nq = self.model.nq
+        Q = np.ascontiguousarray(finite_array("q_pins", q_pins, (None, nq), f"(N, {nq})"))
+        if mask is None:
+            return Q, np.ones(Q.shape[0], dtype=bool)
+        m = np.asarray(mask)
+        if m.shape != (Q.shape[0],):
+            from ..exceptions import ShapeError
+
+            raise ShapeError("mask", f"({Q.shape[0]},) bool", m.shape)
+        return Q, m.astype(bool)
+
+    def pair_states(self, q_pins: ArrayLike, mask: ArrayLike | None = None, stop_at_first: bool = False,
+                    kernel: bool | None = None) -> NDArray:
+        """States (N, P) int8 of the exact tests (:mod:`~smarpod_pin.workspace.collision_shapes`).
+
+        :data:`~smarpod_pin.workspace.collision_shapes.FREE` (0),
+        :data:`~smarpod_pin.workspace.collision_shapes.COLLIDES` (1) or
+        :data:`~smarpod_pin.workspace.collision_shapes.UNDECIDED` (2, coal decides) per pair;
+        rows outside ``mask`` are ``FREE``. ``stop_at_first``: the compiled kernel leaves a
+        pose's pairs after its first ``COLLIDES`` ``FREE`` (enough for a verdict).
+        ``kernel``: ``None`` the checker's choice, ``True`` the compiled kernel, ``False``
+        the numpy path (whatever the batch size).
+        """
+        if self.tables is None:
+            raise NotImplementedError("this model has a joint type the exact tests do not cover")
+        Q, m = self._batch(q_pins, mask)
+        if kernel is None:
+            kern = self._path(int(m.sum()))[1]  # a small batch: the numpy path (same states)
+        elif kernel:
+            kern = kernel_module()
+            if kern is None:
+                raise ImportError(_NO_NUMBA)
+        else:
+            kern = None
+        return self._states(Q, m, stop_at_first, kern)
+
+    def _states(self, Q: NDArray, mask: NDArray, stop_at_first: bool, kern: ModuleType | None) -> NDArray:
+        tables = self.tables
+        if tables is None:  # pragma: no cover - the callers check
+            raise NotImplementedError("this model has a joint type the exact tests do not cover")
+        if kern is not None:
+            out = np.empty((Q.shape[0], self.n_pairs), dtype=np.int8)
+            kern.pair_states(Q, mask, stop_at_first, shapes.ILL_CONDITIONED, *tables.kernel_arguments(), out)
+            return out
+        out = np.zeros((Q.shape[0], self.n_pairs), dtype=np.int8)
+        out[mask] = shapes.pair_states(Q[mask], tables)
+        return out
+
+    def _judge(self, Q: NDArray, mask: NDArray, stop_at_first: bool) -> NDArray | None:
+        """The states of ``Q`` by the chosen path, or ``None`` when coal judges pose by pose."""
+        path, kern = self._path(int(mask.sum()))
+        return None if path == "coal" else self._states(Q, mask, stop_at_first, kern)
+
+    def _placed(self, q_pin: NDArray) -> pin.GeometryData:
+        """This thread's ``GeometryData`` placed at ``q_pin`` (Pinocchio's forward kinematics)."""
+        data, gdata = self.thread_datas
+        pin.updateGeometryPlacements(self.model, data, self.geometry_model, gdata, q_pin)
+        return gdata
+
+    def in_collision_batch(self, q_pins: ArrayLike, mask: ArrayLike | None = None) -> NDArray:
+        """(N,) bool: whether any checked pair collides in each configuration ``q_pins`` (N, nq).
+
+        The exact tests, stopping at a pose's first certain collision; coal for the poses
+        left with pairs within the band only. ``mask``: only where ``True`` (the others ``False``).
+        """
+        Q, m = self._batch(q_pins, mask)
+        out = np.zeros(Q.shape[0], dtype=bool)
+        states = self._judge(Q, m, True)
+        if states is None:
+            for n in np.flatnonzero(m):
+                out[n] = self.in_collision(Q[n])
+            return out
+        out[:] = (states == COLLIDES).any(axis=1)
+        for n in np.flatnonzero(~out & (states == UNDECIDED).any(axis=1)):
+            gdata = self._placed(Q[n])
+            out[n] = any(pin.computeCollision(self.geometry_model, gdata, int(k))
+                         for k in np.flatnonzero(states[n] == UNDECIDED))
+        return out
+
+    def colliding_batch(self, q_pins: ArrayLike, mask: ArrayLike | None = None) -> NDArray:
+        """(N, P) bool: coal's verdict on each checked pair of configurations ``q_pins`` (N, nq).
+
+        The exact tests; coal for the pairs within the band only. ``mask``: only where ``True``.
+        """
+        Q, m = self._batch(q_pins, mask)
+        states = self._judge(Q, m, False)
+        out = np.zeros((Q.shape[0], self.n_pairs), dtype=bool)
+        if states is None:
+            for n in np.flatnonzero(m):
+                out[n] = self._colliding(Q[n])
+            return out
+        out[:] = states == COLLIDES
+        for n in np.flatnonzero((states == UNDECIDED).any(axis=1)):
+            gdata = self._placed(Q[n])
+            for k in map(int, np.flatnonzero(states[n] == UNDECIDED)):
+                out[n, k] = pin.computeCollision(self.geometry_model, gdata, k)
+        return out
+
+    def penetrations_batch(self, q_pins: ArrayLike, mask: ArrayLike | None = None) -> NDArray:
         """Penetrations (N, P) [m] of configurations ``q_pins`` (N, nq); ``nan`` where free.
 
-        One Pinocchio collision pass per configuration (``mask``: only where ``True``;
-        the others stay ``nan``), reusing this thread's datas.
+        The exact tests first; then, for the poses with a colliding or undecided pair only,
+        Pinocchio's placements, coal's verdict on the undecided pairs and coal's distance
+        on the colliding ones: the values of :meth:`penetrations`, pose by pose
+        (``mask``: only where ``True``; the others stay ``nan``).
         """
-        Q = finite_array("q_pins", q_pins, (None, self.model.nq), f"(N, {self.model.nq})")
+        Q, m = self._batch(q_pins, mask)
         out = np.full((Q.shape[0], self.n_pairs), np.nan)
-        idx = range(Q.shape[0]) if mask is None else np.flatnonzero(mask)
-        for n in idx:
-            out[n] = self._penetrations(Q[n])
+        states = self._judge(Q, m, False)
+        if states is None:
+            for n in np.flatnonzero(m):
+                out[n] = self._penetrations(Q[n])
+            return out
+        rows, cols = np.nonzero(states != FREE)  # row by row
+        certain = (states[rows, cols] == COLLIDES).tolist()
+        placed = -1
+        for n, k, sure in zip(rows.tolist(), cols.tolist(), certain):
+            if n != placed:
+                gdata, placed = self._placed(Q[n]), n
+            if sure or pin.computeCollision(self.geometry_model, gdata, k):
+                out[n, k] = self._depth(gdata, k)
         return out

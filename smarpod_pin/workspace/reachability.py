@@ -18,8 +18,13 @@ limit, side, unit) and every colliding pair
 (:class:`~smarpod_pin.workspace.collisions.Collision`: names, penetration [m]) is
 returned.
 
-Batches are vectorised over ``N`` for the limits (one matrix product for the IGM);
-the collision part runs one Pinocchio/coal pass per pose, reusing the datas.
+Batches are vectorised over ``N`` for the limits (one matrix product for the IGM) and
+for the collision verdicts (the checker's exact tests, compiled with numba when it
+imports: :meth:`CollisionChecker.penetrations_batch
+<smarpod_pin.workspace.collisions.CollisionChecker.penetrations_batch>`); coal runs only
+for the poses found colliding (their penetration depths) and for the pairs within their
+band of contact (1e-9 m for boxes and spheres, 1.8e-6 m with the platform disc), so the
+results are those of one coal pass per pose.
 The result's columns (:attr:`BatchReachability.labels`) are the 18 travel limits
 (``"A radial lower"``, ``"A radial upper"``, ...), the rotule tilt
 (``"rotule_tilt upper"``) and one per checked pair (``"collision first | second"``).
@@ -303,10 +308,14 @@ class PoseEvaluator:
             checked = ~viol.any(axis=1)
         else:
             checked = np.ones(n, dtype=bool)
-        if checked.any():
-            pen = self.checker.penetrations_batch(self.configurations(qj, R, p), checked)
+        # the batch verdicts first, coal's depths for the colliding poses only
+        if checked.all():
+            pen = self.checker.penetrations_batch(self.configurations(qj, R, p))
         else:
             pen = np.full((n, self.checker.n_pairs), np.nan)
+            if checked.any():
+                rows = np.flatnonzero(checked)
+                pen[rows] = self.checker.penetrations_batch(self.configurations(qj[rows], R[rows], p[rows]))
         return BatchReachability(
             q=qj,
             tilt=tilt,
