@@ -60,6 +60,7 @@ import functools
 import threading
 import warnings
 from dataclasses import dataclass
+from functools import cached_property
 from types import ModuleType
 from typing import Any
 
@@ -304,7 +305,7 @@ class CollisionChecker:
             loc.gdata = _exact_verdicts(_history_free(pin.GeometryData(self.geometry_model)))
         return loc.data, loc.gdata
 
-    @property
+    @cached_property
     def pair_names(self) -> tuple[tuple[str, str], ...]:
         """``(first, second)`` geometry names of each checked pair."""
         return tuple((p.first, p.second) for p in self.pairs)

@@ -44,6 +44,7 @@ from ..exceptions import LimitViolation
 from ..leg_maps import LegAffineMaps
 from ..limits import Limits
 from ..pose import DEFAULT_POSE_OPTIONS, PoseOptions, rigid_motions
+from ..rotations import quaternions
 from .collisions import Collision, CollisionChecker
 
 #: How collisions are checked in a batch: every pose, only those within every
@@ -281,9 +282,7 @@ class PoseEvaluator:
         Rrel = np.einsum("ji,njk->nik", self.H, R)  # H^T R
         t = np.einsum("nij,j->ni", R, self.E0) + p - self.E0
         q_pin[:, k : k + 3] = t @ self.H
-        from scipy.spatial.transform import Rotation  # start-up: scipy.spatial loads on first use
-
-        q_pin[:, k + 3 : k + 7] = Rotation.from_matrix(Rrel).as_quat()  # (x, y, z, w) as Pinocchio
+        q_pin[:, k + 3 : k + 7] = quaternions(Rrel)  # (x, y, z, w) as Pinocchio
         return q_pin
 
     def evaluate_rigid(self, R: NDArray, p: NDArray, collisions: str = "all") -> BatchReachability:
