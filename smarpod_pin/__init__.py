@@ -34,16 +34,20 @@ from .exceptions import (
 from .geometry import Geometry
 from .pose import Pose
 from .robot import SmarPod
+from .scene import Box, Cone, Cylinder, Mesh, Scene, Sphere
 
 __version__ = "0.1.0"
 
 __all__ = [
     "ActuatorLimitError",
     "ArgumentTypeError",
+    "Box",
     "CalibrationError",
     "CalibrationWarning",
     "ClosureError",
+    "Cone",
     "ConvergenceError",
+    "Cylinder",
     "EmptyWorkspaceError",
     "Geometry",
     "GeometryFileError",
@@ -51,6 +55,7 @@ __all__ = [
     "LimitError",
     "LimitViolation",
     "MeasurementFileError",
+    "Mesh",
     "NoAssemblyError",
     "NoFeasibleAssemblyError",
     "NonFiniteInputError",
@@ -58,10 +63,12 @@ __all__ = [
     "OutputFileError",
     "Pose",
     "PreviewError",
+    "Scene",
     "ShapeError",
     "SingularPoseError",
     "SmarPod",
     "SmarPodError",
+    "Sphere",
     "UnknownOptionError",
     "UnreachablePoseError",
     "__version__",

@@ -22,8 +22,8 @@ from numpy.typing import ArrayLike, NDArray
 
 from . import resources
 from ._lazy import lazy_module
-from ._validate import finite_array, flag, integer, path_arg, positive
-from .assembly import Assembly, build_assembly
+from ._validate import finite_array, flag, integer, path_arg, positive, real
+from .assembly import PLATFORM_DISC, Assembly, build_assembly
 from .closure import ClosureEquations
 from .exceptions import ArgumentTypeError, InvalidInputError
 from .geometry import Geometry
@@ -31,6 +31,7 @@ from .igm import ProjectionResult, ProjectionSolver, closed_form, closed_form_ba
 from .leg_maps import LegAffineMaps
 from .limits import Limits
 from .pose import Pose, PoseOptions, poses_in_range, rigid_motions
+from .scene import Scene
 from .workers import check_workers
 
 if TYPE_CHECKING:
@@ -43,7 +44,7 @@ if TYPE_CHECKING:
     from .dgm.result import DGMBatchResult, DGMResult
     from .dgm.solver import DGMSolver
     from .preview.scene import Preview
-    from .workspace.collisions import CollisionChecker
+    from .workspace.collisions import Clearance, CollisionChecker
     from .workspace.polytope import ConstantOrientationWorkspace
     from .workspace.ranges import SingleAxisRanges
     from .workspace.reachability import BatchReachability, PoseEvaluator, Reachability
@@ -57,6 +58,18 @@ else:  # start-up: loaded on first attribute access (the IGM needs none of them)
 # Start-up: the DGM, the workspace and collision modules, CasADi (``dgm_casadi``), meshcat and
 # trimesh (previews) and scipy.stats (sampled workspaces) are imported by the methods that
 # need them, on first use, not with the package: ``smarpod-pin igm`` loads the IGM's modules only.
+
+
+def _scene_arg(scene: Any) -> Scene:
+    if scene is None:
+        return Scene()
+    if not isinstance(scene, Scene):
+        raise ArgumentTypeError("scene", scene, "a smarpod_pin.Scene (Scene.from_file reads one)")
+    return scene
+
+
+def _margin(min_clearance: Any) -> float:
+    return real("min_clearance", min_clearance, "m", lo=0.0, hi=1.0)
 
 
 def _pose_arg(pose: Pose, name: str = "pose") -> Pose:
@@ -83,10 +96,11 @@ def _options_from(kwargs: dict[str, Any]) -> dict[str, Any]:
     return kwargs
 
 
-def _rebuild(geometry: Geometry, assembly: Assembly, urdf_given: bool) -> SmarPod:
+def _rebuild(geometry: Geometry, assembly: Assembly, urdf_given: bool, scene: Scene | None = None) -> SmarPod:
     """Unpickle a :class:`SmarPod` around its rebuilt assembly (see :class:`Assembly`)."""
     robot = SmarPod.__new__(SmarPod)
-    robot._setup(geometry, Path(assembly.source[1]) if assembly.source else None, urdf_given, assembly)
+    path = Path(assembly.source[1]) if assembly.source else None
+    robot._setup(geometry, path, urdf_given, assembly, Scene() if scene is None else scene)
     return robot
 
 
@@ -96,12 +110,17 @@ class SmarPod:
     Args:
         geometry: The assembly geometry.
         urdf: Path of the one-leg URDF (default: the packaged one).
+        scene: Samples on the platform and obstacles in the chamber
+            (:class:`~smarpod_pin.scene.Scene`, default none): every collision check
+            (:meth:`reachable`, :meth:`reachable_batch`, workspace sampling, previews)
+            includes them; :meth:`with_scene` gives the same robot with another scene.
 
     Attributes:
         geometry: The :class:`~smarpod_pin.geometry.Geometry` it was built from.
         urdf_path: The URDF used.
         assembly: The Pinocchio side (:class:`~smarpod_pin.assembly.Assembly`).
         maps: The legs' affine maps (:class:`~smarpod_pin.leg_maps.LegAffineMaps`).
+        scene: The :class:`~smarpod_pin.scene.Scene` (empty by default).
 
     Threads and processes:
         Every method (and every object a method returns: results, workspaces,
@@ -119,16 +138,20 @@ class SmarPod:
         ``ProcessPoolExecutor``, Dask or joblib worker.
     """
 
-    def __init__(self, geometry: Geometry, urdf: str | Path | None = None) -> None:
+    def __init__(
+        self, geometry: Geometry, urdf: str | Path | None = None, scene: Scene | None = None
+    ) -> None:
         if not isinstance(geometry, Geometry):
             raise ArgumentTypeError("geometry", geometry, "a smarpod_pin.Geometry (from Geometry.from_file)")
+        scene = _scene_arg(scene)
         path = path_arg("urdf", urdf) if urdf is not None else resources.leg_urdf_path()
-        self._setup(geometry, path, urdf is not None, build_assembly(geometry, path))
+        self._setup(geometry, path, urdf is not None, build_assembly(geometry, path), scene)
 
     def _setup(
-        self, geometry: Geometry, urdf_path: Path | None, urdf_given: bool, assembly: Assembly
+        self, geometry: Geometry, urdf_path: Path | None, urdf_given: bool, assembly: Assembly, scene: Scene
     ) -> None:
         self.geometry = geometry
+        self.scene: Scene = scene
         self._urdf_given = urdf_given
         self.urdf_path = urdf_path if urdf_path is not None else resources.leg_urdf_path()
         self.assembly: Assembly = assembly
@@ -143,6 +166,18 @@ class SmarPod:
         """The SmarPod 115.25 with its packaged nominal geometry."""
         return cls(Geometry.nominal())
 
+    def with_scene(self, scene: Scene) -> SmarPod:
+        """This robot with ``scene`` (its samples and obstacles): a new :class:`SmarPod`.
+
+        The new robot shares this one's Pinocchio model and maps (read-only) and builds its
+        own collision checker, with the scene's pairs (sample-obstacle, sample-leg,
+        sample-base, platform-obstacle, leg-obstacle; never a sample against the platform it
+        sits on). This robot is unchanged.
+        """
+        robot = SmarPod.__new__(SmarPod)
+        robot._setup(self.geometry, self.urdf_path, self._urdf_given, self.assembly, _scene_arg(scene))
+        return robot
+
     @classmethod
     def from_files(cls, geometry_toml: str | Path, urdf: str | Path | None = None) -> SmarPod:
         """Build from a geometry TOML file and optionally another one-leg URDF."""
@@ -151,11 +186,12 @@ class SmarPod:
     def __repr__(self) -> str:
         # The packaged URDF by its name: a repr (notebook outputs, logs) names no machine's folders.
         urdf = str(self.urdf_path) if self._urdf_given else f"<packaged {self.urdf_path.name}>"
-        return f"SmarPod({self.geometry.name!r}, urdf={urdf!r})"
+        scene = f", scene={len(self.scene)} bodies" if len(self.scene) else ""
+        return f"SmarPod({self.geometry.name!r}, urdf={urdf!r}{scene})"
 
     def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:
-        """Pickle as the geometry and the URDF (path and text); the Pinocchio side is rebuilt."""
-        return _rebuild, (self.geometry, self.assembly, self._urdf_given)
+        """Pickle as the geometry, the URDF (path and text) and the scene; the Pinocchio side is rebuilt."""
+        return _rebuild, (self.geometry, self.assembly, self._urdf_given, self.scene)
 
     # -- Pinocchio objects -------------------------------------------------------------
     @property
@@ -192,6 +228,19 @@ class SmarPod:
     def home_placement(self) -> pin.SE3:
         """SE3 of the platform frame ``P`` in ``B`` at home."""
         return self.assembly.home_placement.copy()
+
+    @cached_property
+    def platform_top(self) -> float:
+        """Height [m] of the platform's top face in ``P`` (where a sample holder sits: ``z`` of its base).
+
+        Read from the platform's collision disc (the geometry file's ``platform_thickness`` and
+        ``platform_clearance``).
+        """
+        gm = self.collision_model
+        go = gm.geometryObjects[gm.getGeometryId(PLATFORM_DISC)]
+        jMp = self.model.frames[self.assembly.platform_frame_id].placement
+        top = jMp.actInv(go.placement.act(np.array([0.0, 0.0, go.geometry.halfLength])))
+        return float(top[2])
 
     @cached_property
     def limits(self) -> Limits:
@@ -676,7 +725,7 @@ class SmarPod:
         """
         from .workspace.collisions import CollisionChecker
 
-        return CollisionChecker(self.assembly)
+        return CollisionChecker(self.assembly, scene=self.scene)
 
     @cached_property
     def pose_evaluator(self) -> PoseEvaluator:
@@ -706,15 +755,18 @@ class SmarPod:
 
         return constant_orientation_workspace(self.pose_evaluator, rx, ry, rz, options, box)
 
-    def reachable(self, pose: Pose, collisions: str = "all") -> Reachability:
+    def reachable(self, pose: Pose, collisions: str = "all", min_clearance: float = 0.0) -> Reachability:
         """Whether ``pose`` is reachable (the vendor's ``IsPoseReachable``), with every reason.
 
         ``.ok`` is ``True`` when every joint travel and the rotule tilt hold and no checked
         pair collides (``collisions="none"``: limits only); ``.reasons`` lists each violated
-        limit and colliding pair with values and units.
+        limit and colliding pair with values and units. ``min_clearance`` [m]: also refuse
+        a pose whose :meth:`clearance` to the scene is below it, naming the pair
+        (:class:`~smarpod_pin.workspace.reachability.ClearanceViolation`).
         """
         R, p = _pose_arg(pose).rigid_motion(self._E0)
-        return self.pose_evaluator.evaluate_one(R, p, collisions)
+        margin = _margin(min_clearance)
+        return self.pose_evaluator.evaluate_one(R, p, collisions, margin)
 
     def reachable_batch(
         self,
@@ -723,14 +775,46 @@ class SmarPod:
         pivot: ArrayLike | None = None,
         pivot_mode: str = "relative",
         collisions: str = "all",
+        min_clearance: float = 0.0,
     ) -> BatchReachability:
         """Vectorised :meth:`reachable` over ``poses`` (N, 6) [m, rad]: ``.ok`` (N,), reasons per pose.
 
-        ``collisions``: ``"all"``, ``"feasible"`` (only poses within every limit) or ``"none"``.
+        ``collisions``: ``"all"``, ``"feasible"`` (only poses within every limit) or ``"none"``;
+        ``min_clearance`` [m] as in :meth:`reachable`.
         """
         poses = poses_in_range(poses)
         options = PoseOptions.make(convention, pivot, pivot_mode)
-        return self.pose_evaluator.evaluate(poses, options, collisions)
+        return self.pose_evaluator.evaluate(poses, options, collisions, _margin(min_clearance))
+
+    def clearance(self, pose: Pose) -> Clearance:
+        """Clearance of ``pose`` to the scene: the smallest signed distance over the scene's pairs.
+
+        Returns a :class:`~smarpod_pin.workspace.collisions.Clearance`: ``.distance`` [m]
+        (negative: penetration depth; ``inf`` without a scene), ``.first``, ``.second``
+        (the closest pair) and ``.pairs`` (every scene pair with its distance), from coal's
+        distance queries (to :data:`~smarpod_pin.workspace.collisions.CLEARANCE_TOLERANCE`).
+        """
+        R, p = _pose_arg(pose).rigid_motion(self._E0)
+        q_pin = self.pose_evaluator.configurations(self.maps.joints(R, p)[None], R[None], p[None])[0]
+        return self.collision_checker.clearance(q_pin)  # the configuration clearance_batch builds
+
+    def clearance_batch(
+        self,
+        poses: ArrayLike,
+        convention: str = "thesis",
+        pivot: ArrayLike | None = None,
+        pivot_mode: str = "relative",
+    ) -> NDArray:
+        """Clearances (N,) [m] of ``poses`` (N, 6) [m, rad] to the scene (:meth:`clearance`'s distance).
+
+        Exact minima (a bounding-sphere bound orders and prunes the pairs; coal decides).
+        """
+        poses = poses_in_range(poses)
+        options = PoseOptions.make(convention, pivot, pivot_mode)
+        R, p = rigid_motions(poses, self._E0, options)
+        ev = self.pose_evaluator
+        q_pins = ev.configurations(self.maps.joints_batch(R, p), R, p)
+        return self.collision_checker.clearance_batch(q_pins)[0]
 
     def orientation_workspace(self, position: ArrayLike = (0.0, 0.0, 0.0), **kwargs: Any) -> WorkspaceSample:
         """Sampled orientation workspace at pose translation ``position`` (3,) [m], volume [rad^3].

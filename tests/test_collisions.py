@@ -12,7 +12,7 @@ import pytest
 
 from smarpod_pin import NonFiniteInputError, Pose, ShapeError
 from smarpod_pin.units import DEG, MM
-from smarpod_pin.workspace.collisions import ACTIVE_CATEGORIES, CollisionChecker
+from smarpod_pin.workspace.collisions import ROBOT_CATEGORIES, CollisionChecker
 
 
 def _tolerance(checker: CollisionChecker) -> float:
@@ -54,7 +54,7 @@ def test_every_pair_is_checked_or_excluded_once(robot):
     names = [(p.first, p.second) for p in ch.pairs + ch.excluded]
     assert len(names) == len(set(names)) == n * (n - 1) // 2
     assert len(ch.geometry_model.collisionPairs) == ch.n_pairs
-    assert {p.category for p in ch.pairs} == set(ACTIVE_CATEGORIES)
+    assert {p.category for p in ch.pairs} == set(ROBOT_CATEGORIES)
     # the three kinds are all there
     cats = {p.category: p for p in ch.pairs}
     assert "leg-leg" in cats and "leg-platform" in cats

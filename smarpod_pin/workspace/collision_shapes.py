@@ -76,6 +76,7 @@ exactly zero gap) are rare and go to coal.
 
 from __future__ import annotations
 
+from collections.abc import Collection
 from dataclasses import dataclass
 from typing import Any
 
@@ -208,10 +209,11 @@ def _joint_rows(model: pin.Model) -> tuple[NDArray, NDArray] | None:
     return types, axes
 
 
-def _shape_row(geometry: Any) -> tuple[int, NDArray, float, NDArray]:
-    """``(kind, size, bounding radius, bounding centre)`` [m] of a coal geometry."""
+def _shape_row(geometry: Any, other: bool = False) -> tuple[int, NDArray, float, NDArray]:
+    """``(kind, size, bounding radius, bounding centre)`` [m] of a coal geometry (``other``: KIND_OTHER)."""
     node = str(geometry.getNodeType())
-    plain = float(geometry.getSweptSphereRadius()) == 0.0
+    swept = getattr(geometry, "getSweptSphereRadius", None)  # shapes have it, meshes (BVH) not
+    plain = not other and swept is not None and float(swept()) == 0.0
     if node == "GEOM_BOX" and plain:
         h = np.array(geometry.halfSide, dtype=float)
         return KIND_BOX, h, float(np.linalg.norm(h)), np.zeros(3)
@@ -254,8 +256,14 @@ def curved_band(size: float) -> float:
     return max(BAND, 10.0 * float(np.sqrt(np.sqrt(2.0) * size * COAL_PRECISION)))
 
 
-def collision_tables(model: pin.Model, geometry_model: pin.GeometryModel) -> CollisionTables | None:
-    """The tables of ``model`` and the pairs of ``geometry_model``; ``None`` if a joint type has none."""
+def collision_tables(
+    model: pin.Model, geometry_model: pin.GeometryModel, coal_only: Collection[int] = ()
+) -> CollisionTables | None:
+    """The tables of ``model`` and the pairs of ``geometry_model``; ``None`` if a joint type has none.
+
+    ``coal_only``: geometry indices whose pairs coal decides (after the broad phase), whatever
+    their shape.
+    """
     rows = _joint_rows(model)
     if rows is None:
         return None
@@ -263,7 +271,7 @@ def collision_tables(model: pin.Model, geometry_model: pin.GeometryModel) -> Col
     R0 = np.array([m.rotation for m in model.jointPlacements], dtype=float)
     t0 = np.array([m.translation for m in model.jointPlacements], dtype=float)
     gos = geometry_model.geometryObjects
-    shapes = [_shape_row(go.geometry) for go in gos]
+    shapes = [_shape_row(go.geometry, g in coal_only) for g, go in enumerate(gos)]
     first, second, kind, band = [], [], [], []
     for cp in geometry_model.collisionPairs:
         a, b = int(cp.first), int(cp.second)

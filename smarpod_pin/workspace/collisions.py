@@ -71,11 +71,18 @@ from numpy.typing import ArrayLike, NDArray
 
 from .._validate import finite_array
 from ..assembly import BASE_PLATE, Assembly
+from ..exceptions import ArgumentTypeError
+from ..scene import SCENE_CATEGORIES, Scene, robot_object_kinds, scene_pairs
 from . import collision_shapes as shapes
 from .collision_shapes import COLLIDES, FREE, GJK_TOLERANCE, UNDECIDED, CollisionTables, collision_tables
 
-#: Categories of the checked pairs.
-ACTIVE_CATEGORIES: tuple[str, ...] = ("leg-leg", "leg-platform", "platform-base", "leg-base")
+#: Precision [m] of the scene pairs' distances (coal's GJK and EPA tolerances on those pairs;
+#: the robot's own pairs keep coal's defaults for their penetration depths).
+CLEARANCE_TOLERANCE: float = 1e-9
+#: Categories of the robot's own checked pairs.
+ROBOT_CATEGORIES: tuple[str, ...] = ("leg-leg", "leg-platform", "platform-base", "leg-base")
+#: Categories of every checked pair: the robot's, then the scene's (:mod:`smarpod_pin.scene`).
+ACTIVE_CATEGORIES: tuple[str, ...] = (*ROBOT_CATEGORIES, *SCENE_CATEGORIES)
 #: Batches of fewer poses go through coal pose by pose unless the compiled kernel is loaded
 #: (or asked for): numba's first import (about 0.5 s) and the numpy path's fixed cost (about
 #: 1 ms) are not worth it for them; the verdicts are the same.
@@ -116,6 +123,50 @@ class Collision:
 
     def __str__(self) -> str:
         return f"{self.first} collides with {self.second}: penetration {self.penetration:.6g} {self.unit}"
+
+
+@dataclass(frozen=True)
+class PairDistance:
+    """The signed distance of one scene pair (negative: penetration depth).
+
+    Attributes:
+        first, second: The pair's geometry names (the scene body first).
+        distance: Signed distance [m] (coal's GJK/EPA to :data:`CLEARANCE_TOLERANCE`).
+        unit: ``"m"``.
+    """
+
+    first: str
+    second: str
+    distance: float
+    unit: str = "m"
+
+    def __str__(self) -> str:
+        return f"{self.first} | {self.second}: {self.distance:.6g} {self.unit}"
+
+
+@dataclass(frozen=True)
+class Clearance:
+    """The clearance of a pose: the smallest signed distance over the scene's pairs.
+
+    Attributes:
+        distance: The smallest signed distance [m]; negative: the deepest penetration;
+            ``inf`` when the scene has no pair (no scene, or nothing that can meet).
+        first, second: The closest pair's names (``None`` without a pair).
+        pairs: Every scene pair with its distance (:class:`PairDistance`), in the
+            checker's pair order.
+        unit: ``"m"``.
+    """
+
+    distance: float
+    first: str | None
+    second: str | None
+    pairs: tuple[PairDistance, ...] = ()
+    unit: str = "m"
+
+    def __str__(self) -> str:
+        if self.first is None:
+            return "clearance: no scene pair"
+        return f"clearance {self.distance:.6g} {self.unit} ({self.first} | {self.second})"
 
 
 @dataclass(frozen=True)
@@ -189,6 +240,10 @@ def classify_pair(a: tuple[str, str], b: tuple[str, str]) -> tuple[str, str]:
     return "leg-leg", f"leg {la} against leg {lb}"
 
 
+def _box_or_sphere(geometry: Any) -> bool:
+    return isinstance(geometry, (coal.Box, coal.Sphere))
+
+
 def _history_free(gdata: pin.GeometryData) -> pin.GeometryData:
     """Make every GJK start from coal's default guess, not from the previous call's result.
 
@@ -239,15 +294,17 @@ class CollisionChecker:
         tables: The exact tests' arrays (``None`` when a joint type has none: coal for every pose).
     """
 
-    def __init__(self, assembly: Assembly, kernel: bool | None = None) -> None:
+    def __init__(self, assembly: Assembly, kernel: bool | None = None, scene: Scene | None = None) -> None:
         if kernel is True and kernel_module() is None:
             raise ImportError(_NO_NUMBA)
+        if scene is not None and not isinstance(scene, Scene):
+            raise ArgumentTypeError("scene", scene, "a smarpod_pin.Scene")
         self._kernel_choice = kernel
         self.model = assembly.model
+        self.scene: Scene = Scene() if scene is None else scene
         gm = assembly.collision_model.copy()
         gm.removeAllCollisionPairs()
         owners = _owners(assembly, gm)
-        names = [go.name for go in gm.geometryObjects]
         active: list[tuple[int, int, str, str]] = []
         excluded: list[tuple[int, int, str]] = []
         for i in range(gm.ngeoms):
@@ -257,6 +314,18 @@ class CollisionChecker:
                     excluded.append((i, j, reason))
                 else:
                     active.append((i, j, cat, reason))
+        # The scene's bodies (samples on the platform joint, obstacles on the universe) and
+        # their pairs (smarpod_pin.scene.scene_pairs: never a sample against the platform).
+        robot_objects = robot_object_kinds(assembly, gm)
+        jMp = self.model.frames[assembly.platform_frame_id].placement
+        for go in self.scene.geometry_objects(assembly.platform_joint_id, jMp, assembly.platform_frame_id):
+            gm.addGeometryObject(go)
+        n_robot = len(owners)
+        for sp in scene_pairs(self.scene, robot_objects):
+            active.append((gm.getGeometryId(sp.first), gm.getGeometryId(sp.second), sp.category, sp.reason))
+        names = [go.name for go in gm.geometryObjects]
+        #: Indices (in the checker's geometry model) of the scene's bodies.
+        self.scene_geometries: tuple[int, ...] = tuple(range(n_robot, gm.ngeoms))
         for i, j, _, _ in active:
             gm.addCollisionPair(pin.CollisionPair(i, j))
         self.geometry_model = gm
@@ -274,7 +343,14 @@ class CollisionChecker:
         )
         self._first = np.array([i for i, *_ in active], dtype=int)
         self._second = np.array([j for _, j, *_ in active], dtype=int)
-        self.tables: CollisionTables | None = collision_tables(self.model, gm)
+        # The exact tests are verified on boxes, spheres and the platform disc; a scene's
+        # cylinders, cones and meshes go to coal (broad phase first).
+        coal_only = {g for g in self.scene_geometries if not _box_or_sphere(gm.geometryObjects[g].geometry)}
+        self.tables: CollisionTables | None = collision_tables(self.model, gm, coal_only)
+        #: Indices (in :attr:`pairs`) of the pairs with a scene body (the clearance's pairs).
+        self.scene_pairs: tuple[int, ...] = tuple(
+            k for k, p in enumerate(self.pairs) if p.category in SCENE_CATEGORIES
+        )
 
     def _home_distances(self, asm: Assembly, pairs: list[tuple[int, int]]) -> NDArray:
         gm = self.geometry_model.copy()
@@ -302,7 +378,12 @@ class CollisionChecker:
         loc = self._local
         if not hasattr(loc, "data"):
             loc.data = self.model.createData()
-            loc.gdata = _exact_verdicts(_history_free(pin.GeometryData(self.geometry_model)))
+            gdata = _exact_verdicts(_history_free(pin.GeometryData(self.geometry_model)))
+            for k in self.scene_pairs:
+                req = gdata.distanceRequests[k]
+                req.gjk_tolerance = CLEARANCE_TOLERANCE
+                req.epa_tolerance = CLEARANCE_TOLERANCE
+            loc.gdata = gdata
         return loc.data, loc.gdata
 
     @cached_property
@@ -355,6 +436,67 @@ class CollisionChecker:
             Collision(self.pairs[k].first, self.pairs[k].second, float(pen[k]))
             for k in np.flatnonzero(~np.isnan(pen))
         ]
+
+    # -- clearance: signed distances of the scene's pairs -----------------------------------
+    def clearance(self, q_pin: ArrayLike) -> Clearance:
+        """The :class:`Clearance` of configuration ``q_pin`` (nq,): every scene pair's distance."""
+        q = self._q(q_pin)
+        if not self.scene_pairs:
+            return Clearance(float("inf"), None, None, ())
+        data, gdata = self.thread_datas
+        pin.updateGeometryPlacements(self.model, data, self.geometry_model, gdata, q)
+        gm = self.geometry_model
+        d = [pin.computeDistance(gm, gdata, k).min_distance for k in self.scene_pairs]
+        pairs = tuple(
+            PairDistance(self.pairs[k].first, self.pairs[k].second, float(v))
+            for k, v in zip(self.scene_pairs, d)
+        )
+        best = int(np.argmin(d))
+        return Clearance(float(d[best]), pairs[best].first, pairs[best].second, pairs)
+
+    def clearance_batch(self, q_pins: ArrayLike) -> tuple[NDArray, NDArray]:
+        """Clearances (N,) [m] of configurations ``q_pins`` (N, nq) and their closest pair (N,).
+
+        The pair is an index into :attr:`pairs` (``-1`` without scene pairs, the clearance
+        then ``inf``). Per pose, the pairs are taken in the order of a lower bound of their
+        distance (their bounding spheres, placed for every pose at once) and coal's distance
+        is computed until the next lower bound exceeds the smallest distance found: the
+        minimum is exact (coal's, to :data:`CLEARANCE_TOLERANCE`), not approximated.
+        """
+        Q, _ = self._batch(q_pins, None)
+        n = Q.shape[0]
+        dist = np.full(n, np.inf)
+        which = np.full(n, -1, dtype=np.int64)
+        sp = np.array(self.scene_pairs, dtype=np.int64)
+        if sp.size == 0 or n == 0:
+            return dist, which
+        lower = self._distance_bounds(Q, sp)  # (N, S) lower bounds [m]
+        order = np.argsort(lower, axis=1)
+        data, gdata = self.thread_datas
+        gm = self.geometry_model
+        for i in range(n):  # coal answers one pair at a time: a loop over the poses
+            pin.updateGeometryPlacements(self.model, data, gm, gdata, Q[i])
+            best, arg = np.inf, -1
+            for s in order[i]:
+                if lower[i, s] > best:
+                    break
+                d = pin.computeDistance(gm, gdata, int(sp[s])).min_distance
+                if d < best:
+                    best, arg = d, int(sp[s])
+            dist[i], which[i] = best, arg
+        return dist, which
+
+    def _distance_bounds(self, Q: NDArray, sp: NDArray) -> NDArray:
+        """Lower bounds (N, S) [m] of the scene pairs' distances: centre distance minus radii."""
+        tb = self.tables
+        if tb is None:
+            return np.full((Q.shape[0], sp.size), -np.inf)
+        Rg, tg = shapes.placements(Q, tb)
+        a, b = self._first[sp], self._second[sp]
+        ca = tg[:, a] + np.einsum("npij,pj->npi", Rg[:, a], tb.geom_centre[a])
+        cb = tg[:, b] + np.einsum("npij,pj->npi", Rg[:, b], tb.geom_centre[b])
+        # the bounding spheres' radii, grown by the distances' precision (a true lower bound)
+        return np.linalg.norm(ca - cb, axis=2) - tb.geom_radius[a] - tb.geom_radius[b] - CLEARANCE_TOLERANCE
 
     # -- batches: the exact tests first, coal within the band -------------------------------
     @property

@@ -52,7 +52,31 @@ from .collisions import Collision, CollisionChecker
 COLLISION_MODES: tuple[str, ...] = ("all", "feasible", "none")
 TILT_LABEL = "rotule_tilt upper"
 
-Reason = LimitViolation | Collision
+
+
+@dataclass(frozen=True)
+class ClearanceViolation:
+    """A scene pair closer than the clearance asked for (a reason a pose is refused).
+
+    Attributes:
+        first, second: The pair's names (the scene body first).
+        distance: Its signed distance [m] (negative: penetration).
+        margin: The clearance asked for [m].
+        unit: ``"m"``.
+    """
+
+    first: str
+    second: str
+    distance: float
+    margin: float
+    unit: str = "m"
+
+    def __str__(self) -> str:
+        return (f"clearance of {self.first} to {self.second} is {self.distance:.6g} {self.unit}, "
+                f"below the {self.margin:.6g} {self.unit} asked for")
+
+
+Reason = LimitViolation | Collision | ClearanceViolation
 
 
 @dataclass(frozen=True)
@@ -118,6 +142,10 @@ class BatchReachability:
         collision_checked: (N,) bool: where collisions were checked.
         limits: The robot's limits.
         pair_names: ``(first, second)`` of each checked pair (P).
+        clearance: (N,) [m] the scene's clearance where it was asked for (``min_clearance``
+            > 0 and collisions checked), ``nan`` elsewhere.
+        clearance_pair: (N,) index into ``pair_names`` of the closest scene pair (``-1``: none).
+        min_clearance: The clearance asked for [m] (0: none).
     """
 
     q: NDArray
@@ -127,6 +155,16 @@ class BatchReachability:
     collision_checked: NDArray
     limits: Limits = field(repr=False)
     pair_names: tuple[tuple[str, str], ...] = field(repr=False)
+    clearance: NDArray | None = field(default=None, repr=False)
+    clearance_pair: NDArray | None = field(default=None, repr=False)
+    min_clearance: float = 0.0
+
+    def __post_init__(self) -> None:
+        n = self.q.shape[0]
+        if self.clearance is None:
+            object.__setattr__(self, "clearance", np.full(n, np.nan))
+        if self.clearance_pair is None:
+            object.__setattr__(self, "clearance_pair", np.full(n, -1, dtype=np.int64))
 
     def __len__(self) -> int:
         return int(self.q.shape[0])
@@ -147,19 +185,29 @@ class BatchReachability:
         return ~self.colliding.any(axis=1)
 
     @property
+    def too_close(self) -> NDArray:
+        """(N,) bool: the scene's clearance is below ``min_clearance`` (``False`` where not asked)."""
+        with np.errstate(invalid="ignore"):
+            return self.clearance < self.min_clearance
+
+    @property
     def ok(self) -> NDArray:
-        """(N,) bool: reachable (within every limit, and collision-free where checked)."""
-        return self.within_limits & self.collision_free
+        """(N,) bool: reachable (within every limit, collision-free where checked, with the clearance)."""
+        return self.within_limits & self.collision_free & ~self.too_close
 
     @property
     def labels(self) -> tuple[str, ...]:
-        """Column labels of :attr:`violated`."""
-        return (*limit_labels(self.limits), *(f"collision {a} | {b}" for a, b in self.pair_names))
+        """Column labels of :attr:`violated` (a last ``"clearance"`` column when one was asked for)."""
+        pairs = tuple(f"collision {a} | {b}" for a, b in self.pair_names)
+        return (*limit_labels(self.limits), *pairs, *(("clearance",) if self.min_clearance > 0 else ()))
 
     @property
     def violated(self) -> NDArray:
-        """(N, 19 + P) bool: every reason of exclusion, columns :attr:`labels`."""
-        return np.concatenate([self.limit_violated, self.colliding], axis=1)
+        """(N, 19 + P [+ 1]) bool: every reason of exclusion, columns :attr:`labels`."""
+        cols = [self.limit_violated, self.colliding]
+        if self.min_clearance > 0:
+            cols.append(self.too_close[:, None])
+        return np.concatenate(cols, axis=1)
 
     def counts(self) -> dict[str, int]:
         """Number of poses excluded by each reason (a pose may count under several)."""
@@ -189,6 +237,10 @@ class BatchReachability:
         for p in np.flatnonzero(self.colliding[k]):
             a, b = self.pair_names[p]
             out.append(Collision(a, b, float(self.penetration[k, p])))
+        c = int(self.clearance_pair[k])
+        if self.too_close[k] and not self.colliding[k, c]:
+            a, b = self.pair_names[c]
+            out.append(ClearanceViolation(a, b, float(self.clearance[k]), self.min_clearance))
         return Reachability(
             ok=bool(self.ok[k]),
             reasons=tuple(out),
@@ -213,6 +265,9 @@ class BatchReachability:
             collision_checked=np.concatenate([p.collision_checked for p in parts]),
             limits=first.limits,
             pair_names=first.pair_names,
+            clearance=np.concatenate([p.clearance for p in parts]),
+            clearance_pair=np.concatenate([p.clearance_pair for p in parts]),
+            min_clearance=first.min_clearance,
         )
 
 
@@ -285,7 +340,9 @@ class PoseEvaluator:
         q_pin[:, k + 3 : k + 7] = quaternions(Rrel)  # (x, y, z, w) as Pinocchio
         return q_pin
 
-    def evaluate_rigid(self, R: NDArray, p: NDArray, collisions: str = "all") -> BatchReachability:
+    def evaluate_rigid(
+        self, R: NDArray, p: NDArray, collisions: str = "all", min_clearance: float = 0.0
+    ) -> BatchReachability:
         """Judge the rigid motions ``v -> R v + p``: ``R`` (N, 3, 3), ``p`` (N, 3) [m].
 
         A limit is violated beyond its tolerance (:data:`~smarpod_pin.limits.LIMIT_TOL`,
@@ -308,13 +365,15 @@ class PoseEvaluator:
         else:
             checked = np.ones(n, dtype=bool)
         # the batch verdicts first, coal's depths for the colliding poses only
-        if checked.all():
-            pen = self.checker.penetrations_batch(self.configurations(qj, R, p))
-        else:
-            pen = np.full((n, self.checker.n_pairs), np.nan)
-            if checked.any():
-                rows = np.flatnonzero(checked)
-                pen[rows] = self.checker.penetrations_batch(self.configurations(qj[rows], R[rows], p[rows]))
+        pen = np.full((n, self.checker.n_pairs), np.nan)
+        clear = np.full(n, np.nan)
+        pair = np.full(n, -1, dtype=np.int64)
+        if checked.any():
+            rows = np.flatnonzero(checked)
+            qp = self.configurations(qj[rows], R[rows], p[rows])
+            pen[rows] = self.checker.penetrations_batch(qp)
+            if min_clearance > 0.0 and self.checker.scene_pairs:
+                clear[rows], pair[rows] = self.checker.clearance_batch(qp)
         return BatchReachability(
             q=qj,
             tilt=tilt,
@@ -323,17 +382,30 @@ class PoseEvaluator:
             collision_checked=checked,
             limits=lim,
             pair_names=self.checker.pair_names,
+            clearance=clear,
+            clearance_pair=pair,
+            min_clearance=float(min_clearance),
         )
 
     def evaluate(
-        self, poses: ArrayLike, options: PoseOptions = DEFAULT_POSE_OPTIONS, collisions: str = "all"
+        self,
+        poses: ArrayLike,
+        options: PoseOptions = DEFAULT_POSE_OPTIONS,
+        collisions: str = "all",
+        min_clearance: float = 0.0,
     ) -> BatchReachability:
-        """Judge poses (N, 6) [m, rad] read in ``options`` (convention and pivot, as in ``Pose``)."""
-        R, p = rigid_motions(poses, self.E0, options)
-        return self.evaluate_rigid(R, p, collisions)
+        """Judge poses (N, 6) [m, rad] read in ``options`` (convention and pivot, as in ``Pose``).
 
-    def evaluate_one(self, R: NDArray, p: NDArray, collisions: str = "all") -> Reachability:
+        ``min_clearance`` [m]: a pose whose scene clearance is below it is refused
+        (:class:`ClearanceViolation`); 0: only contacts count (as collisions).
+        """
+        R, p = rigid_motions(poses, self.E0, options)
+        return self.evaluate_rigid(R, p, collisions, min_clearance)
+
+    def evaluate_one(
+        self, R: NDArray, p: NDArray, collisions: str = "all", min_clearance: float = 0.0
+    ) -> Reachability:
         """The :class:`Reachability` of one rigid motion ``R`` (3, 3), ``p`` (3,) [m]."""
         R = finite_array("R", R, (3, 3), "(3, 3)")
         p = finite_array("p", p, (3,), "(3,) [m]")
-        return self.evaluate_rigid(R[None], p[None], collisions).reasons(0)
+        return self.evaluate_rigid(R[None], p[None], collisions, min_clearance).reasons(0)
