@@ -74,6 +74,24 @@ def _motion(
         p[2] = r[6] * u0 + r[7] * u1 + r[8] * u2 + c2
 
 
+@njit(cache=True, inline="always")
+def _offsets(
+    C: NDArray, P: NDArray, n: int, fixed: bool, c0: float, c1: float, c2: float, r: NDArray, p: NDArray,
+    h: NDArray,
+) -> None:
+    """Rotule offsets ``h`` (9,) [m] of pose ``n`` from its reference point (``c + t`` relative, ``c``
+    fixed): :math:`\\rho_i = R v_i + p - c_{ref}` (:func:`smarpod_pin.velocity.rotule_offsets`)."""
+    if fixed:
+        k0, k1, k2 = c0, c1, c2
+    else:
+        k0, k1, k2 = c0 + P[n, 0], c1 + P[n, 1], c2 + P[n, 2]
+    for i in range(3):
+        v0, v1, v2 = C[_C_V + 3 * i], C[_C_V + 3 * i + 1], C[_C_V + 3 * i + 2]
+        h[3 * i] = r[0] * v0 + r[1] * v1 + r[2] * v2 + p[0] - k0
+        h[3 * i + 1] = r[3] * v0 + r[4] * v1 + r[5] * v2 + p[1] - k1
+        h[3 * i + 2] = r[6] * v0 + r[7] * v1 + r[8] * v2 + p[2] - k2
+
+
 @njit(
     "void(float64[::1], float64[:, ::1], int64, boolean, float64, float64, float64, float64[:, ::1])",
     cache=True,
@@ -114,15 +132,7 @@ def rotule_offsets_batch(
     p = np.empty(3)
     for n in range(P.shape[0]):
         _motion(P, n, conv, fixed, c0, c1, c2, r, p)
-        if fixed:
-            k0, k1, k2 = c0, c1, c2
-        else:
-            k0, k1, k2 = c0 + P[n, 0], c1 + P[n, 1], c2 + P[n, 2]
-        for i in range(3):
-            v0, v1, v2 = C[_C_V + 3 * i], C[_C_V + 3 * i + 1], C[_C_V + 3 * i + 2]
-            out[n, 3 * i] = r[0] * v0 + r[1] * v1 + r[2] * v2 + p[0] - k0
-            out[n, 3 * i + 1] = r[3] * v0 + r[4] * v1 + r[5] * v2 + p[1] - k1
-            out[n, 3 * i + 2] = r[6] * v0 + r[7] * v1 + r[8] * v2 + p[2] - k2
+        _offsets(C, P, n, fixed, c0, c1, c2, r, p, out[n])
 
 
 @njit(
@@ -137,17 +147,12 @@ def jacobian_batch(
     (:func:`smarpod_pin.velocity.joint_rate_matrices` of the rotule offsets)."""
     r = np.empty(9)
     p = np.empty(3)
+    h = np.empty(9)
     for n in range(P.shape[0]):
         _motion(P, n, conv, fixed, c0, c1, c2, r, p)
-        if fixed:
-            k0, k1, k2 = c0, c1, c2
-        else:
-            k0, k1, k2 = c0 + P[n, 0], c1 + P[n, 1], c2 + P[n, 2]
+        _offsets(C, P, n, fixed, c0, c1, c2, r, p, h)
         for i in range(3):
-            v0, v1, v2 = C[_C_V + 3 * i], C[_C_V + 3 * i + 1], C[_C_V + 3 * i + 2]
-            h0 = r[0] * v0 + r[1] * v1 + r[2] * v2 + p[0] - k0
-            h1 = r[3] * v0 + r[4] * v1 + r[5] * v2 + p[1] - k1
-            h2 = r[6] * v0 + r[7] * v1 + r[8] * v2 + p[2] - k2
+            h0, h1, h2 = h[3 * i], h[3 * i + 1], h[3 * i + 2]
             for k in range(3):
                 m = _C_M + 9 * i + 3 * k
                 m0, m1, m2 = C[m], C[m + 1], C[m + 2]
@@ -229,17 +234,12 @@ def measures_batch(
     A = np.empty((6, 6))
     J = np.empty((6, 6))
     sv = np.empty(6)
+    h = np.empty(9)
     for n in range(P.shape[0]):
         _motion(P, n, conv, fixed, c0, c1, c2, r, p)
-        if fixed:
-            k0, k1, k2 = c0, c1, c2
-        else:
-            k0, k1, k2 = c0 + P[n, 0], c1 + P[n, 1], c2 + P[n, 2]
+        _offsets(C, P, n, fixed, c0, c1, c2, r, p, h)
         for i in range(3):
-            v0, v1, v2 = C[_C_V + 3 * i], C[_C_V + 3 * i + 1], C[_C_V + 3 * i + 2]
-            h0 = r[0] * v0 + r[1] * v1 + r[2] * v2 + p[0] - k0
-            h1 = r[3] * v0 + r[4] * v1 + r[5] * v2 + p[1] - k1
-            h2 = r[6] * v0 + r[7] * v1 + r[8] * v2 + p[2] - k2
+            h0, h1, h2 = h[3 * i], h[3 * i + 1], h[3 * i + 2]
             for k in range(2):
                 row = 2 * i + k
                 e = 6 * i + 3 * k

@@ -31,11 +31,10 @@ from numpy.typing import ArrayLike, NDArray
 
 from .assembly import Assembly
 from .closure import ClosureEquations, ClosureWorkspace
-from .compiled import batch_kernel, pose_codes
+from .compiled import batch_kernel, run_pose_loop
 from .exceptions import ConvergenceError
 from .leg_maps import LegAffineMaps
-from .pose import DEFAULT_POSE_OPTIONS, Pose, PoseOptions, poses_array, rigid_motions
-from .workers import in_chunks
+from .pose import DEFAULT_POSE_OPTIONS, Pose, PoseOptions, rigid_motions
 
 
 def closed_form(maps: LegAffineMaps, pose: Pose, e_home: NDArray) -> tuple[NDArray, NDArray]:
@@ -67,17 +66,7 @@ def closed_form_batch(
     if kern is None:
         R, p = rigid_motions(poses, e_home, options)
         return maps.joints_batch(R, p)
-    P = np.ascontiguousarray(poses_array(poses))
-    n = P.shape[0]
-    out = np.empty((n, 9))
-    C = maps.kernel_constants
-    conv, fixed, c0, c1, c2 = pose_codes(options, e_home)
-
-    def run(a: int, b: int) -> None:
-        kern.igm_batch(C, P[a:b], conv, fixed, c0, c1, c2, out[a:b])
-
-    in_chunks(n, workers, run)
-    return out.reshape(n, 3, 3)
+    return run_pose_loop(kern.igm_batch, maps, poses, e_home, options, workers, (9,)).reshape(-1, 3, 3)
 
 
 @dataclass(frozen=True)

@@ -65,7 +65,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ._validate import finite_array, flag, integer, positive, real
-from .compiled import batch_kernel, pose_codes
+from .compiled import batch_kernel, run_pose_loop
 from .exceptions import InvalidInputError
 from .leg_maps import LegAffineMaps
 from .limits import Limits, rotule_tilt
@@ -198,10 +198,10 @@ def measures_batch(
     """
     L = _length(length)
     kern = batch_kernel(compiled)
-    P = np.ascontiguousarray(poses_array(poses))
+    P = poses_array(poses)
     n = P.shape[0]
-    out = np.empty((n, 3))  # sigma_min(A_L), sigma_max(J_L), sigma_min(J_L)
     if kern is None:
+        out = np.empty((n, 3))  # sigma_min(A_L), sigma_max(J_L), sigma_min(J_L)
         rho = offsets_batch(maps, P, e_home, options, compiled=False)
 
         def run(a: int, b: int) -> None:
@@ -211,14 +211,15 @@ def measures_batch(
             sJ = np.linalg.svd(length_scaled(G[:, :, :2, :].reshape(-1, 6, 6), L), compute_uv=False)
             out[a:b, 0], out[a:b, 1], out[a:b, 2] = sA.min(axis=1), sJ.max(axis=1), sJ.min(axis=1)
 
+        in_chunks(n, workers, run)
     else:
-        C, NR = maps.kernel_constants, slide_normals(maps).ravel()
-        conv, fixed, c0, c1, c2 = pose_codes(options, np.asarray(e_home, dtype=float))
+        NR, inv_length = slide_normals(maps).ravel(), 1.0 / L
 
-        def run(a: int, b: int) -> None:
-            kern.measures_batch(C, NR, P[a:b], conv, fixed, c0, c1, c2, 1.0 / L, out[a:b])
+        def loop(C: NDArray, Pr: NDArray, *codes_out: object) -> None:
+            *codes, o = codes_out
+            kern.measures_batch(C, NR, Pr, *codes, inv_length, o)
 
-    in_chunks(n, workers, run)
+        out = run_pose_loop(loop, maps, P, np.asarray(e_home), options, workers, (3,))
     with np.errstate(divide="ignore"):
         cond = np.where(out[:, 2] > 0, out[:, 1] / out[:, 2], np.inf)
     serial = np.broadcast_to(serial_measure(maps), (n, 3)).copy()

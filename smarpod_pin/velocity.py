@@ -58,12 +58,11 @@ from numpy.typing import ArrayLike, NDArray
 from ._validate import finite_array
 from .assembly import Assembly
 from .closure import ClosureEquations
-from .compiled import batch_kernel, pose_codes
+from .compiled import batch_kernel, run_pose_loop
 from .exceptions import SingularPoseError
 from .leg_maps import LegAffineMaps
 from .pose import DEFAULT_POSE_OPTIONS, Pose, PoseOptions, poses_array, rigid_motions
 from .rotations import check_convention, matrices
-from .workers import in_chunks
 
 #: Order of the twist components (columns of the Jacobian).
 TWIST_COMPONENTS: tuple[str, ...] = ("vx", "vy", "vz", "wx", "wy", "wz")
@@ -229,17 +228,8 @@ def offsets_batch(
     if kern is None:
         R, p = rigid_motions(poses, e_home, options)
         return rotule_offsets(maps, R, p, reference_points(poses, e_home, options))
-    P = np.ascontiguousarray(poses_array(poses))
-    n = P.shape[0]
-    out = np.empty((n, 9))
-    C = maps.kernel_constants
-    conv, fixed, c0, c1, c2 = pose_codes(options, np.asarray(e_home, dtype=float))
-
-    def run(a: int, b: int) -> None:
-        kern.rotule_offsets_batch(C, P[a:b], conv, fixed, c0, c1, c2, out[a:b])
-
-    in_chunks(n, workers, run)
-    return out.reshape(n, 3, 3)
+    loop = kern.rotule_offsets_batch
+    return run_pose_loop(loop, maps, poses, np.asarray(e_home), options, workers, (9,)).reshape(-1, 3, 3)
 
 
 def closed_form_batch(
@@ -260,16 +250,7 @@ def closed_form_batch(
     if kern is None:
         G = joint_rate_matrices(maps, offsets_batch(maps, poses, e_home, options, compiled=False))
     else:
-        P = np.ascontiguousarray(poses_array(poses))
-        n = P.shape[0]
-        G = np.empty((n, 3, 3, 6))
-        C = maps.kernel_constants
-        conv, fixed, c0, c1, c2 = pose_codes(options, np.asarray(e_home, dtype=float))
-
-        def run(a: int, b: int) -> None:
-            kern.jacobian_batch(C, P[a:b], conv, fixed, c0, c1, c2, G[a:b])
-
-        in_chunks(n, workers, run)
+        G = run_pose_loop(kern.jacobian_batch, maps, poses, np.asarray(e_home), options, workers, (3, 3, 6))
     return G[:, :, :2, :].reshape(-1, 6, 6), G[:, :, 2, :]
 
 

@@ -114,6 +114,23 @@ def _errors(g: tuple[float, ...], x: float, y: float, z: float) -> tuple[float, 
     return e0, e1, e2, err
 
 
+@njit(cache=True, inline="always")
+def _jacobian(g: tuple[float, ...], x: float, y: float, z: float) -> tuple[float, ...]:
+    """The six non-zero entries ``(a0, b0, a1, b1, a2, b2)`` of the Jacobian of the errors at ``(x, y, z)``.
+
+    Row ``k`` of the pair ``(i, j)``: :math:`\\partial e_k/\\partial s_i = a_k`,
+    :math:`\\partial e_k/\\partial s_j = b_k` (``g`` as in :func:`_errors`).
+    """
+    _, c1, c2, _, c4, c5, _, c7, c8, uA, uB, uC, kAB, kBC, kCA, iAB, iBC, iCA = g
+    a0 = 2.0 * (c1 + x * uA - y * kAB) * iAB
+    b0 = 2.0 * (-c2 + y * uB - x * kAB) * iAB
+    a1 = 2.0 * (c4 + y * uB - z * kBC) * iBC
+    b1 = 2.0 * (-c5 + z * uC - y * kBC) * iBC
+    a2 = 2.0 * (c7 + z * uC - x * kCA) * iCA
+    b2 = 2.0 * (-c8 + x * uA - z * kCA) * iCA
+    return a0, b0, a1, b1, a2, b2
+
+
 @njit(cache=True)
 def _newton(
     K: NDArray, c0: float, c1: float, c2: float, c3: float, c4: float, c5: float, c6: float, c7: float,
@@ -131,12 +148,7 @@ def _newton(
         if it >= max_iter:
             return x, y, z, it, err, MAX_ITER
         it += 1
-        a0 = 2.0 * (c1 + x * uA - y * kAB) * iAB
-        b0 = 2.0 * (-c2 + y * uB - x * kAB) * iAB
-        a1 = 2.0 * (c4 + y * uB - z * kBC) * iBC
-        b1 = 2.0 * (-c5 + z * uC - y * kBC) * iBC
-        a2 = 2.0 * (c7 + z * uC - x * kCA) * iCA
-        b2 = 2.0 * (-c8 + x * uA - z * kCA) * iCA
+        a0, b0, a1, b1, a2, b2 = _jacobian(g, x, y, z)
         det = a0 * a1 * a2 + b0 * b1 * b2
         if det == 0.0 or not math.isfinite(det):
             return x, y, z, it, err, SINGULAR
@@ -202,12 +214,7 @@ def _certified(
     iAB, iBC, iCA = K[K_INV2D], K[K_INV2D + 1], K[K_INV2D + 2]
     g = (c0, c1, c2, c3, c4, c5, c6, c7, c8, uA, uB, uC, kAB, kBC, kCA, iAB, iBC, iCA)
     e0, e1, e2, _ = _errors(g, x, y, z)
-    a0 = 2.0 * (c1 + x * uA - y * kAB) * iAB
-    b0 = 2.0 * (-c2 + y * uB - x * kAB) * iAB
-    a1 = 2.0 * (c4 + y * uB - z * kBC) * iBC
-    b1 = 2.0 * (-c5 + z * uC - y * kBC) * iBC
-    a2 = 2.0 * (c7 + z * uC - x * kCA) * iCA
-    b2 = 2.0 * (-c8 + x * uA - z * kCA) * iCA
+    a0, b0, a1, b1, a2, b2 = _jacobian(g, x, y, z)
     det = a0 * a1 * a2 + b0 * b1 * b2
     if det == 0.0 or not math.isfinite(det):
         return False

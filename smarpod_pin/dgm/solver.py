@@ -23,7 +23,6 @@ global, not an attribute).
 
 from __future__ import annotations
 
-import functools
 from collections.abc import Sequence
 from types import ModuleType
 
@@ -32,6 +31,7 @@ import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
 from ..assembly import Assembly
+from ..compiled import load, loaded
 from ..exceptions import ConvergenceError, InvalidInputError
 from ..leg_maps import LegAffineMaps
 from ..limits import Limits
@@ -44,20 +44,12 @@ from .equations import kernel_constants as constants
 from .kernel_layout import CONVENTIONS, OUT_CERT, OUT_SIZE
 from .result import DGMBatchResult, DGMResult, batch_result, new_pose, new_result
 
-#: The compiled kernel module once imported in this process (``None`` before).
-_LOADED: ModuleType | None = None
+_KERNEL = "smarpod_pin.dgm.kernel"
 
 
-@functools.cache
 def kernel_module() -> ModuleType | None:
     """The compiled kernel module, or ``None`` when numba is missing (imports it on the first call)."""
-    global _LOADED
-    try:
-        from . import kernel
-    except ImportError:
-        return None
-    _LOADED = kernel
-    return kernel
+    return load(_KERNEL)
 
 
 def __getattr__(name: str) -> object:
@@ -110,7 +102,7 @@ class DGMSolver(DGMEquations):
     def _single_kernel(self) -> ModuleType | None:
         """The kernel for a single call: loaded already (or ``kernel=True``), else ``None``."""
         if self._kernel_choice is None:
-            return _LOADED
+            return loaded(_KERNEL)
         return kernel_module() if self._kernel_choice else None
 
     def _batch_kernel(self) -> ModuleType | None:

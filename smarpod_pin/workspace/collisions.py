@@ -56,7 +56,6 @@ configurations checked before it. The batch kernels work on arrays made by each 
 
 from __future__ import annotations
 
-import functools
 import threading
 import warnings
 from dataclasses import dataclass
@@ -71,6 +70,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from .._validate import finite_array
 from ..assembly import BASE_PLATE, Assembly
+from ..compiled import load, loaded
 from ..exceptions import ArgumentTypeError
 from ..scene import SCENE_CATEGORIES, Scene, robot_object_kinds, scene_pairs
 from . import collision_shapes as shapes
@@ -89,20 +89,12 @@ ACTIVE_CATEGORIES: tuple[str, ...] = (*ROBOT_CATEGORIES, *SCENE_CATEGORIES)
 SMALL_BATCH = 128
 
 _NO_NUMBA = "the compiled collision kernel needs numba (pip install 'smarpod-pin[fast]')"
-#: The compiled kernel module once imported in this process (``None`` before).
-_LOADED: ModuleType | None = None
+_KERNEL = "smarpod_pin.workspace.collision_kernel"
 
 
-@functools.cache
 def kernel_module() -> ModuleType | None:
     """The compiled collision kernel, or ``None`` when numba is missing (imports it on the first call)."""
-    global _LOADED
-    try:
-        from . import collision_kernel
-    except ImportError:
-        return None
-    _LOADED = collision_kernel
-    return collision_kernel
+    return load(_KERNEL)
 
 
 @dataclass(frozen=True)
@@ -512,7 +504,7 @@ class CollisionChecker:
         if choice is True or (choice is None and n >= SMALL_BATCH):
             kern = kernel_module()
         else:
-            kern = _LOADED if choice is None else None
+            kern = loaded(_KERNEL) if choice is None else None
         if kern is not None:
             return "kernel", kern
         return ("numpy" if n >= SMALL_BATCH else "coal"), None
