@@ -9,8 +9,14 @@ every limit, reachable, written); 1 the answer is no (a limit violated, not reac
 assembly mode within the limits); 2 the request was bad (a bad value, file or flag, or any
 error), with one line on stderr (``--debug`` prints the traceback); 130 interrupted
 (Ctrl-C); 141 the output pipe was closed (quietly). Global options (``--geometry``,
-``--urdf``, ``--debug``) go before or after the subcommand. Outputs that exist are replaced
-(atomically); an output that is one of the command's inputs is refused.
+``--urdf``, ``--scene``, ``--debug``) go before or after the subcommand. Outputs that exist are
+replaced (atomically); an output that is one of the command's inputs is refused.
+
+``--scene FILE`` reads a scene TOML file (:meth:`smarpod_pin.scene.Scene.from_file`: samples on
+the platform, obstacles in the chamber, lengths in mm) and gives it to the robot
+(:meth:`~smarpod_pin.robot.SmarPod.with_scene`): ``reachable`` and ``preview`` then check the
+scene's pairs too, ``clearance`` measures them, ``reachable --min-clearance-mm`` asks for a margin.
+A bad scene file is a bad request (exit 2), its one line naming the file and the key.
 """
 
 from __future__ import annotations
@@ -27,6 +33,7 @@ from typing import TYPE_CHECKING, NoReturn
 import numpy as np
 
 from . import __version__
+from ._validate import real
 from .atomic import check_output, save_figure
 from .calibration.cli import add_subparser as add_calibrate
 from .exceptions import (
@@ -40,6 +47,7 @@ from .exceptions import (
 from .geometry import Geometry
 from .pose import Pose
 from .robot import SmarPod
+from .scene import Scene
 from .units import DEG, MM
 
 if TYPE_CHECKING:
@@ -51,8 +59,8 @@ YES, NO, BAD_REQUEST, INTERRUPTED, BROKEN_PIPE = 0, 1, 2, 130, 141
 EPILOG = """exit status: 0 = the answer is yes (within every limit, reachable, done); 1 = the answer is
 no (a limit violated, not reachable, no assembly mode within the limits); 2 = the request was
 bad (one line on stderr; --debug prints the traceback); 130 = interrupted; 141 = output pipe
-closed. Global options --geometry, --urdf, --debug go before or after the subcommand. Output
-files that exist are replaced (atomically); an output that is one of the inputs is refused."""
+closed. Global options --geometry, --urdf, --scene, --debug go before or after the subcommand.
+Output files that exist are replaced (atomically); an output that is one of the inputs is refused."""
 
 JOINT_NAMES = ("radial", "tangential", "passive")
 
@@ -68,14 +76,28 @@ PROTOCOL_MM_DEG: tuple[tuple[str, tuple[float, float, float, float, float, float
 
 
 def _robot(args: argparse.Namespace) -> SmarPod:
-    """The robot of ``--geometry`` (default nominal) and ``--urdf`` (default packaged), each alone or both."""
+    """The robot of ``--geometry`` (default nominal) and ``--urdf`` (default packaged), each alone or
+    both, with the scene of ``--scene`` (default none).
+
+    Raises:
+        GeometryFileError: a bad geometry or URDF file. SceneFileError: a bad scene file (naming
+            the file, the body and the key).
+    """
     geometry = Geometry.nominal() if args.geometry is None else Geometry.from_file(args.geometry)
-    return SmarPod(geometry, args.urdf)
+    scene = _scene(args)
+    return SmarPod(geometry, args.urdf, scene=scene)
+
+
+def _scene(args: argparse.Namespace) -> Scene | None:
+    """The scene of ``--scene`` (:meth:`Scene.from_file`), or ``None`` without the option."""
+    path = getattr(args, "scene", None)
+    return None if path is None else Scene.from_file(path)
 
 
 def _inputs(args: argparse.Namespace) -> list[Path]:
-    """The files a command reads (geometry, URDF, measurements...)."""
-    out = [p for p in (args.geometry, args.urdf, getattr(args, "base_geometry", None)) if p is not None]
+    """The files a command reads (geometry, URDF, scene, measurements...)."""
+    given = (args.geometry, args.urdf, getattr(args, "scene", None), getattr(args, "base_geometry", None))
+    out = [p for p in given if p is not None]
     out += list(getattr(args, "measurements", None) or [])
     return [Path(p) for p in out]
 
@@ -222,10 +244,21 @@ def cmd_preview(args: argparse.Namespace) -> int:
 
 
 def _reason_json(reason: object) -> dict:
+    """A reason a pose is refused, as JSON: a limit (value and limit in ``unit``), a colliding pair
+    (penetration [mm]) or a pair closer than the clearance asked for (distance and margin [mm])."""
     if isinstance(reason, LimitViolation):
         return {"kind": "limit", "leg": reason.leg, "joint": reason.joint, "value": reason.value,
                 "limit": reason.limit, "side": reason.side, "unit": reason.unit, "text": str(reason)}
-    return {"kind": "collision", "text": str(reason)}
+    from .workspace.collisions import Collision
+    from .workspace.reachability import ClearanceViolation
+
+    if isinstance(reason, ClearanceViolation):
+        return {"kind": "clearance", "first": reason.first, "second": reason.second,
+                "distance_mm": reason.distance / MM, "margin_mm": reason.margin / MM, "text": str(reason)}
+    if isinstance(reason, Collision):
+        return {"kind": "collision", "first": reason.first, "second": reason.second,
+                "penetration_mm": reason.penetration / MM, "text": str(reason)}
+    return {"kind": "collision", "text": str(reason)}  # pragma: no cover - every reason is one of the above
 
 
 def _dgm_json(res: DGMResult) -> dict:
@@ -268,10 +301,28 @@ def cmd_dgm(args: argparse.Namespace) -> int:
     return YES if any(r["feasible"] for r in rows) else NO
 
 
+def _min_clearance(args: argparse.Namespace) -> float:
+    """``--min-clearance-mm`` in metres (0 without it), checked against the other options."""
+    if args.min_clearance_mm is None:
+        return 0.0
+    margin = real("--min-clearance-mm", args.min_clearance_mm, "mm", lo=0.0, hi=1000.0)
+    if args.no_collisions:
+        raise InvalidInputError(
+            "--min-clearance-mm (a margin to the scene) and --no-collisions (limits only) say two "
+            "different things: give one"
+        )
+    if getattr(args, "scene", None) is None:
+        raise InvalidInputError(
+            "--min-clearance-mm is a margin to the scene's bodies: no scene: give --scene FILE"
+        )
+    return margin * MM
+
+
 def cmd_reachable(args: argparse.Namespace) -> int:
+    margin = _min_clearance(args)
     robot = _robot(args)
     pose = _pose(args)
-    res = robot.reachable(pose, collisions="none" if args.no_collisions else "all")
+    res = robot.reachable(pose, collisions="none" if args.no_collisions else "all", min_clearance=margin)
     if args.json:
         print(json.dumps({"pose_mm_deg": pose.to_mm_deg().tolist(), "reachable": bool(res.ok),
                           "reasons": [_reason_json(r) for r in res.reasons]}))
@@ -280,6 +331,43 @@ def cmd_reachable(args: argparse.Namespace) -> int:
         for r in res.reasons:
             print(f"  {r}")
     return YES if res.ok else NO
+
+
+def cmd_clearance(args: argparse.Namespace) -> int:
+    """Clearance of a pose to the scene: the closest pair, or every pair (``--all``), in mm."""
+    if getattr(args, "scene", None) is None:
+        raise InvalidInputError(
+            "no scene: give --scene FILE (a scene TOML file, e.g. examples/sem_scene.toml)"
+        )
+    robot = _robot(args)
+    if not len(robot.scene):
+        raise InvalidInputError(
+            f"no scene: {args.scene} has no body; give --scene FILE with samples or obstacles"
+        )
+    pose = _pose(args)
+    c = robot.clearance(pose)
+    if c.first is None:  # pragma: no cover - every sample meets the legs, every obstacle the platform
+        raise InvalidInputError(f"no scene pair to measure in {args.scene}")
+    limits = [str(r) for r in robot.reachable(pose, collisions="none").reasons]
+    pairs = sorted(c.pairs, key=lambda p: p.distance)
+    out: dict = {"pose_mm_deg": pose.to_mm_deg().tolist(), "scene": str(args.scene),
+                 "clearance_mm": c.distance / MM, "first": c.first, "second": c.second,
+                 "within_limits": not limits}
+    if args.all:
+        out["pairs"] = [{"first": p.first, "second": p.second, "distance_mm": p.distance / MM} for p in pairs]
+    if limits:
+        print(f"smarpod-pin clearance: warning: the pose is beyond the robot's limits: {'; '.join(limits)}",
+              file=sys.stderr)
+    if args.json:
+        print(json.dumps(out))
+        return YES
+    overlap = f" (they overlap by {-c.distance / MM:.4f} mm)" if c.distance < 0 else ""
+    print(f"clearance {c.distance / MM:.4f} mm: {c.first} | {c.second}{overlap}")
+    if args.all:
+        width = max(len(f"{p.first} | {p.second}") for p in pairs)
+        for p in pairs:
+            print(f"  {p.first + ' | ' + p.second:<{width}}  {p.distance / MM:>10.4f} mm")
+    return YES
 
 
 def cmd_workspace(args: argparse.Namespace) -> int:
@@ -341,12 +429,16 @@ class _Parser(argparse.ArgumentParser):
 
 
 def _global_options(parser: argparse.ArgumentParser, defaults: bool) -> None:
-    """``--geometry``, ``--urdf``, ``--debug``: on the main parser (with defaults) and on every
-    subcommand (without: a value given before the subcommand is not overwritten)."""
+    """``--geometry``, ``--urdf``, ``--scene``, ``--debug``: on the main parser (with defaults) and on
+    every subcommand (without: a value given before the subcommand is not overwritten)."""
     kw = {} if defaults else {"default": argparse.SUPPRESS}
     parser.add_argument("--geometry", type=Path, help="geometry TOML file (default: nominal SmarPod 115.25)",
                         **({"default": None} if defaults else kw))
     parser.add_argument("--urdf", type=Path, help="one-leg URDF (default: the packaged one)",
+                        **({"default": None} if defaults else kw))
+    parser.add_argument("--scene", type=Path, metavar="FILE",
+                        help="scene TOML file: samples on the platform, obstacles in the chamber, checked by "
+                             "reachable, clearance and preview (default: none)",
                         **({"default": None} if defaults else kw))
     parser.add_argument("--debug", action="store_true", help="print the traceback of an error",
                         **({"default": False} if defaults else kw))
@@ -388,9 +480,19 @@ def build_parser() -> argparse.ArgumentParser:
     p = add("reachable", "is a pose reachable (travel, rotule tilt, collisions), and why not (exit 1 if not)")
     _add_pose_flags(p)
     p.add_argument("--no-collisions", action="store_true", help="check the limits only")
+    p.add_argument("--min-clearance-mm", type=float, default=None, metavar="MM",
+                   help="also refuse a pose whose clearance to the scene (--scene) is below this [mm], "
+                        "naming the pair")
     p.add_argument("--strict", action="store_true", help=argparse.SUPPRESS)  # the exit status is always 1 now
     p.add_argument("--json", action="store_true", help="JSON output")
     p.set_defaults(func=cmd_reachable)
+
+    p = add("clearance", "clearance of a pose to the scene (--scene): the closest pair [mm] (exit 0)")
+    _add_pose_flags(p)
+    p.add_argument("--all", action="store_true", help="every pair of the scene, closest first")
+    p.add_argument("--json", action="store_true",
+                   help="JSON output (clearance_mm, first, second; pairs with --all)")
+    p.set_defaults(func=cmd_clearance)
 
     p = add("workspace", "exact constant-orientation workspace (travel-limit polytope)")
     for name in ("rx", "ry", "rz"):

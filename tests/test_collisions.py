@@ -105,7 +105,7 @@ def test_platform_lowered_onto_the_tangential_carriages(robot):
     At home the gap is the vertical one between the shapes' placements (by hand: the
     carriage top is 4 + 8.5 + 4.5 = 17 mm above the leg mount frame and the rotule centre
     4 + 8.5 + 1 + 3.2 = 16.7 mm, so the gap is c - 0.3 mm = 4.7 mm). That is more than the
-    z travel 6 mm / sqrt(3) = 3.46 mm (radial stroke sqrt(3) z, conventions.md), so the
+    z travel 6 mm / sqrt(3) = 3.46 mm (radial stroke sqrt(3) z, docs: conventions), so the
     contact lies beyond travel; the checker does not judge travel, and z = -5.5 mm gives
     the vertical overlap top - underside = 0.8 mm (a horizontal way out is longer: the disc
     reaches 0.54 mm past the carriage's inner edge at home, and the carriage has moved in by

@@ -43,7 +43,7 @@ def test_home_is_reachable(robot):
 
 def test_travel_reasons_by_hand(robot):
     """x = 7 mm: q = x (cos30, sin30, 0), (-cos30, sin30, 0), (0, -1, 0) per leg
-    (conventions.md, x = +1 mm): A radial 6.062 > 6, B radial -6.062 < -6, C tangential -7 < -6 mm."""
+    (the conventions page, x = +1 mm): A radial 6.062 > 6, B radial -6.062 < -6, C tangential -7 < -6 mm."""
     r = robot.reachable(Pose.from_mm_deg(x=7.0))
     assert not r.ok and r.collisions == ()
     got = [(v.leg, v.joint, v.side, v.limit, v.unit) for v in r.limit_violations]

@@ -235,7 +235,7 @@ def test_batch_matches_single(robot, convention, pivot, mode):
 
 
 def test_home_jacobian_matches_the_reference_displacements(robot):
-    """Thesis reference values (conventions.md): x = +1 mm, z = -2 mm, rz = +1 deg to first order."""
+    """Thesis reference values (the conventions page): x = +1 mm, z = -2 mm, rz = +1 deg to first order."""
     J = robot.jacobian(Pose())
     # x: A (0.8660, 0.5), B (-0.8660, 0.5), C (0, -1) per mm: exact (the IGM is linear in t)
     np.testing.assert_allclose(J[:, 0], [0.8660254, 0.5, -0.8660254, 0.5, 0.0, -1.0], atol=1e-7)

@@ -141,7 +141,7 @@ def test_slice_polygon_is_the_section(robot):
 
 def test_hand_values_at_home(robot):
     """At home: x is bounded by leg C tangential (q = -x), z by the radial joints
-    (q_radial = sqrt(3) z, conventions.md: z = -2 mm gives -3.4641 mm), each to +-6 mm."""
+    (q_radial = sqrt(3) z, the conventions page: z = -2 mm gives -3.4641 mm), each to +-6 mm."""
     ws = robot.constant_orientation_workspace(0, 0, 0)
     lo, hi = ws.line_range([1, 0, 0])
     assert (lo, hi) == pytest.approx((-6 * MM, 6 * MM), abs=ROUND)

@@ -225,8 +225,9 @@ class DGMEquations:
         """Checked actuator values (N, 3, 2) [m] from (N, 3, 2) or (N, 6).
 
         Raises:
-            ShapeError, NonFiniteInputError, ActuatorLimitError (with the first offending sample;
-            out of travel by more than :data:`~smarpod_pin.limits.LIMIT_TOL`, as :meth:`actuators`).
+            ShapeError, NonFiniteInputError, ActuatorLimitError: as :meth:`actuators`, with the
+                first offending sample (out of travel by more than
+                :data:`~smarpod_pin.limits.LIMIT_TOL`).
         """
         arr = real_array("Q", Q, "(N, 3, 2) or (N, 6) [m]")
         if arr.ndim == 2 and arr.shape[1] == 6:
@@ -414,15 +415,12 @@ def lipschitz(dgm: DGMEquations) -> float:
     r"""Lipschitz constant :math:`L` [1/m] of the Jacobian of the distance errors.
 
     :math:`e_{ij}` is quadratic in :math:`(s_i, s_j)` with constant Hessian
-    :math:`2 \cdot rac{1}{2 d_{ij}} G_{ij}`, :math:`G_{ij} = egin{pmatrix}
-    u_i\cdot u_i & -u_i\cdot u_j \ -u_i\cdot u_j & u_j\cdot u_j\end{pmatrix}`
+    :math:`2 \cdot \frac{1}{2 d_{ij}} G_{ij}`, :math:`G_{ij} = \begin{pmatrix}
+    u_i\cdot u_i & -u_i\cdot u_j \\ -u_i\cdot u_j & u_j\cdot u_j\end{pmatrix}`
     (positive semi-definite), so row :math:`ij` of :math:`J(s) - J(s')` has norm at most
-    :math:`\lambda_{ij} \lVert s - s'
-Vert` with :math:`\lambda_{ij}` the largest
-    eigenvalue of that Hessian, and :math:`\lVert J(s) - J(s')
-Vert_2 \le
-    (\sum \lambda_{ij}^2)^{1/2} \lVert s - s'
-Vert`. Rounded up by one part in 1e12.
+    :math:`\lambda_{ij} \lVert s - s'\rVert` with :math:`\lambda_{ij}` the largest
+    eigenvalue of that Hessian, and :math:`\lVert J(s) - J(s')\rVert_2 \le
+    (\sum \lambda_{ij}^2)^{1/2} \lVert s - s'\rVert`. Rounded up by one part in 1e12.
     """
     total = 0.0
     for k, (i, j) in enumerate(((0, 1), (1, 2), (2, 0))):

@@ -151,7 +151,8 @@ def solve_batch(
 
     Raises:
         NoAssemblyError: a sample with no real mode (its actuator values in the error).
-        Same input errors as :func:`solve` (the first offending sample in the message).
+        InvalidInputError: the input errors of :func:`solve` (the first offending sample in
+            the message).
     """
     rule = _rule(select, guess)
     Qa = dgm.actuators_batch(Q, check_travel)

@@ -6,7 +6,9 @@ along a trajectory, with overlays drawn from plain arrays (point clouds, meshes,
 convex hulls, polylines, in the base frame ``B`` [m]), and a camera framed on the
 robot. Make one with :meth:`SmarPod.preview <smarpod_pin.robot.SmarPod.preview>`
 or :meth:`SmarPod.preview_trajectory <smarpod_pin.robot.SmarPod.preview_trajectory>`,
-save it with :meth:`Preview.save_html`.
+save it with :meth:`Preview.save_html`. A robot with a scene shows its samples and
+obstacles too; :meth:`Preview.highlight` draws bodies red where they are in one frame
+(the first violation of a path: :func:`preview_path`).
 
 Modules:
 
@@ -14,6 +16,9 @@ Modules:
 - :mod:`~smarpod_pin.preview.overlays`: point clouds, meshes, polylines;
 - :mod:`~smarpod_pin.preview.camera`: framing and meshcat's camera rig;
 - :mod:`~smarpod_pin.preview.scene`: :class:`Preview`;
+- :mod:`~smarpod_pin.preview.bodies`: the scene's samples and obstacles, highlighted bodies;
+- :mod:`~smarpod_pin.preview.paths`: :func:`preview_path`, a checked path with its first
+  violation highlighted;
 - :mod:`~smarpod_pin.preview.server`: the process's one meshcat server.
 
 Example:
@@ -27,6 +32,7 @@ from typing import TYPE_CHECKING
 from .._lazy import lazy_exports
 
 if TYPE_CHECKING:  # the names, for type checkers and readers; imported on first use at run time
+    from .bodies import names_of_reasons
     from .camera import Camera
     from .overlays import (
         Mesh,
@@ -38,6 +44,7 @@ if TYPE_CHECKING:  # the names, for type checkers and readers; imported on first
         point_cloud,
         polyline,
     )
+    from .paths import preview_path
     from .scene import Preview
     from .server import close_server, server_pid
     from .targets import configuration_of, placement_from_joints, trajectory_configurations
@@ -54,6 +61,8 @@ _EXPORTS = {
     "point_cloud": ".overlays",
     "polyline": ".overlays",
     "Preview": ".scene",
+    "names_of_reasons": ".bodies",
+    "preview_path": ".paths",
     "close_server": ".server",
     "server_pid": ".server",
     "configuration_of": ".targets",
@@ -73,9 +82,11 @@ __all__ = [
     "configuration_of",
     "convex_hull",
     "mesh",
+    "names_of_reasons",
     "placement_from_joints",
     "point_cloud",
     "polyline",
+    "preview_path",
     "server_pid",
     "trajectory_configurations",
 ]

@@ -13,13 +13,20 @@ geometry object, at ``fps`` frames per second, played when the page opens.
 :meth:`Preview.html` returns meshcat's standalone page (``static_html``): one
 HTML file holding the viewer's JavaScript and every drawing command, animation
 included, that any browser opens without a server or a network.
+
+A preview of a robot with a scene (``scene=``, :class:`~smarpod_pin.scene.Scene`) draws
+its samples (moving with the platform) and obstacles (fixed) too, and
+:meth:`Preview.highlight` marks a frame by drawing bodies red where they are in it
+(:mod:`smarpod_pin.preview.bodies`).
 """
 
 from __future__ import annotations
 
 import html as html_lib
 import math
+from collections.abc import Iterable
 from pathlib import Path
+from typing import Any
 
 import meshcat
 import meshcat.animation
@@ -28,12 +35,13 @@ import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 from pinocchio.visualize import MeshcatVisualizer
 
-from .._validate import finite_array, flag, positive, real
+from .._validate import finite_array, flag, integer, positive, real
 from ..assembly import Assembly
 from ..atomic import check_target, write_text
 from ..exceptions import InvalidInputError
+from ..scene import Scene
+from . import bodies, server
 from . import overlays as ov
-from . import server
 from .camera import Camera
 
 ROOT = "smarpod"
@@ -60,6 +68,17 @@ class Preview:
         collisions: Show the collision model (coal shapes) instead of the visual model.
         opacity: Opacity of the robot's bodies in [0, 1]; lower it to see overlays
             inside the robot (a workspace of ``E`` lies under the platform disc).
+        scene: Samples and obstacles to draw (:class:`~smarpod_pin.scene.Scene`; ``None``:
+            none): samples at ``/meshcat/scene/samples/<name>``, moving with the platform
+            (placed in ``P``), obstacles at ``/meshcat/scene/obstacles/<name>``, fixed in
+            ``B``, in the scene's colours (semi-transparent green and red), whatever
+            ``opacity`` and ``collisions`` (see :mod:`smarpod_pin.preview.bodies`).
+
+    Raises:
+        ShapeError, NonFiniteInputError: ``configurations`` not a finite (F, nq) array.
+        InvalidInputError: no configuration, a bad ``fps`` or ``opacity``.
+        ArgumentTypeError: ``scene`` not a :class:`~smarpod_pin.scene.Scene`.
+        SceneNameError: a scene body named like one of the robot's geometry objects.
 
     Example:
         >>> from smarpod_pin import SmarPod, Pose
@@ -76,6 +95,7 @@ class Preview:
         loop: bool = True,
         collisions: bool = False,
         opacity: float = 1.0,
+        scene: Scene | None = None,
     ) -> None:
         nq = assembly.model.nq
         Q = np.array(finite_array("configurations", configurations, (None, nq), f"(F, {nq})"))
@@ -92,6 +112,9 @@ class Preview:
         self.fps = f
         self.loop = flag("loop", loop)
         self._collisions = flag("collisions", collisions)
+        self._scene = bodies.check_scene(scene, assembly)
+        self._scene_model: pin.GeometryModel | None = None
+        self._highlights: dict[int, bodies.Highlight] = {}
         self._robot_box: NDArray | None = None
         self._overlays: dict[str, ov.Overlay] = {}
         self._camera: Camera | None = None
@@ -100,7 +123,9 @@ class Preview:
 
     def __repr__(self) -> str:
         what = "still" if self.n_frames == 1 else f"{self.n_frames} frames at {self.fps:g} fps"
-        return f"<Preview of {self.assembly.name!r}: {what}, {len(self._overlays)} overlay(s)>"
+        scene = f", {len(self._scene)} scene bodies" if len(self._scene) else ""
+        marks = f", {len(self._highlights)} highlight(s)" if self._highlights else ""
+        return f"<Preview of {self.assembly.name!r}: {what}, {len(self._overlays)} overlay(s){scene}{marks}>"
 
     # -- what is shown -------------------------------------------------------------------
     @property
@@ -135,8 +160,64 @@ class Preview:
 
     @property
     def geometry_model(self) -> pin.GeometryModel:
-        """The geometry model shown (visual, or collision when ``collisions``)."""
+        """The robot's geometry model shown (visual, or collision when ``collisions``)."""
         return self.assembly.collision_model if self.collisions else self.assembly.visual_model
+
+    @property
+    def scene(self) -> Scene:
+        """The scene drawn (empty: none)."""
+        return self._scene
+
+    @property
+    def scene_model(self) -> pin.GeometryModel:
+        """Geometry model of the scene's bodies (:func:`~smarpod_pin.preview.bodies.scene_model`),
+        built on first use; do not modify it."""
+        if self._scene_model is None:
+            self._scene_model = bodies.scene_model(self.assembly, self._scene)
+        return self._scene_model
+
+    @property
+    def highlights(self) -> dict[int, bodies.Highlight]:
+        """The highlighted frames (:meth:`highlight`), by frame index (a copy)."""
+        return dict(self._highlights)
+
+    # -- highlights ----------------------------------------------------------------------
+    def highlight(
+        self,
+        frame: int = 0,
+        names: Iterable[str] | None = None,
+        *,
+        rgba: ArrayLike = bodies.HIGHLIGHT_RGBA,
+    ) -> Preview:
+        """Mark frame ``frame``: draw the bodies ``names`` red where they are in that frame.
+
+        Meant for the first pose of a path that violates a limit or a clearance, or collides:
+        the violating pair (:func:`~smarpod_pin.preview.bodies.names_of_reasons` gives the
+        names of a pose's reasons). The copies, in ``rgba`` (default
+        :data:`~smarpod_pin.preview.bodies.HIGHLIGHT_RGBA`, red), sit at
+        ``/meshcat/highlight/frame_<frame>/<name>`` for the whole animation, while the robot
+        moves. A frame highlighted again is replaced.
+
+        Args:
+            frame: Index of the frame, in ``[0, n_frames)`` (0 for a still).
+            names: Geometry objects of the robot (its collision or visual model, e.g.
+                ``"A_rotule_0"``, ``"platform_disc"``) or bodies of the scene; ``None``: the
+                platform's collision shapes and every sample.
+            rgba: Colour, RGBA in [0, 1].
+
+        Raises:
+            ArgumentTypeError, OutOfRangeError: ``frame`` not an integer in range.
+            InvalidInputError: an unknown name, or a colour outside [0, 1].
+        """
+        k = integer("frame", frame, lo=0, hi=self.n_frames - 1)
+        chosen = bodies.default_highlight(self.assembly, self._scene) if names is None else (
+            bodies.check_highlight_names(names, self.assembly, self._scene))
+        c = finite_array("rgba", rgba, (4,), "(4,) RGBA in [0, 1]")
+        if c.min() < 0.0 or c.max() > 1.0:
+            raise InvalidInputError(f"rgba must be in [0, 1], got {c.tolist()}")
+        r, g, b, a = (float(x) for x in c)
+        self._highlights[k] = bodies.Highlight(k, chosen, (r, g, b, a))
+        return self
 
     # -- overlays ------------------------------------------------------------------------
     def add(self, overlay: ov.Overlay, name: str | None = None) -> Preview:
@@ -246,7 +327,7 @@ class Preview:
         """Axis-aligned box ``(lower, upper)`` (3,) [m] in ``B`` holding the scene.
 
         The shown geometry objects' bounding boxes (coal's local AABB, placed) over
-        every frame, and every overlay's points.
+        every frame, the scene's bodies' likewise, and every overlay's points.
         """
         if self._robot_box is None:
             self._robot_box = self._geometry_box()
@@ -257,27 +338,33 @@ class Preview:
         return P.min(axis=0), P.max(axis=0)
 
     def _geometry_box(self) -> NDArray:
-        """Corners (2, 3) [m] of the box holding every shown geometry object over every frame."""
-        model, gm = self.assembly.model, self.geometry_model
-        data, gdata = model.createData(), gm.createData()
-        local = []
-        for go in gm.geometryObjects:
-            go.geometry.computeLocalAABB()
-            bb = go.geometry.aabb_local
-            lo, hi = np.array(bb.min_), np.array(bb.max_)
-            corners = np.array([[(lo, hi)[k >> j & 1][j] for j in range(3)] for k in range(8)])
-            local.append(corners * np.asarray(go.meshScale))
-        C = np.array(local)  # (G, 8, 3) in each geometry object's frame
+        """Corners (2, 3) [m] of the box holding every shown geometry object (the robot's and the
+        scene's) over every frame."""
+        model = self.assembly.model
+        models = [self.geometry_model] + ([self.scene_model] if len(self._scene) else [])
+        data = model.createData()
         lo, hi = np.full(3, np.inf), np.full(3, -np.inf)
-        for q in self._Q:
-            pin.forwardKinematics(model, data, q)
-            pin.updateGeometryPlacements(model, data, gm, gdata)
-            R = np.array([M.rotation for M in gdata.oMg])  # (G, 3, 3)
-            t = np.array([M.translation for M in gdata.oMg])  # (G, 3)
-            P = np.einsum("gij,gkj->gki", R, C) + t[:, None, :]  # (G, 8, 3) in B
-            lo = np.minimum(lo, P.min(axis=(0, 1)))
-            hi = np.maximum(hi, P.max(axis=(0, 1)))
+        for gm in models:
+            gdata = gm.createData()
+            # (G, 8, 3) in each geometry object's frame
+            C = np.array([bodies.local_corners(go.geometry, go.meshScale) for go in gm.geometryObjects])
+            for q in self._Q:
+                pin.forwardKinematics(model, data, q)
+                pin.updateGeometryPlacements(model, data, gm, gdata)
+                R = np.array([M.rotation for M in gdata.oMg])  # (G, 3, 3)
+                t = np.array([M.translation for M in gdata.oMg])  # (G, 3)
+                P = np.einsum("gij,gkj->gki", R, C) + t[:, None, :]  # (G, 8, 3) in B
+                lo = np.minimum(lo, P.min(axis=(0, 1)))
+                hi = np.maximum(hi, P.max(axis=(0, 1)))
         return np.array([lo, hi])
+
+    def _scene_placements(self, q: NDArray) -> list[pin.SE3]:
+        """Placements in ``B`` of the scene's bodies in configuration ``q`` (scene order)."""
+        model, gm = self.assembly.model, self.scene_model
+        data, gdata = model.createData(), gm.createData()
+        pin.forwardKinematics(model, data, q)
+        pin.updateGeometryPlacements(model, data, gm, gdata)
+        return [M.copy() for M in gdata.oMg]
 
     # -- rendering -----------------------------------------------------------------------
     def render(self, vis: meshcat.Visualizer) -> None:
@@ -296,6 +383,7 @@ class Preview:
         viz.displayCollisions(self.collisions)
         viz.displayVisuals(not self.collisions)
         viz.display(self._Q[0])
+        samples = self._render_scene(vis)
         if self.is_animated:
             anim = meshcat.animation.Animation(default_framerate=self.fps)
             try:
@@ -306,9 +394,14 @@ class Preview:
                         # frame, it records the frame's keys instead.
                         viz.viewer = frame
                         viz.display(q)
+                        if samples:
+                            placements = self._scene_placements(q)
+                            for i, node in samples:
+                                frame[node].set_transform(placements[i].homogeneous)
             finally:
                 viz.viewer = vis
             vis.set_animation(anim, play=True, repetitions=math.inf if self.loop else 1)
+        self._render_highlights(vis)
         for name, o in self._overlays.items():
             vis[f"{OVERLAYS}/{name}"].set_object(o.meshcat_object())
         lower, _ = self.bounds()
@@ -317,6 +410,63 @@ class Preview:
         vis["/Grid"].set_transform(grid)
         vis["/Axes"].set_transform(np.diag([AXES_SCALE, AXES_SCALE, AXES_SCALE, 1.0]))
         self.camera.apply(vis)
+
+    def _render_scene(self, vis: meshcat.Visualizer) -> list[tuple[int, str]]:
+        """Draw the scene's bodies at the first frame; ``(index, node)`` of the samples (to animate)."""
+        if not len(self._scene):
+            return []
+        gm = self.scene_model
+        placements = self._scene_placements(self._Q[0])
+        samples = []
+        for i, (body, go) in enumerate(zip(self._scene, gm.geometryObjects)):
+            node = bodies.scene_node(body)
+            obj = vis[node]
+            obj.set_object(bodies.shape_geometry(body.shape), bodies.material(go.meshColor))
+            obj.set_transform(placements[i].homogeneous)
+            if body.kind == "sample":
+                samples.append((i, node))
+        return samples
+
+    def _render_highlights(self, vis: meshcat.Visualizer) -> None:
+        """Draw the highlighted bodies, red, where they are in their frame (static nodes)."""
+        if not self._highlights:
+            return
+        model = self.assembly.model
+        robot_models = (self.assembly.collision_model, self.assembly.visual_model)
+        data = model.createData()
+        for k, h in sorted(self._highlights.items()):
+            q = self._Q[k]
+            pin.forwardKinematics(model, data, q)
+            scene_at = self._scene_placements(q) if len(self._scene) else []
+            datas = []
+            for gm in robot_models:
+                gdata = gm.createData()
+                pin.updateGeometryPlacements(model, data, gm, gdata)
+                datas.append(gdata)
+            mat = bodies.material(h.rgba)
+            for name in h.names:
+                geom, M = self._highlighted(name, robot_models, datas, scene_at)
+                node = vis[bodies.highlight_node(k, name)]
+                node.set_object(geom, mat)
+                node.set_transform(M)
+
+    def _highlighted(
+        self,
+        name: str,
+        robot_models: tuple[pin.GeometryModel, ...],
+        datas: list[Any],
+        scene_at: list[pin.SE3],
+    ) -> tuple[Any, NDArray]:
+        """Meshcat geometry and 4x4 placement in ``B`` of a highlighted body (a scene body first)."""
+        if name in self._scene:
+            i = self._scene.names.index(name)
+            return bodies.shape_geometry(self._scene.body(name).shape), scene_at[i].homogeneous
+        for gm, gdata in zip(robot_models, datas):
+            if gm.existGeometryName(name):
+                g = gm.getGeometryId(name)
+                go = gm.geometryObjects[g]
+                return bodies.coal_geometry(go.geometry), gdata.oMg[g].homogeneous
+        raise InvalidInputError(f"no body {name!r} to highlight")  # pragma: no cover - names are checked
 
     def html(self) -> str:
         """The standalone HTML page of the scene (viewer, drawing commands and animation inline).
