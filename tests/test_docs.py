@@ -171,7 +171,7 @@ def matches(expected: str, actual: str) -> bool:
 def run_page(page: Path, tmp: Path, update: bool = False) -> list[str]:
     """Run every block of ``page`` in order; the mismatches (with ``update``, rewrite the page)."""
     text = page.read_text()
-    name = page.relative_to(DOCS).as_posix()
+    name = page.relative_to(DOCS if DOCS in page.parents else ROOT).as_posix()
     problems: list[str] = []
     edits: list[tuple[int, int, str]] = []  # (start, end, new text)
     namespace: dict = {"__name__": f"docs.{name}"}
@@ -221,9 +221,11 @@ def run_page(page: Path, tmp: Path, update: bool = False) -> list[str]:
 
 # -- the pages ---------------------------------------------------------------------------------------
 RUN = [p for p in PAGES if any(b.info in ("python", "console", "bash") for b in blocks(p.read_text()))]
+RUN.append(ROOT / "README.md")  # the README's tour: run and compared like the pages
 
 
-@pytest.mark.parametrize("page", RUN, ids=[p.relative_to(DOCS).as_posix() for p in RUN])
+@pytest.mark.parametrize("page", RUN, ids=[p.relative_to(DOCS if DOCS in p.parents else ROOT).as_posix()
+                                           for p in RUN])
 def test_page_examples_run_and_print_what_they_show(page, tmp_path):
     problems = run_page(page, tmp_path)
     assert not problems, "\n\n".join(problems) + "\n\n(python tests/test_docs.py --update rewrites them)"
