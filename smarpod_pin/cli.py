@@ -48,7 +48,7 @@ from .geometry import Geometry
 from .pose import Pose
 from .robot import SmarPod
 from .scene import Scene
-from .units import DEG, MM
+from .units import DEG, MM, UM
 
 if TYPE_CHECKING:
     from .dgm import DGMResult
@@ -258,6 +258,10 @@ def _reason_json(reason: object) -> dict:
     if isinstance(reason, Collision):
         return {"kind": "collision", "first": reason.first, "second": reason.second,
                 "penetration_mm": reason.penetration / MM, "text": str(reason)}
+    from .workspace.paths import SingularityCrossing
+
+    if isinstance(reason, SingularityCrossing):
+        return {"kind": "singularity", "text": str(reason)}
     return {"kind": "collision", "text": str(reason)}  # pragma: no cover - every reason is one of the above
 
 
@@ -331,6 +335,75 @@ def cmd_reachable(args: argparse.Namespace) -> int:
         for r in res.reasons:
             print(f"  {r}")
     return YES if res.ok else NO
+
+
+def _end_pose(args: argparse.Namespace, end: str) -> Pose:
+    """The ``--from-...`` or ``--to-...`` pose of ``path`` (missing coordinates 0)."""
+    v = [getattr(args, f"{end}_{f}") for f in POSE_FLAGS]
+    return Pose.from_mm_deg(
+        *[0.0 if x is None else x for x in v], convention=args.convention, pivot_mm=args.pivot_mm,
+        pivot_mode=args.pivot_mode,
+    )
+
+
+def cmd_path(args: argparse.Namespace) -> int:
+    """Check the straight move between two poses (limits, collisions, scene clearance, singularities)."""
+    margin = _min_clearance(args)
+    tol = real("--tolerance-um", args.tolerance_um, "um", lo=0.0, hi=1000.0, lo_open=True) * UM
+    robot = _robot(args)
+    start, end = _end_pose(args, "from"), _end_pose(args, "to")
+    check = robot.check_path(start, end, min_clearance=margin, tolerance=tol,
+                             collisions="none" if args.no_collisions else "all")
+    v = check.first_violation
+    clear = None if check.min_clearance_pair is None else check.min_clearance / MM
+    if args.json:
+        print(json.dumps({
+            "from_mm_deg": start.to_mm_deg().tolist(), "to_mm_deg": end.to_mm_deg().tolist(),
+            "ok": bool(check.ok), "poses_checked": len(check.fractions),
+            "first_violation": None if v is None else {
+                "fraction": v.fraction, "pose_mm_deg": v.pose.to_mm_deg().tolist(),
+                "reasons": [_reason_json(r) for r in v.reasons]},
+            "min_clearance_mm": clear,
+            "min_clearance_pair": None if check.min_clearance_pair is None else [*check.min_clearance_pair],
+        }))
+    else:
+        print(f"path {'safe' if check.ok else 'not safe'} ({len(check.fractions)} poses checked)")
+        if v is not None:
+            x = v.pose.to_mm_deg()
+            print(f"  first violation at {v.fraction:.6f} of the move: x={x[0]:+.4f} y={x[1]:+.4f} "
+                  f"z={x[2]:+.4f} mm, rx={x[3]:+.4f} ry={x[4]:+.4f} rz={x[5]:+.4f} deg")
+            for r in v.reasons:
+                print(f"    {r}")
+        if clear is not None:
+            a, b = check.min_clearance_pair
+            print(f"  smallest clearance {clear:.4f} mm ({a} | {b})")
+    return YES if check.ok else NO
+
+
+def cmd_tilt_range(args: argparse.Namespace) -> int:
+    """The range of rotation about an axis through a pivot over which every pose is reachable."""
+    margin = _min_clearance(args)
+    axis = np.asarray(args.axis, dtype=float)
+    pivot = None if args.pivot_mm is None else np.asarray(args.pivot_mm, dtype=float) * MM
+    robot = _robot(args)
+    tr = robot.tilt_range(axis, pivot, min_clearance=margin,
+                          collisions="none" if args.no_collisions else "all")
+    lo, hi = tr.limited_by
+    if args.json:
+        print(json.dumps({
+            "axis": tr.axis.tolist(), "pivot_mm": (tr.pivot / MM).tolist(),
+            "lower_deg": float(np.degrees(tr.lower)), "upper_deg": float(np.degrees(tr.upper)),
+            "limited_by": {"lower": [_reason_json(r) for r in lo], "upper": [_reason_json(r) for r in hi]},
+        }))
+    else:
+        axis = ", ".join(f"{a:.4f}" for a in tr.axis)
+        through = ", ".join(f"{c:.4f}" for c in tr.pivot / MM)
+        print(f"tilt range {np.degrees(tr.lower):+.4f} .. {np.degrees(tr.upper):+.4f} deg about "
+              f"({axis}) through ({through}) mm")
+        for side, reasons in (("lower", lo), ("upper", hi)):
+            for r in reasons:
+                print(f"  {side} end: {r}")
+    return YES
 
 
 def cmd_clearance(args: argparse.Namespace) -> int:
@@ -493,6 +566,37 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true",
                    help="JSON output (clearance_mm, first, second; pairs with --all)")
     p.set_defaults(func=cmd_clearance)
+
+    p = add("path", "is the straight move between two poses safe, and where it first fails (exit 1 if not)")
+    for end in ("from", "to"):
+        for name in ("x", "y", "z"):
+            p.add_argument(f"--{end}-{name}-mm", type=float, default=None,
+                           help=f"{end} pose: {name} [mm] (default 0)")
+        for name in ("rx", "ry", "rz"):
+            p.add_argument(f"--{end}-{name}-deg", type=float, default=None,
+                           help=f"{end} pose: {name} [deg] (default 0)")
+    p.add_argument("--convention", default="thesis", help="orientation of both poses: thesis or smaract")
+    p.add_argument("--pivot-mm", type=float, nargs=3, default=None, metavar=("X", "Y", "Z"),
+                   help="pivot of both poses in the base frame at home [mm] (default: platform centre E)")
+    p.add_argument("--pivot-mode", default="relative", help="relative (moves with the platform) or fixed")
+    p.add_argument("--min-clearance-mm", type=float, default=None,
+                   help="also refuse poses closer than this to the scene (--scene) [mm]")
+    p.add_argument("--tolerance-um", type=float, default=1.0,
+                   help="resolution of the first violation: motion of any body [um] (default 1)")
+    p.add_argument("--no-collisions", action="store_true", help="check the limits only")
+    p.add_argument("--json", action="store_true", help="JSON output (mm, deg)")
+    p.set_defaults(func=cmd_path)
+
+    p = add("tilt-range", "range of rotation about an axis through a fixed pivot with every pose reachable")
+    p.add_argument("--axis", type=float, nargs=3, required=True, metavar=("X", "Y", "Z"),
+                   help="rotation axis in the base frame (normalised)")
+    p.add_argument("--pivot-mm", type=float, nargs=3, default=None, metavar=("X", "Y", "Z"),
+                   help="the point the rotation is about, in the base frame at home [mm] (default E)")
+    p.add_argument("--min-clearance-mm", type=float, default=None,
+                   help="keep this clearance to the scene (--scene) [mm]")
+    p.add_argument("--no-collisions", action="store_true", help="the limits only")
+    p.add_argument("--json", action="store_true", help="JSON output (deg, mm)")
+    p.set_defaults(func=cmd_tilt_range)
 
     p = add("workspace", "exact constant-orientation workspace (travel-limit polytope)")
     for name in ("rx", "ry", "rz"):

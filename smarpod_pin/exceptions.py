@@ -459,3 +459,25 @@ class SceneFileError(GeometryFileError):
         if body:
             where = f" [{key}]" if key else ""
             self.args = (f"{self.path}{where} (body {body!r}): {reason}",)
+
+
+class MismatchedPosesError(InvalidInputError):
+    """Two poses of one path are read differently (convention, pivot or pivot mode).
+
+    Attributes:
+        name: Which property differs (``"convention"``, ``"pivot"``, ``"pivot_mode"``).
+        first: Its value at the path's start (or the earlier pose).
+        second: Its value at the end (or the later pose).
+        where: Which poses (e.g. ``"start and end"``, ``"poses[2] and poses[3]"``).
+    """
+
+    def __init__(self, name: str, first: Any, second: Any, where: str = "start and end") -> None:
+        self.name = name
+        self.first = first
+        self.second = second
+        self.where = where
+        unit = " [m, in B at home]" if name == "pivot" else ""
+        super().__init__(
+            f"{where} of a path must share the {name}{unit}: got {first!r} and {second!r} "
+            "(the controller interpolates the six coordinates of one convention and pivot)"
+        )

@@ -45,10 +45,12 @@ if TYPE_CHECKING:
     from .dgm.solver import DGMSolver
     from .preview.scene import Preview
     from .workspace.collisions import Clearance, CollisionChecker
+    from .workspace.paths import MoveChecks, PathCheck, PathChecker
     from .workspace.polytope import ConstantOrientationWorkspace
     from .workspace.ranges import SingleAxisRanges
     from .workspace.reachability import BatchReachability, PoseEvaluator, Reachability
     from .workspace.sampling import IntegratedVolume, WorkspaceSample
+    from .workspace.tilt import TiltMap, TiltRange
 else:  # start-up: loaded on first attribute access (the IGM needs none of them)
     _accuracy = lazy_module("smarpod_pin.accuracy")
     _selection = lazy_module("smarpod_pin.dgm.selection")
@@ -470,7 +472,7 @@ class SmarPod:
         tol: float = 1e-15,
         check_travel: bool = True,
     ) -> list[DGMResult]:
-        """Every real assembly mode (:mod:`smarpod_pin.dgm.modes`), feasible first, then by |s|."""
+        """Every real assembly mode (:mod:`smarpod_pin.dgm.modes`): feasible first, then by norm of ``s``."""
         options = PoseOptions.make(convention, pivot, pivot_mode)
         return self._dgm_modes.solve(q_active, options, _tol(tol), flag("check_travel", check_travel))
 
@@ -860,6 +862,100 @@ class SmarPod:
 
         return single_axis_ranges(self.pose_evaluator, full, **kwargs)
 
+    # -- paths and tilt ranges ---------------------------------------------------------
+    @cached_property
+    def path_checker(self) -> PathChecker:
+        """Checker of continuous paths (:class:`~smarpod_pin.workspace.paths.PathChecker`): the pose
+        evaluator's limits and collision pairs, the bodies' bounding spheres, the type II measure."""
+        from .workspace.paths import PathChecker
+
+        return PathChecker(self.pose_evaluator, self.characteristic_length)
+
+    def check_path(
+        self, start: Pose, end: Pose, *, min_clearance: float = 0.0, tolerance: float = 1e-6,
+        collisions: str = "all",
+    ) -> PathCheck:
+        """Check the move from ``start`` to ``end`` as the controller makes it.
+
+        See :mod:`smarpod_pin.workspace.paths` (method and guarantees). The controller's
+        interpolation is **assumed**: a straight line in the six pose coordinates,
+        ``(1 - s) start + s end``, ``s`` in [0, 1] (the two poses must share convention, pivot
+        and pivot mode). Every pose of it must be reachable as :meth:`reachable` judges it
+        (with ``min_clearance`` [m] to the scene) and no type II singularity may be met.
+        Conservative advancement from the motion bounds and the gaps: no crossing of a limit,
+        no contact and no singularity between the checked poses is missed, beyond what moves
+        every body by less than ``tolerance`` [m]; the first violation reported is within
+        ``tolerance`` of any body's motion from the true one.
+
+        Returns:
+            A :class:`~smarpod_pin.workspace.paths.PathCheck` (``.ok``, ``.first_violation``,
+            ``.min_clearance`` and its pair, the checked ``.poses``, ``.q``, ``.fractions``).
+
+        Raises:
+            MismatchedPosesError: the poses differ in convention, pivot or pivot mode.
+            OutOfRangeError, NonFiniteInputError: ``tolerance`` not in (0, 1e-3] m,
+                ``min_clearance`` not in [0, 1] m.
+        """
+        from .workspace.paths import check_path
+
+        return check_path(self.path_checker, start, end, min_clearance=min_clearance, tolerance=tolerance,
+                          collisions=collisions)
+
+    def check_moves(
+        self, poses: list[Pose] | tuple[Pose, ...], *, min_clearance: float = 0.0, tolerance: float = 1e-6,
+        collisions: str = "all", stop_at_first: bool = False,
+    ) -> MoveChecks:
+        """Check the moves between consecutive ``poses`` (:meth:`check_path` for each pair).
+
+        Returns a :class:`~smarpod_pin.workspace.paths.MoveChecks`: ``.checks`` (one per move),
+        ``.first_failure`` (the index of the first failing move, or ``None``), ``.ok``.
+        """
+        from .workspace.paths import check_moves
+
+        return check_moves(self.path_checker, poses, min_clearance=min_clearance, tolerance=tolerance,
+                           collisions=collisions, stop_at_first=flag("stop_at_first", stop_at_first))
+
+    def tilt_range(
+        self, axis: ArrayLike, pivot: ArrayLike | None, *, base: Pose | None = None,
+        min_clearance: float = 0.0, tolerance: float = 1e-6, max_angle: float = np.pi,
+        collisions: str = "all",
+    ) -> TiltRange:
+        """Range [rad] of rotation about the unit ``axis`` (3,) through ``pivot`` (3,) [m].
+
+        See :mod:`smarpod_pin.workspace.tilt`. ``pivot`` is a point given in ``B`` at home (as
+        a :class:`Pose`'s pivot; ``None``: ``E``); the rotation :math:`\\exp(\\theta [a]_\\times)`
+        about it follows ``base`` (default home), so the poses have the fixed pivot ``pivot``
+        and a constant translation. Every pose of the interval is reachable with
+        ``min_clearance`` [m]; the bounds are exact to ``tolerance`` [rad], by bisection on the
+        continuous path (the path check), each side up to ``max_angle`` [rad].
+
+        Returns:
+            A :class:`~smarpod_pin.workspace.tilt.TiltRange`: ``.lower``, ``.upper`` [rad],
+            ``.limited_by`` (the reasons at each end), the poses at the bounds.
+
+        Raises:
+            UnreachablePoseError: ``base`` is not reachable.
+        """
+        from .workspace.tilt import tilt_range
+
+        return tilt_range(self.path_checker, axis, pivot, base=base, min_clearance=min_clearance,
+                          tolerance=tolerance, max_angle=max_angle, collisions=collisions)
+
+    def tilt_map(
+        self, pivot: ArrayLike | None, azimuths: ArrayLike, *, base: Pose | None = None,
+        min_clearance: float = 0.0, tolerance: float = 1e-6, max_angle: float = np.pi,
+        collisions: str = "all",
+    ) -> TiltMap:
+        """:meth:`tilt_range` about each horizontal axis :math:`(\\cos a, \\sin a, 0)`, ``azimuths`` [rad].
+
+        Returns a :class:`~smarpod_pin.workspace.tilt.TiltMap` (``.azimuths``, ``.lower``,
+        ``.upper``, ``.ranges``); :func:`smarpod_pin.workspace.plots.plot_tilt_map` draws it.
+        """
+        from .workspace.tilt import tilt_map
+
+        return tilt_map(self.path_checker, pivot, azimuths, base=base, min_clearance=min_clearance,
+                        tolerance=tolerance, max_angle=max_angle, collisions=collisions)
+
     # -- previews ----------------------------------------------------------------------
     def preview(
         self, target: Any = None, *, opacity: float = 1.0, collisions: bool = False, tol: float = 1e-6
@@ -879,7 +975,7 @@ class SmarPod:
         from .preview import Preview, configuration_of
 
         q_pin = configuration_of(self.assembly, self.maps, target, tol, self._dgm_for_preview)
-        return Preview(self.assembly, q_pin[None], collisions=collisions, opacity=opacity)
+        return Preview(self.assembly, q_pin[None], collisions=collisions, opacity=opacity, scene=self.scene)
 
     def preview_trajectory(
         self,
@@ -916,13 +1012,49 @@ class SmarPod:
         Q = trajectory_configurations(
             self.assembly, self.maps, trajectory, tol, options, self._dgm_for_preview
         )
-        p = Preview(self.assembly, Q, fps=fps, loop=loop, collisions=collisions, opacity=opacity)
+        p = Preview(
+            self.assembly, Q, fps=fps, loop=loop, collisions=collisions, opacity=opacity, scene=self.scene
+        )
         if trace and len(Q) > 1:
             # 0.1 mm above the centre of the platform's top face, in P [m]: on it, not in it.
             top = np.array([0.0, 0.0, float(self.geometry.value("body.platform_clearance"))
                             + float(self.geometry.value("body.platform_thickness")) + 1e-4])
             p.add_path([self.platform_placement(q).act(top) for q in Q], name="platform_path")
         return p
+
+    def preview_path(
+        self,
+        check: Any,
+        fps: float = 30.0,
+        *,
+        loop: bool = True,
+        trace: bool = True,
+        opacity: float = 1.0,
+        collisions: bool = False,
+        convention: str = "thesis",
+        pivot: ArrayLike | None = None,
+        pivot_mode: str = "relative",
+        tol: float = 1e-6,
+    ) -> Preview:
+        """An animated meshcat preview of a checked path, its first violation highlighted red.
+
+        The frames are the samples' joint values ``check.q`` (K, 3, 3) [m]; the first violation
+        (``check.first_violation``) is highlighted (the pair or the joint its reasons name, drawn
+        red where they are at that pose), the traced path is green up to it and red after it
+        (see :func:`smarpod_pin.preview.preview_path`). The scene is drawn.
+
+        Args:
+            check: A path check (``.q``, ``.fractions``, ``.first_violation``).
+            fps, loop, trace, opacity, collisions, tol: As :meth:`preview_trajectory`.
+            convention, pivot, pivot_mode: How to read a violation pose given as an array (6,).
+        """
+        from .preview import preview_path
+
+        options = PoseOptions.make(convention, pivot, pivot_mode)
+        return preview_path(
+            self.assembly, self.maps, check, scene=self.scene, fps=fps, loop=loop, trace=trace,
+            opacity=opacity, collisions=collisions, tol=tol, options=options,
+        )
 
     def _dgm_for_preview(self, q_active: NDArray, guess: Any) -> DGMResult:
         """The DGM a preview of actuator values uses (warm-started from the previous frame)."""

@@ -200,3 +200,38 @@ def test_preview_with_a_scene(tmp_path, sem):
 
     paths = {c["path"] for c in commands(text) if c["type"] == "set_object"}
     assert {"/meshcat/scene/samples/sample", "/meshcat/scene/obstacles/pole_piece"} <= paths
+
+
+# -- path and tilt-range ---------------------------------------------------------------------
+def test_path_reports_the_first_violation():
+    """A vertical rise of 4 mm: the radial travels (6 mm = sqrt(3) z) end at z = 3.4641 mm."""
+    done = run("path", "--scene", EX, "--from-z-mm", "0", "--to-z-mm", "4", "--json", check=False)
+    assert done.returncode == 1, done.stderr
+    data = json.loads(done.stdout)
+    v = data["first_violation"]
+    # tolerance 1 um of motion: the rise is z = 4 mm * fraction
+    assert abs(v["fraction"] * 4.0 - 6.0 / np.sqrt(3.0)) <= 1e-3
+    assert {r["kind"] for r in v["reasons"]} == {"limit"}
+    assert data["min_clearance_pair"] == ["sample", "pole_piece"] and data["min_clearance_mm"] > 0
+
+
+def test_path_that_stays_clear_is_safe():
+    done = run("path", "--from-z-mm", "0", "--to-x-mm", "2", "--json")
+    assert done.returncode == 0, done.stderr
+    data = json.loads(done.stdout)
+    assert data["ok"] and data["first_violation"] is None and data["poses_checked"] >= 2
+
+
+def test_path_refuses_bad_values():
+    done = run("path", "--to-z-mm", "1", "--tolerance-um", "0", check=False)
+    assert done.returncode == 2 and "tolerance" in done.stderr
+
+
+def test_tilt_range_names_the_limits():
+    done = run("tilt-range", "--axis", "1", "0", "0", "--json")
+    assert done.returncode == 0, done.stderr
+    data = json.loads(done.stdout)
+    assert data["lower_deg"] < 0 < data["upper_deg"]
+    assert data["limited_by"]["lower"] and data["limited_by"]["upper"]
+    text = run("tilt-range", "--axis", "1", "0", "0").stdout
+    assert text.startswith("tilt range") and "lower end:" in text

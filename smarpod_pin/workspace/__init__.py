@@ -22,6 +22,10 @@ The maths:
 - **Reachability** (:mod:`.reachability`): the vendor's ``IsPoseReachable`` with the
   reasons, single and batched over (N, 6) poses.
 - **Single-axis ranges** (:mod:`.ranges`) beside the datasheet's full travels.
+- **Paths** (:mod:`.paths`): a move as the controller makes it (linear in the six pose
+  coordinates) checked continuously by conservative advancement, its first violation
+  located to a tolerance of body motion; **tilt ranges** (:mod:`.tilt`) about an axis
+  through a pivot, exact to 1e-6 rad, and tilt maps over the horizontal axes.
 - **Plots** (:mod:`.plots`): slices and 3-D views returning matplotlib Figures.
 
 Units: metres and radians inside; plots and tables say mm and deg where they use them.
@@ -33,6 +37,17 @@ from .._lazy import lazy_exports
 
 if TYPE_CHECKING:  # the names, for type checkers and readers; imported on first use at run time
     from .collisions import Collision, CollisionChecker, CollisionPairInfo
+    from .paths import (
+        LinearMove,
+        MismatchedPosesError,
+        MoveChecks,
+        PathCheck,
+        PathChecker,
+        PathViolation,
+        SingularityCrossing,
+        check_moves,
+        check_path,
+    )
     from .polytope import (
         ConstantOrientationWorkspace,
         constant_orientation_workspace,
@@ -53,12 +68,22 @@ if TYPE_CHECKING:  # the names, for type checkers and readers; imported on first
         sample_box,
         workspace_6d,
     )
+    from .tilt import AxisRotation, TiltMap, TiltRange, tilt_map, tilt_range
 
 #: Public name -> the module that defines it (imported on first use: start-up).
 _EXPORTS = {
     "Collision": ".collisions",
     "CollisionChecker": ".collisions",
     "CollisionPairInfo": ".collisions",
+    "LinearMove": ".paths",
+    "MismatchedPosesError": ".paths",
+    "MoveChecks": ".paths",
+    "PathCheck": ".paths",
+    "PathChecker": ".paths",
+    "PathViolation": ".paths",
+    "SingularityCrossing": ".paths",
+    "check_moves": ".paths",
+    "check_path": ".paths",
     "ConstantOrientationWorkspace": ".polytope",
     "constant_orientation_workspace": ".polytope",
     "from_rotation": ".polytope",
@@ -81,23 +106,40 @@ _EXPORTS = {
     "orientation_workspace": ".sampling",
     "sample_box": ".sampling",
     "workspace_6d": ".sampling",
+    "AxisRotation": ".tilt",
+    "TiltMap": ".tilt",
+    "TiltRange": ".tilt",
+    "tilt_map": ".tilt",
+    "tilt_range": ".tilt",
 }
 __getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)
 
 __all__ = [
     "AxisRange",
+    "AxisRotation",
     "BatchReachability",
     "Collision",
     "CollisionChecker",
     "CollisionPairInfo",
     "ConstantOrientationWorkspace",
     "IntegratedVolume",
+    "LinearMove",
+    "MismatchedPosesError",
+    "MoveChecks",
+    "PathCheck",
+    "PathChecker",
+    "PathViolation",
     "PoseEvaluator",
     "Reachability",
     "SingleAxisRanges",
+    "SingularityCrossing",
+    "TiltMap",
+    "TiltRange",
     "VolumeEstimate",
     "WorkspaceSample",
     "axis_range",
+    "check_moves",
+    "check_path",
     "constant_orientation_workspace",
     "estimate_volume",
     "from_rotation",
@@ -107,6 +149,8 @@ __all__ = [
     "polygon_area",
     "sample_box",
     "single_axis_ranges",
+    "tilt_map",
+    "tilt_range",
     "volumes_batch",
     "volumes_from_halfspaces",
     "workspace_6d",

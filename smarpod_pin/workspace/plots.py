@@ -1,4 +1,4 @@
-"""Plots of the workspace (matplotlib): 3-D views and slices; every function returns a Figure.
+"""Plots of the workspace (matplotlib): 3-D views, slices, tilt maps; every function returns a Figure.
 
 The figures are built on :class:`matplotlib.figure.Figure` directly (no pyplot state):
 show one in a notebook by leaving it as the cell's value, or save it with
@@ -25,6 +25,7 @@ from .polytope import AXIS_NAMES, ConstantOrientationWorkspace
 from .ranges import AXES, SingleAxisRanges
 from .reachability import BatchReachability, PoseEvaluator
 from .sampling import WorkspaceSample
+from .tilt import TiltMap
 
 #: Display factors: SI value times these gives mm and deg.
 _TO_MM = 1.0 / MM
@@ -208,6 +209,79 @@ def plot_single_axis_ranges(ranges: SingleAxisRanges) -> Figure:
         ax.axvline(0.0, color="k", linewidth=0.5)
     axs[0].legend(fontsize="small")
     fig.suptitle("single-axis ranges from home")
+    return fig
+
+
+#: What ends a tilt range (:func:`plot_tilt_map`'s marker colours), in order of precedence.
+TILT_LIMITS: tuple[str, ...] = ("travel limit", "rotule tilt", "collision", "clearance", "singularity",
+                                "scan bound")
+_TILT_COLOURS = ("#d95f02", "#7570b3", "#e7298a", "#e6ab02", "#000000", "#999999")
+
+
+def tilt_limit_category(reasons: tuple[Any, ...]) -> int:
+    """Index in :data:`TILT_LIMITS` of what ends a tilt range (its first reason's kind; none: scan bound)."""
+    from ..exceptions import LimitViolation
+    from .collisions import Collision
+    from .paths import SingularityCrossing
+    from .reachability import ClearanceViolation
+
+    for r in reasons:
+        if isinstance(r, LimitViolation):
+            return 1 if r.joint == "rotule_tilt" else 0
+        if isinstance(r, Collision):
+            return 2
+        if isinstance(r, ClearanceViolation):
+            return 3
+        if isinstance(r, SingularityCrossing):
+            return 4
+    return 5
+
+
+def plot_tilt_map(tilt_map: TiltMap, ax: Any = None) -> Figure:
+    """Polar plot of a tilt map: the largest tilt [deg] about each horizontal axis direction.
+
+    A positive rotation about the axis :math:`(\\cos a, \\sin a, 0)` is drawn at polar angle
+    ``a``, a negative one (a positive rotation about the opposite axis) at ``a + 180 deg``, each
+    at the radius of its bound [deg]; the markers' colours say what ends the range
+    (:data:`TILT_LIMITS`). Save it with :func:`smarpod_pin.atomic.save_figure`.
+
+    Args:
+        tilt_map: A :class:`~smarpod_pin.workspace.tilt.TiltMap` (``robot.tilt_map(...)``).
+        ax: A polar matplotlib axes to draw in (default: a new figure's).
+    """
+    if not isinstance(tilt_map, TiltMap):
+        from ..exceptions import ArgumentTypeError
+
+        raise ArgumentTypeError("tilt_map", tilt_map, "a smarpod_pin.workspace.TiltMap (robot.tilt_map)")
+    if ax is None:
+        fig = Figure(figsize=(6.5, 7.0))
+        ax = fig.add_subplot(projection="polar")
+        fig.subplots_adjust(top=0.86, bottom=0.2)
+    else:
+        fig = ax.figure
+    az = np.asarray(tilt_map.azimuths, dtype=float)
+    for side, sign, offset, style in (("upper", 1.0, 0.0, "-"), ("lower", -1.0, math.pi, "--")):
+        theta = np.mod(az + offset, 2.0 * math.pi)
+        radius = sign * getattr(tilt_map, side) * _TO_DEG
+        order = np.argsort(theta, kind="stable")
+        t, r = theta[order], radius[order]
+        if len(t) > 2:  # closed when the azimuths go round
+            t, r = np.r_[t, t[0] + 2.0 * math.pi], np.r_[r, r[0]]
+        label = "positive rotation (at a)" if sign > 0 else "negative rotation (at a + 180 deg)"
+        ax.plot(t, r, style, color="#1b5e9e" if sign > 0 else "#3a9e5c", linewidth=1.2, label=label)
+        k = 0 if sign < 0 else 1
+        cats = np.array([tilt_limit_category(rg.limited_by[k]) for rg in tilt_map.ranges], dtype=int)
+        colours = [_TILT_COLOURS[c] for c in cats] if len(cats) else []
+        ax.scatter(theta, radius, s=14, c=colours, zorder=3)
+    present = sorted({tilt_limit_category(rg.limited_by[k]) for rg in tilt_map.ranges for k in (0, 1)})
+    handles = [Patch(color=_TILT_COLOURS[c], label=f"limited by: {TILT_LIMITS[c]}") for c in present]
+    ax.legend(handles=[*ax.get_legend_handles_labels()[0], *handles], fontsize="small",
+              loc="upper center", bbox_to_anchor=(0.5, -0.08), ncol=2)
+    ax.set_rlabel_position(90.0)
+    c = np.asarray(tilt_map.pivot, dtype=float) * _TO_MM
+    ax.set_title(f"tilt map, pivot ({c[0]:.3f}, {c[1]:.3f}, {c[2]:.3f}) mm\n"
+                 "angle: azimuth of the tilt axis [deg]; radius: largest tilt [deg]",
+                 fontsize="medium", pad=18)
     return fig
 
 
