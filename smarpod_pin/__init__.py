@@ -39,7 +39,24 @@ from .exceptions import (
 from .geometry import Geometry
 from .pose import Pose
 from .robot import SmarPod
-from .scene import Box, Cone, Cylinder, Mesh, Scene, Sphere
+
+# Start-up: the scene's names load on first use (PEP 562), with smarpod_pin.scene.
+_SCENE_NAMES = ("Box", "Cone", "Cylinder", "Mesh", "Scene", "Sphere")
+
+
+def __getattr__(name: str) -> object:
+    if name in _SCENE_NAMES:
+        from . import scene
+
+        value = getattr(scene, name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'smarpod_pin' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_SCENE_NAMES))
+
 
 __version__ = "0.1.0"
 

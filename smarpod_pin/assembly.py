@@ -34,7 +34,6 @@ free-flyer relative to its home placement.
 from __future__ import annotations
 
 import re
-import tempfile
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -504,6 +503,8 @@ def _rebuild_assembly(geometry: Geometry, urdf_path: str, urdf_text: str) -> Ass
     except OSError:
         same = False
     if not same:  # not on this machine: rebuild from the text it had
+        import tempfile  # start-up: only to rebuild from a URDF text
+
         path = Path(tempfile.mkdtemp(prefix="smarpod_pin_urdf_")) / path.name
         write_text(path, urdf_text)
     return build_assembly(geometry, path)

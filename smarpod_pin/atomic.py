@@ -26,7 +26,6 @@ import contextlib
 import io
 import os
 import stat
-import tempfile
 import threading
 from collections.abc import Iterable
 from pathlib import Path
@@ -94,6 +93,8 @@ def write_bytes(path: str | os.PathLike[str], data: bytes) -> Path:
     if old is not None and not stat.S_ISREG(old.st_mode):
         return _write_through(shown, p, data)
     try:
+        import tempfile  # start-up: with the first file written
+
         fd, tmp = tempfile.mkstemp(prefix=f".{p.name[:200]}.", suffix=".tmp", dir=p.parent)
     except OSError as exc:
         raise OutputFileError(shown, f"cannot write in its folder: {exc.strerror or exc}") from exc

@@ -35,7 +35,6 @@ import numpy as np
 from . import __version__
 from ._validate import real
 from .atomic import check_output, save_figure
-from .calibration.cli import add_subparser as add_calibrate
 from .exceptions import (
     ActuatorLimitError,
     InvalidInputError,
@@ -47,11 +46,11 @@ from .exceptions import (
 from .geometry import Geometry
 from .pose import Pose
 from .robot import SmarPod
-from .scene import Scene
 from .units import DEG, MM, UM
 
 if TYPE_CHECKING:
     from .dgm import DGMResult
+    from .scene import Scene
 
 #: Exit statuses (see the module docstring).
 YES, NO, BAD_REQUEST, INTERRUPTED, BROKEN_PIPE = 0, 1, 2, 130, 141
@@ -91,7 +90,11 @@ def _robot(args: argparse.Namespace) -> SmarPod:
 def _scene(args: argparse.Namespace) -> Scene | None:
     """The scene of ``--scene`` (:meth:`Scene.from_file`), or ``None`` without the option."""
     path = getattr(args, "scene", None)
-    return None if path is None else Scene.from_file(path)
+    if path is None:
+        return None
+    from .scene import Scene  # start-up: with a scene only
+
+    return Scene.from_file(path)
 
 
 def _inputs(args: argparse.Namespace) -> list[Path]:
@@ -517,7 +520,14 @@ def _global_options(parser: argparse.ArgumentParser, defaults: bool) -> None:
                         **({"default": False} if defaults else kw))
 
 
-def build_parser() -> argparse.ArgumentParser:
+#: One-line help of ``calibrate`` (its full parser is built only when it may be used).
+CALIBRATE_HELP = "identify the robot's geometry from measurements; write a calibrated geometry TOML"
+
+
+def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
+    """The ``smarpod-pin`` parser; with ``argv``, ``calibrate``'s own options (and the calibration
+    package, start-up) are loaded only if ``argv`` may use them (it names ``calibrate`` or asks for
+    help); otherwise ``calibrate`` is listed with its help line only."""
     parser = _Parser(
         prog="smarpod-pin", description="SmarAct SmarPod kinematics on Pinocchio.", epilog=EPILOG,
     )
@@ -608,7 +618,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="JSON output (mm, mm^3, deg)")
     p.set_defaults(func=cmd_workspace)
 
-    add_calibrate(sub, parents=[common], epilog=EPILOG)
+    if argv is None or "calibrate" in argv or any(a in ("-h", "--help") for a in argv):
+        from .calibration.cli import add_subparser as add_calibrate
+
+        add_calibrate(sub, parents=[common], epilog=EPILOG)
+    else:
+        sub.add_parser("calibrate", help=CALIBRATE_HELP, parents=[common], epilog=EPILOG)
 
     p = add("preview", "standalone meshcat HTML of the robot at a pose or actuator values (1: unreachable)")
     _add_pose_flags(p)
@@ -645,7 +660,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``smarpod-pin`` command; returns the exit status (module docstring)."""
     args = argparse.Namespace(debug=False, command="")
     try:
-        parser = build_parser()
+        parser = build_parser(sys.argv[1:] if argv is None else argv)
         args = parser.parse_args(argv)
         status = int(args.func(args))
         sys.stdout.flush()

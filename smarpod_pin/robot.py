@@ -31,7 +31,6 @@ from .igm import ProjectionResult, ProjectionSolver, closed_form, closed_form_ba
 from .leg_maps import LegAffineMaps
 from .limits import Limits
 from .pose import Pose, PoseOptions, poses_in_range, rigid_motions
-from .scene import Scene
 from .workers import check_workers
 
 if TYPE_CHECKING:
@@ -44,6 +43,7 @@ if TYPE_CHECKING:
     from .dgm.result import DGMBatchResult, DGMResult
     from .dgm.solver import DGMSolver
     from .preview.scene import Preview
+    from .scene import Scene
     from .workspace.collisions import Clearance, CollisionChecker
     from .workspace.paths import MoveChecks, PathCheck, PathChecker
     from .workspace.polytope import ConstantOrientationWorkspace
@@ -62,9 +62,12 @@ else:  # start-up: loaded on first attribute access (the IGM needs none of them)
 # need them, on first use, not with the package: ``smarpod-pin igm`` loads the IGM's modules only.
 
 
-def _scene_arg(scene: Any) -> Scene:
+def _scene_arg(scene: Any) -> Scene | None:
+    """``scene`` checked; ``None`` for none (start-up: the scene module loads with a scene)."""
     if scene is None:
-        return Scene()
+        return None
+    from .scene import Scene
+
     if not isinstance(scene, Scene):
         raise ArgumentTypeError("scene", scene, "a smarpod_pin.Scene (Scene.from_file reads one)")
     return scene
@@ -102,7 +105,7 @@ def _rebuild(geometry: Geometry, assembly: Assembly, urdf_given: bool, scene: Sc
     """Unpickle a :class:`SmarPod` around its rebuilt assembly (see :class:`Assembly`)."""
     robot = SmarPod.__new__(SmarPod)
     path = Path(assembly.source[1]) if assembly.source else None
-    robot._setup(geometry, path, urdf_given, assembly, Scene() if scene is None else scene)
+    robot._setup(geometry, path, urdf_given, assembly, scene)
     return robot
 
 
@@ -122,7 +125,6 @@ class SmarPod:
         urdf_path: The URDF used.
         assembly: The Pinocchio side (:class:`~smarpod_pin.assembly.Assembly`).
         maps: The legs' affine maps (:class:`~smarpod_pin.leg_maps.LegAffineMaps`).
-        scene: The :class:`~smarpod_pin.scene.Scene` (empty by default).
 
     Threads and processes:
         Every method (and every object a method returns: results, workspaces,
@@ -150,10 +152,15 @@ class SmarPod:
         self._setup(geometry, path, urdf is not None, build_assembly(geometry, path), scene)
 
     def _setup(
-        self, geometry: Geometry, urdf_path: Path | None, urdf_given: bool, assembly: Assembly, scene: Scene
+        self,
+        geometry: Geometry,
+        urdf_path: Path | None,
+        urdf_given: bool,
+        assembly: Assembly,
+        scene: Scene | None,
     ) -> None:
         self.geometry = geometry
-        self.scene: Scene = scene
+        self._scene = scene
         self._urdf_given = urdf_given
         self.urdf_path = urdf_path if urdf_path is not None else resources.leg_urdf_path()
         self.assembly: Assembly = assembly
@@ -168,6 +175,15 @@ class SmarPod:
         """The SmarPod 115.25 with its packaged nominal geometry."""
         return cls(Geometry.nominal())
 
+    @property
+    def scene(self) -> Scene:
+        """The robot's :class:`~smarpod_pin.scene.Scene` (samples and obstacles; empty by default)."""
+        if self._scene is None:
+            from .scene import Scene
+
+            self._scene = Scene()
+        return self._scene
+
     def with_scene(self, scene: Scene) -> SmarPod:
         """This robot with ``scene`` (its samples and obstacles): a new :class:`SmarPod`.
 
@@ -178,6 +194,8 @@ class SmarPod:
         """
         robot = SmarPod.__new__(SmarPod)
         robot._setup(self.geometry, self.urdf_path, self._urdf_given, self.assembly, _scene_arg(scene))
+        if robot._scene is None:  # with_scene(None): an empty scene
+            robot._scene = robot.scene
         return robot
 
     @classmethod
@@ -188,12 +206,13 @@ class SmarPod:
     def __repr__(self) -> str:
         # The packaged URDF by its name: a repr (notebook outputs, logs) names no machine's folders.
         urdf = str(self.urdf_path) if self._urdf_given else f"<packaged {self.urdf_path.name}>"
-        scene = f", scene={len(self.scene)} bodies" if len(self.scene) else ""
+        n = 0 if self._scene is None else len(self._scene)
+        scene = f", scene={n} bodies" if n else ""
         return f"SmarPod({self.geometry.name!r}, urdf={urdf!r}{scene})"
 
     def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:
         """Pickle as the geometry, the URDF (path and text) and the scene; the Pinocchio side is rebuilt."""
-        return _rebuild, (self.geometry, self.assembly, self._urdf_given, self.scene)
+        return _rebuild, (self.geometry, self.assembly, self._urdf_given, self._scene)
 
     # -- Pinocchio objects -------------------------------------------------------------
     @property

@@ -82,7 +82,6 @@ of every body (samples on the platform joint, obstacles on the universe), and
 
 from __future__ import annotations
 
-import hashlib
 import os
 import re
 from collections.abc import Iterable, Iterator, Sequence
@@ -388,6 +387,8 @@ class Mesh(Shape):
                 f"extent of mesh {str(p)!r} (farthest vertex x scale from its origin)", extent,
                 f"[0, {MAX_LENGTH:g}] m (with scale {scale}; a file in mm needs scale = 0.001)",
             )
+        import hashlib  # start-up: with the first mesh
+
         for name, value in (("path", str(p)), ("scale", scale), ("digest", hashlib.sha256(raw).hexdigest()),
                             ("_vertices", vertices), ("_triangles", triangles)):
             object.__setattr__(self, name, value)

@@ -16,7 +16,7 @@ import smarpod_pin
 
 #: Modules (and packages, with their submodules) above the facade: they may take a SmarPod.
 ABOVE_FACADE = ("smarpod_pin.robot", "smarpod_pin.cli", "smarpod_pin.__main__", "smarpod_pin.thesis",
-                "smarpod_pin.singularity_plots", "smarpod_pin.calibration")
+                "smarpod_pin.singularity_plots", "smarpod_pin.calibration", "smarpod_pin.virtual")
 
 
 def _above(name: str) -> bool:
