@@ -284,7 +284,7 @@ def test_thesis_cited_by_title_and_laboratory():
 
 # -- the API pages -----------------------------------------------------------------------------------
 API_PACKAGES = ("smarpod_pin", "smarpod_pin.dgm", "smarpod_pin.workspace", "smarpod_pin.calibration",
-                "smarpod_pin.preview")
+                "smarpod_pin.preview", "smarpod_pin.virtual")
 API_MODULES = ("pose", "geometry", "exceptions", "velocity", "singularity", "accuracy", "rotations", "units")
 
 
