@@ -1,6 +1,6 @@
 """Calibration benchmark: speed of the pieces, and accuracy reached on simulated campaigns.
 
-Run: ``.venv/bin/python benchmarks/bench_calibration.py`` (about 30 s on 2 cores).
+Run: ``.venv/bin/python benchmarks/bench_calibration.py`` (about 45 s on 2 cores).
 
 Prints: the cost of a robot rebuild against the fit's model copy
 (:class:`~smarpod_pin.calibration.kinematics.KinematicsEvaluator`), of one evaluation of
@@ -10,6 +10,12 @@ identification (new and old path) and of a D-optimal design; the rank per measur
 kind; and the validation errors of the nominal and the calibrated models for several
 campaign sizes and rotation noises (perturbed robot: offsets and platform points 50 um,
 tilts 2 mrad, scales 1 %; noise: sensors 1 nm, vision 1 um, interferometer 0.1 um).
+
+Then a bench campaign that breaks the old assumptions (``== bench campaign``): a tracker 25 deg
+and 50 mm off ``B`` with its target 8 mm off ``P``, sensor errors of 1 to 3 um (quadratic and
+periodic, 1 mm), 2 % of the rows 0.5 mm off; the time of each step (closed-form registration,
+the fit, the robust fit and its repetition, the sensor-model selection by BIC and by 5-fold
+cross-validation) and the held-out RMS errors reached against the noise (1 um, 20 urad).
 """
 
 from __future__ import annotations
@@ -201,5 +207,50 @@ def main() -> None:
     print(f"(the true scales are up to {np.abs(full[[9, 10, 23, 24, 37, 38]]).max() * 100:.1f} %)")
 
 
+def bench_campaign() -> None:
+    """The bench campaign (module docstring): times and the floors reached."""
+    import time
+    import warnings
+
+    from smarpod_pin.calibration.parameters import Placement
+    from smarpod_pin.rotations import exp3
+
+    warnings.simplefilter("ignore", CalibrationWarning)
+    print("\n== bench campaign: tracker 25 deg / 50 mm off B, target 8 mm off P, sensor errors 1-3 um, "
+          "2 % outliers of 0.5 mm")
+    g = Geometry.nominal()
+    true = SmarPod(syn.with_sensor_errors(syn.perturbed_geometry(g, seed=1), "poly:2+periodic:1.0", seed=3))
+    ax = np.array([1.0, -2.0, 3.0]) / np.sqrt(14.0)
+    X = Placement.of(exp3((np.radians(25.0) * ax)[None])[0], 50e-3 * np.array([0.6, -0.64, 0.48]))
+    Y = Placement.of(exp3(np.radians([[3.0, -5.0, 10.0]]))[0], 8e-3 * np.array([0.48, 0.6, -0.64]))
+    test = cal.MeasurementSet(poses=syn.simulate_poses(true, syn.random_poses(true, 300, 99), seed=98,
+                                                       instrument=X, target=Y))
+    print(f"{'rows':>6}{'step':>44}{'time':>12}{'rms [um]':>10}{'rms [urad]':>12}{'outliers':>10}")
+    for n in (150, 480):
+        clean = syn.simulate_poses(true, syn.random_poses(true, n, 2), seed=3, instrument=X, target=Y)
+        data, rows = syn.with_outliers(clean, 0.02, 0.5e-3, seed=4)
+        mset = cal.MeasurementSet(poses=data)
+        steps = {
+            "least squares, no sensor model": {},
+            "huber, sensor model poly:2+periodic:1": {"loss": "huber", "sensor_model": "poly:2+periodic:1",
+                                                       "sensor_selection": "none"},
+            "huber, BIC over poly:3+periodic:1 (6 fits)": {"loss": "huber",
+                                                           "sensor_model": "poly:3+periodic:1"},
+            "huber, 5-fold CV over poly:2+periodic:1": {"loss": "huber", "sensor_model": "poly:2+periodic:1",
+                                                         "sensor_selection": "cv"},
+        }
+        for label, kw in steps.items():
+            t0 = time.perf_counter()
+            res = cal.identify(mset, g, progress=False, **kw)
+            t = time.perf_counter() - t0
+            v = res.validate(test)["poses"].figures
+            found = sorted(o.row for o in res.outliers)
+            ok = "all" if found == rows.tolist() else f"{len(found)}/{len(rows)}" if kw else "-"
+            print(f"{n:>6}{label:>44}{fmt_time(t):>12}{v['rms_translation_um']:>10.3f}"
+                  f"{v['rms_rotation_urad']:>12.2f}{ok:>10}")
+    print("(noise floor of the held-out rows: 1 um per coordinate, 20 urad per rotation component)")
+
+
 if __name__ == "__main__":
     main()
+    bench_campaign()

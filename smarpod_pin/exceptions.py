@@ -481,3 +481,32 @@ class MismatchedPosesError(InvalidInputError):
             f"{where} of a path must share the {name}{unit}: got {first!r} and {second!r} "
             "(the controller interpolates the six coordinates of one convention and pivot)"
         )
+
+
+class SensorModelError(InvalidInputError):
+    """A sensor model that is not a valid one (a non-monotone map, a bad period or length).
+
+    Attributes:
+        actuator: Which actuator (``"A.radial"``), ``""`` when none.
+        reason: What is wrong.
+        value: The offending value (``None`` when there is none).
+    """
+
+    def __init__(self, actuator: str, reason: str, value: object = None) -> None:
+        self.actuator = actuator
+        self.reason = reason
+        self.value = value
+        super().__init__(f"sensor model{f' of {actuator}' if actuator else ''}: {reason}")
+
+
+class SensorInversionError(ConvergenceError):
+    """Newton's inversion of a sensor model stopped before :data:`smarpod_pin.sensors.INVERSE_TOL`.
+
+    Attributes (as :class:`~smarpod_pin.exceptions.ConvergenceError`): ``residual`` the last
+    step [m], ``tolerance`` :data:`smarpod_pin.sensors.INVERSE_TOL` [m]; ``value`` the true
+    coordinate [m] inverted.
+    """
+
+    def __init__(self, residual: float, tolerance: float, iterations: int, value: float) -> None:
+        self.value = float(value)
+        super().__init__(f"sensor model inversion at q = {value!r} m", residual, tolerance, iterations)

@@ -11,14 +11,30 @@ travels) is the URDF's: see :mod:`smarpod_pin.assembly`.
 
 The file is checked against its schema when it is read: it must be UTF-8; only the
 known top-level keys (``schema``, ``name``), sections (``[assembly]``, ``[limits]``,
-``[body]``, ``[datasheet]``, ``[deviations.<leg>]``), keys and entry fields
+``[body]``, ``[datasheet]``, ``[deviations.<leg>]``, ``[sensors.<leg>]``), keys and entry fields
 (``value``, ``unit``, ``source``) may appear (an unknown one is rejected, with the
 nearest valid name suggested); values must be numbers (not booleans, not strings)
 of the right count, finite, in a unit of the key's dimension; nesting may not be
 deeper than the format's; and the assembly may not be degenerate (coincident leg
-azimuths, an actuator scale ``1 + k <= 0``). Every problem raises
-:class:`~smarpod_pin.exceptions.GeometryFileError` naming the file, the key and what
-was expected.
+azimuths, an actuator scale ``1 + k <= 0``, a sensor model that is not invertible).
+Every problem raises :class:`~smarpod_pin.exceptions.GeometryFileError` naming the file,
+the key and what was expected.
+
+Sensor models (:mod:`smarpod_pin.sensors`, optional, per leg)::
+
+    [sensors.A]
+    radial_poly = { value = [1.2e-06, -4e-07], unit = "m", source = "calibration" }   # c_2, c_3
+    radial_poly_length = { value = 0.006, unit = "m", source = "calibration" }        # L
+    radial_periods = { value = [0.001], unit = "m", source = "calibration" }          # lambda_j
+    radial_sin = { value = [1.5e-06], unit = "m", source = "calibration" }            # a_j
+    radial_cos = { value = [-3e-07], unit = "m", source = "calibration" }             # b_j
+    tangential_poly = ...
+
+the true actuated value of a reading ``q_r`` is ``q = q_r + sum_k c_k (q_r/L)^k +
+sum_j [a_j sin(2 pi q_r/lambda_j) + b_j (cos(2 pi q_r/lambda_j) - 1)]`` (the formula and its
+direction in :mod:`smarpod_pin.sensors`); ``*_poly`` needs its ``*_poly_length``, and
+``*_periods``, ``*_sin``, ``*_cos`` come together with equal counts.
+Values are written in SI with ``repr`` (an exact round trip).
 """
 
 from __future__ import annotations
@@ -37,6 +53,7 @@ from numpy.typing import NDArray
 from . import resources
 from ._validate import path_arg
 from .exceptions import GeometryFileError
+from .sensors import ACTUATORS, ActuatorSensor, SensorModel, SensorModelError
 from .units import FACTORS
 
 #: Unit name -> factor to SI (:data:`smarpod_pin.units.FACTORS`).
@@ -85,11 +102,11 @@ SCHEMA_VERSION = 1
 #: Sections holding ``{value, unit, source}`` entries.
 _SECTIONS: tuple[str, ...] = ("assembly", "limits", "body", "datasheet")
 #: Every top-level key or section the file may have.
-_TOP_KEYS: tuple[str, ...] = ("schema", "name", *_SECTIONS, "deviations")
+_TOP_KEYS: tuple[str, ...] = ("schema", "name", *_SECTIONS, "deviations", "sensors")
 #: Fields of an entry table.
 _ENTRY_FIELDS: tuple[str, ...] = ("value", "unit", "source")
 #: Deepest nesting of tables and arrays the format has (the file itself counts 1):
-#: file > ``[deviations]`` > ``[deviations.<leg>]`` > entry table > value array.
+#: file > ``[deviations]`` (or ``[sensors]``) > ``[deviations.<leg>]`` > entry table > value array.
 MAX_DEPTH = 5
 #: Two leg azimuths closer than this, modulo a turn, are coincident [rad].
 AZIMUTH_TOLERANCE = 1e-6
@@ -170,6 +187,8 @@ class Geometry:
         quantities: Every ``section.key`` as a :class:`Quantity` (SI value, unit written, source).
         deviations: Geometric errors of each leg (optional section ``[deviations.<leg>]``;
             absent: nominal), rows in ``leg_names`` order.
+        sensors: The actuators' sensor models (optional sections ``[sensors.<leg>]``; absent:
+            ideal sensors), :class:`~smarpod_pin.sensors.SensorModel`.
     """
 
     path: str
@@ -179,6 +198,7 @@ class Geometry:
     deviations: tuple[LegDeviation, LegDeviation, LegDeviation] = field(
         default=(LegDeviation(), LegDeviation(), LegDeviation()), repr=False
     )
+    sensors: SensorModel = field(default_factory=SensorModel.identity, repr=False)
 
     # -- loading -----------------------------------------------------------------------
     @classmethod
@@ -281,11 +301,21 @@ class Geometry:
             quantities[f"{section}.{key}"] = _quantity(data, path, section, key, units, length)
         _check_azimuths(path, names, quantities["assembly.leg_azimuths"])
         deviations = _deviations(data, path, names)
-        return cls(path=path, name=name, leg_names=tuple(names), quantities=quantities, deviations=deviations)
+        sensors = _sensors(data, path, names)
+        return cls(path=path, name=name, leg_names=tuple(names), quantities=quantities, deviations=deviations,
+                   sensors=sensors)
 
     def with_deviations(self, deviations: tuple[LegDeviation, ...], name: str | None = None) -> Geometry:
         """A copy with other leg deviations (and optionally another name)."""
         return replace(self, deviations=tuple(deviations), name=self.name if name is None else name)
+
+    def with_sensors(self, sensors: SensorModel, name: str | None = None) -> Geometry:
+        """A copy with other actuator sensor models (and optionally another name)."""
+        if not isinstance(sensors, SensorModel):
+            from .exceptions import ArgumentTypeError
+
+            raise ArgumentTypeError("sensors", sensors, "a smarpod_pin.sensors.SensorModel")
+        return replace(self, sensors=sensors, name=self.name if name is None else name)
 
     # -- values ------------------------------------------------------------------------
     def value(self, key: str) -> Any:
@@ -352,6 +382,18 @@ class Geometry:
             values = (dev.zero_offset, *dev.axis_tilt, dev.scale, dev.platform_point)
             for (k, units, _), v in zip(_DEVIATION_SCHEMA, values):
                 entries.append(_toml_entry(k, v, units[0], "calibration"))
+        for i, leg in enumerate(self.leg_names):
+            for j, act in enumerate(ACTUATORS):
+                a = self.sensors.actuator(i, j)
+                if not a.size:
+                    continue
+                entries = sections.setdefault(f"sensors.{leg}", [])
+                if a.poly:
+                    entries.append(_toml_entry(f"{act}_poly", a.poly, "m", "calibration"))
+                    entries.append(_toml_entry(f"{act}_poly_length", a.length, "m", "calibration"))
+                if a.periods:
+                    for key, v in (("periods", a.periods), ("sin", a.sin), ("cos", a.cos)):
+                        entries.append(_toml_entry(f"{act}_{key}", v, "m", "calibration"))
         for section, entries in sections.items():
             lines += ["", f"[{section}]", *entries]
         return "\n".join(lines) + "\n"
@@ -406,6 +448,70 @@ def _deviations(data: dict[str, Any], path: str, names: list[str]) -> tuple[LegD
             platform_point=vals["platform_point"],
         ))
     return tuple(out)
+
+
+#: Keys of ``[sensors.<leg>]`` per actuator (``radial_poly``...), all lengths; ``poly_length`` a scalar.
+_SENSOR_KEYS: tuple[str, ...] = ("poly", "poly_length", "periods", "sin", "cos")
+
+
+def _sensors(data: dict[str, Any], path: str, names: list[str]) -> SensorModel:
+    """The ``[sensors.<leg>]`` tables (absent: ideal sensors): known legs and keys, lengths in a unit of
+    length, ``*_poly`` with its ``*_poly_length`` (positive), ``*_periods``, ``*_sin``, ``*_cos``
+    together with equal counts, every actuator invertible (:class:`~smarpod_pin.sensors.ActuatorSensor`)."""
+    sec = data.get("sensors", {})
+    if not isinstance(sec, dict):
+        raise GeometryFileError(path, "sensors", f"must be a table of legs [sensors.<leg>], got {_kind(sec)}")
+    unknown = sorted(str(k) for k in sec if k not in names)
+    if unknown:
+        raise GeometryFileError(
+            path, f"sensors.{unknown[0]}",
+            f"unknown legs {unknown}{did_you_mean(unknown[0], names)}; legs are {names} (assembly.leg_names)",
+        )
+    keys = tuple(f"{a}_{k}" for a in ACTUATORS for k in _SENSOR_KEYS)
+    out = []
+    for leg in names:
+        table = sec.get(leg, {})
+        if not isinstance(table, dict):
+            raise GeometryFileError(path, f"sensors.{leg}",
+                                    f"must be a table [sensors.{leg}], got {_kind(table)}")
+        _reject_unknown(path, table, f"sensors.{leg}", keys, "keys")
+        for act in ACTUATORS:
+            vals: dict[str, Any] = {}
+            for k in _SENSOR_KEYS:
+                key = f"{act}_{k}"
+                if key not in table:
+                    continue
+                entry = table[key]
+                raw = entry.get("value") if isinstance(entry, dict) else None
+                n: int | None = len(raw) if isinstance(raw, list) and raw else 0
+                if k == "poly_length":
+                    n = None
+                if n == 0 and not (isinstance(entry, dict) and "value" in entry):
+                    n = 1  # not an entry table: the standard message of _quantity
+                elif n == 0:
+                    raise GeometryFileError(
+                        path, f"sensors.{leg}.{key}",
+                        f"value must be a non-empty list of numbers (unit {'/'.join(_LENGTH)}), "
+                        f"got {_show(raw)}")
+                q = _quantity(sec, path, leg, key, _LENGTH, n, prefix="sensors.")
+                vals[k] = q.value
+            where = f"sensors.{leg}.{act}"
+            if ("poly" in vals) != ("poly_length" in vals):
+                have, miss = ("poly", "poly_length") if "poly" in vals else ("poly_length", "poly")
+                raise GeometryFileError(path, f"{where}_{miss}",
+                                        f"missing key: {act}_{have} needs {act}_{miss}")
+            periodic = [k for k in ("periods", "sin", "cos") if k in vals]
+            if periodic and len(periodic) < 3:
+                miss = next(k for k in ("periods", "sin", "cos") if k not in vals)
+                raise GeometryFileError(path, f"{where}_{miss}",
+                                        f"missing key: {act}_periods, {act}_sin and {act}_cos come together")
+            try:
+                out.append(ActuatorSensor(vals.get("poly", ()), vals.get("poly_length", 0.0),
+                                          vals.get("periods", ()), vals.get("sin", ()), vals.get("cos", ()),
+                                          name=f"{leg}.{act}"))
+            except SensorModelError as exc:
+                raise GeometryFileError(path, f"sensors.{leg}", f"{act}: {exc.reason}") from exc
+    return SensorModel(tuple(out))
 
 
 def _toml_str(s: str) -> str:

@@ -31,6 +31,7 @@ from .igm import ProjectionResult, ProjectionSolver, closed_form, closed_form_ba
 from .leg_maps import LegAffineMaps
 from .limits import Limits
 from .pose import Pose, PoseOptions, poses_in_range, rigid_motions
+from .sensors import SensorModel, joints_from_readings, readings_from_joints, true_joints_of
 from .workers import check_workers
 
 if TYPE_CHECKING:
@@ -268,6 +269,12 @@ class SmarPod:
         """Joint travels (from the model) and the rotule tilt limit (from the geometry file)."""
         return Limits.from_model(self.assembly, self.geometry.rotule_tilt_max)
 
+    @property
+    def sensors(self) -> SensorModel:
+        """The actuators' sensor models (:mod:`smarpod_pin.sensors`, the geometry's; ideal by default):
+        :meth:`igm` and :meth:`igm_batch` return readings, the DGMs take readings."""
+        return self.geometry.sensors
+
     @cached_property
     def slide_inclination(self) -> NDArray:
         """Inclination ``alpha`` of each passive slide from the horizontal (3,) [rad], read from the model."""
@@ -355,7 +362,7 @@ class SmarPod:
         q, R = closed_form(self.maps, pose, self._E0)
         if strict:
             self.limits.check(q, R, strict=True, context=f"IGM of {pose}")
-        return q
+        return readings_from_joints(self.geometry.sensors, q)  # the sensors' readings; q itself if ideal
 
     def igm_batch(
         self,
@@ -375,7 +382,8 @@ class SmarPod:
         """
         poses = poses_in_range(poses)
         options = PoseOptions.make(convention, pivot, pivot_mode)
-        return closed_form_batch(self.maps, poses, self._E0, options, check_workers(workers))
+        Q = closed_form_batch(self.maps, poses, self._E0, options, check_workers(workers))
+        return readings_from_joints(self.geometry.sensors, Q)  # the sensors' readings; Q itself if ideal
 
     def igm_projection(self, pose: Pose, q0: ArrayLike | None = None, tol: float = 1e-14) -> ProjectionResult:
         """IGM by projection on the Pinocchio model (the general path that checks :meth:`igm`).
@@ -390,7 +398,8 @@ class SmarPod:
 
     def configuration(self, pose: Pose) -> NDArray:
         """Full Pinocchio configuration (nq,) at ``pose``: legs from the IGM, platform free-flyer."""
-        return self.assembly.configuration(self.igm(pose), self.pose_to_se3(pose))
+        q, _ = closed_form(self.maps, _pose_arg(pose), self._E0)  # the model's joints, not the readings
+        return self.assembly.configuration(q, self.pose_to_se3(pose))
 
     def configuration_from(self, q: ArrayLike, placement: pin.SE3) -> NDArray:
         """Full configuration from joint values ``q`` (3, 3) [m] and the platform ``placement`` in ``B``."""
@@ -422,7 +431,7 @@ class SmarPod:
         value, limit, side, unit); with ``strict`` raises
         :class:`~smarpod_pin.exceptions.LimitError` instead when it is not empty.
         """
-        qj = finite_array("q", q, (3, 3), "(3, 3) [m]")
+        qj = true_joints_of(self.geometry.sensors, finite_array("q", q, (3, 3), "(3, 3) [m]"))
         R = None if pose is None else _pose_arg(pose).rotation
         return self.limits.check(qj, R, strict=flag("strict", strict))
 
@@ -457,6 +466,7 @@ class SmarPod:
         """
         options = PoseOptions.make(convention, pivot, pivot_mode)
         ct = flag("check_travel", check_travel)
+        q_active = joints_from_readings(self.geometry.sensors, q_active)  # readings -> the model's joints
         return _selection.solve(self._dgm, self._dgm_modes, q_active, guess, select, options, _tol(tol), ct)
 
     def dgm_projection(
@@ -479,6 +489,7 @@ class SmarPod:
         options = PoseOptions.make(convention, pivot, pivot_mode)
         n = integer("max_iter", max_iter, lo=1, hi=10_000)
         ct = flag("check_travel", check_travel)
+        q_active = joints_from_readings(self.geometry.sensors, q_active)
         return self._dgm_projection.solve(q_active, guess, _tol(tol), n, options, ct)
 
     def dgm_all(
@@ -493,6 +504,7 @@ class SmarPod:
     ) -> list[DGMResult]:
         """Every real assembly mode (:mod:`smarpod_pin.dgm.modes`): feasible first, then by norm of ``s``."""
         options = PoseOptions.make(convention, pivot, pivot_mode)
+        q_active = joints_from_readings(self.geometry.sensors, q_active)
         return self._dgm_modes.solve(q_active, options, _tol(tol), flag("check_travel", check_travel))
 
     def dgm_batch(
@@ -519,6 +531,7 @@ class SmarPod:
         :class:`~smarpod_pin.dgm.DGMBatchResult`.
         """
         options = PoseOptions.make(convention, pivot, pivot_mode)
+        Q = joints_from_readings(self.geometry.sensors, Q)
         return _selection.solve_batch(
             self._dgm, self._dgm_modes, Q, guess, flag("warm_start", warm_start), select, options, _tol(tol),
             flag("check_travel", check_travel), check_workers(workers),

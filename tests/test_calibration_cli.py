@@ -93,3 +93,54 @@ def test_wired_into_the_main_command(files, tmp_path, capsys):
     missing = str(tmp_path / "missing.json")
     assert cli.main(["calibrate", missing, "--output-toml", str(tmp_path / "d.toml")]) == 2
     assert "cannot read file" in capsys.readouterr().err
+
+
+def test_calibrate_validate_json_on_an_instrument_campaign(tmp_path, capsys):
+    """TRAIN.json and TEST.json of a tracker 25 deg and 50 mm off B, its target 8 mm off P; sensor
+    errors of 2 um. The JSON gains registration, gauge, sensor_model and validation (per kind: the
+    calibrated model's RMS over every coordinate of every held-out row, and the base geometry's)."""
+    from smarpod_pin import cli
+    from smarpod_pin.calibration.parameters import Placement
+    from smarpod_pin.rotations import exp3
+
+    true = SmarPod(syn.with_sensor_errors(syn.perturbed_geometry(Geometry.nominal(), 8), "poly:2",
+                                          (2e-6, 2e-6), seed=1))
+    X = Placement.of(exp3(np.radians([[0.0, 0.0, 25.0]]))[0], [0.05, 0.0, 0.0])
+    Y = Placement.of(np.eye(3), [0.008, 0.0, 0.0])
+    train = syn.simulate_poses(true, syn.random_poses(true, 100, 1), seed=2, instrument=X, target=Y)
+    test = syn.simulate_poses(true, syn.random_poses(true, 100, 3), seed=4, instrument=X, target=Y)
+    a = save_measurements(tmp_path / "train.json", MeasurementSet(poses=train))
+    b = save_measurements(tmp_path / "test.json", MeasurementSet(poses=test))
+    out = tmp_path / "cal.toml"
+    assert cli.main(["calibrate", str(a), "--output-toml", str(out), "--no-progress", "--sensor-model",
+                     "poly:2", "--sensor-selection", "none", "--validate", str(b), "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    v = doc["validation"]["poses"]
+    assert v["rows"] == 100 and set(v) >= {"rms_translation_um", "rms_rotation_urad", "base", "chi2",
+                                           "expected_chi2"}
+    assert 0.85 < v["rms_translation_um"] < 1.15 and 17 < v["rms_rotation_urad"] < 23  # the noise
+    assert v["base"]["rms_translation_um"] > 10 * v["rms_translation_um"]
+    assert doc["validation"]["source"] == str(b)
+    reg = doc["registration"]["base_from_instrument"]
+    assert abs(reg["rotation_deg"][2] - 25.0) < 0.5 and abs(reg["translation_mm"][0] - 50.0) < 0.5
+    assert len(doc["gauge"]["held"]) == 13 and doc["sensor_model"]["actuators"]["A.radial"]["poly_m"]
+    assert SmarPod.from_files(out).geometry.sensors == Geometry.from_file(out).sensors
+    # the text report has the validation lines too
+    assert cli.main(["calibrate", str(a), "--output-toml", str(out), "--no-progress", "--validate", str(b),
+                     "--gauge", "auto"]) == 0
+    text = capsys.readouterr().out
+    assert f"validation on {b}" in text and "calibrated rms translation" in text
+
+
+def test_calibrate_bench_option_errors(files, tmp_path):
+    _d, a, _ = files
+    from smarpod_pin.sensors import SensorModelError
+
+    with pytest.raises(SensorModelError, match="unknown sensor term 'poly'"):
+        _run(["calibrate", str(a), "--output-toml", str(tmp_path / "x.toml"), "--sensor-model", "poly"])
+    with pytest.raises(InvalidInputError, match="--loss-scale-sigma"):
+        _run(["calibrate", str(a), "--output-toml", str(tmp_path / "x.toml"), "--loss", "huber",
+              "--loss-scale-sigma", "0"])
+    with pytest.raises(InvalidInputError, match="--outlier-alpha"):
+        _run(["calibrate", str(a), "--output-toml", str(tmp_path / "x.toml"), "--outlier-alpha", "1.5"])
+    assert not (tmp_path / "x.toml").exists()

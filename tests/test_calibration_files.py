@@ -168,3 +168,46 @@ def test_containers_validate():
         PoseMeasurements(np.zeros((2, 3, 2)), np.zeros((2, 6)), 1e-6, np.array([1e-5, -1.0]), 1e-9)
     with pytest.raises(InvalidInputError, match="poses"):
         PoseMeasurements(np.zeros((2, 3, 2)), np.full((2, 6), np.nan), 1e-6, 1e-5, 1e-9)
+
+
+def test_bench_fields_round_trip_and_are_checked(good, tmp_path):
+    """frame, estimate_cosine_error with run labels, estimate_targets with target labels."""
+    d = copy.deepcopy(good)
+    d["poses"]["frame"] = "instrument"
+    d["joint_displacements"]["estimate_cosine_error"] = True
+    d["joint_displacements"]["rows"][0]["run"] = "beam 1"
+    d["distances"]["estimate_targets"] = True
+    for row in d["distances"]["rows"]:
+        row["a"]["target"] = "T1"
+        row["a"]["platform_point_mm"] = [1.0, 2.0, 5.0]
+    m = load_measurements(_write(tmp_path, d))
+    assert m.poses.frame == "instrument" and m.joint_displacements.estimate_cosine_error
+    assert m.joint_displacements.run[0] == "beam 1" and m.joint_displacements.run[1] == "A.tangential"
+    assert m.distances.estimate_targets and set(m.distances.target_a) == {"T1"}
+    assert list(m.distances.targets()) == ["T1", *dict.fromkeys(t for t in m.distances.target_b if t)]
+    p2 = save_measurements(tmp_path / "again.json", m)
+    back = load_measurements(p2)
+    for a, b in zip(m.blocks(), back.blocks()):
+        _same(a, b)
+    # unlabelled targets are labelled by their coordinates (equal points: one target)
+    assert load_measurements(_write(tmp_path, good, "g.json")).distances.target_a[0].endswith("mm")
+    bad = copy.deepcopy(d)
+    bad["poses"]["frame"] = "instrumnet"
+    with pytest.raises(MeasurementFileError, match="did you mean 'instrument'") as exc:
+        load_measurements(_write(tmp_path, bad))
+    assert exc.value.field == "poses.frame"
+    bad = copy.deepcopy(d)
+    bad["distances"]["rows"][1]["a"]["platform_point_mm"] = [1.0, 2.0, 6.0]
+    with pytest.raises(MeasurementFileError, match="target 'T1' is given at two points"):
+        load_measurements(_write(tmp_path, bad))
+    bad = copy.deepcopy(d)
+    bad["joint_displacements"]["estimate_cosine_error"] = "yes"
+    with pytest.raises(MeasurementFileError, match="must be true or false"):
+        load_measurements(_write(tmp_path, bad))
+    a, b = MeasurementSet(poses=m.poses), MeasurementSet(poses=good_poses(good, tmp_path))
+    with pytest.raises(InvalidInputError, match="cannot merge poses with frame 'instrument' and 'robot'"):
+        a.merged(b)
+
+
+def good_poses(good, tmp_path):
+    return load_measurements(_write(tmp_path, good, "good_poses.json")).poses

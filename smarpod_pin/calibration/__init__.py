@@ -7,10 +7,14 @@ geometry is the calibrated robot for every algorithm.
 
 Pipeline (one module per step):
 
-- :mod:`.parameters` -- the parameter vector :math:`\theta` (names ``A.zero_offset.x``...),
-  which entries are estimated, vector :math:`\leftrightarrow` :class:`~smarpod_pin.geometry.Geometry`;
+- :mod:`.parameters` -- the parameter vector :math:`\theta` (names ``A.zero_offset.x``...,
+  sensor-model coefficients ``A.sensor.radial.poly2``..., measurement-model parameters
+  ``instrument.x``, ``target.rz``, ``point.<label>.x``, ``beam.<run>.cosine_error``), which
+  entries are estimated, vector :math:`\leftrightarrow` :class:`~smarpod_pin.geometry.Geometry`;
 - :mod:`.measurements` -- typed containers and the JSON file of (a) poses at actuator
-  readings, (b) interferometer stage displacements between commanded poses, (c) distances;
+  readings (in the robot's frame or an instrument's), (b) interferometer stage displacements
+  between commanded poses, (c) distances;
+- :mod:`.registration` -- the closed-form start of an instrument's registration (:math:`AX = YB`);
 - :mod:`.kinematics` -- the robot at any :math:`\theta` without a rebuild: one URDF parse and one
   assembly, the deviations written into a copy of its Pinocchio model per evaluation;
 - :mod:`.sensitivity`, :mod:`.models` -- predictions :math:`h(\theta)` (IGM, DGM) and analytic
@@ -18,11 +22,14 @@ Pipeline (one module per step):
 - :mod:`.identifiability` -- rank of the whitened, scaled Jacobian (SVD), identifiable subset
   (column-pivoted QR), unidentifiable combinations named;
 - :mod:`.solver`, :mod:`.identification` -- weighted Levenberg-Marquardt
-  :math:`\min \tfrac12 \sum |L^{-1}(y - h(\theta))|^2`, covariance
-  :math:`(\tilde J^\top \tilde J)^{-1}`, residual report, calibrated geometry file;
+  :math:`\min \tfrac12 \sum |L^{-1}(y - h(\theta))|^2` (or a robust loss, outliers flagged and
+  the fit repeated without them), the gauge of the registrations, sensor-model selection
+  (BIC, AIC, cross-validation), covariance :math:`(\tilde J^\top \tilde J)^{-1}`, residual
+  report, calibrated geometry file (with its sensor model, :mod:`smarpod_pin.sensors`);
 - :mod:`.design` -- D-optimal choice of poses in the workspace, measurements needed for a precision;
-- :mod:`.validation`, :mod:`.synthetic`, :mod:`.plots`, :mod:`.cli` -- checks on fresh data,
-  simulated campaigns, figures, the ``calibrate`` subcommand.
+- :mod:`.validation`, :mod:`.synthetic`, :mod:`.plots`, :mod:`.cli` -- prediction errors on
+  held-out data (:meth:`CalibrationResult.validate`), simulated campaigns, figures, the
+  ``calibrate`` subcommand.
 
 Example:
     >>> from smarpod_pin import Geometry, SmarPod
@@ -53,7 +60,16 @@ if TYPE_CHECKING:  # the names, for type checkers and readers; imported on first
         pose_candidates,
     )
     from .identifiability import Combination, Identifiability, analyse
-    from .identification import CalibrationResult, Problem, ResidualReport, identify
+    from .identification import (
+        CalibrationResult,
+        Outlier,
+        Problem,
+        ResidualReport,
+        SensorCandidate,
+        SensorSelection,
+        gauge_holds,
+        identify,
+    )
     from .measurements import (
         DistanceMeasurements,
         JointDisplacementMeasurements,
@@ -62,8 +78,14 @@ if TYPE_CHECKING:  # the names, for type checkers and readers; imported on first
         load_measurements,
         save_measurements,
     )
-    from .parameters import ParameterSet, all_names
-    from .validation import PredictionErrors, displacement_prediction_errors, pose_prediction_errors
+    from .parameters import Nuisance, NuisanceItem, ParameterSet, Placement, all_names
+    from .validation import (
+        PredictionErrors,
+        Validation,
+        ValidationBlock,
+        displacement_prediction_errors,
+        pose_prediction_errors,
+    )
 
 #: Public name -> the module that defines it (imported on first use: start-up).
 _EXPORTS = {
@@ -81,8 +103,12 @@ _EXPORTS = {
     "Identifiability": ".identifiability",
     "analyse": ".identifiability",
     "CalibrationResult": ".identification",
+    "Outlier": ".identification",
     "Problem": ".identification",
     "ResidualReport": ".identification",
+    "SensorCandidate": ".identification",
+    "SensorSelection": ".identification",
+    "gauge_holds": ".identification",
     "identify": ".identification",
     "DistanceMeasurements": ".measurements",
     "JointDisplacementMeasurements": ".measurements",
@@ -90,9 +116,14 @@ _EXPORTS = {
     "PoseMeasurements": ".measurements",
     "load_measurements": ".measurements",
     "save_measurements": ".measurements",
+    "Nuisance": ".parameters",
+    "NuisanceItem": ".parameters",
     "ParameterSet": ".parameters",
+    "Placement": ".parameters",
     "all_names": ".parameters",
     "PredictionErrors": ".validation",
+    "Validation": ".validation",
+    "ValidationBlock": ".validation",
     "displacement_prediction_errors": ".validation",
     "pose_prediction_errors": ".validation",
 }
@@ -108,17 +139,26 @@ __all__ = [
     "JointDisplacementMeasurements",
     "MeasurementCount",
     "MeasurementSet",
+    "Nuisance",
+    "NuisanceItem",
+    "Outlier",
     "ParameterSet",
+    "Placement",
     "PoseMeasurements",
     "PositionStd",
     "PredictionErrors",
     "Problem",
     "ResidualReport",
+    "SensorCandidate",
+    "SensorSelection",
+    "Validation",
+    "ValidationBlock",
     "all_names",
     "analyse",
     "d_optimal",
     "displacement_prediction_errors",
     "distance_candidates",
+    "gauge_holds",
     "identify",
     "interferometer_candidates",
     "load_measurements",

@@ -6,9 +6,40 @@ Wire it into a parser with :func:`add_subparser`::
 
 The measurement format is described in :mod:`smarpod_pin.calibration.measurements`;
 the output is :meth:`Geometry.to_toml <smarpod_pin.geometry.Geometry.to_toml>`, which
-``SmarPod.from_files`` reads back exactly. Sigmas are in the files, with their units in
-the field names; the flags here are dimensionless (``--rank-rtol``) or in standard
-deviations (``--step-tol-sigma``).
+``SmarPod.from_files`` reads back exactly (the sensor model too). Sigmas are in the files,
+with their units in the field names; the flags here are dimensionless (``--rank-rtol``,
+``--outlier-alpha``), in standard deviations (``--step-tol-sigma``, ``--loss-scale-sigma``) or
+in mm (the period of ``--sensor-model periodic:PERIOD_MM``).
+
+Bench options (:func:`~smarpod_pin.calibration.identification.identify`)::
+
+    smarpod-pin calibrate TRAIN.json --output-toml cal.toml \
+        --sensor-model poly:3 --sensor-model periodic:1.0 --sensor-selection bic \
+        --loss huber --validate TEST.json --json
+
+- ``--sensor-model SPEC`` (repeatable, the terms combined): per actuator, a polynomial of the
+  reading (``poly:N``: degrees 2..N) and periodic terms (``periodic:PERIOD_MM``);
+  ``--sensor-selection`` (``bic`` default, ``aic``, ``cv`` with ``--cv-folds``, ``none``) picks
+  among the nested models and reports the table;
+- ``--loss huber|cauchy`` with ``--loss-scale-sigma``: a robust fit, its outliers (rows whose
+  whitened residual exceeds the chi2 quantile ``1 - alpha/rows``, ``--outlier-alpha``) listed
+  by block, file and row, and the fit repeated without them;
+- ``--validate TEST.json`` (repeatable): held-out rows; the report and ``--json`` add, per kind,
+  the calibrated and the base model's RMS prediction errors;
+- ``--gauge none``: no parameter held for the instrument registration's gauge (the analysis
+  then holds what it finds).
+
+The JSON (``--json``) has ``output_toml``, ``candidates``, ``rank``, ``rank_at_solution``,
+``unidentifiable``, ``gauge`` (``held``, ``reasons``), ``estimates`` (name, value, std, unit),
+``chi2``, ``dof``, ``variance_factor`` (and its ``variance_factor_range``), ``iterations``,
+``residuals`` (per kind), ``registration`` (instrument-frame poses: ``base_from_instrument``,
+``platform_from_target``, each ``translation_mm`` and ``rotation_deg`` in the thesis
+convention, and ``rotation_matrix``), ``targets`` and ``beams`` (when estimated),
+``sensor_model`` (``model`` and per actuator its terms; ``selection`` with every candidate),
+``robust`` (``loss``, ``scale_sigma``, ``outlier_alpha``, ``outliers``: kind, row, file,
+file_row, chi2, threshold), and ``validation`` (per kind ``rms_translation_um`` and
+``rms_rotation_urad`` or ``rms_um``, ``rows``, ``chi2``, ``expected_chi2``, ``size`` and
+``base``: the same figures for the base geometry).
 """
 
 from __future__ import annotations
@@ -17,6 +48,8 @@ import argparse
 import json
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 from ..atomic import check_output
 from ..exceptions import InvalidInputError
@@ -55,6 +88,24 @@ def add_subparser(subparsers: Any, **kwargs: Any) -> argparse.ArgumentParser:
                    f"(default {TOL:g})")
     p.add_argument("--max-iter", type=int, default=50, help="iteration cap (default 50)")
     p.add_argument("--name", default=None, help="name of the calibrated geometry")
+    p.add_argument("--sensor-model", action="append", metavar="SPEC", default=None,
+                   help="sensor terms per actuator: poly:N (reading polynomial, degrees 2..N) or "
+                   "periodic:PERIOD_MM, repeatable or joined by '+' (default none)")
+    p.add_argument("--sensor-selection", choices=("bic", "aic", "cv", "none"), default="bic",
+                   help="pick the sensor model among the nested ones by BIC (default), AIC, cross-validation "
+                   "or not at all (none)")
+    p.add_argument("--cv-folds", type=int, default=5, help="folds of --sensor-selection cv (default 5)")
+    p.add_argument("--loss", choices=("none", "huber", "cauchy"), default="none",
+                   help="robust loss: flag outliers and repeat the fit without them (default none)")
+    p.add_argument("--loss-scale-sigma", type=float, default=None,
+                   help="scale of the robust loss [standard deviations] (default huber 1.345, cauchy 2.385)")
+    p.add_argument("--outlier-alpha", type=float, default=0.01,
+                   help="chance to flag any row of clean data, family-wise [-] (default 0.01)")
+    p.add_argument("--gauge", choices=("auto", "none"), default="auto",
+                   help="hold the parameters that fix the instrument registration's gauge (default auto)")
+    p.add_argument("--validate", action="append", metavar="TEST.json", type=Path, default=None,
+                   help="held-out measurement file(s): prediction errors of the calibrated and the base "
+                   "model")
     p.add_argument("--json", action="store_true", help="print a JSON summary instead of the text report")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_calibrate)
@@ -68,6 +119,110 @@ def _check(args: argparse.Namespace) -> None:
         raise InvalidInputError(f"--step-tol-sigma must be positive, got {args.step_tol_sigma!r}")
     if args.max_iter < 1:
         raise InvalidInputError(f"--max-iter must be at least 1, got {args.max_iter!r}")
+    if args.loss_scale_sigma is not None and not args.loss_scale_sigma > 0.0:
+        raise InvalidInputError(f"--loss-scale-sigma must be positive, got {args.loss_scale_sigma!r}")
+    if not 0.0 < args.outlier_alpha < 1.0:
+        raise InvalidInputError(f"--outlier-alpha must be in (0, 1), got {args.outlier_alpha!r}")
+    if args.cv_folds < 2:
+        raise InvalidInputError(f"--cv-folds must be at least 2, got {args.cv_folds!r}")
+    if args.sensor_model:
+        from ..sensors import SensorSpec
+
+        SensorSpec.parse(args.sensor_model)  # a bad term fails before any file is read
+
+
+def _load(paths: list[Path], leg_names: tuple[str, ...]) -> tuple[Any, dict[str, list[tuple[str, int]]]]:
+    """The merged measurements of ``paths`` and, per kind, each file's (path, rows) in merged order."""
+    from .measurements import load_measurements
+
+    mset = None
+    counts: dict[str, list[tuple[str, int]]] = {}
+    for path in paths:
+        one = load_measurements(path, leg_names)
+        for b in one.blocks():
+            counts.setdefault(b.kind, []).append((str(path), len(b)))
+        mset = one if mset is None else mset.merged(one)
+    return mset, counts
+
+
+def _origin(counts: dict[str, list[tuple[str, int]]], kind: str, row: int) -> tuple[str, int]:
+    """The file and the row in it of merged row ``row`` of block ``kind``."""
+    for path, n in counts.get(kind, []):
+        if row < n:
+            return path, row
+        row -= n
+    return "", row
+
+
+def _placement(pl: Any) -> dict[str, Any]:
+    from ..rotations import angles
+
+    return {"translation_mm": (pl.t * 1e3).tolist(),
+            "rotation_deg": np.degrees(angles(pl.R, "thesis")).tolist(),
+            "convention": "thesis", "rotation_matrix": pl.R.tolist()}
+
+
+def _summary(result: Any, out: Path, counts: dict[str, list[tuple[str, int]]], validation: Any) -> dict:
+    """The ``--json`` document (module docstring)."""
+    ident = result.identifiability
+    doc: dict[str, Any] = {
+        "output_toml": str(out),
+        "candidates": len(result.parameters),
+        "rank": ident.rank,
+        "rank_at_solution": result.rank_at_solution,
+        "unidentifiable": [str(c) for c in ident.combinations],
+        "gauge": {"held": list(result.gauge), "reasons": list(result.gauge_reasons)},
+        "estimates": [
+            {"name": n, "value": float(v), "std": float(s), "unit": u}
+            for n, v, s, u in zip(result.estimated.names, result.theta, result.std, result.estimated.units)
+        ],
+        "chi2": result.after.chi2,
+        "dof": result.dof,
+        "variance_factor": result.variance_factor,
+        "variance_factor_range": list(result.variance_factor_range),
+        "iterations": result.solver.iterations,
+        "residuals": {
+            b.kind: {"rows": b.rows, "rms_si": b.rms.tolist(), "max_abs_si": b.max_abs.tolist(),
+                     "columns": [f"{n} [{u}]" for n, u in b.columns]}
+            for b in result.after.blocks
+        },
+    }
+    reg = result.registration()
+    if reg is not None:
+        doc["registration"] = {"base_from_instrument": _placement(reg[0]),
+                               "platform_from_target": _placement(reg[1])}
+    items = result.nuisance.items
+    pts = {i.label: (np.array(i.reference) * 1e3).tolist() for i in items if i.kind == "point"}
+    if pts:
+        doc["targets"] = {"unit": "mm", "frame": "P", "points": pts}
+    beams = {i.label: float(i.reference[0]) for i in items if i.kind == "beam"}
+    if beams:
+        doc["beams"] = {"cosine_error": beams}
+    sens = result.geometry.sensors
+    acts = {}
+    names = (f"{leg}.{j}" for leg in result.geometry.leg_names for j in ("radial", "tangential"))
+    for name, a in zip(names, sens.actuators):
+        if a.size:
+            acts[name] = {"poly_m": list(a.poly), "poly_length_m": a.length, "periods_m": list(a.periods),
+                          "sin_m": list(a.sin), "cos_m": list(a.cos)}
+    sel = result.sensor_selection
+    if sens.has_terms or sel is not None:
+        doc["sensor_model"] = {"model": sel.selected if sel is not None else None, "actuators": acts}
+        if sel is not None:
+            doc["sensor_model"]["selection"] = {"criterion": sel.criterion, "candidates": [
+                {"model": c.model, "parameters": c.parameters, "chi2": c.chi2, "residuals": c.residuals,
+                 "score": c.score} for c in sel.candidates]}
+    if result.loss != "none":
+        outl = []
+        for o in result.outliers:
+            path, row = _origin(counts, o.kind, o.row)
+            outl.append({"kind": o.kind, "row": o.row, "file": path, "file_row": row, "chi2": o.chi2,
+                         "threshold": o.threshold})
+        doc["robust"] = {"loss": result.loss, "scale_sigma": result.loss_scale,
+                         "outlier_alpha": result.outlier_alpha, "outliers": outl}
+    if validation is not None:
+        doc["validation"] = validation.to_dict()
+    return doc
 
 
 def cmd_calibrate(args: argparse.Namespace) -> int:
@@ -78,18 +233,17 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     """
     # Start-up: the fit's modules (scipy, the robot) load when the command runs, not with the CLI.
     from .identification import identify
-    from .measurements import load_measurements
 
     _check(args)
-    inputs = [*args.measurements] + [
+    validate = list(args.validate or [])
+    inputs = [*args.measurements, *validate] + [
         p for p in (args.base_geometry, getattr(args, "geometry", None), getattr(args, "urdf", None)) if p
     ]
     check_output(args.output_toml, "--output-toml", inputs)
     base_path = args.base_geometry if args.base_geometry is not None else getattr(args, "geometry", None)
     base = Geometry.nominal() if base_path is None else Geometry.from_file(base_path)
-    mset = load_measurements(args.measurements[0], base.leg_names)
-    for path in args.measurements[1:]:
-        mset = mset.merged(load_measurements(path, base.leg_names))
+    mset, counts = _load(list(args.measurements), base.leg_names)
+    held_out = _load(validate, base.leg_names)[0] if validate else None
     result = identify(
         mset, base,
         estimate=tuple(args.estimate) if args.estimate else ("*",),
@@ -97,32 +251,20 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
         rtol=args.rank_rtol, tol=args.step_tol_sigma, max_iter=args.max_iter,
         progress=not args.no_progress, name=args.name, urdf=getattr(args, "urdf", None),
         auto_fix=not args.no_auto_fix,
+        sensor_model=list(args.sensor_model) if args.sensor_model else None,
+        sensor_selection=args.sensor_selection, loss=args.loss, loss_scale=args.loss_scale_sigma,
+        outlier_alpha=args.outlier_alpha, gauge=args.gauge, cv_folds=args.cv_folds,
     )
+    validation = result.validate(held_out) if held_out is not None else None
     out = result.save(args.output_toml)
     if args.json:
-        ident = result.identifiability
-        print(json.dumps({
-            "output_toml": str(out),
-            "candidates": len(result.parameters),
-            "rank": ident.rank,
-            "rank_at_solution": result.rank_at_solution,
-            "unidentifiable": [str(c) for c in ident.combinations],
-            "estimates": [
-                {"name": n, "value": float(v), "std": float(s), "unit": u}
-                for n, v, s, u in zip(result.estimated.names, result.theta, result.std,
-                                      result.estimated.units)
-            ],
-            "chi2": result.after.chi2,
-            "dof": result.dof,
-            "variance_factor": result.variance_factor,
-            "iterations": result.solver.iterations,
-            "residuals": {
-                b.kind: {"rows": b.rows, "rms_si": b.rms.tolist(), "max_abs_si": b.max_abs.tolist(),
-                         "columns": [f"{n} [{u}]" for n, u in b.columns]}
-                for b in result.after.blocks
-            },
-        }, indent=2))
+        print(json.dumps(_summary(result, out, counts, validation), indent=2))
     else:
         print(result.report())
+        for o in result.outliers:
+            path, row = _origin(counts, o.kind, o.row)
+            print(f"  outlier {o.kind} row {o.row}: {path} {o.kind}.rows[{row}]")
+        if validation is not None:
+            print("\n".join(validation.lines()))
         print(f"calibrated geometry written to {out}")
     return 0

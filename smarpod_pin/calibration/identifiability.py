@@ -11,7 +11,11 @@ dimensionless columns of comparable size.
   weakest identifiable directions of a poor design well above 1e-6).
 - **Identifiable subset**: column-pivoted QR :math:`\tilde J S \Pi = Q R`; the first
   ``rank`` pivots are estimated (the *base parameters*), the others held at their
-  base values.
+  base values. The measurement models' own parameters (registrations, target points,
+  cosine errors: :class:`~.parameters.Nuisance`) are pivoted after the robot's (their columns
+  weighed by :data:`NUISANCE_PIVOT` in the pivoting only): in a combination of both, the
+  robot's parameter is estimated and the measurement model's held (e.g. a radial stage's
+  beam cosine error, which stage displacements cannot tell from that stage's vertical tilt).
 - **Unidentifiable combinations**: with :math:`R_{11}` the leading block and
   :math:`\beta = R_{11}^{-1} R_{12}` (computed as the least-squares fit of the dependent
   columns by the identifiable ones, which is the same), each dependent column :math:`j` is
@@ -39,6 +43,9 @@ from .parameters import ParameterSet
 RANK_RTOL: float = 1e-8
 #: Coefficients below this (in scaled units) are left out of a combination's text.
 _SHOW_MIN: float = 1e-6
+#: Weight of the measurement models' columns in the QR pivoting (not in the rank): independent
+#: ones (at least ``RANK_RTOL`` of the largest) still pivot far above the dependent ones (rounding, 1e-16).
+NUISANCE_PIVOT: float = 1e-4
 
 
 @dataclass(frozen=True)
@@ -132,7 +139,9 @@ def analyse(jacobian: NDArray, params: ParameterSet, rtol: float = RANK_RTOL) ->
         raise CalibrationError("the measurements determine none of the parameters (rank 0)")
     import scipy.linalg  # start-up: loads with the first analysis, not with the calibrate CLI
 
-    _, _R, piv = scipy.linalg.qr(Js, mode="economic", pivoting=True)
+    nuisance = set(getattr(getattr(params, "nuisance", None), "names", ()))
+    weigh = np.array([NUISANCE_PIVOT if n in nuisance else 1.0 for n in params.names])
+    _, _R, piv = scipy.linalg.qr(Js * weigh if nuisance else Js, mode="economic", pivoting=True)
     ident = np.sort(piv[:rank])
     dep = np.sort(piv[rank:])
     # Dependent columns as combinations of the identifiable ones (least squares on Js).

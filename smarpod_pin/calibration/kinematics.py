@@ -82,7 +82,8 @@ class Kinematics:
     The DGM solvers are built on first use and belong to this object.
 
     Attributes:
-        geometry: The geometry (base values and the deviations evaluated).
+        geometry: The geometry (base values and the deviations evaluated; its sensor model is the
+            one the measurement models apply to readings, :func:`~.models.forward`).
         assembly: Its Pinocchio side.
         maps: The legs' affine maps read from that model.
         limits: Joint travels and rotule tilt limit.
@@ -183,8 +184,11 @@ class KinematicsEvaluator:
         self._legs = self._leg_constants(leg)
         self._leg_inertia = leg[0].inertias[0].copy()
         self._leg_inertia_defined = not np.isnan(self._leg_inertia.toDynamicParameters()).any()
+        nominal = self.at(np.zeros(3 * PER_LEG)).maps
         #: Axis derivatives for this assembly (from its kinematics with every deviation removed).
-        self.nominal_sensitivity = GeometrySensitivity(self.at(np.zeros(3 * PER_LEG)).maps)
+        self.nominal_sensitivity = GeometrySensitivity(nominal)
+        #: The joint axes in ``B`` (3, 3, 3) of this assembly with every deviation removed.
+        self.nominal_axes = np.array(nominal.axes)
 
     def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:
         """Pickle as the base geometry and the URDF path; rebuilt on unpickling."""

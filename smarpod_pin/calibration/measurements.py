@@ -3,19 +3,28 @@ r"""Calibration measurements: typed containers and their JSON file.
 Three kinds, all in SI inside the library ([m], [rad]):
 
 (a) :class:`PoseMeasurements` -- platform poses measured (vision, laser tracker) with the
-    actuators at sensor readings :math:`q_a`. The pose is ``(x, y, z, rx, ry, rz)``
-    with the default pivot (``E``, relative), so ``(x, y, z)`` is the displacement of the
-    platform origin ``E`` from its nominal home :math:`E_0`, in ``B``. The instrument
-    is taken as registered to ``B`` and its target as the platform frame ``P``: a
-    residual registration is absorbed by the deviations (the calibrated ``B`` and
-    ``P`` are then the instrument's).
+    actuators at sensor readings :math:`q_a`, in one of two frames (``frame``):
+
+    - ``"robot"`` (default): the pose is ``(x, y, z, rx, ry, rz)`` with the default pivot
+      (``E``, relative), so ``(x, y, z)`` is the displacement of the platform origin ``E``
+      from its nominal home :math:`E_0`, in ``B``: the instrument is taken as registered to
+      ``B`` and its target as the platform frame ``P``;
+    - ``"instrument"``: each row is the placement :math:`{}^I M_T` of the instrument's target
+      frame ``T`` in the instrument frame ``I`` as the instrument reports it: the origin of
+      ``T`` in ``I`` and the orientation angles of :math:`{}^I R_T` (the file's
+      ``convention``). The fit then also estimates :math:`{}^B M_I` and :math:`{}^P M_T`
+      (:mod:`.models`).
 (b) :class:`JointDisplacementMeasurements` -- the thesis' interferometer protocol: the
     displacement of one stage along its own axis [m] (physical, not the sensor
-    reading) between two commanded poses, which the controller reaches.
+    reading) between two commanded poses, which the controller reaches. With
+    ``estimate_cosine_error`` each ``run`` (one beam set-up; default one per stage) gets a
+    cosine error :math:`\varepsilon = 1 - \cos\alpha` (:math:`\alpha` the beam's angle to
+    the stage's axis): the interferometer reads :math:`(1 - \varepsilon)` times the displacement.
 (c) :class:`DistanceMeasurements` -- the distance between a platform target at one
     actuator reading and either the same or another platform target at a second
     reading (laser-tracker distance, free of any registration) or a point fixed in
-    ``B`` (ball bar).
+    ``B`` (ball bar). With ``estimate_targets`` the targets' points in ``P`` are estimated
+    too (one point per label; the given coordinates are the starting values).
 
 File format (JSON, units in every field name)
 ---------------------------------------------
@@ -26,17 +35,19 @@ File format (JSON, units in every field name)
       "schema": 1,
       "convention": "thesis",
       "poses": {
+        "frame": "robot",
         "sigma_translation_um": 1.0, "sigma_rotation_urad": 20.0, "sigma_actuator_nm": 1.0,
         "rows": [{"q_active_mm": [0.1, 0, 0, 0, 0, 0], "pose_mm_deg": [0.1, 0, 0, 0, 0, 0]}]
       },
       "joint_displacements": {
-        "sigma_um": 0.1,
+        "sigma_um": 0.1, "estimate_cosine_error": false,
         "rows": [{"from_pose_mm_deg": [0, 0, 0, 0, 0, 0], "to_pose_mm_deg": [0, 0, -1, 0, 0, 0],
-                  "joint": "A.radial", "displacement_mm": -1.7320}]
+                  "joint": "A.radial", "displacement_mm": -1.7320, "run": "A.radial"}]
       },
       "distances": {
-        "sigma_um": 1.0, "sigma_actuator_nm": 1.0,
-        "rows": [{"a": {"platform_point_mm": [0, 0, 5], "q_active_mm": [0, 0, 0, 0, 0, 0]},
+        "sigma_um": 1.0, "sigma_actuator_nm": 1.0, "estimate_targets": false,
+        "rows": [{"a": {"platform_point_mm": [0, 0, 5], "q_active_mm": [0, 0, 0, 0, 0, 0],
+                        "target": "T1"},
                   "b": {"base_point_mm": [0, 0, 0]}, "distance_mm": 21.7}]
       }
     }
@@ -46,6 +57,12 @@ File format (JSON, units in every field name)
   the file's ``convention`` (``"thesis"`` or ``"smaract"``).
 - ``joint``: ``"<leg>.<radial|tangential|passive>"``.
 - ``platform_point_mm``: a target in ``P`` (origin ``E``) [mm]; ``base_point_mm``: a point in ``B`` [mm].
+- Optional: ``poses.frame`` (``"robot"``, the default, or ``"instrument"``: ``pose_mm_deg``
+  is then the target's placement in the instrument frame, origin [mm] and angles [deg]);
+  ``joint_displacements.estimate_cosine_error`` (default ``false``) and a row's ``run``
+  (the beam set-up; default its ``joint``); ``distances.estimate_targets`` (default
+  ``false``) and an endpoint's ``target`` label (default: its coordinates, so equal
+  coordinates are one target; rows of one label must give equal coordinates).
 - The ``sigma_*`` of a block are the standard deviations of its rows; a row may override
   any of them with the same key. Each block is optional, but the file needs one row.
 
@@ -66,7 +83,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .._validate import finite_array, path_arg
+from .._validate import finite_array, flag, option, path_arg
 from ..assembly import JOINTS
 from ..atomic import write_text
 from ..exceptions import ArgumentTypeError, InvalidInputError, MeasurementFileError
@@ -93,6 +110,27 @@ def _sigmas(name: str, value: ArrayLike, n: int) -> NDArray:
     return np.array(s, dtype=float)
 
 
+def _labels(name: str, value: Any, n: int, empty: bool = False) -> tuple[str, ...]:
+    """``n`` labels (non-empty strings, or empty too with ``empty``)."""
+    if isinstance(value, str) or not isinstance(value, Sequence | np.ndarray):
+        raise ArgumentTypeError(name, value, f"a sequence of {n} strings")
+    out = tuple(value)
+    if len(out) != n or not all(isinstance(x, str) and (x or empty) for x in out):
+        raise InvalidInputError(f"{name} must be {n} {'' if empty else 'non-empty '}strings, got {out!r}")
+    return out
+
+
+def target_label(point: ArrayLike) -> str:
+    """The default label of a platform target: its coordinates in ``P`` in mm, e.g. ``"1,2,5mm"``
+    (nine significant digits: equal coordinates, one target)."""
+    x, y, z = (float(v) / MM for v in np.asarray(point, dtype=float))
+    return f"{x:.9g},{y:.9g},{z:.9g}mm"
+
+
+#: Frames of pose measurements: the robot's base (``B``, the platform frame ``P``) or an instrument's.
+FRAMES: tuple[str, ...] = ("robot", "instrument")
+
+
 @dataclass(frozen=True)
 class PoseMeasurements:
     """(a) Platform poses measured with the actuators at sensor readings.
@@ -104,6 +142,9 @@ class PoseMeasurements:
         sigma_rotation: Standard deviation of each component of the rotation error (N,) [rad].
         sigma_actuator: Standard deviation of each actuator reading (N,) [m].
         convention: Orientation convention of ``poses``.
+        frame: ``"robot"`` (``poses`` are platform poses in ``B``, pivot ``E`` relative) or
+            ``"instrument"`` (``poses`` are the placements of the target frame ``T`` in the
+            instrument frame ``I``: origin [m], angles [rad] in ``convention``).
     """
 
     q_active: NDArray
@@ -112,6 +153,7 @@ class PoseMeasurements:
     sigma_rotation: NDArray
     sigma_actuator: NDArray
     convention: str = "thesis"
+    frame: str = "robot"
     kind: str = field(default="poses", init=False)
 
     def __post_init__(self) -> None:
@@ -122,6 +164,7 @@ class PoseMeasurements:
         for name in ("sigma_translation", "sigma_rotation", "sigma_actuator"):
             object.__setattr__(self, name, _sigmas(name, getattr(self, name), n))
         check_convention(self.convention)
+        option("frame", self.frame, FRAMES)
 
     def __len__(self) -> int:
         return int(self.q_active.shape[0])
@@ -135,7 +178,7 @@ class PoseMeasurements:
         """The rows ``idx``."""
         i = np.asarray(idx)
         return PoseMeasurements(self.q_active[i], self.poses[i], self.sigma_translation[i],
-                                self.sigma_rotation[i], self.sigma_actuator[i], self.convention)
+                                self.sigma_rotation[i], self.sigma_actuator[i], self.convention, self.frame)
 
 
 @dataclass(frozen=True)
@@ -150,6 +193,9 @@ class JointDisplacementMeasurements:
         displacement: Measured displacement along the stage's axis (N,) [m].
         sigma: Its standard deviation (N,) [m].
         convention: Orientation convention of the poses.
+        run: The beam set-up of each row (N,) (default ``"<leg>.<joint>"``, the legs named
+            A, B, C: one set-up per stage; the file reader uses the file's leg names).
+        estimate_cosine_error: Estimate a cosine error per run (:mod:`.models`).
     """
 
     pose_from: NDArray
@@ -159,6 +205,8 @@ class JointDisplacementMeasurements:
     displacement: NDArray
     sigma: NDArray
     convention: str = "thesis"
+    run: tuple[str, ...] | None = None
+    estimate_cosine_error: bool = False
     kind: str = field(default="joint_displacements", init=False)
 
     def __post_init__(self) -> None:
@@ -176,6 +224,11 @@ class JointDisplacementMeasurements:
         object.__setattr__(self, "displacement", d)
         object.__setattr__(self, "sigma", _sigmas("sigma", self.sigma, n))
         check_convention(self.convention)
+        runs = (tuple(f"{'ABC'[i]}.{JOINTS[j]}" for i, j in zip(self.leg.tolist(), self.joint.tolist()))
+                if self.run is None else _labels("run", self.run, n))
+        object.__setattr__(self, "run", runs)
+        object.__setattr__(self, "estimate_cosine_error", flag("estimate_cosine_error",
+                                                                self.estimate_cosine_error))
 
     def __len__(self) -> int:
         return int(self.pose_from.shape[0])
@@ -189,7 +242,9 @@ class JointDisplacementMeasurements:
         """The rows ``idx``."""
         i = np.asarray(idx)
         return JointDisplacementMeasurements(self.pose_from[i], self.pose_to[i], self.leg[i], self.joint[i],
-                                             self.displacement[i], self.sigma[i], self.convention)
+                                             self.displacement[i], self.sigma[i], self.convention,
+                                             tuple(np.asarray(self.run, dtype=object)[i].tolist()),
+                                             self.estimate_cosine_error)
 
 
 @dataclass(frozen=True)
@@ -205,6 +260,9 @@ class DistanceMeasurements:
         distance: Measured distance (N,) [m].
         sigma: Its standard deviation (N,) [m].
         sigma_actuator: Standard deviation of each actuator reading (N,) [m].
+        target_a: Target label of each ``a`` (N,) (default: its coordinates, :func:`target_label`).
+        target_b: Target label of each platform ``b`` (N,) (``""`` for base points).
+        estimate_targets: Estimate each labelled target's point in ``P`` (:mod:`.models`).
     """
 
     point_a: NDArray
@@ -215,6 +273,9 @@ class DistanceMeasurements:
     distance: NDArray
     sigma: NDArray
     sigma_actuator: NDArray
+    target_a: tuple[str, ...] | None = None
+    target_b: tuple[str, ...] | None = None
+    estimate_targets: bool = False
     kind: str = field(default="distances", init=False)
 
     def __post_init__(self) -> None:
@@ -234,6 +295,31 @@ class DistanceMeasurements:
             raise InvalidInputError(f"distance[{k}] must be >= 0 m, got {float(self.distance[k])!r} m")
         object.__setattr__(self, "sigma", _sigmas("sigma", self.sigma, n))
         object.__setattr__(self, "sigma_actuator", _sigmas("sigma_actuator", self.sigma_actuator, n))
+        ta = (tuple(target_label(p) for p in self.point_a) if self.target_a is None
+              else _labels("target_a", self.target_a, n))
+        tb = (tuple(target_label(p) if on else "" for p, on in zip(self.point_b, b.tolist()))
+              if self.target_b is None else _labels("target_b", self.target_b, n, empty=True))
+        object.__setattr__(self, "target_a", ta)
+        object.__setattr__(self, "target_b", tuple(t if on else "" for t, on in zip(tb, b.tolist())))
+        object.__setattr__(self, "estimate_targets", flag("estimate_targets", self.estimate_targets))
+        seen: dict[str, NDArray] = {}
+        ends_b = [(t, p) for t, p, on in zip(self.target_b, self.point_b, b) if on]
+        for k, (lab, pt) in enumerate([*zip(self.target_a, a), *ends_b]):
+            if lab in seen and not np.array_equal(seen[lab], pt):
+                raise InvalidInputError(
+                    f"target {lab!r} is given at two points, {seen[lab].tolist()} and {pt.tolist()} m "
+                    f"(entry {k}); one label is one target")
+            seen.setdefault(lab, pt)
+
+    def targets(self) -> dict[str, NDArray]:
+        """Each target label's point in ``P`` (3,) [m], in order of first appearance (a ends, then b)."""
+        out: dict[str, NDArray] = {}
+        for lab, pt in zip(self.target_a, self.point_a):
+            out.setdefault(lab, pt.copy())
+        for lab, pt, on in zip(self.target_b, self.point_b, self.b_on_platform):
+            if on:
+                out.setdefault(lab, pt.copy())
+        return out
 
     def __len__(self) -> int:
         return int(self.point_a.shape[0])
@@ -249,6 +335,8 @@ class DistanceMeasurements:
         return DistanceMeasurements(
             self.point_a[i], self.q_active_a[i], self.point_b[i], self.q_active_b[i],
             self.b_on_platform[i], self.distance[i], self.sigma[i], self.sigma_actuator[i],
+            tuple(np.asarray(self.target_a, dtype=object)[i].tolist()),
+            tuple(np.asarray(self.target_b, dtype=object)[i].tolist()), self.estimate_targets,
         )
 
 
@@ -284,14 +372,19 @@ class MeasurementSet:
         def cat(a: Any, b: Any) -> Any:
             if a is None or b is None:
                 return a if b is None else b
-            if getattr(a, "convention", None) != getattr(b, "convention", None):
-                raise InvalidInputError(
-                    f"cannot merge {a.kind} in conventions {a.convention!r} and {b.convention!r}"
-                )
-            kw = {k: np.concatenate([getattr(a, k), getattr(b, k)]) for k in a.__dataclass_fields__
-                  if k not in ("kind", "convention")}
-            if hasattr(a, "convention"):
-                kw["convention"] = a.convention
+            kw = {}
+            for k in a.__dataclass_fields__:
+                x, y = getattr(a, k), getattr(b, k)
+                if k == "kind":
+                    continue
+                if isinstance(x, np.ndarray):
+                    kw[k] = np.concatenate([x, y])
+                elif isinstance(x, tuple):
+                    kw[k] = x + y
+                elif x != y:  # convention, frame, estimate_*: one per block
+                    raise InvalidInputError(f"cannot merge {a.kind} with {k} {x!r} and {y!r}")
+                else:
+                    kw[k] = x
             return type(a)(**kw)
 
         return MeasurementSet(
@@ -346,6 +439,22 @@ class _Reader:
                 raise self.fail(f"{w}[{k}]", f"must be a finite number, got {_show(x)}", x)
         return [float(x) for x in v]
 
+    def boolean(self, obj: dict, key: str, where: str) -> bool:
+        v = obj[key]
+        if not isinstance(v, bool):
+            raise self.fail(f"{where}.{key}", f"must be true or false, got {_show(v)}", v)
+        return v
+
+    def string(self, obj: dict, key: str, where: str, choices: Sequence[str] | None = None) -> str:
+        v = obj[key]
+        w = f"{where}.{key}"
+        if not isinstance(v, str) or not v:
+            raise self.fail(w, f"must be a non-empty string, got {_show(v)}", v)
+        if choices is not None and v not in choices:
+            hint = did_you_mean(v, choices)
+            raise self.fail(w, f"must be one of {', '.join(choices)}, got {_show(v)}{hint}", v)
+        return v
+
     def rows(self, block: dict, where: str) -> list:
         rows = block["rows"]
         if not isinstance(rows, list):
@@ -366,9 +475,9 @@ _SIGMA_UNIT = {
 }
 
 
-def _block(rd: _Reader, top: dict, where: str, sigmas: Sequence[str]) -> dict:
+def _block(rd: _Reader, top: dict, where: str, sigmas: Sequence[str], optional: Sequence[str] = ()) -> dict:
     """A block ``{sigma..., rows}``, its sigmas checked even when every row overrides them."""
-    block = rd.table(top[where], where, ("rows", *sigmas))
+    block = rd.table(top[where], where, ("rows", *sigmas), optional)
     for k in sigmas:
         rd.number(block, k, where, positive=True)
     return block
@@ -392,13 +501,14 @@ def _joint(rd: _Reader, row: dict, w: str, leg_names: Sequence[str]) -> tuple[in
     return list(leg_names).index(leg), JOINTS.index(joint)
 
 
-def _endpoint(rd: _Reader, obj: Any, w: str) -> tuple[bool, list[float], list[float]]:
+def _endpoint(rd: _Reader, obj: Any, w: str) -> tuple[bool, list[float], list[float], str | None]:
     if isinstance(obj, dict) and "base_point_mm" in obj:
         e = rd.table(obj, w, ("base_point_mm",))
-        return False, [x * MM for x in rd.numbers(e, "base_point_mm", w, 3)], [0.0] * 6
-    e = rd.table(obj, w, ("platform_point_mm", "q_active_mm"))
+        return False, [x * MM for x in rd.numbers(e, "base_point_mm", w, 3)], [0.0] * 6, None
+    e = rd.table(obj, w, ("platform_point_mm", "q_active_mm"), ("target",))
     return (True, [x * MM for x in rd.numbers(e, "platform_point_mm", w, 3)],
-            [x * MM for x in rd.numbers(e, "q_active_mm", w, 6)])
+            [x * MM for x in rd.numbers(e, "q_active_mm", w, 6)],
+            rd.string(e, "target", w) if "target" in e else None)
 
 
 def load_measurements(path: str | Path, leg_names: Sequence[str] = ("A", "B", "C")) -> MeasurementSet:
@@ -459,7 +569,8 @@ def load_measurements(path: str | Path, leg_names: Sequence[str] = ("A", "B", "C
     poses = disp = dist = None
     if "poses" in top:
         where = "poses"
-        block = _block(rd, top, where, _POSE_SIGMAS)
+        block = _block(rd, top, where, _POSE_SIGMAS, ("frame",))
+        frame = rd.string(block, "frame", where, FRAMES) if "frame" in block else "robot"
         qa, ps, sig = [], [], []
         for k, row in enumerate(rd.rows(block, where)):
             w = f"{where}.rows[{k}]"
@@ -470,15 +581,16 @@ def load_measurements(path: str | Path, leg_names: Sequence[str] = ("A", "B", "C
         if qa:
             s = np.array(sig)
             poses = PoseMeasurements(np.array(qa).reshape(-1, 3, 2), np.array(ps), s[:, 0], s[:, 1],
-                                     s[:, 2], conv)
+                                     s[:, 2], conv, frame)
     if "joint_displacements" in top:
         where = "joint_displacements"
-        block = _block(rd, top, where, _DISP_SIGMAS)
-        a, b, legs, joints, d, sig = [], [], [], [], [], []
+        block = _block(rd, top, where, _DISP_SIGMAS, ("estimate_cosine_error",))
+        cosine = "estimate_cosine_error" in block and rd.boolean(block, "estimate_cosine_error", where)
+        a, b, legs, joints, d, sig, runs = [], [], [], [], [], [], []
         for k, row in enumerate(rd.rows(block, where)):
             w = f"{where}.rows[{k}]"
             row = rd.table(row, w, ("from_pose_mm_deg", "to_pose_mm_deg", "joint", "displacement_mm"),
-                           _DISP_SIGMAS)
+                           (*_DISP_SIGMAS, "run"))
             a.append(np.array(rd.numbers(row, "from_pose_mm_deg", w, 6)) * _POSE_SCALE)
             b.append(np.array(rd.numbers(row, "to_pose_mm_deg", w, 6)) * _POSE_SCALE)
             i, j = _joint(rd, row, w, leg_names)
@@ -486,32 +598,40 @@ def load_measurements(path: str | Path, leg_names: Sequence[str] = ("A", "B", "C
             joints.append(j)
             d.append(rd.number(row, "displacement_mm", w) * MM)
             sig.append(_row_sigmas(rd, block, row, _DISP_SIGMAS, where, w)[0])
+            runs.append(rd.string(row, "run", w) if "run" in row else row["joint"])
         if a:
             disp = JointDisplacementMeasurements(np.array(a), np.array(b), np.array(legs), np.array(joints),
-                                                 np.array(d), np.array(sig), conv)
+                                                 np.array(d), np.array(sig), conv, tuple(runs), cosine)
     if "distances" in top:
         where = "distances"
-        block = _block(rd, top, where, _DIST_SIGMAS)
-        cols: dict[str, list] = {k: [] for k in ("pa", "qa", "pb", "qb", "onp", "d", "s", "sa")}
+        block = _block(rd, top, where, _DIST_SIGMAS, ("estimate_targets",))
+        targets = "estimate_targets" in block and rd.boolean(block, "estimate_targets", where)
+        cols: dict[str, list] = {k: [] for k in ("pa", "qa", "pb", "qb", "onp", "d", "s", "sa", "la", "lb")}
         for k, row in enumerate(rd.rows(block, where)):
             w = f"{where}.rows[{k}]"
             row = rd.table(row, w, ("a", "b", "distance_mm"), _DIST_SIGMAS)
-            on_a, pa, qa_ = _endpoint(rd, row["a"], f"{w}.a")
-            on_b, pb, qb = _endpoint(rd, row["b"], f"{w}.b")
+            on_a, pa, qa_, la = _endpoint(rd, row["a"], f"{w}.a")
+            on_b, pb, qb, lb = _endpoint(rd, row["b"], f"{w}.b")
             if not on_a and not on_b:
                 raise rd.fail(w, "both ends are base points: the distance depends on no parameter")
             if not on_a:  # keep the platform target first
-                on_a, pa, qa_, on_b, pb, qb = on_b, pb, qb, on_a, pa, qa_
+                on_a, pa, qa_, la, on_b, pb, qb, lb = on_b, pb, qb, lb, on_a, pa, qa_, la
             dval = rd.number(row, "distance_mm", w, positive=True) * MM
             s = _row_sigmas(rd, block, row, _DIST_SIGMAS, where, w)
-            for key, val in zip(cols, (pa, qa_, pb, qb, on_b, dval, s[0], s[1])):
+            la = target_label(pa) if la is None else la
+            lb = "" if not on_b else target_label(pb) if lb is None else lb
+            for key, val in zip(cols, (pa, qa_, pb, qb, on_b, dval, s[0], s[1], la, lb)):
                 cols[key].append(val)
         if cols["d"]:
-            dist = DistanceMeasurements(
-                np.array(cols["pa"]), np.array(cols["qa"]).reshape(-1, 3, 2), np.array(cols["pb"]),
-                np.array(cols["qb"]).reshape(-1, 3, 2), np.array(cols["onp"], dtype=bool),
-                np.array(cols["d"]), np.array(cols["s"]), np.array(cols["sa"]),
-            )
+            try:
+                dist = DistanceMeasurements(
+                    np.array(cols["pa"]), np.array(cols["qa"]).reshape(-1, 3, 2), np.array(cols["pb"]),
+                    np.array(cols["qb"]).reshape(-1, 3, 2), np.array(cols["onp"], dtype=bool),
+                    np.array(cols["d"]), np.array(cols["s"]), np.array(cols["sa"]), tuple(cols["la"]),
+                    tuple(cols["lb"]), targets,
+                )
+            except InvalidInputError as exc:  # a label at two points
+                raise rd.fail(where, str(exc)) from exc
     out = MeasurementSet(poses, disp, dist, source=str(p))
     if not len(out):
         raise rd.fail("", "no measurement rows (poses, joint_displacements or distances)")
@@ -546,6 +666,7 @@ def to_json(mset: MeasurementSet, leg_names: Sequence[str] = ("A", "B", "C")) ->
     if mset.poses is not None:
         m = mset.poses
         out["poses"] = {
+            **({"frame": m.frame} if m.frame != "robot" else {}),
             "sigma_translation_um": _f(np.median(m.sigma_translation) / UM),
             "sigma_rotation_urad": _f(np.median(m.sigma_rotation) / URAD),
             "sigma_actuator_nm": _f(np.median(m.sigma_actuator) / NM),
@@ -560,32 +681,41 @@ def to_json(mset: MeasurementSet, leg_names: Sequence[str] = ("A", "B", "C")) ->
         }
     if mset.joint_displacements is not None:
         m = mset.joint_displacements
+        joints = [f"{leg_names[m.leg[n]]}.{JOINTS[m.joint[n]]}" for n in range(len(m))]
         out["joint_displacements"] = {
             "sigma_um": _f(np.median(m.sigma) / UM),
+            **({"estimate_cosine_error": True} if m.estimate_cosine_error else {}),
             "rows": [
                 {"from_pose_mm_deg": (m.pose_from[n] / _POSE_SCALE).tolist(),
                  "to_pose_mm_deg": (m.pose_to[n] / _POSE_SCALE).tolist(),
-                 "joint": f"{leg_names[m.leg[n]]}.{JOINTS[m.joint[n]]}",
+                 "joint": joints[n],
                  "displacement_mm": _f(m.displacement[n] / MM),
-                 "sigma_um": _f(m.sigma[n] / UM)}
+                 "sigma_um": _f(m.sigma[n] / UM),
+                 **({"run": m.run[n]} if m.run[n] != joints[n] else {})}  # type: ignore[index]
                 for n in range(len(m))
             ],
         }
     if mset.distances is not None:
         m = mset.distances
 
+        def label(lab: str, point: NDArray) -> dict:
+            return {} if lab == target_label(point) else {"target": lab}
+
         def end_b(n: int) -> dict:
             if m.b_on_platform[n]:
                 return {"platform_point_mm": (m.point_b[n] / MM).tolist(),
-                        "q_active_mm": (m.q_active_b[n].ravel() / MM).tolist()}
+                        "q_active_mm": (m.q_active_b[n].ravel() / MM).tolist(),
+                        **label(m.target_b[n], m.point_b[n])}  # type: ignore[index]
             return {"base_point_mm": (m.point_b[n] / MM).tolist()}
 
         out["distances"] = {
             "sigma_um": _f(np.median(m.sigma) / UM),
             "sigma_actuator_nm": _f(np.median(m.sigma_actuator) / NM),
+            **({"estimate_targets": True} if m.estimate_targets else {}),
             "rows": [
                 {"a": {"platform_point_mm": (m.point_a[n] / MM).tolist(),
-                       "q_active_mm": (m.q_active_a[n].ravel() / MM).tolist()},
+                       "q_active_mm": (m.q_active_a[n].ravel() / MM).tolist(),
+                       **label(m.target_a[n], m.point_a[n])},  # type: ignore[index]
                  "b": end_b(n),
                  "distance_mm": _f(m.distance[n] / MM),
                  "sigma_um": _f(m.sigma[n] / UM),

@@ -19,18 +19,37 @@ name                         unit   meaning
 (:math:`n_1 = z \times a / |z \times a|`, :math:`n_2 = a \times n_1` for the nominal
 axis :math:`a`: see :class:`~smarpod_pin.geometry.LegDeviation`.)
 
+Beyond the 42 deviations, the full vector of a :class:`ParameterSet` holds, in this order:
+
+- the **sensor-model coefficients** of its :attr:`~ParameterSet.sensors` (the base
+  geometry's terms and those asked for, :mod:`smarpod_pin.sensors`):
+  ``A.sensor.radial.poly2`` [m] (of :math:`(q_r/L)^2`), ``A.sensor.radial.periodic1.sin``,
+  ``...periodic1.cos`` [m];
+- the **measurement-model parameters** of its :attr:`~ParameterSet.nuisance` (:class:`Nuisance`),
+  each a *correction* to a reference value the data's closed form gives:
+
+  ============================  =====  ===================================================
+  ``instrument.x|y|z``          m      :math:`{}^B M_I`: translation added to the reference's
+  ``instrument.rx|ry|rz``       rad    :math:`{}^B M_I`: rotation :math:`\exp([\phi]_\times) R_0` (in ``B``)
+  ``target.x|y|z``, ``.rx..``   m, rad :math:`{}^P M_T` likewise (in ``P``)
+  ``point.<label>.x|y|z``       m      a distance target's point in ``P``, added to the given one
+  ``beam.<run>.cosine_error``   \-     interferometer run reads :math:`(1 - \varepsilon)` times
+  ============================  =====  ===================================================
+
 A :class:`ParameterSet` picks a subset of these names (glob patterns such as
-``"*.scale.*"``) to estimate; the others stay at the values of its base geometry. Its
-vector holds the **absolute** deviation values of the chosen entries [m, rad, -],
-and :meth:`ParameterSet.geometry` writes them into a copy of the base geometry, so a
-:class:`~smarpod_pin.robot.SmarPod` built from it is the calibrated robot.
+``"*.scale.*"``) to estimate; the others stay at the values of its base geometry (and the
+corrections at zero). Its vector holds the **absolute** deviation and coefficient values of
+the chosen entries [m, rad, -] and the corrections of the nuisance ones, and
+:meth:`ParameterSet.geometry` writes the first into a copy of the base geometry, so a
+:class:`~smarpod_pin.robot.SmarPod` built from it is the calibrated robot;
+:meth:`ParameterSet.nuisance_at` applies the corrections to the reference.
 """
 
 from __future__ import annotations
 
 import fnmatch
 from collections.abc import Iterable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -38,6 +57,8 @@ from numpy.typing import ArrayLike, NDArray
 from .._validate import finite_array
 from ..exceptions import CalibrationError
 from ..geometry import Geometry, LegDeviation
+from ..rotations import exp3
+from ..sensors import SensorModel
 
 #: Components of one leg, in :meth:`LegDeviation.as_vector` order: (name, unit).
 LEG_COMPONENTS: tuple[tuple[str, str], ...] = (
@@ -106,15 +127,156 @@ def select(patterns: Iterable[str], names: Sequence[str]) -> tuple[str, ...]:
 
 
 @dataclass(frozen=True)
+class Placement:
+    """A rigid placement ``x -> R x + t`` (rotation row-major, translation [m]), hashable.
+
+    Attributes:
+        rotation: The 9 entries of ``R``, row-major.
+        translation: ``t`` (3 floats) [m].
+    """
+
+    rotation: tuple[float, ...] = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
+    translation: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+    @classmethod
+    def of(cls, R: ArrayLike, t: ArrayLike) -> Placement:
+        """From ``R`` (3, 3) and ``t`` (3,) [m]."""
+        return cls(tuple(np.asarray(R, dtype=float).ravel().tolist()),
+                   tuple(np.asarray(t, dtype=float).ravel().tolist()))  # type: ignore[arg-type]
+
+    @property
+    def R(self) -> NDArray:
+        """Rotation (3, 3)."""
+        return np.array(self.rotation).reshape(3, 3)
+
+    @property
+    def t(self) -> NDArray:
+        """Translation (3,) [m]."""
+        return np.array(self.translation)
+
+    def corrected(self, c: ArrayLike) -> Placement:
+        """``(exp([phi]_x) R, t + tau)`` for the correction ``c = (tau, phi)`` (6,) [m, rad]."""
+        c = np.asarray(c, dtype=float)
+        if not c.any():
+            return self
+        return Placement.of(exp3(c[None, 3:])[0] @ self.R, self.t + c[:3])
+
+
+#: Kinds of measurement-model parameters: their component names and units.
+NUISANCE_KINDS: dict[str, tuple[tuple[str, str], ...]] = {
+    "instrument": (("x", "m"), ("y", "m"), ("z", "m"), ("rx", "rad"), ("ry", "rad"), ("rz", "rad")),
+    "target": (("x", "m"), ("y", "m"), ("z", "m"), ("rx", "rad"), ("ry", "rad"), ("rz", "rad")),
+    "point": (("x", "m"), ("y", "m"), ("z", "m")),
+    "beam": (("cosine_error", "-"),),
+}
+
+
+@dataclass(frozen=True)
+class NuisanceItem:
+    """One measurement-model quantity and its reference value.
+
+    Attributes:
+        kind: ``"instrument"`` (:math:`{}^B M_I`), ``"target"`` (:math:`{}^P M_T`), ``"point"``
+            (a distance target in ``P``) or ``"beam"`` (an interferometer run's cosine error).
+        label: The point's or run's label (``""`` for the registrations).
+        reference: A :class:`Placement`, a point (3 floats) [m] or a cosine error (1 float) [-].
+    """
+
+    kind: str
+    label: str
+    reference: Placement | tuple[float, ...]
+
+    @property
+    def key(self) -> tuple[str, str]:
+        """``(kind, label)``."""
+        return self.kind, self.label
+
+    @property
+    def size(self) -> int:
+        """Number of parameters (corrections)."""
+        return len(NUISANCE_KINDS[self.kind])
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        """``instrument.x``, ``point.<label>.x``, ``beam.<run>.cosine_error``..."""
+        head = self.kind if not self.label else f"{self.kind}.{self.label}"
+        return tuple(f"{head}.{c}" for c, _ in NUISANCE_KINDS[self.kind])
+
+    @property
+    def units(self) -> tuple[str, ...]:
+        """Units of :attr:`names`."""
+        return tuple(u for _, u in NUISANCE_KINDS[self.kind])
+
+    def corrected(self, c: ArrayLike) -> NuisanceItem:
+        """The item with the correction ``c`` (size,) applied to its reference."""
+        c = np.asarray(c, dtype=float)
+        if isinstance(self.reference, Placement):
+            return NuisanceItem(self.kind, self.label, self.reference.corrected(c))
+        return NuisanceItem(self.kind, self.label, tuple((np.array(self.reference) + c).tolist()))
+
+
+@dataclass(frozen=True)
+class Nuisance:
+    """The measurement models' parameters beyond the geometry, as references (corrections 0).
+
+    Attributes:
+        items: The quantities, in parameter order (each its :attr:`NuisanceItem.size` entries).
+    """
+
+    items: tuple[NuisanceItem, ...] = ()
+
+    @property
+    def size(self) -> int:
+        """Number of parameters."""
+        return sum(i.size for i in self.items)
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        """Parameter names, in order."""
+        return tuple(n for i in self.items for n in i.names)
+
+    @property
+    def units(self) -> tuple[str, ...]:
+        """Their units."""
+        return tuple(u for i in self.items for u in i.units)
+
+    def slices(self) -> dict[tuple[str, str], slice]:
+        """Each item's ``(kind, label)`` -> its slice of the corrections."""
+        out, k = {}, 0
+        for i in self.items:
+            out[i.key] = slice(k, k + i.size)
+            k += i.size
+        return out
+
+    def get(self, kind: str, label: str = "") -> NuisanceItem | None:
+        """The item ``(kind, label)``, or ``None``."""
+        return next((i for i in self.items if i.key == (kind, label)), None)
+
+    def with_items(self, items: Iterable[NuisanceItem]) -> Nuisance:
+        """These items with ``items`` appended where their key is new (existing ones kept)."""
+        have = {i.key for i in self.items}
+        new = [i for i in items if i.key not in have]
+        return Nuisance((*self.items, *new))
+
+    def corrected(self, c: ArrayLike) -> Nuisance:
+        """Every item with its part of the corrections ``c`` (size,) applied."""
+        c = np.asarray(c, dtype=float)
+        return Nuisance(tuple(i.corrected(c[s]) for i, s in zip(self.items, self.slices().values())))
+
+
+@dataclass(frozen=True)
 class ParameterSet:
-    """Estimated deviations (a subset of the 42) on top of a base geometry.
+    """Estimated parameters (a subset of the full vector) on top of a base geometry.
 
     Attributes:
         base: Geometry the others are held at (and the starting point).
         names: Names of the estimated entries (``A.zero_offset.x``...), in full-vector order.
-        index: Their indices in the full vector (42,).
+        index: Their indices in the full vector (``42 + sensors.size + nuisance.size``,).
         units: Their units (``"m"``, ``"rad"``, ``"-"``).
         typical: Their typical magnitudes [m, rad, -] (Jacobian column scales).
+        sensors: The sensor-model terms of the full vector, coefficients at their starting
+            values (default: the base geometry's model).
+        nuisance: The measurement-model parameters of the full vector, at their references.
     """
 
     base: Geometry
@@ -122,6 +284,8 @@ class ParameterSet:
     index: NDArray
     units: tuple[str, ...]
     typical: NDArray
+    sensors: SensorModel = field(default_factory=SensorModel.identity)
+    nuisance: Nuisance = field(default_factory=Nuisance)
 
     @classmethod
     def make(
@@ -130,19 +294,26 @@ class ParameterSet:
         estimate: Iterable[str] = ("*",),
         fix: Iterable[str] = (),
         typical: dict[str, float] | None = None,
+        sensors: SensorModel | None = None,
+        nuisance: Nuisance | None = None,
     ) -> ParameterSet:
         """Parameters named by the glob patterns ``estimate``, minus those of ``fix``.
 
         Args:
             base: Base geometry (its deviations are the starting values).
-            estimate: Glob patterns of the estimated names (default: all 42).
+            estimate: Glob patterns of the estimated names (default: all).
             fix: Glob patterns of names held at the base values.
             typical: Typical magnitude per unit (default :data:`TYPICAL`).
+            sensors: Sensor-model terms (default: the base geometry's; their coefficients are the
+                starting values).
+            nuisance: Measurement-model parameters (default none).
 
         Raises:
             CalibrationError: a pattern matching nothing, or nothing left to estimate.
         """
-        full = all_names(base.leg_names)
+        sens = base.sensors if sensors is None else sensors
+        nuis = Nuisance() if nuisance is None else nuisance
+        full = full_names(base.leg_names, sens, nuis)
         chosen = set(select(estimate, full))
         fix = list(fix)
         if fix:
@@ -150,19 +321,22 @@ class ParameterSet:
         names = tuple(n for n in full if n in chosen)
         if not names:
             raise CalibrationError("no parameter left to estimate")
-        return cls.from_names(base, names, typical)
+        return cls.from_names(base, names, typical, sens, nuis)
 
     @classmethod
     def from_names(
-        cls, base: Geometry, names: Sequence[str], typical: dict[str, float] | None = None
+        cls, base: Geometry, names: Sequence[str], typical: dict[str, float] | None = None,
+        sensors: SensorModel | None = None, nuisance: Nuisance | None = None,
     ) -> ParameterSet:
         """Parameters with these exact names (any order; stored in full-vector order).
 
         Raises:
             CalibrationError: an unknown or repeated name.
         """
-        full = all_names(base.leg_names)
-        units_full = all_units(base.leg_names)
+        sens = base.sensors if sensors is None else sensors
+        nuis = Nuisance() if nuisance is None else nuisance
+        full = full_names(base.leg_names, sens, nuis)
+        units_full = full_units(base.leg_names, sens, nuis)
         pos = {n: k for k, n in enumerate(full)}
         bad = [n for n in names if n not in pos]
         if bad:
@@ -183,31 +357,82 @@ class ParameterSet:
             index=idx,
             units=units,
             typical=np.array([scale[u] for u in units]),
+            sensors=sens,
+            nuisance=nuis,
         )
 
     def __len__(self) -> int:
         return len(self.names)
+
+    @property
+    def full_size(self) -> int:
+        """Length of the full vector: 42 deviations, the sensor coefficients, the nuisance corrections."""
+        return 3 * PER_LEG + self.sensors.size + self.nuisance.size
+
+    @property
+    def all_names(self) -> tuple[str, ...]:
+        """Names of the full vector."""
+        return full_names(self.base.leg_names, self.sensors, self.nuisance)
+
+    def _typical(self) -> dict[str, float]:
+        return dict(zip(self.units, self.typical.tolist()))
 
     def subset(self, names: Sequence[str]) -> ParameterSet:
         """The same base with only ``names`` (a subset of :attr:`names`) estimated."""
         bad = [n for n in names if n not in self.names]
         if bad:
             raise CalibrationError(f"{bad} are not parameters of this set; names are {', '.join(self.names)}")
-        typical = dict(zip(self.units, self.typical.tolist()))
-        return ParameterSet.from_names(self.base, names, typical)
+        return ParameterSet.from_names(self.base, names, self._typical(), self.sensors, self.nuisance)
+
+    def with_base(self, base: Geometry, sensors: SensorModel | None = None) -> ParameterSet:
+        """The same names, sensor terms and nuisance on another base geometry (and sensor coefficients)."""
+        return ParameterSet.from_names(base, self.names, self._typical(),
+                                       self.sensors if sensors is None else sensors, self.nuisance)
+
+    def base_full_vector(self, geometry: Geometry | None = None) -> NDArray:
+        """The full vector of ``geometry`` (default: the base): its deviations, its sensor coefficients
+        (in :attr:`sensors`' terms; those of :attr:`sensors` when it has none of them), corrections 0."""
+        g = self.base if geometry is None else geometry
+        sens = g.sensors if g.sensors.structure == self.sensors.structure else self.sensors
+        return np.concatenate([deviation_vector(g), sens.coefficients, np.zeros(self.nuisance.size)])
 
     def values(self, geometry: Geometry | None = None) -> NDArray:
-        """The estimated entries (n,) [m, rad, -] of ``geometry`` (default: the base)."""
-        g = self.base if geometry is None else geometry
-        return deviation_vector(g)[self.index]
+        """The estimated entries (n,) [m, rad, -] of ``geometry`` (default: the base; corrections 0)."""
+        return self.base_full_vector(geometry)[self.index]
 
     def full_vector(self, theta: ArrayLike) -> NDArray:
-        """The full deviation vector (42,): the base's, with the estimated entries set to ``theta``."""
+        """The full vector: the base's, with the estimated entries set to ``theta``."""
         t = finite_array("theta", theta, (len(self),), f"({len(self)},) [m, rad, -]")
-        full = deviation_vector(self.base)
+        full = self.base_full_vector()
         full[self.index] = t
         return full
 
+    def geometry_of_full(self, full: NDArray, name: str | None = None) -> Geometry:
+        """The base geometry with the deviations and sensor coefficients of the full vector ``full``."""
+        g = with_deviation_vector(self.base, full[: 3 * PER_LEG], name=name)
+        if self.sensors.size:
+            n0 = 3 * PER_LEG
+            g = g.with_sensors(self.sensors.with_coefficients(full[n0 : n0 + self.sensors.size]))
+        return g
+
     def geometry(self, theta: ArrayLike, name: str | None = None) -> Geometry:
-        """The base geometry with the estimated deviations set to ``theta`` (n,) [m, rad, -]."""
-        return with_deviation_vector(self.base, self.full_vector(theta), name=name)
+        """The base geometry with the estimated deviations and sensor coefficients set to ``theta`` (n,)."""
+        return self.geometry_of_full(self.full_vector(theta), name=name)
+
+    def corrections(self, theta: ArrayLike) -> NDArray:
+        """The nuisance corrections (nuisance.size,) of ``theta`` (zeros where not estimated)."""
+        return self.full_vector(theta)[3 * PER_LEG + self.sensors.size :]
+
+    def nuisance_at(self, theta: ArrayLike) -> Nuisance:
+        """The measurement-model quantities at ``theta``: the references with their corrections."""
+        return self.nuisance.corrected(self.corrections(theta))
+
+
+def full_names(leg_names: Sequence[str], sensors: SensorModel, nuisance: Nuisance) -> tuple[str, ...]:
+    """Names of the full vector: deviations, sensor coefficients, nuisance corrections."""
+    return (*all_names(leg_names), *sensors.names(leg_names), *nuisance.names)
+
+
+def full_units(leg_names: Sequence[str], sensors: SensorModel, nuisance: Nuisance) -> tuple[str, ...]:
+    """Units of :func:`full_names`."""
+    return (*all_units(leg_names), *("m",) * sensors.size, *nuisance.units)

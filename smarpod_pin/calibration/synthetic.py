@@ -2,14 +2,19 @@ r"""Synthetic calibration data: a perturbed "true" robot and noisy measurements 
 
 Used by the tests, the notebook and the benchmark, and to rehearse a calibration
 campaign before running it. The true robot is any :class:`~smarpod_pin.robot.SmarPod`
-(e.g. :func:`perturbed_geometry` of the nominal one); data are generated **without the
-DGM**: a true pose :math:`P` gives the true joints :math:`q = \mathrm{IGM}_{true}(P)`,
-the readings :math:`q_a + n_a` and the measured pose :math:`P \oplus n` (rotation
-noise :math:`\exp(n_R) R`).
+(e.g. :func:`perturbed_geometry` of the nominal one, :func:`with_sensor_errors` for its
+sensors); data are generated **without the DGM**: a true pose :math:`P` gives the true
+joints :math:`q = \mathrm{IGM}_{true}(P)` (the geometric IGM of the robot's maps), the
+readings :math:`f^{-1}(q_a) + n_a` (:math:`f` the true sensor model of the robot's geometry,
+:mod:`smarpod_pin.sensors`) and the measured pose :math:`P \oplus n` (rotation noise
+:math:`\exp(n_R) R`), in the robot's frame or, given the instrument's and the target's true
+placements, as the target's placement in the instrument frame with the noise added there.
+:func:`with_outliers` replaces some rows by gross errors.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Sequence
 
 import numpy as np
@@ -18,11 +23,14 @@ from numpy.typing import ArrayLike, NDArray
 from .._validate import finite_array
 from ..exceptions import InvalidInputError
 from ..geometry import Geometry, LegDeviation
+from ..igm import closed_form_batch
 from ..limits import rotule_tilt
 from ..pose import PoseOptions, rigid_motions
 from ..robot import SmarPod
 from ..rotations import angles, exp3
+from ..sensors import SensorSpec
 from .measurements import DistanceMeasurements, JointDisplacementMeasurements, PoseMeasurements
+from .parameters import Placement
 
 #: The thesis' interferometer joints (section 4.2): q1, q2, q4, q5, q7 as (leg, joint).
 THESIS_JOINTS: tuple[tuple[int, int], ...] = ((0, 0), (0, 1), (1, 0), (1, 1), (2, 0))
@@ -60,6 +68,42 @@ def perturbed_geometry(
     return base.with_deviations(devs, name=name)
 
 
+def with_sensor_errors(
+    geometry: Geometry,
+    spec: str = "poly:2+periodic:1.0",
+    amplitude: tuple[float, float] = (1e-6, 3e-6),
+    seed: int = 0,
+    length: float = 6e-3,
+) -> Geometry:
+    """``geometry`` with a random sensor model on every actuator: the terms of ``spec``
+    (:class:`~smarpod_pin.sensors.SensorSpec`), each term's amplitude uniform in ``amplitude``
+    [m] with a random sign (a periodic term: that amplitude at a random phase), polynomial
+    length ``length`` [m] (the SmarPod 115.25's half travel)."""
+    rng = np.random.default_rng(seed)
+    tpl = SensorSpec.parse(spec).template(np.full((3, 2), length), geometry.leg_names)
+    out = []
+    for a in tpl.actuators:
+        c = list(rng.uniform(*amplitude, len(a.poly)) * rng.choice([-1.0, 1.0], len(a.poly)))
+        for _ in a.periods:
+            amp, phase = rng.uniform(*amplitude), rng.uniform(0.0, 2.0 * np.pi)
+            c += [amp * np.cos(phase), amp * np.sin(phase)]
+        out.append(a.with_coefficients(c))
+    return geometry.with_sensors(type(tpl)(tuple(out)))
+
+
+def true_joints(robot: SmarPod, poses: ArrayLike, convention: str = "thesis") -> NDArray:
+    """The robot's true joint values (N, 3, 3) [m] at ``poses`` (N, 6): the geometric IGM of its maps
+    (what :meth:`SmarPod.igm_batch` computes, without any sensor model)."""
+    return closed_form_batch(robot.maps, poses, robot.home_position, PoseOptions.make(convention))
+
+
+def readings(robot: SmarPod, q: NDArray) -> NDArray:
+    """The sensor readings (N, 3, 2) [m] of true joint values ``q`` (N, 3, 3): :math:`f^{-1}(q_a)`."""
+    sensors = robot.geometry.sensors
+    qa = q[:, :, :2]
+    return qa if sensors.is_identity else sensors.readings(qa)
+
+
 def random_poses(
     robot: SmarPod,
     n: int,
@@ -82,7 +126,7 @@ def random_poses(
     while got < n:
         m = max(64, 4 * (n - got))
         P = rng.uniform(-1.0, 1.0, (m, 6)) * h
-        Q = robot.igm_batch(P, convention)
+        Q = true_joints(robot, P, convention)
         R, _ = rigid_motions(P, robot.home_position, PoseOptions.make(convention))
         ok = robot.limits.within(Q) & (rotule_tilt(R) <= robot.limits.accept_tilt)
         out.append(P[ok])
@@ -118,23 +162,40 @@ def simulate_poses(
     seed: int = 0,
     convention: str = "thesis",
     noise: bool = True,
+    instrument: Placement | None = None,
+    target: Placement | None = None,
 ) -> PoseMeasurements:
     """(a) Pose measurements of the true ``robot`` at its true ``poses`` (N, 6) [m, rad].
 
-    Readings :math:`q_a = \\mathrm{IGM}(P)_a + n_a`; measured ``E`` with
+    Readings :math:`q_r = f^{-1}(\\mathrm{IGM}(P)_a) + n_a`; measured ``E`` with
     :math:`\\sigma_t` per coordinate [m], rotation :math:`\\exp(n_R) R`, :math:`\\sigma_R` [rad].
+    With ``instrument`` (:math:`{}^B M_I`) the rows are in the instrument frame: the target
+    ``T`` (``target`` = :math:`{}^P M_T`, default ``P`` itself) as the instrument sees it,
+    :math:`{}^I M_T = {}^B M_I^{-1}\\, {}^B M_P\\, {}^P M_T`, its origin with :math:`\\sigma_t` per
+    coordinate of ``I``, its rotation :math:`\\exp(n_R)\\, {}^I R_T`.
     With ``noise=False`` the data are exact (the sigmas are still stated).
     """
     P = finite_array("poses", poses, (None, 6), "(N, 6) [m, rad]")
     rng = _rng(seed, noise)
     n = len(P)
-    q = robot.igm_batch(P, convention)[:, :, :2] + rng.normal(0.0, sigma_actuator, (n, 3, 2))
+    q = readings(robot, true_joints(robot, P, convention)) + rng.normal(0.0, sigma_actuator, (n, 3, 2))
     R, p = rigid_motions(P, robot.home_position, PoseOptions.make(convention))
-    E = p + R @ robot.home_position + rng.normal(0.0, sigma_translation, (n, 3))
-    Rm = _noisy_rotation(R, np.full(n, sigma_rotation), rng)
-    meas = np.concatenate([E - robot.home_position, angles(Rm, convention)], axis=1)
+    if instrument is None:
+        E = p + R @ robot.home_position + rng.normal(0.0, sigma_translation, (n, 3))
+        Rm = _noisy_rotation(R, np.full(n, sigma_rotation), rng)
+        meas = np.concatenate([E - robot.home_position, angles(Rm, convention)], axis=1)
+        frame = "robot"
+    else:
+        Y = Placement() if target is None else target
+        X = instrument
+        E = p + R @ robot.home_position
+        xT = E + np.einsum("nij,j->ni", R, Y.t)
+        t = (xT - X.t) @ X.R + rng.normal(0.0, sigma_translation, (n, 3))  # R_X^T (x - t_X)
+        Rm = _noisy_rotation(X.R.T @ R @ Y.R, np.full(n, sigma_rotation), rng)
+        meas = np.concatenate([t, angles(Rm, convention)], axis=1)
+        frame = "instrument"
     return PoseMeasurements(q, meas, np.full(n, sigma_translation), np.full(n, sigma_rotation),
-                            np.full(n, sigma_actuator), convention)
+                            np.full(n, sigma_actuator), convention, frame)
 
 
 def interferometer_rows(
@@ -176,18 +237,25 @@ def simulate_joint_displacements(
     seed: int = 0,
     convention: str = "thesis",
     noise: bool = True,
+    cosine_error: dict[str, float] | None = None,
 ) -> JointDisplacementMeasurements:
     """(b) Interferometer displacements [m] of the true ``robot``'s stages between commanded poses
-    (``noise=False``: exact data, sigmas still stated)."""
+    (``noise=False``: exact data, sigmas still stated). ``cosine_error``: per run (``"A.radial"``...,
+    one per stage) the beam's true cosine error :math:`\\varepsilon` (the reading is
+    :math:`(1 - \\varepsilon)` times the displacement); given, the rows ask for its estimation."""
     A = finite_array("pose_from", pose_from, (None, 6), "(N, 6) [m, rad]")
     B = finite_array("pose_to", pose_to, (len(A), 6), f"({len(A)}, 6) [m, rad]")
     legs = np.asarray(leg, dtype=int)
     joints = np.asarray(joint, dtype=int)
     rng = _rng(seed, noise)
     n = np.arange(len(A))
-    dq = (robot.igm_batch(B, convention) - robot.igm_batch(A, convention))[n, legs, joints]
-    d = np.linalg.norm(robot.maps.axes[legs, :, joints], axis=1) * dq + rng.normal(0.0, sigma, len(A))
-    return JointDisplacementMeasurements(A, B, legs, joints, d, np.full(len(A), sigma), convention)
+    dq = (true_joints(robot, B, convention) - true_joints(robot, A, convention))[n, legs, joints]
+    d = np.linalg.norm(robot.maps.axes[legs, :, joints], axis=1) * dq
+    out = JointDisplacementMeasurements(A, B, legs, joints, d, np.full(len(A), sigma), convention,
+                                        estimate_cosine_error=cosine_error is not None)
+    if cosine_error is not None:
+        d = d * (1.0 - np.array([cosine_error.get(r, 0.0) for r in out.run]))  # type: ignore[union-attr]
+    return dataclasses.replace(out, displacement=d + rng.normal(0.0, sigma, len(A)))
 
 
 def simulate_distances(
@@ -215,7 +283,8 @@ def simulate_distances(
     def target(P: NDArray, t: NDArray) -> tuple[NDArray, NDArray]:
         R, p = rigid_motions(P, E0, PoseOptions.make(convention))
         x = p + R @ E0 + np.einsum("nij,nj->ni", R, t)
-        return x, robot.igm_batch(P, convention)[:, :, :2] + rng.normal(0.0, sigma_actuator, (n, 3, 2))
+        qa = readings(robot, true_joints(robot, P, convention))
+        return x, qa + rng.normal(0.0, sigma_actuator, (n, 3, 2))
 
     xa, qa = target(Pa, ta)
     if poses_b is None:
@@ -226,3 +295,26 @@ def simulate_distances(
         on = np.ones(n, dtype=bool)
     d = np.linalg.norm(xa - xb, axis=1) + rng.normal(0.0, sigma, n)
     return DistanceMeasurements(ta, qa, tb, qb, on, d, np.full(n, sigma), np.full(n, sigma_actuator))
+
+
+def with_outliers(
+    meas: PoseMeasurements | JointDisplacementMeasurements | DistanceMeasurements,
+    fraction: float = 0.02,
+    size: float = 0.5e-3,
+    seed: int = 0,
+) -> tuple[PoseMeasurements | JointDisplacementMeasurements | DistanceMeasurements, NDArray]:
+    """``meas`` with ``round(fraction * N)`` random rows made gross errors of ``size`` [m]: a pose's
+    measured position moved by ``size`` in a random direction, a displacement or distance changed by
+    ``+-size``. Returns the measurements and the sorted rows changed."""
+    rng = np.random.default_rng(seed)
+    n = len(meas)
+    rows = np.sort(rng.choice(n, max(1, round(fraction * n)), replace=False))
+    if isinstance(meas, PoseMeasurements):
+        u = rng.normal(size=(len(rows), 3))
+        P = meas.poses.copy()
+        P[rows, :3] += size * u / np.linalg.norm(u, axis=1, keepdims=True)
+        return dataclasses.replace(meas, poses=P), rows
+    field_name = "displacement" if isinstance(meas, JointDisplacementMeasurements) else "distance"
+    v = getattr(meas, field_name).copy()
+    v[rows] += size * rng.choice([-1.0, 1.0], len(rows))
+    return dataclasses.replace(meas, **{field_name: v}), rows

@@ -1,18 +1,37 @@
 r"""Validation: how well a model predicts measurements it was not fitted to.
 
-For pose measurements (a) the prediction is the model's DGM at the actuator readings;
-the errors are the distance between measured and predicted platform origins ``E``
-[m] and the angle of :math:`R_m R^\top` [rad]. With exact synthetic measurements
-(``noise=False`` in :mod:`.synthetic`) these are the model's true errors.
+:meth:`CalibrationResult.validate <.identification.CalibrationResult.validate>` (with
+:func:`validation_of`) takes held-out measurements of any kind and returns, per kind, the
+prediction errors of the calibrated model and of the base geometry, in the measurements' own
+frame: the residuals *measured - predicted* of :mod:`.models` (instrument-frame poses through the calibrated
+registration :math:`{}^B M_I`, :math:`{}^P M_T`, the base geometry through the closed-form one
+it started from; distance targets and interferometer runs of the fit through their
+calibrated points and cosine errors, new ones at their given values), as root mean squares
+**over every coordinate of every row**:
+
+.. math:: \mathrm{rms}_t = \Big(\frac{1}{3N} \sum_{k=1}^N \sum_{j=1}^3 r_{kj}^2\Big)^{1/2},
+
+so that noise alone gives its sigma (a pose's position, per coordinate; its rotation error
+:math:`\log(R_m R^\top)`, per component; a displacement's or a distance's value). With the
+figures come the whitened :math:`\chi^2` of the held-out rows and its expectation
+:math:`m + \mathrm{tr}(\tilde J C \tilde J^\top)` when the model is right (:math:`m` residuals
+of unit variance, plus the calibrated parameters' own uncertainty :math:`C` carried by the
+held-out rows' whitened Jacobian :math:`\tilde J`): the noise floor of the held-out data.
+
+The older helpers :func:`pose_prediction_errors` and :func:`displacement_prediction_errors`
+compare a robot with robot-frame measurements (with exact synthetic measurements,
+``noise=False`` in :mod:`.synthetic`, these are the model's true errors).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
+from ..exceptions import CalibrationError
 from ..robot import SmarPod
 from ..rotations import log3
 from .measurements import JointDisplacementMeasurements, PoseMeasurements
@@ -48,7 +67,15 @@ class PredictionErrors:
 
 
 def pose_prediction_errors(robot: SmarPod, meas: PoseMeasurements) -> PredictionErrors:
-    """Errors of ``robot``'s DGM against the measured poses at the readings of ``meas``."""
+    """Errors of ``robot``'s DGM (through its sensor model) against the measured poses at the readings of
+    ``meas`` (robot-frame poses; instrument-frame ones need a registration: :func:`validate`).
+
+    Raises:
+        CalibrationError: instrument-frame measurements.
+    """
+    if meas.frame != "robot":
+        raise CalibrationError("pose_prediction_errors compares robot-frame poses; instrument-frame ones "
+                               "need the calibrated registration: use CalibrationResult.validate")
     model = PoseModel(meas)
     Rm, Em = model.measured(robot)
     q = robot.maps.joints_batch(Rm, Em - Rm @ robot.home_position)
@@ -58,5 +85,113 @@ def pose_prediction_errors(robot: SmarPod, meas: PoseMeasurements) -> Prediction
 
 
 def displacement_prediction_errors(robot: SmarPod, meas: JointDisplacementMeasurements) -> NDArray:
-    """Measured minus predicted stage displacements (N,) [m] on ``robot``."""
+    """Measured minus predicted stage displacements (N,) [m] on ``robot`` (no cosine error)."""
     return meas.displacement - JointDisplacementModel(meas).predict(robot)
+
+
+#: The figures of each kind: (name, residual columns, factor from SI).
+FIGURES: dict[str, tuple[tuple[str, slice, float], ...]] = {
+    "poses": (("rms_translation_um", slice(0, 3), 1e6), ("rms_rotation_urad", slice(3, 6), 1e6)),
+    "joint_displacements": (("rms_um", slice(0, 1), 1e6),),
+    "distances": (("rms_um", slice(0, 1), 1e6),),
+}
+
+
+def _figures(kind: str, values: NDArray) -> dict[str, float]:
+    return {name: float(np.sqrt(np.mean(values[:, cols] ** 2)) * f) for name, cols, f in FIGURES[kind]}
+
+
+@dataclass(frozen=True)
+class ValidationBlock:
+    """Prediction errors on the held-out rows of one kind.
+
+    Attributes:
+        kind: ``"poses"``, ``"joint_displacements"`` or ``"distances"``.
+        rows: Held-out rows.
+        figures: The calibrated model's RMS figures (:data:`FIGURES`: ``rms_translation_um``,
+            ``rms_rotation_urad``; or ``rms_um``).
+        base: The same figures for the base geometry.
+        chi2: Whitened sum of squares of the calibrated model's residuals [-].
+        base_chi2: The base geometry's.
+        size: Residuals.
+        expected_chi2: :math:`m + \\mathrm{tr}(\\tilde J C \\tilde J^\\top)`, the calibrated model's
+            :math:`\\chi^2` expectation on these rows if the model is right [-].
+        residuals: The calibrated model's residuals (rows, m) [SI].
+    """
+
+    kind: str
+    rows: int
+    figures: dict[str, float]
+    base: dict[str, float]
+    chi2: float
+    base_chi2: float
+    size: int
+    expected_chi2: float
+    residuals: NDArray = field(repr=False)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The JSON form: ``{figures..., "rows", "chi2", "expected_chi2", "base": {figures..., "chi2"}}``."""
+        return {**self.figures, "rows": self.rows, "chi2": self.chi2, "expected_chi2": self.expected_chi2,
+                "size": self.size, "base": {**self.base, "chi2": self.base_chi2}}
+
+    def line(self) -> str:
+        """One line: calibrated and base figures."""
+        units = {"rms_translation_um": "um", "rms_rotation_urad": "urad", "rms_um": "um"}
+        cal = ", ".join(f"{k[4:].split('_')[0]} {v:.4g} {units[k]}" for k, v in self.figures.items())
+        base = ", ".join(f"{v:.4g}" for v in self.base.values())
+        return (f"  {self.kind:<20} {self.rows:>5} rows  calibrated rms {cal}  (base geometry {base}); "
+                f"chi2 {self.chi2:.5g} for an expected {self.expected_chi2:.5g}")
+
+
+@dataclass(frozen=True)
+class Validation:
+    """The calibrated and base models on held-out measurements (:meth:`CalibrationResult.validate
+    <.identification.CalibrationResult.validate>`).
+
+    Attributes:
+        blocks: One :class:`ValidationBlock` per kind present.
+        source: Where the measurements were read from.
+    """
+
+    blocks: tuple[ValidationBlock, ...]
+    source: str = ""
+
+    def __getitem__(self, kind: str) -> ValidationBlock:
+        for b in self.blocks:
+            if b.kind == kind:
+                return b
+        raise KeyError(kind)
+
+    def to_dict(self) -> dict[str, Any]:
+        """``{"poses": {...}, "joint_displacements": {...}, "distances": {...}, "source"}``, kinds present."""
+        out: dict[str, Any] = {b.kind: b.to_dict() for b in self.blocks}
+        if self.source:
+            out["source"] = self.source
+        return out
+
+    def lines(self) -> list[str]:
+        """The report's lines."""
+        return [f"validation on {self.source or 'held-out measurements'}:", *[b.line() for b in self.blocks]]
+
+
+def validation_of(cal: Any, base: Any, inflation: NDArray, source: str = "") -> Validation:
+    r"""The :class:`Validation` of two residual reports of the same held-out rows.
+
+    Args:
+        cal: The calibrated model's :class:`~.identification.ResidualReport`.
+        base: The base geometry's.
+        inflation: :math:`\mathrm{diag}(\tilde J C \tilde J^\top)` per stacked residual of ``cal``.
+        source: Where the rows were read from.
+    """
+    blocks = []
+    offset = 0
+    for bc, bb in zip(cal.blocks, base.blocks):
+        part = inflation[offset : offset + bc.size]
+        offset += bc.size
+        blocks.append(ValidationBlock(
+            kind=bc.kind, rows=bc.rows, figures=_figures(bc.kind, bc.values),
+            base=_figures(bb.kind, bb.values),
+            chi2=bc.chi2, base_chi2=bb.chi2, size=bc.size, expected_chi2=float(bc.size + part.sum()),
+            residuals=bc.values,
+        ))
+    return Validation(tuple(blocks), source)
