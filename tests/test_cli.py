@@ -212,3 +212,16 @@ def test_ctrl_c_prints_one_line_and_exits_130():
 def test_debug_shows_the_traceback():
     out = run("--debug", "igm", "--x-mm", "nan", check=False)
     assert out.returncode == 2 and "Traceback" in out.stderr
+
+
+def test_calibrate_stub_help_is_the_full_parsers():
+    """Without `calibrate` on the line its parser is a stub (start-up): the same help line."""
+    import argparse
+
+    from smarpod_pin.cli import CALIBRATE_HELP, build_parser
+
+    def help_of(parser: argparse.ArgumentParser) -> str:
+        sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+        return next(c.help for c in sub._choices_actions if c.dest == "calibrate")
+
+    assert help_of(build_parser(["igm"])) == help_of(build_parser(["calibrate"])) == CALIBRATE_HELP
