@@ -42,6 +42,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
+from decimal import Decimal
 from functools import lru_cache
 from pathlib import Path
 from typing import Any
@@ -683,11 +684,11 @@ def _to_float(x: int | float) -> float:
         return math.inf
 
 
-def _kind(v: Any) -> str:
-    """TOML/JSON name of the type of ``v``, for messages."""
+def kind_of(v: Any) -> str:
+    """TOML/JSON name of the type of ``v``, for messages (a decimal is a number)."""
     if isinstance(v, bool):
         return "a boolean"
-    if isinstance(v, int | float):
+    if isinstance(v, int | float | Decimal):
         return "a number"
     if isinstance(v, str):
         return "a string"
@@ -698,10 +699,13 @@ def _kind(v: Any) -> str:
     return f"a {type(v).__name__}"
 
 
-def _show(v: Any) -> str:
-    """``repr`` of ``v``, cut to 60 characters."""
-    s = repr(v)
+def shown(v: Any) -> str:
+    """``v`` for a message (``repr``; a decimal as written), cut to 60 characters."""
+    s = str(v) if isinstance(v, Decimal) else repr(v)
     return s if len(s) <= 60 else s[:57] + "..."
+
+
+_kind, _show = kind_of, shown
 
 
 @lru_cache(maxsize=1)

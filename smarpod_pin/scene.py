@@ -111,6 +111,8 @@ from .exceptions import (
     UnknownOptionError,
 )
 from .geometry import did_you_mean, nesting_too_deep, utf8_reason
+from .geometry import kind_of as _kind
+from .geometry import shown as _show
 
 #: Largest size of a shape and largest coordinate of a placement [m]. The SmarPod works in an
 #: SEM chamber, well under a metre across: a larger value is taken for a unit slip (mm given as m).
@@ -1135,27 +1137,6 @@ def _read_numbers(
             raise fail(key, f"{at} must be at most {limit / float(_MM):g} mm in magnitude, got {_show(x)}{u}")
         out.append(si)
     return tuple(out)
-
-
-def _kind(v: Any) -> str:
-    """TOML name of the type of ``v``, for messages."""
-    if isinstance(v, bool):
-        return "a boolean"
-    if isinstance(v, int | float | Decimal):
-        return "a number"
-    if isinstance(v, str):
-        return "a string"
-    if isinstance(v, list):
-        return "an array"
-    if isinstance(v, dict):
-        return "a table"
-    return f"a {type(v).__name__}"
-
-
-def _show(v: Any) -> str:
-    """``v`` for a message (a decimal as written), cut to 60 characters."""
-    s = str(v) if isinstance(v, Decimal) else repr(v)
-    return s if len(s) <= 60 else s[:57] + "..."
 
 
 __all__ = [
