@@ -1049,8 +1049,7 @@ class SmarPod:
         )
         if trace and len(Q) > 1:
             # 0.1 mm above the centre of the platform's top face, in P [m]: on it, not in it.
-            top = np.array([0.0, 0.0, float(self.geometry.value("body.platform_clearance"))
-                            + float(self.geometry.value("body.platform_thickness")) + 1e-4])
+            top = np.array([0.0, 0.0, self.platform_top + 1e-4])
             p.add_path([self.platform_placement(q).act(top) for q in Q], name="platform_path")
         return p
 
