@@ -13,7 +13,7 @@ measurement-model parameters), :func:`identify`
    and keeps the identifiable subset (:func:`~.identifiability.analyse`), holding the others
    at their base values;
 3. solves :math:`\min_\theta \tfrac12 \sum |L^{-1}(y - h(\theta))|^2` by
-   Levenberg-Marquardt (:mod:`.solver`) in the scaled variables
+   Levenberg-Marquardt (:mod:`smarpod_pin.calibration.solver`) in the scaled variables
    :math:`z = (\theta - \theta_0)/s`, each evaluation on the Pinocchio model at
    :math:`\theta` (a copy of one assembly's model with the deviations written in,
    :class:`~.kinematics.KinematicsEvaluator`: the prediction is the Pinocchio model's,
@@ -911,7 +911,7 @@ def identify(
             ``sensor_model``; no gauge is added to them and no selection is made).
         rtol: Rank threshold (:func:`~.identifiability.analyse`).
         tol: Stopping tolerance: Mahalanobis length of the last Gauss-Newton step
-            [standard deviations] (:mod:`.solver`).
+            [standard deviations] (:mod:`smarpod_pin.calibration.solver`).
         max_iter: Iteration cap.
         progress: Show a tqdm progress bar.
         name: Name of the calibrated geometry (default ``"<base> calibrated"``).
