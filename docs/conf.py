@@ -242,9 +242,7 @@ def _missing_reference(app, env, node, contnode):
 #: Each is printed as a note instead of failing the build; every other warning, in a
 #: docstring or a page, still fails it. A fixed entry is named at the end of the build
 #: (``no longer seen``): delete it here.
-KNOWN_DOCSTRING_WARNINGS: tuple[tuple[str, str], ...] = (
-    ("smarpod_pin.calibration.parameters", "Malformed table."),
-)
+KNOWN_DOCSTRING_WARNINGS: tuple[tuple[str, str], ...] = ()
 _SEEN: set[tuple[str, str]] = set()
 
 

@@ -5,16 +5,16 @@ Every leg carries the 14 deviations of :class:`~smarpod_pin.geometry.LegDeviatio
 the full vector :math:`\theta \in \mathbb{R}^{42}`, leg-major. Each entry has a name
 ``<leg>.<field>.<component>``:
 
-===========================  =====  ==========================================
-name                         unit   meaning
-===========================  =====  ==========================================
-``A.zero_offset.x|y|z``      m      rotule at :math:`q = 0` shifted, in ``B``
-``A.axis_tilt.radial.n1|n2`` rad    radial axis tilted along :math:`n_1, n_2`
-``A.axis_tilt.tangential.*`` rad    tangential axis tilts
-``A.axis_tilt.passive.*``    rad    passive slide axis tilts
-``A.scale.radial|tangential``  \-   actuator scale error :math:`k` (:math:`(1+k)\,q`)
-``A.platform_point.x|y|z``   m      rotule point on the platform, in ``P``
-===========================  =====  ==========================================
+===============================  =====  ===================================================
+name                             unit   meaning
+===============================  =====  ===================================================
+``A.zero_offset.x|y|z``          m      rotule at :math:`q = 0` shifted, in ``B``
+``A.axis_tilt.radial.n1|n2``     rad    radial axis tilted along :math:`n_1, n_2`
+``A.axis_tilt.tangential.*``     rad    tangential axis tilts
+``A.axis_tilt.passive.*``        rad    passive slide axis tilts
+``A.scale.radial|tangential``    \-     actuator scale error :math:`k` (:math:`(1+k)\,q`)
+``A.platform_point.x|y|z``       m      rotule point on the platform, in ``P``
+===============================  =====  ===================================================
 
 (:math:`n_1 = z \times a / |z \times a|`, :math:`n_2 = a \times n_1` for the nominal
 axis :math:`a`: see :class:`~smarpod_pin.geometry.LegDeviation`.)
@@ -28,13 +28,13 @@ Beyond the 42 deviations, the full vector of a :class:`ParameterSet` holds, in t
 - the **measurement-model parameters** of its :attr:`~ParameterSet.nuisance` (:class:`Nuisance`),
   each a *correction* to a reference value the data's closed form gives:
 
-  ============================  =====  ===================================================
-  ``instrument.x|y|z``          m      :math:`{}^B M_I`: translation added to the reference's
-  ``instrument.rx|ry|rz``       rad    :math:`{}^B M_I`: rotation :math:`\exp([\phi]_\times) R_0` (in ``B``)
-  ``target.x|y|z``, ``.rx..``   m, rad :math:`{}^P M_T` likewise (in ``P``)
-  ``point.<label>.x|y|z``       m      a distance target's point in ``P``, added to the given one
-  ``beam.<run>.cosine_error``   \-     interferometer run reads :math:`(1 - \varepsilon)` times
-  ============================  =====  ===================================================
+  ============================  ======  ===================================================
+  ``instrument.x|y|z``          m       :math:`{}^B M_I`: translation added to the reference's
+  ``instrument.rx|ry|rz``       rad     :math:`{}^B M_I`: rotation :math:`\exp([\phi]_\times) R_0` (in ``B``)
+  ``target.x|y|z``, ``.rx..``   m, rad  :math:`{}^P M_T` likewise (in ``P``)
+  ``point.<label>.x|y|z``       m       a distance target's point in ``P``, added to the given one
+  ``beam.<run>.cosine_error``   \-      interferometer run reads :math:`(1 - \varepsilon)` times
+  ============================  ======  ===================================================
 
 A :class:`ParameterSet` picks a subset of these names (glob patterns such as
 ``"*.scale.*"``) to estimate; the others stay at the values of its base geometry (and the
