@@ -219,23 +219,11 @@ class Geometry:
                 or any schema error of :meth:`from_dict`.
         """
         p = path_arg("path", path)
-        try:
-            raw = p.read_bytes()
-        except OSError as exc:
-            raise GeometryFileError(p, "", f"cannot read file: {exc.strerror or exc}") from exc
-        try:
-            text = raw.decode("utf-8")
-        except UnicodeDecodeError as exc:
-            raise GeometryFileError(p, f"byte {exc.start}", utf8_reason(raw, exc, "a TOML")) from exc
-        try:
-            data = tomllib.loads(text)
-        except tomllib.TOMLDecodeError as exc:
-            raise GeometryFileError(p, "", f"not valid TOML: {exc}") from exc
-        except RecursionError as exc:
-            raise GeometryFileError(
-                p, "", f"arrays or inline tables nested too deep to parse; expected at most {MAX_DEPTH} "
-                "levels (file > [deviations] > [deviations.<leg>] > entry table > value array)"
-            ) from exc
+        data = read_toml(
+            p, GeometryFileError, "file",
+            f"arrays or inline tables nested too deep to parse; expected at most {MAX_DEPTH} "
+            "levels (file > [deviations] > [deviations.<leg>] > entry table > value array)",
+        )
         return cls.from_dict(data, path=str(p))
 
     @classmethod
@@ -682,6 +670,30 @@ def _to_float(x: int | float) -> float:
         return float(x)
     except OverflowError:  # an integer beyond the float range
         return math.inf
+
+
+def read_toml(
+    p: Path, error: type[GeometryFileError], what: str, too_deep: str, parse_float: Any = float
+) -> dict[str, Any]:
+    """The parsed TOML file ``p``; each failure as ``error(p, key, reason)``.
+
+    ``what`` names the file in the unreadable-file message, ``too_deep`` is the reason given
+    for nesting beyond the parser's depth, ``parse_float`` as :func:`tomllib.loads`.
+    """
+    try:
+        raw = p.read_bytes()
+    except OSError as exc:
+        raise error(p, "", f"cannot read {what}: {exc.strerror or exc}") from exc
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise error(p, f"byte {exc.start}", utf8_reason(raw, exc, "a TOML")) from exc
+    try:
+        return tomllib.loads(text, parse_float=parse_float)
+    except tomllib.TOMLDecodeError as exc:
+        raise error(p, "", f"not valid TOML: {exc}") from exc
+    except RecursionError as exc:
+        raise error(p, "", too_deep) from exc
 
 
 def kind_of(v: Any) -> str:

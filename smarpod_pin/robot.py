@@ -195,8 +195,6 @@ class SmarPod:
         """
         robot = SmarPod.__new__(SmarPod)
         robot._setup(self.geometry, self.urdf_path, self._urdf_given, self.assembly, _scene_arg(scene))
-        if robot._scene is None:  # with_scene(None): an empty scene
-            robot._scene = robot.scene
         return robot
 
     @classmethod

@@ -93,7 +93,6 @@ from typing import Any, ClassVar
 import coal
 import numpy as np
 import pinocchio as pin
-import tomllib
 from numpy.typing import NDArray
 
 from ._validate import finite_array, integer, path_arg, positive, real
@@ -110,7 +109,7 @@ from .exceptions import (
     ShapeError,
     UnknownOptionError,
 )
-from .geometry import did_you_mean, nesting_too_deep, utf8_reason
+from .geometry import did_you_mean, nesting_too_deep, read_toml
 from .geometry import kind_of as _kind
 from .geometry import shown as _show
 
@@ -707,21 +706,12 @@ class Scene:
                 schema error of :meth:`from_dict` (naming the body and the key).
         """
         p = path_arg("path", path)
-        try:
-            raw = p.read_bytes()
-        except OSError as exc:
-            raise SceneFileError(p, "", f"cannot read scene file: {exc.strerror or exc}") from exc
-        try:
-            text = raw.decode("utf-8")
-        except UnicodeDecodeError as exc:
-            raise SceneFileError(p, f"byte {exc.start}", utf8_reason(raw, exc, "a TOML")) from exc
-        try:
-            data = tomllib.loads(text, parse_float=Decimal)
-        except tomllib.TOMLDecodeError as exc:
-            raise SceneFileError(p, "", f"not valid TOML: {exc}") from exc
-        except RecursionError as exc:
-            raise SceneFileError(p, "", f"nested too deep to parse; expected at most {MAX_DEPTH} levels "
-                                        "(file > [[body]] array > body table > value array)") from exc
+        data = read_toml(
+            p, SceneFileError, "scene file",
+            f"nested too deep to parse; expected at most {MAX_DEPTH} levels "
+            "(file > [[body]] array > body table > value array)",
+            parse_float=Decimal,
+        )
         return cls.from_dict(data, path=str(p), folder=Path(os.path.abspath(p)).parent)
 
     @classmethod

@@ -25,7 +25,7 @@ from smarpod_pin.workspace import collision_shapes as cs
 from smarpod_pin.workspace.collisions import (
     SMALL_BATCH,
     CollisionChecker,
-    _history_free,
+    history_free,
     kernel_module,
 )
 
@@ -162,7 +162,7 @@ def test_coal_default_tolerance_only_misses_overlaps(robot, sweep):
     Q, ref = sweep
     ch = robot.collision_checker
     gm = ch.geometry_model
-    data, default = robot.model.createData(), _history_free(pin.GeometryData(gm))
+    data, default = robot.model.createData(), history_free(pin.GeometryData(gm))
     verdict = np.array([pin.computeCollisions(robot.model, data, gm, default, q, True) for q in Q])
     differ = np.flatnonzero(verdict != ref.any(axis=1))
     print(f"coal's default verdict differs on {np.sum(differ < N_RANDOM)} of {N_RANDOM} random poses "

@@ -200,7 +200,7 @@ def forward(robot: RobotLike, q_active: NDArray, guess: NDArray | None = None) -
                 f"DGM failed at actuator reading {k} {np.asarray(q_active)[k].ravel().tolist()} m: {exc}"
             ) from exc
         S[k] = res.q[:, 2]
-    res = solver.result_batch(Qa, Bl, S, it, DEFAULT_POSE_OPTIONS)
+    res = solver.result_batch(Qa, S, it, DEFAULT_POSE_OPTIONS)
     R = np.asarray(res.rotation)
     E = np.asarray(res.translation)
     return Forward(R=R, E=E, p=E - R @ kin.home_position, passive=S)

@@ -125,97 +125,77 @@ def levenberg_marquardt(
             or no step lowers the cost (:math:`\lambda > 10^{12}`); its residual is the
             last step's Mahalanobis length [standard deviations].
     """
-    if loss is not None:
-        return _robust(fun, z0, tol, max_iter, lam0, progress, desc, loss)
-    z = np.array(z0, dtype=float)
-    r, J = fun(z)
-    cost = 0.5 * float(r @ r)
-    history = [cost]
-    lam = lam0
-    ell = np.inf
-    bar = tqdm(total=max_iter, desc=desc, disable=not progress, unit="it", leave=False)
-    try:
-        for it in range(max_iter + 1):
-            step_gn = np.linalg.lstsq(J, -r, rcond=None)[0]
-            ell = float(np.linalg.norm(J @ step_gn))
-            bar.set_postfix(cost=f"{cost:.6g}", step_sigma=f"{ell:.2e}")
-            if ell <= tol:
-                return LMResult(z, r, J, cost, ell, it, tuple(history))
-            if it == max_iter:
-                break
-            JTJ = J.T @ J
-            g = J.T @ r
-            D = np.diag(np.diag(JTJ))
-            while True:
-                step = np.linalg.solve(JTJ + lam * D, -g) if lam > 0 else step_gn
-                r_new, J_new = fun(z + step)
-                cost_new = 0.5 * float(r_new @ r_new)
-                if cost_new < cost:
-                    z, r, J, cost = z + step, r_new, J_new, cost_new
-                    lam = max(lam / 10.0, 1e-12)
-                    history.append(cost)
-                    break
-                lam *= 10.0
-                if lam > 1e12:
-                    raise IdentificationConvergenceError(
-                        f"{desc} (Levenberg-Marquardt: no descent step)", ell, tol, it)
-            bar.update(1)
-    finally:
-        bar.close()
-    raise IdentificationConvergenceError(f"{desc} (Levenberg-Marquardt)", ell, tol, max_iter)
+    if loss is None:
+
+        def system(z: NDArray) -> tuple[NDArray, NDArray, NDArray, NDArray, float]:
+            r, J = fun(z)
+            return r, J, r, J, 0.5 * float(r @ r)
+
+        return _lm(system, z0, tol, max_iter, lam0, progress, desc, "", gn_at_zero=True)
+
+    def weighted(z: NDArray) -> tuple[NDArray, NDArray, NDArray, NDArray, float]:
+        # the robust cost, iteratively reweighted (module docstring)
+        r, J = fun(z)
+        s = r * r
+        w = np.sqrt(loss.weight(s))
+        return r, J, w * r, w[:, None] * J, 0.5 * float(np.sum(loss.rho(s)))
+
+    what, label = f"{loss.kind} loss, ", f"{desc} ({loss.kind})"
+    return _lm(weighted, z0, tol, max_iter, lam0, progress, desc, what, label)
 
 
-def _robust(
-    fun: Callable[[NDArray], tuple[NDArray, NDArray]],
+def _lm(
+    system: Callable[[NDArray], tuple[NDArray, NDArray, NDArray, NDArray, float]],
     z0: NDArray,
     tol: float,
     max_iter: int,
     lam0: float,
     progress: bool,
     desc: str,
-    loss: Loss,
+    what: str,
+    bar_desc: str | None = None,
+    gn_at_zero: bool = False,
 ) -> LMResult:
-    """:func:`levenberg_marquardt` on the robust cost (iteratively reweighted, module docstring)."""
+    """The Levenberg-Marquardt loop of :func:`levenberg_marquardt`.
 
-    def weighted(z: NDArray) -> tuple[NDArray, NDArray, NDArray, NDArray, float]:
-        r, J = fun(z)
-        s = r * r
-        w = np.sqrt(loss.weight(s))
-        return r, J, w * r, w[:, None] * J, 0.5 * float(np.sum(loss.rho(s)))
-
+    ``system(z)`` gives ``(r, J, r_s, J_s, cost)``: the residuals and Jacobian reported, those
+    of the system solved (the same for least squares, reweighted with a loss) and the cost.
+    ``what`` prefixes the method in the error messages, ``bar_desc`` labels the progress bar
+    (default ``desc``); ``gn_at_zero``: with ``lambda = 0`` take the Gauss-Newton step itself.
+    """
     z = np.array(z0, dtype=float)
-    r, J, rw, Jw, cost = weighted(z)
+    r, J, rs, Js, cost = system(z)
     history = [cost]
     lam = lam0
     ell = np.inf
-    bar = tqdm(total=max_iter, desc=f"{desc} ({loss.kind})", disable=not progress, unit="it", leave=False)
+    bar = tqdm(total=max_iter, desc=desc if bar_desc is None else bar_desc, disable=not progress, unit="it",
+               leave=False)
     try:
         for it in range(max_iter + 1):
-            step_gn = np.linalg.lstsq(Jw, -rw, rcond=None)[0]
-            ell = float(np.linalg.norm(Jw @ step_gn))
+            step_gn = np.linalg.lstsq(Js, -rs, rcond=None)[0]
+            ell = float(np.linalg.norm(Js @ step_gn))
             bar.set_postfix(cost=f"{cost:.6g}", step_sigma=f"{ell:.2e}")
             if ell <= tol:
                 return LMResult(z, r, J, cost, ell, it, tuple(history))
             if it == max_iter:
                 break
-            JTJ = Jw.T @ Jw
-            g = Jw.T @ rw
+            JTJ = Js.T @ Js
+            g = Js.T @ rs
             D = np.diag(np.diag(JTJ))
             while True:
-                step = np.linalg.solve(JTJ + lam * D, -g)
-                new = weighted(z + step)
+                step = step_gn if gn_at_zero and not lam > 0 else np.linalg.solve(JTJ + lam * D, -g)
+                new = system(z + step)
                 if new[4] < cost:
                     z = z + step
-                    r, J, rw, Jw, cost = new
+                    r, J, rs, Js, cost = new
                     lam = max(lam / 10.0, 1e-12)
                     history.append(cost)
                     break
                 lam *= 10.0
                 if lam > 1e12:
                     raise IdentificationConvergenceError(
-                        f"{desc} ({loss.kind} loss, Levenberg-Marquardt: no descent step)", ell, tol, it)
+                        f"{desc} ({what}Levenberg-Marquardt: no descent step)", ell, tol, it)
             bar.update(1)
     finally:
         bar.close()
-    raise IdentificationConvergenceError(f"{desc} ({loss.kind} loss, Levenberg-Marquardt)", ell, tol,
-                                         max_iter)
+    raise IdentificationConvergenceError(f"{desc} ({what}Levenberg-Marquardt)", ell, tol, max_iter)

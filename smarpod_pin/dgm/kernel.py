@@ -45,6 +45,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
+from . import newton as _newton_module
 from .equations import kernel_constants as constants  # noqa: F401 - the kernel's API
 from .kernel_layout import (  # noqa: F401 - the kernel's API
     CERT_MARGIN,
@@ -182,77 +183,21 @@ def _newton(
         x, y, z, e0, e1, e2, err = nx, ny, nz, f0, f1, f2, ferr
     return x, y, z, it, err, OK
 
-@njit(cache=True)
+#: :func:`smarpod_pin.dgm.newton.certificate` compiled: the Python path's test, operation for operation.
+_certificate = njit(cache=True)(_newton_module.certificate)
+
+
+@njit(cache=True, inline="always")
 def _certified(
     K: NDArray, c0: float, c1: float, c2: float, c3: float, c4: float, c5: float, c6: float, c7: float,
     c8: float, x0: float, y0: float, z0: float, x: float, y: float, z: float,
 ) -> bool:
-    r"""Whether the root found, ``s = (x, y, z)``, is provably the nearest real root to the start ``s0``.
-
-    Kantorovich's theorem applied at ``s`` itself: with
-    :math:`\beta \ge \lVert J(s)^{-1}\rVert_2 = 1/\sigma_{min}(J)` (a lower bound of
-    :math:`\sigma_{min}^2` by :data:`SIGMA_ITER` monotone Newton steps on the
-    characteristic polynomial of :math:`J^\top J`),
-    :math:`\eta = \lVert J(s)^{-1} e(s)\rVert_2` (the rounding-level Newton step left
-    at ``s``) and :math:`L` = ``K[K_LIP]`` a Lipschitz constant of :math:`J` (each
-    :math:`e_{ij}` is quadratic: its Hessian in :math:`(s_i, s_j)` is
-    :math:`\frac{1}{d_{ij}} \begin{pmatrix} u_i\cdot u_i & -u_i\cdot u_j \\
-    -u_i\cdot u_j & u_j\cdot u_j \end{pmatrix}`, of norm its largest eigenvalue
-    :math:`\lambda_{ij}`; :math:`L = (\sum \lambda_{ij}^2)^{1/2}`), if
-    :math:`h = \beta L \eta \le 1/2` exactly one root lies within
-    :math:`r_- = (1 - \sqrt{1 - 2h})/(\beta L)` of ``s`` (the true root ``s`` rounds)
-    and no other within :math:`r_+ = (1 + \sqrt{1 - 2h})/(\beta L)`. Any other real
-    root :math:`s'` is then at least :math:`r_+ - \lVert s - s_0\rVert` from
-    :math:`s_0`, and the true root at most :math:`\lVert s - s_0\rVert + r_-`: it is
-    the nearest when :math:`2 \lVert s - s_0\rVert + r_- < r_+`. Both inequalities
-    are tested with the relative margin :data:`CERT_MARGIN`. This is the ``"nearest"``
-    mode without enumerating the eight (about 10 float operations per pose more than
-    Newton).
-    """
-    uA, uB, uC = K[K_UU], K[K_UU + 1], K[K_UU + 2]
-    kAB, kBC, kCA = K[K_UIJ], K[K_UIJ + 1], K[K_UIJ + 2]
-    iAB, iBC, iCA = K[K_INV2D], K[K_INV2D + 1], K[K_INV2D + 2]
-    g = (c0, c1, c2, c3, c4, c5, c6, c7, c8, uA, uB, uC, kAB, kBC, kCA, iAB, iBC, iCA)
-    e0, e1, e2, _ = _errors(g, x, y, z)
-    a0, b0, a1, b1, a2, b2 = _jacobian(g, x, y, z)
-    det = a0 * a1 * a2 + b0 * b1 * b2
-    if det == 0.0 or not math.isfinite(det):
-        return False
-    # adj(J): J^-1 = adj / det for J = [[a0, b0, 0], [0, a1, b1], [b2, 0, a2]]
-    m00, m01, m02 = a1 * a2, -b0 * a2, b0 * b1
-    m10, m11, m12 = b1 * b2, a0 * a2, -a0 * b1
-    m20, m21, m22 = -a1 * b2, b0 * b2, a0 * a1
-    # sigma_min(J)^2 >= lam: Newton from 0 on the characteristic polynomial of J^T J
-    # (p(l) = l^3 - t l^2 + m l - det^2: t = |J|_F^2, m = |adj J|_F^2, all roots real and
-    # positive, p concave below its smallest root, so every iterate stays below it; the
-    # first is det^2 / m, the Frobenius bound).
-    t = a0 * a0 + b0 * b0 + a1 * a1 + b1 * b1 + a2 * a2 + b2 * b2
-    m = (
-        m00 * m00 + m01 * m01 + m02 * m02 + m10 * m10 + m11 * m11 + m12 * m12
-        + m20 * m20 + m21 * m21 + m22 * m22
+    """Whether the root ``(x, y, z)`` [m] is provably the nearest real root to the start
+    (:func:`smarpod_pin.dgm.newton.certificate`, where the test is derived), with ``K``'s constants."""
+    return _certificate(
+        c0, c1, c2, c3, c4, c5, c6, c7, c8, K[K_UU], K[K_UU + 1], K[K_UU + 2], K[K_UIJ], K[K_UIJ + 1],
+        K[K_UIJ + 2], K[K_INV2D], K[K_INV2D + 1], K[K_INV2D + 2], K[K_LIP], x0, y0, z0, x, y, z,
     )
-    d2 = det * det
-    lam = 0.0
-    for _ in range(SIGMA_ITER):
-        dp = (3.0 * lam - 2.0 * t) * lam + m
-        if not dp > 0.0:
-            break
-        lam = lam - (((lam - t) * lam + m) * lam - d2) / dp
-    if not lam > 0.0:
-        return False
-    beta = 1.0 / math.sqrt(lam * (1.0 - CERT_MARGIN))
-    n0 = (m00 * e0 + m01 * e1 + m02 * e2) / det
-    n1 = (m10 * e0 + m11 * e1 + m12 * e2) / det
-    n2 = (m20 * e0 + m21 * e1 + m22 * e2) / det
-    eta = math.sqrt(n0 * n0 + n1 * n1 + n2 * n2)
-    bl = beta * K[K_LIP]
-    h = bl * eta
-    if not h <= 0.5 * (1.0 - CERT_MARGIN):
-        return False
-    root = math.sqrt(1.0 - 2.0 * h)
-    dx, dy, dz = x - x0, y - y0, z - z0
-    dist = math.sqrt(dx * dx + dy * dy + dz * dz)
-    return 2.0 * dist + (1.0 - root) / bl < (1.0 + root) / bl * (1.0 - CERT_MARGIN)
 
 
 @njit(cache=True)

@@ -453,7 +453,7 @@ def census(ms: ModeSolver, Q: ArrayLike, chunk: int = 2000, progress: bool = Tru
         S, it, valid = ms.solve_batch(Bl)
         m = Qc.shape[0]
         rows, cols = np.nonzero(valid)
-        res = dgm.result_batch(Qc[rows], Bl[rows], S[rows, cols], it[rows, cols], DEFAULT_POSE_OPTIONS)
+        res = dgm.result_batch(Qc[rows], S[rows, cols], it[rows, cols], DEFAULT_POSE_OPTIONS)
         feas = np.zeros((m, 8), dtype=bool)
         feas[rows, cols] = res.feasible
         real_counts += np.bincount(valid.sum(axis=1), minlength=9)

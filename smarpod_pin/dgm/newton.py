@@ -98,22 +98,33 @@ def newton(
     return x, y, z, it, err
 
 
-def certified(
-    eq: DGMEquations, cf: Sequence[float], s0: Sequence[float], s: Sequence[float]
+def certificate(
+    c0: float, c1: float, c2: float, c3: float, c4: float, c5: float, c6: float, c7: float, c8: float,
+    uA: float, uB: float, uC: float, kAB: float, kBC: float, kCA: float, iAB: float, iBC: float,
+    iCA: float, lip: float, x0: float, y0: float, z0: float, x: float, y: float, z: float,
 ) -> bool:
-    r"""Whether the root ``s`` [m] is certified the nearest real root to the start ``s0`` [m].
+    r"""Whether the root ``s = (x, y, z)`` [m] is provably the nearest real root to the start ``s0``.
 
-    The Kantorovich test of the compiled kernel (``_certified`` in
-    :mod:`smarpod_pin.dgm.kernel`, where it is derived), in plain floats, operation for
-    operation: :math:`h = \beta L \eta \le 1/2` at ``s`` and
-    :math:`2 \lVert s - s_0\rVert_2 + r_- < r_+`, each with the margin
-    :data:`~smarpod_pin.dgm.kernel_layout.CERT_MARGIN`. ``cf``: :meth:`DGMEquations.coefficients`.
+    Kantorovich's theorem applied at ``s`` itself: with
+    :math:`\beta \ge \lVert J(s)^{-1}\rVert_2 = 1/\sigma_{min}(J)` (a lower bound of
+    :math:`\sigma_{min}^2` by :data:`SIGMA_ITER` monotone Newton steps on the
+    characteristic polynomial of :math:`J^\top J`),
+    :math:`\eta = \lVert J(s)^{-1} e(s)\rVert_2` (the rounding-level Newton step left
+    at ``s``) and :math:`L` = ``lip`` a Lipschitz constant of :math:`J` (each
+    :math:`e_{ij}` is quadratic: its Hessian in :math:`(s_i, s_j)` is
+    :math:`\frac{1}{d_{ij}} \begin{pmatrix} u_i\cdot u_i & -u_i\cdot u_j \\
+    -u_i\cdot u_j & u_j\cdot u_j \end{pmatrix}`, of norm its largest eigenvalue
+    :math:`\lambda_{ij}`; :math:`L = (\sum \lambda_{ij}^2)^{1/2}`), if
+    :math:`h = \beta L \eta \le 1/2` exactly one root lies within
+    :math:`r_- = (1 - \sqrt{1 - 2h})/(\beta L)` of ``s`` (the true root ``s`` rounds)
+    and no other within :math:`r_+ = (1 + \sqrt{1 - 2h})/(\beta L)`. Any other real
+    root :math:`s'` is then at least :math:`r_+ - \lVert s - s_0\rVert` from
+    :math:`s_0`, and the true root at most :math:`\lVert s - s_0\rVert + r_-`: it is
+    the nearest when :math:`2 \lVert s - s_0\rVert + r_- < r_+`. Both inequalities
+    are tested with the relative margin :data:`CERT_MARGIN`. This is the ``"nearest"``
+    mode without enumerating the eight (about 10 float operations per pose more than
+    Newton).
     """
-    c0, c1, c2, c3, c4, c5, c6, c7, c8 = cf
-    uA, uB, uC = eq._uu
-    kAB, kBC, kCA = eq._uij
-    iAB, iBC, iCA = eq._inv2d
-    x, y, z = float(s[0]), float(s[1]), float(s[2])
     e0 = (c0 + 2.0 * (x * c1 - y * c2) + x * x * uA + y * y * uB - 2.0 * x * y * kAB) * iAB
     e1 = (c3 + 2.0 * (y * c4 - z * c5) + y * y * uB + z * z * uC - 2.0 * y * z * kBC) * iBC
     e2 = (c6 + 2.0 * (z * c7 - x * c8) + z * z * uC + x * x * uA - 2.0 * z * x * kCA) * iCA
@@ -126,9 +137,14 @@ def certified(
     det = a0 * a1 * a2 + b0 * b1 * b2
     if det == 0.0 or not math.isfinite(det):
         return False
+    # adj(J): J^-1 = adj / det for J = [[a0, b0, 0], [0, a1, b1], [b2, 0, a2]]
     m00, m01, m02 = a1 * a2, -b0 * a2, b0 * b1
     m10, m11, m12 = b1 * b2, a0 * a2, -a0 * b1
     m20, m21, m22 = -a1 * b2, b0 * b2, a0 * a1
+    # sigma_min(J)^2 >= lam: Newton from 0 on the characteristic polynomial of J^T J
+    # (p(l) = l^3 - t l^2 + m l - det^2: t = |J|_F^2, m = |adj J|_F^2, all roots real and
+    # positive, p concave below its smallest root, so every iterate stays below it; the
+    # first is det^2 / m, the Frobenius bound).
     t = a0 * a0 + b0 * b0 + a1 * a1 + b1 * b1 + a2 * a2 + b2 * b2
     m = (
         m00 * m00 + m01 * m01 + m02 * m02 + m10 * m10 + m11 * m11 + m12 * m12
@@ -148,14 +164,27 @@ def certified(
     n1 = (m10 * e0 + m11 * e1 + m12 * e2) / det
     n2 = (m20 * e0 + m21 * e1 + m22 * e2) / det
     eta = math.sqrt(n0 * n0 + n1 * n1 + n2 * n2)
-    bl = beta * eq._lipschitz
+    bl = beta * lip
     h = bl * eta
     if not h <= 0.5 * (1.0 - CERT_MARGIN):
         return False
     root = math.sqrt(1.0 - 2.0 * h)
-    dx, dy, dz = x - float(s0[0]), y - float(s0[1]), z - float(s0[2])
+    dx, dy, dz = x - x0, y - y0, z - z0
     dist = math.sqrt(dx * dx + dy * dy + dz * dz)
     return 2.0 * dist + (1.0 - root) / bl < (1.0 + root) / bl * (1.0 - CERT_MARGIN)
+
+
+def certified(
+    eq: DGMEquations, cf: Sequence[float], s0: Sequence[float], s: Sequence[float]
+) -> bool:
+    """:func:`certificate` with ``eq``'s constants: is the root ``s`` [m] the nearest real root to
+    ``s0`` [m]? ``cf``: :meth:`DGMEquations.coefficients`. The compiled kernel compiles
+    :func:`certificate` itself, so both paths run the same operations.
+    """
+    return certificate(
+        *cf, *eq._uu, *eq._uij, *eq._inv2d, eq._lipschitz, float(s0[0]), float(s0[1]), float(s0[2]),
+        float(s[0]), float(s[1]), float(s[2]),
+    )
 
 
 def newton_batch(

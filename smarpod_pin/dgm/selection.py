@@ -159,7 +159,7 @@ def solve_batch(
     n = Qa.shape[0]
     s0 = np.zeros(3) if guess is None else np.array(dgm.guess_passive(guess))
     if n == 0:
-        return dgm.result_batch(Qa, None, np.zeros((0, 3)), np.zeros(0, dtype=int), options)
+        return dgm.result_batch(Qa, np.zeros((0, 3)), np.zeros(0, dtype=int), options)
     if warm_start:
         Bl = dgm.lines_batch(Qa)
         first = solve(dgm, modes, Qa[0], guess, rule, options, tol, check_travel=False)
@@ -185,7 +185,7 @@ def solve_batch(
         rows = np.arange(n)
         S, it = S_all[rows, chosen], it_all[rows, chosen]
         S[0] = ref  # the exact solution of sample 0 (same mode, equal to DEDUP)
-        return dgm.result_batch(Qa, None, S, it, options, workers)
+        return dgm.result_batch(Qa, S, it, options, workers)
     # Every rule: one fused Newton from s0 over the batch. "track" keeps each converged
     # root; "nearest" and "feasible" keep the roots certified the nearest real root to s0
     # (and feasible); the other rows enumerate their modes (batched eigenvalue method).
@@ -236,9 +236,7 @@ def _select_batch(
     dist[~valid] = np.inf
     if rule == "feasible":
         rows, cols = np.nonzero(valid)
-        res = dgm.result_batch(
-            Qa[rows], Bl[rows], S_all[rows, cols], it_all[rows, cols], DEFAULT_POSE_OPTIONS
-        )
+        res = dgm.result_batch(Qa[rows], S_all[rows, cols], it_all[rows, cols], DEFAULT_POSE_OPTIONS)
         feas = np.zeros((n, 8), dtype=bool)
         feas[rows, cols] = res.feasible
         dist[~feas] = np.inf

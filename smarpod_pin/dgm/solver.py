@@ -23,7 +23,7 @@ global, not an attribute).
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from types import ModuleType
 
 import numpy as np
@@ -193,36 +193,19 @@ class DGMSolver(DGMEquations):
         the compiled kernel (:func:`smarpod_pin.dgm.kernel.result_batch`) or its numpy
         twin (:func:`smarpod_pin.dgm.rows.result_rows`).
         """
-        n = Qa.shape[0]
-        Q = np.array(Qa, dtype=float, order="C").reshape(n, 6)  # copies: writable and contiguous
-        S = np.array(s_pass, dtype=float, order="C").reshape(n, 3)
-        out = np.zeros((n, OUT_SIZE))
-        conv, fixed, k = self._pose_codes(options)
-        kern = self._batch_kernel()
-        fn = rows.result_rows if kern is None else kern.result_batch
-        K = self._K
-
-        def run(a: int, b: int) -> None:
-            fn(K, Q[a:b], S[a:b], conv, fixed, k[0], k[1], k[2], out[a:b])
-
-        in_chunks(n, workers, run)
-        return out
+        S = np.array(s_pass, dtype=float, order="C").reshape(-1, 3)  # a copy: writable and contiguous
+        fn = rows.result_rows if (kern := self._batch_kernel()) is None else kern.result_batch
+        return self._run_rows(fn, Qa, S, (), options, workers)[0]
 
     def result_batch(
         self,
         Qa: NDArray,
-        Bl: NDArray | None,
         s_pass: NDArray,
         iterations: NDArray,
         options: PoseOptions,
         workers: int | None = None,
     ) -> DGMBatchResult:
-        """:meth:`result_rows` as a :class:`DGMBatchResult`, with Newton's ``iterations`` (N,).
-
-        ``Bl`` (the line origins) is accepted for callers that have it and recomputed
-        from ``Qa`` (the same floats).
-        """
-        del Bl
+        """:meth:`result_rows` as a :class:`DGMBatchResult`, with Newton's ``iterations`` (N,)."""
         out = self.result_rows(Qa, s_pass, options, workers)
         return batch_result(out, np.asarray(iterations, dtype=int).copy(), options)
 
@@ -253,22 +236,37 @@ class DGMSolver(DGMEquations):
             (:func:`smarpod_pin.dgm.rows.track_rows`), bitwise equal but for the pose
             angles' trigonometry (:mod:`smarpod_pin.dgm.rows`).
         """
+        S = np.empty((Qa.shape[0], 3))  # writable and contiguous, as the compiled signature wants
+        S[:] = S0
+        fn = rows.track_rows if (kern := self._batch_kernel()) is None else kern.track_batch
+        out, status = self._run_rows(fn, Qa, S, (float(tol), int(max_iter)), options, workers, status=True)
+        return out, status
+
+    def _run_rows(
+        self,
+        fn: Callable[..., None],
+        Qa: NDArray,
+        S: NDArray,
+        before: tuple[float | int, ...],
+        options: PoseOptions,
+        workers: int | None,
+        status: bool = False,
+    ) -> tuple[NDArray, NDArray | None]:
+        """Run a row loop ``fn(K, Q, S, *before, conv, fixed, k0, k1, k2, out[, status])`` over
+        ``workers`` row ranges; returns ``(out, status)`` (``status`` ``None`` unless asked)."""
         n = Qa.shape[0]
         Q = np.array(Qa, dtype=float, order="C").reshape(n, 6)  # a copy: writable and contiguous
-        S = np.empty((n, 3))  # writable and contiguous, as the compiled signature wants
-        S[:] = S0
         out = np.zeros((n, OUT_SIZE))
-        status = np.zeros(n, dtype=np.int64)
+        st = np.zeros(n, dtype=np.int64) if status else None
         conv, fixed, k = self._pose_codes(options)
-        kern = self._batch_kernel()
-        fn = rows.track_rows if kern is None else kern.track_batch
-        K, tol, max_iter = self._K, float(tol), int(max_iter)
+        K = self._K
 
         def run(a: int, b: int) -> None:
-            fn(K, Q[a:b], S[a:b], tol, max_iter, conv, fixed, k[0], k[1], k[2], out[a:b], status[a:b])
+            tail = (out[a:b],) if st is None else (out[a:b], st[a:b])
+            fn(K, Q[a:b], S[a:b], *before, conv, fixed, k[0], k[1], k[2], *tail)
 
         in_chunks(n, workers, run)
-        return out, status
+        return out, st
 
     def _pose_codes(self, options: PoseOptions) -> tuple[int, bool, tuple[float, float, float]]:
         """The kernel's convention code, fixed-pivot flag and pivot [m] for ``options``."""

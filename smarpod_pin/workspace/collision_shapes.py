@@ -378,6 +378,25 @@ def extents(Rg: NDArray, tables: CollisionTables, geoms: NDArray | None = None) 
 
 
 # -- exact tests on flat arrays of M candidate pairs ------------------------------------------
+def distance_lower_bounds(
+    Q: NDArray, tables: CollisionTables, first: NDArray, second: NDArray, precision: float
+) -> NDArray:
+    """Lower bounds (N, P) [m] of the signed distances of the pairs ``(first, second)`` (P,) of
+    geometry indices at configurations ``Q`` (N, nq): their axis-aligned boxes' and bounding
+    spheres' separations, less ``precision`` (that of the distances they bound).
+
+    The shapes lie in both, so a penetration is at most theirs: the bounds hold for negative
+    distances too.
+    """
+    Rg, tg = placements(Q, tables)
+    c = tg + np.einsum("ngij,gj->ngi", Rg, tables.geom_centre)
+    ext = extents(Rg, tables)
+    d = c[:, first] - c[:, second]
+    boxes = (np.abs(d) - ext[:, first] - ext[:, second]).max(axis=2)
+    spheres = np.linalg.norm(d, axis=2) - tables.geom_radius[first] - tables.geom_radius[second]
+    return np.maximum(boxes, spheres) - precision
+
+
 def _dot(a: NDArray, b: NDArray) -> NDArray:
     return np.einsum("...i,...i->...", a, b)
 

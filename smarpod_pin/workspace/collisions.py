@@ -236,7 +236,7 @@ def _box_or_sphere(geometry: Any) -> bool:
     return isinstance(geometry, (coal.Box, coal.Sphere))
 
 
-def _history_free(gdata: pin.GeometryData) -> pin.GeometryData:
+def history_free(gdata: pin.GeometryData) -> pin.GeometryData:
     """Make every GJK start from coal's default guess, not from the previous call's result.
 
     ``pin.GeometryData`` enables coal's cached GJK guess, so a penetration depth (and, at
@@ -349,7 +349,7 @@ class CollisionChecker:
         gm.removeAllCollisionPairs()
         for i, j in pairs:
             gm.addCollisionPair(pin.CollisionPair(i, j))
-        gd = _history_free(pin.GeometryData(gm))
+        gd = history_free(pin.GeometryData(gm))
         data = self.model.createData()
         pin.updateGeometryPlacements(self.model, data, gm, gd, pin.neutral(self.model))
         return np.array([pin.computeDistance(gm, gd, k).min_distance for k in range(len(pairs))])
@@ -370,7 +370,7 @@ class CollisionChecker:
         loc = self._local
         if not hasattr(loc, "data"):
             loc.data = self.model.createData()
-            gdata = _exact_verdicts(_history_free(pin.GeometryData(self.geometry_model)))
+            gdata = _exact_verdicts(history_free(pin.GeometryData(self.geometry_model)))
             for k in self.scene_pairs:
                 req = gdata.distanceRequests[k]
                 req.gjk_tolerance = CLEARANCE_TOLERANCE
@@ -479,16 +479,11 @@ class CollisionChecker:
         return dist, which
 
     def _distance_bounds(self, Q: NDArray, sp: NDArray) -> NDArray:
-        """Lower bounds (N, S) [m] of the scene pairs' distances: centre distance minus radii."""
+        """Lower bounds (N, S) [m] of the scene pairs' distances (boxes and bounding spheres)."""
         tb = self.tables
         if tb is None:
             return np.full((Q.shape[0], sp.size), -np.inf)
-        Rg, tg = shapes.placements(Q, tb)
-        a, b = self._first[sp], self._second[sp]
-        ca = tg[:, a] + np.einsum("npij,pj->npi", Rg[:, a], tb.geom_centre[a])
-        cb = tg[:, b] + np.einsum("npij,pj->npi", Rg[:, b], tb.geom_centre[b])
-        # the bounding spheres' radii, grown by the distances' precision (a true lower bound)
-        return np.linalg.norm(ca - cb, axis=2) - tb.geom_radius[a] - tb.geom_radius[b] - CLEARANCE_TOLERANCE
+        return shapes.distance_lower_bounds(Q, tb, self._first[sp], self._second[sp], CLEARANCE_TOLERANCE)
 
     # -- batches: the exact tests first, coal within the band -------------------------------
     @property

@@ -121,12 +121,10 @@ from __future__ import annotations
 
 import math
 import threading
-import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from typing import Any, Protocol
 
-import coal
 import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
@@ -138,7 +136,7 @@ from ..pose import Pose, PoseOptions, rigid_motions
 from ..singularity import gosselin_angeles
 from ..velocity import length_scaled
 from . import collision_shapes as shapes
-from .collisions import CLEARANCE_TOLERANCE, Collision, kernel_module
+from .collisions import CLEARANCE_TOLERANCE, Collision, history_free, kernel_module
 from .reachability import ClearanceViolation, PoseEvaluator
 
 #: Default resolution of a path check [m]: the largest motion of any body point between the
@@ -494,14 +492,10 @@ class PathChecker:
         loc = self._local
         if not hasattr(loc, "data"):
             gm = self.checker.geometry_model
-            gdata = pin.GeometryData(gm)
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore", DeprecationWarning)  # the flag is deprecated in coal 3
-                for req in gdata.distanceRequests:  # coal's default guess: answers independent of history
-                    req.enable_cached_gjk_guess = False
-                    req.gjk_initial_guess = coal.GJKInitialGuess.DefaultGuess
-                    req.gjk_tolerance = CLEARANCE_TOLERANCE
-                    req.epa_tolerance = CLEARANCE_TOLERANCE
+            gdata = history_free(pin.GeometryData(gm))  # answers independent of the calls before
+            for req in gdata.distanceRequests:
+                req.gjk_tolerance = CLEARANCE_TOLERANCE
+                req.epa_tolerance = CLEARANCE_TOLERANCE
             loc.data, loc.gdata = self.checker.model.createData(), gdata
         return loc.data, loc.gdata
 
@@ -542,14 +536,7 @@ class PathChecker:
         n, P = q_pin.shape[0], self.n_pairs
         if tb is None or P == 0:
             return np.full((n, P), -np.inf)
-        Rg, tg = shapes.placements(q_pin, tb)
-        c = tg + np.einsum("ngij,gj->ngi", Rg, tb.geom_centre)
-        ext = shapes.extents(Rg, tb)
-        a, b = tb.pair_first, tb.pair_second
-        d = c[:, a] - c[:, b]
-        boxes = (np.abs(d) - ext[:, a] - ext[:, b]).max(axis=2)
-        spheres = np.linalg.norm(d, axis=2) - tb.geom_radius[a] - tb.geom_radius[b]
-        return np.maximum(boxes, spheres) - CLEARANCE_TOLERANCE
+        return shapes.distance_lower_bounds(q_pin, tb, tb.pair_first, tb.pair_second, CLEARANCE_TOLERANCE)
 
     def _exact(self, q_pin: NDArray, pairs: NDArray) -> NDArray:
         """Coal's signed distances [m] of ``pairs`` at one configuration ``q_pin`` (nq,)."""
