@@ -155,8 +155,9 @@ def path_arg(name: str, value: Any) -> Path:
     """``value`` (a ``str`` or ``os.PathLike``) as a :class:`~pathlib.Path`.
 
     Raises:
-        ArgumentTypeError: anything else, or an empty string.
+        ArgumentTypeError: anything else, an empty string, or one with a NUL character (no
+            file system takes it).
     """
-    if isinstance(value, (str, os.PathLike)) and str(value) != "":
+    if isinstance(value, (str, os.PathLike)) and str(value) != "" and "\x00" not in str(value):
         return Path(value)
-    raise ArgumentTypeError(name, value, "a file path (str or pathlib.Path)")
+    raise ArgumentTypeError(name, value, "a file path (str or pathlib.Path, without NUL characters)")
