@@ -17,6 +17,11 @@ A stored output holding an absolute path, a memory address, a date or time, a du
 progress bar or an error is refused (the notebook is left as it was and the problem named):
 fix the cell, do not store it. ``tests/test_docs.py`` checks the stored notebooks the same way
 (:func:`problems`) and that two executions give the same outputs.
+
+Floating-point results differ between CPUs in their last digits (SIMD and BLAS kernels,
+about 1e-13 relative here). A notebook whose new outputs :func:`agree` with the stored ones is
+left as it is, so re-executing on another machine leaves git clean unless a result really
+changed; the docs' output blocks are compared by the same rule (``tests/test_docs.py``).
 """
 
 from __future__ import annotations
@@ -36,6 +41,90 @@ NONDETERMINISTIC = re.compile(
     r"|[0-9.]+ ?(it/s|s/it)\b|\belapsed\b|Wall time|CPU times|application/vnd\.jupyter\.widget)"
 )
 _IMAGE = re.compile(r"^image/")
+
+#: A number as printed: an optional sign, digits with an optional decimal point, an optional
+#: exponent; not part of a name (``q1``), a version (``3.11.7``) or a unit-suffixed value (``1.5m``).
+NUMBER = re.compile(r"(?<![\w.])[-+]?(?:\d+\.\d*|\.\d+|\d+)(?:[eE][-+]?\d+)?(?![\w.])")
+
+#: The most significant digits a shown float may have. Results differ between CPUs by up to
+#: about 1e-12 relative (observed: 2e-13 on calibrated parameters, from SIMD and BLAS
+#: reassociation amplified by the fit's conditioning); the last shown unit of a value with 10
+#: significant digits is at least 1e-10 relative, a hundred times that, so the noise can at most
+#: flip the last digit of a value that sits on a rounding boundary.
+MAX_SHOWN_DIGITS = 10
+
+
+def _last_unit(token: str) -> float | None:
+    """One unit of the last shown digit of a float token (``None`` for an integer: exact)."""
+    mantissa, _, exponent = token.lower().partition("e")
+    if "." not in mantissa and not exponent:
+        return None
+    decimals = len(mantissa.partition(".")[2])
+    return 10.0 ** (int(exponent or 0) - decimals)
+
+
+def significant_digits(token: str) -> int:
+    """The significant digits of a float token (0 for an integer, which is exact)."""
+    if _last_unit(token) is None:
+        return 0
+    digits = token.lower().partition("e")[0].lstrip("+-").replace(".", "").lstrip("0")
+    return len(digits) or 1
+
+
+def agree(shown: str, printed: str) -> bool:
+    """Whether ``printed`` is ``shown`` up to the rounding of the numbers shown.
+
+    The text between numbers must be the same (runs of blanks count as one, so a column that
+    widens by a digit still matches); integers (counts, ranks, codes, exit statuses) must be
+    equal; a float printed may differ from the one shown by at most one unit of the shown
+    value's last digit, the most that a CPU's last-bit noise can move a rounded value (see
+    :data:`MAX_SHOWN_DIGITS`).
+    """
+    if shown == printed:
+        return True
+    a, b = NUMBER.split(shown), NUMBER.split(printed)
+    if len(a) != len(b) or any(" ".join(x.split()) != " ".join(y.split()) for x, y in zip(a, b)):
+        return False
+    for s, p in zip(NUMBER.findall(shown), NUMBER.findall(printed)):
+        unit = _last_unit(s)
+        if unit is None or _last_unit(p) is None:
+            if s != p:
+                return False
+        elif abs(float(p) - float(s)) > unit * (1 + 1e-9):
+            return False
+    return True
+
+
+def too_precise(text: str) -> list[str]:
+    """The floats of ``text`` shown with more than :data:`MAX_SHOWN_DIGITS` significant digits."""
+    return [t for t in NUMBER.findall(text) if significant_digits(t) > MAX_SHOWN_DIGITS]
+
+
+def outputs_agree(stored, new) -> bool:
+    """Whether notebook ``new`` has ``stored``'s cells and outputs, texts agreeing (:func:`agree`)
+    and everything else (images included) equal."""
+    a = [c for c in stored.cells if c.cell_type == "code"]
+    b = [c for c in new.cells if c.cell_type == "code"]
+    if len(a) != len(b) or any(x.source != y.source for x, y in zip(a, b)):
+        return False
+    for x, y in zip(a, b):
+        if len(x.outputs) != len(y.outputs):
+            return False
+        for o, n in zip(x.outputs, y.outputs):
+            if o.output_type != n.output_type or o.get("name") != n.get("name"):
+                return False
+            if "text" in o and not agree(o.text, n.get("text", "")):
+                return False
+            od, nd = o.get("data", {}), n.get("data", {})
+            if set(od) != set(nd):
+                return False
+            for key, value in od.items():
+                if isinstance(value, str) and key.startswith("text/"):
+                    if not agree(value, nd[key]):
+                        return False
+                elif value != nd[key]:
+                    return False
+    return True
 
 
 def execute(path: Path, workdir: Path | None = None, timeout: int = 600):
@@ -121,6 +210,9 @@ def main(names: list[str]) -> int:
             status = 1
             print("\n".join(bad), file=sys.stderr)
             print(f"NOT stored: {path.name} (fix the cells above)", file=sys.stderr)
+            continue
+        if outputs_agree(nbformat.read(path, as_version=4), nb):
+            print(f"executed {path.name}: outputs unchanged (to the rounding shown), kept as stored")
             continue
         nbformat.write(nb, path)
         print(f"executed {path.name}")

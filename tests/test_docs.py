@@ -2,6 +2,11 @@
 
 - Every ```python block of a page in ``docs/`` runs, in order, in one namespace per page;
   what a block prints is compared with the ```text block right after it (the output shown).
+  Numbers are compared to the rounding shown (``notebooks/execute.py``'s ``agree``): integers
+  exactly, a float within one unit of its last shown digit, because floating-point results differ
+  between CPUs in their last bits (about 1e-13 relative) and a rounded value on a rounding
+  boundary may flip its last digit; no shown float has more than ``MAX_SHOWN_DIGITS`` (10)
+  significant digits, so that unit is always far above that noise (tested below).
   A block that prints must show its output; a ```text block right after a python block is
   always its output.
 - Every ```console block runs: ``$ smarpod-pin ...`` lines through the command line (in this
@@ -153,16 +158,30 @@ def console(body: str) -> list[tuple[str, str, str]]:
     return out
 
 
+def _execute_module():
+    """``notebooks/execute.py``: how notebooks are executed and what their outputs may not hold."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("notebooks_execute", NOTEBOOKS / "execute.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+EXECUTE = _execute_module()
+
+
 def _lines_match(exp: list[str], act: list[str]) -> bool:
     if not exp:
         return not act
     if exp[0] == "...":
         return any(_lines_match(exp[1:], act[k:]) for k in range(len(act) + 1))
-    return bool(act) and exp[0] == act[0] and _lines_match(exp[1:], act[1:])
+    return bool(act) and EXECUTE.agree(exp[0], act[0]) and _lines_match(exp[1:], act[1:])
 
 
 def matches(expected: str, actual: str) -> bool:
-    """Equal line by line (trailing blanks aside); a line ``...`` shown stands for any number of lines."""
+    """Line by line, numbers to the rounding shown (``agree``), trailing blanks aside; a line
+    ``...`` shown stands for any number of lines."""
     exp = [e.rstrip() for e in expected.rstrip("\n").split("\n")]
     act = [a.rstrip() for a in actual.rstrip("\n").split("\n")]
     return _lines_match(exp, act)
@@ -372,17 +391,81 @@ def test_every_page_is_in_a_toctree():
         assert f"notebooks/{nb.stem}" in linked, f"notebook {nb.name} is in no toctree"
 
 
+# -- shown numbers ---------------------------------------------------------------------------------
+def _shown_outputs() -> list[tuple[str, str]]:
+    """``(where, text)`` of every output the docs and notebooks show: the text blocks after python
+    blocks, the output lines of console blocks, the stored text outputs of the notebooks."""
+    out = []
+    for page in [*PAGES, ROOT / "README.md"]:
+        text = page.read_text()
+        name = page.relative_to(ROOT).as_posix()
+        out += [(f"{name}:{shown.line}", shown.body) for _, shown in pairs(text) if shown is not None]
+        for b in blocks(text):
+            if b.info == "console":
+                lines = [line for line in b.body.splitlines() if not line.startswith("$ ")]
+                out.append((f"{name}:{b.line}", "\n".join(lines)))
+    nbformat = pytest.importorskip("nbformat")
+    for path in sorted(NOTEBOOKS.glob("*.ipynb")):
+        code = [c for c in nbformat.read(path, as_version=4).cells if c.cell_type == "code"]
+        for k, cell in enumerate(code):
+            for o in cell.get("outputs", []):
+                texts = [o.text] if "text" in o else [v for key, v in o.get("data", {}).items()
+                                                     if key.startswith("text/") and isinstance(v, str)]
+                out += [(f"{path.name}: code cell {k}", t) for t in texts]
+    return out
+
+
+def test_shown_floats_hold_no_more_digits_than_the_computation_guarantees():
+    """Every float the docs and notebooks show has at most ``MAX_SHOWN_DIGITS`` significant
+    digits, so that comparing it to one unit of its last digit (``agree``) holds on every CPU."""
+    bad = [f"{where}: {tokens}" for where, text in _shown_outputs() if (tokens := EXECUTE.too_precise(text))]
+    assert not bad, "print these rounded (a few significant digits):\n" + "\n".join(bad)
+
+
+@pytest.mark.parametrize(("shown", "printed", "same"), [
+    ("variance factor 0.9842 (rank 36)", "variance factor 0.9842 (rank 36)", True),
+    ("variance factor 0.9842 (rank 36)", "variance factor 0.9843 (rank 36)", True),   # one unit
+    ("variance factor 0.9842 (rank 36)", "variance factor 0.9844 (rank 36)", False),  # two units
+    ("variance factor 0.9842 (rank 36)", "variance factor 0.9842 (rank 37)", False),  # integers exact
+    ("step 8.18e-07 sd", "step 8.19e-07 sd", True),
+    ("step 8.18e-07 sd", "step 8.18e-06 sd", False),
+    ("[ 0.5  0.  -1. ]", "[ 0.5 -0.  -1. ]", True),                                   # -0. is 0.
+    ("  A.zero_offset.y   30.8810", "  A.zero_offset.y    30.8811", True),             # column width
+    ("python 3.11.7", "python 3.11.8", False),                                        # not a number
+    ("z = 1.5m", "z = 1.6m", False),
+    ("leg A", "leg B", False),
+])
+def test_shown_numbers_agree_to_their_rounding(shown, printed, same):
+    assert EXECUTE.agree(shown, printed) is same
+
+
+def test_reexecution_keeps_a_notebook_whose_outputs_moved_only_in_float_noise():
+    """``notebooks/execute.py`` stores a notebook again only when an output really changed."""
+    nbformat = pytest.importorskip("nbformat")
+    stored = nbformat.read(NOTEBOOKS / "calibration.ipynb", as_version=4)
+    cell, token = next((c, t) for c in stored.cells if c.cell_type == "code"
+                       for o in c.outputs[:1] if "text" in o
+                       for t in EXECUTE.NUMBER.findall(o.text) if EXECUTE.significant_digits(t) >= 3)
+    unit = EXECUTE._last_unit(token)
+
+    def moved(by: float):
+        new = nbformat.from_dict(json.loads(json.dumps(stored)))
+        c = new.cells[stored.cells.index(cell)]
+        c.outputs[0].text = c.outputs[0].text.replace(token, repr(float(token) + by), 1)
+        return new
+
+    assert EXECUTE.outputs_agree(stored, stored)
+    assert EXECUTE.outputs_agree(stored, moved(1e-13 * abs(float(token))))  # last-bit noise: kept
+    assert not EXECUTE.outputs_agree(stored, moved(3 * unit))               # a real change: stored
+
+
+def test_too_precise_counts_significant_digits():
+    assert EXECUTE.too_precise("0.0005 0.03490658503988659 20.000000000000004 1e-08 123456789") == [
+        "0.03490658503988659", "20.000000000000004"]
+    assert EXECUTE.significant_digits("0.00606217783") == 9
+
+
 # -- notebooks ---------------------------------------------------------------------------------------
-def _execute_module():
-    """``notebooks/execute.py``: how notebooks are executed and what their outputs may not hold."""
-    import importlib.util
-
-    spec = importlib.util.spec_from_file_location("notebooks_execute", NOTEBOOKS / "execute.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
 NOTEBOOK_PATHS = sorted(NOTEBOOKS.glob("*.ipynb"))
 
 
@@ -391,7 +474,7 @@ def test_stored_notebook_outputs_are_clean(path):
     """No absolute path, address, time, progress bar, stderr or error in the stored outputs, and
     the stored form is what ``notebooks/execute.py`` stores (no timings, merged streams)."""
     nbformat = pytest.importorskip("nbformat")
-    ex = _execute_module()
+    ex = EXECUTE
     nb = nbformat.read(path, as_version=4)
     assert not ex.problems(nb, path.name)
     assert nbformat.writes(ex.clean(nbformat.read(path, as_version=4))) == nbformat.writes(nb), (
@@ -405,7 +488,7 @@ def _outputs(nb) -> list[str]:
 def test_notebook_reexecution_is_deterministic(tmp_path):
     """The fastest notebook, executed twice: the same stored outputs, byte for byte (figures too)."""
     pytest.importorskip("nbclient")
-    ex = _execute_module()
+    ex = EXECUTE
     path = NOTEBOOKS / "thesis_reproduction.ipynb"
     runs = []
     for tag in ("first", "second"):

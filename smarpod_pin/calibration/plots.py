@@ -19,19 +19,33 @@ from .identifiability import Identifiability
 from .identification import DISPLAY, CalibrationResult
 from .validation import PredictionErrors
 
+#: Below this ratio :math:`s_k / s_1` a singular value is rounding, not data: LAPACK computes the
+#: singular values of a float64 matrix with an absolute error of about
+#: :math:`\varepsilon\,s_1 \sqrt{m n}`, below :math:`10^{-13} s_1` for the campaigns here (up to
+#: :math:`10^4` rows, 42 columns). :func:`singular_values` draws such values on this floor, so that a
+#: figure shows the same thing on every CPU.
+ROUNDING_FLOOR: float = 1e-12
+
 
 def singular_values(spectra: Mapping[str, Identifiability]) -> Figure:
-    """Normalised singular values :math:`s_k / s_1` of each labelled analysis, log scale."""
+    """Normalised singular values :math:`s_k / s_1` of each labelled analysis, log scale.
+
+    Ratios below :data:`ROUNDING_FLOOR` (rounding of the SVD, which differs between CPUs) are
+    drawn on the floor, in the shaded band.
+    """
     fig = Figure(figsize=(6.4, 3.6), layout="constrained")
     ax = fig.add_subplot()
     rtol = None
     for label, ident in spectra.items():
         s = ident.singular_values
-        s = np.maximum(s / s[0], 1e-20)
+        s = np.maximum(s / s[0], ROUNDING_FLOOR)
         ax.semilogy(np.arange(1, len(s) + 1), s, "o-", ms=3, label=f"{label} (rank {ident.rank})")
         rtol = ident.rtol
     if rtol is not None:
         ax.axhline(rtol, color="k", ls="--", lw=0.8, label=f"rank threshold {rtol:.0e}")
+    ax.set_ylim(ROUNDING_FLOOR / 10, 10)
+    ax.axhspan(ROUNDING_FLOOR / 10, ROUNDING_FLOOR, color="0.88", lw=0,
+               label=f"rounding (below {ROUNDING_FLOOR:.0e})")
     ax.set_xlabel("singular value index")
     ax.set_ylabel("s_k / s_1 (typical units)")
     ax.set_title("Identification Jacobian spectra")
