@@ -461,6 +461,21 @@ class SceneFileError(GeometryFileError):
             self.args = (f"{self.path}{where} (body {body!r}): {reason}",)
 
 
+class ConfigFileError(GeometryFileError):
+    """The virtual controller's configuration file (TOML) is missing, malformed or inconsistent.
+
+    A subclass of :class:`GeometryFileError`: the file names robots (geometry files) and
+    scenes, fails the same way (a path, a key, a reason), and a bad geometry or scene file it
+    names is reported as its own error at the key that names it.
+
+    Attributes:
+        path: The configuration file.
+        key: The key at fault, e.g. ``'locators."usb:ix:0".time_scale'`` (may be empty; a TOML
+            syntax error gives the line in ``reason``).
+        reason: What is wrong.
+    """
+
+
 class MismatchedPosesError(InvalidInputError):
     """Two poses of one path are read differently (convention, pivot or pivot mode).
 

@@ -2,10 +2,15 @@
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 import pytest
 
 from smarpod_pin import SmarPod
+
+# The virtual controller reads its configuration file from the environment; the tests set their own.
+os.environ.pop("SMARPOD_PIN_CONFIG", None)
 
 
 @pytest.fixture(scope="session")

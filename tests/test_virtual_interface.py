@@ -136,9 +136,11 @@ def test_status_info_systems_models():
     assert smarpod.GetModels() == sorted([virtual.VIRTUAL_MODEL, 4242])
     assert "115.25" in smarpod.GetModelName(virtual.VIRTUAL_MODEL)
     assert "sim:chamber" in smarpod.GetModelName(4242)
+    smarpod.Open(7, "sim:")  # "sim:" takes any model code, so GetModelName names it
+    assert "115.25" in smarpod.GetModelName(7)
     with pytest.raises(Error) as ei:
-        smarpod.GetModelName(7)
-    assert _code(ei) == ErrorCode.HARDWARE_MODEL_UNKNOWN
+        smarpod.GetModelName(-7)
+    assert _code(ei) == ErrorCode.INVALID_PARAMETER
 
 
 def test_open_locators_and_models():
@@ -147,9 +149,13 @@ def test_open_locators_and_models():
     h2 = smarpod.Open(10001, "sim:anything")  # an unconfigured "sim:NAME": the nominal robot
     assert virtual.device(h2).robot.geometry.name == SmarPod.nominal().geometry.name
     assert h2 != h
-    with pytest.raises(Error) as ei:
-        smarpod.Open(10001, "usb:ix:0")  # not bound
-    assert _code(ei) == ErrorCode.INVALID_SYSTEM_LOCATOR and ei.value.func == "Open"
+    h3 = smarpod.Open(10001, "usb:ix:0")  # not bound: any well-formed locator opens the nominal robot
+    assert virtual.device(h3).robot is virtual.device(h2).robot and virtual.clock(h3).time_scale == 1.0
+    for bad in ("usb", "usb ix:0", ":ix", "usb:ix:é", "sim:" + "x" * 252, 7):
+        with pytest.raises(Error) as ei:
+            smarpod.Open(10001, bad)
+        assert _code(ei) == ErrorCode.INVALID_SYSTEM_LOCATOR and ei.value.func == "Open"
+    smarpod.Open(10001, "sim:" + "x" * 251)  # 255 characters: the longest locator
     virtual.configure("usb:ix:0", time_scale=0, model=10001)
     smarpod.Open(10001, "usb:ix:0")
     with pytest.raises(Error) as ei:

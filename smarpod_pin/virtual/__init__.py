@@ -5,11 +5,15 @@ the vendor's package ``smaract.smarpod``: a script written for the real controll
 unchanged with ``import smarpod_pin.virtual.smarpod as smarpod``. This package sets the
 virtual devices up and looks inside them:
 
-- :func:`configure` binds a locator to a robot (a calibrated :class:`smarpod_pin.SmarPod`),
-  a scene (:class:`smarpod_pin.Scene`), a clock speed and a model code;
-  :func:`unconfigure` forgets it. ``"sim:"`` and ``"sim:NAME"`` open the packaged nominal
-  geometry until configured; any other locator (an existing script's ``"usb:ix:0"``) opens
-  once configured. ``FindSystems()`` lists ``"sim:"`` and the configured locators.
+- Without configuration every well-formed locator (``"sim:"``, an existing script's
+  ``"usb:ix:0"``) opens the packaged nominal geometry, no scene, on a real-time clock.
+  A configuration file named by ``SMARPOD_PIN_CONFIG`` (:mod:`smarpod_pin.virtual.config`;
+  :func:`use_config`) sets, without code, the robot (a geometry file or a calibration
+  result), the scene, the clock speed and the model code, as defaults and per locator, and
+  which locators exist. :func:`configure` binds a locator from Python (a calibrated
+  :class:`smarpod_pin.SmarPod`, a :class:`smarpod_pin.Scene`, a clock speed, a model code),
+  over the file; :func:`unconfigure` forgets it. ``FindSystems()`` lists ``"sim:"`` (or the
+  file's locators) and the configured ones.
 - :func:`device` gives the :class:`VirtualDevice` of a handle: its robot and scene, its pose
   and joint values now (:meth:`VirtualDevice.snapshot`), its moves, its recorded
   :class:`History`, and :meth:`VirtualDevice.preview`, the recorded motion as a meshcat page.
@@ -115,6 +119,7 @@ path checks) holds the lock.
 from __future__ import annotations
 
 from .clocks import VirtualClock
+from .config import ENV_VAR, Config, Settings, locator_problem, read_config
 from .devices import (
     CALIBRATION_TIME,
     MAX_FREQUENCY,
@@ -127,25 +132,44 @@ from .devices import (
     Snapshot,
     VirtualDevice,
 )
-from .registry import SIM_LOCATOR, VIRTUAL_MODEL, clock, configure, device, handles, unconfigure
+from .registry import (
+    SIM_LOCATOR,
+    VIRTUAL_MODEL,
+    clock,
+    config_error,
+    configure,
+    current_config,
+    device,
+    handles,
+    unconfigure,
+    use_config,
+)
 
 __all__ = [
     "CALIBRATION_TIME",
+    "ENV_VAR",
     "MAX_FREQUENCY",
     "REFERENCING_TIME",
     "SIM_LOCATOR",
     "TIMING_INTERVALS",
     "VIRTUAL_MODEL",
+    "Config",
     "Event",
     "History",
     "MoveRecord",
     "Profile",
+    "Settings",
     "Snapshot",
     "VirtualClock",
     "VirtualDevice",
     "clock",
+    "config_error",
     "configure",
+    "current_config",
     "device",
     "handles",
+    "locator_problem",
+    "read_config",
     "unconfigure",
+    "use_config",
 ]

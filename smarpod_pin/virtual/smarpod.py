@@ -200,7 +200,8 @@ def GetDLLVersion() -> tuple[int, int, int]:
 
 @_api
 def FindSystems(options: str = "") -> str:
-    """The locators of the virtual systems, one per line: ``"sim:"`` then every configured one.
+    """The locators of the virtual systems, one per line: ``"sim:"`` (or the configuration file's
+    locators) then every one given to :func:`smarpod_pin.virtual.configure`.
 
     Args:
         options: Search options (accepted and ignored).
@@ -260,12 +261,13 @@ def Open(model: int, locator: str) -> int:
 
     Args:
         model: Model code (unsigned); any, unless the locator was configured with one.
-        locator: ``"sim:"`` or ``"sim:NAME"`` (the packaged nominal robot unless configured),
-            or a locator bound by :func:`smarpod_pin.virtual.configure`.
+        locator: Any well-formed locator (``"sim:"``, ``"usb:ix:0"``...: the packaged nominal
+            robot unless configured, :mod:`smarpod_pin.virtual.config`).
 
     Raises:
-        Error: ``INVALID_SYSTEM_LOCATOR`` (an unbound locator that is not ``"sim:..."``),
-            ``SYSTEM_CONFIGURATION`` (not the configured model code), ``INVALID_PARAMETER``.
+        Error: ``INVALID_SYSTEM_LOCATOR`` (not a locator), ``NO_SYSTEMS_FOUND`` (the
+            configuration file lists other locators), ``SYSTEM_CONFIGURATION`` (not the
+            configured model code, or a bad configuration file), ``INVALID_PARAMETER``.
     """
     code = _uint("model", model)
     if not isinstance(locator, str) or not locator:
