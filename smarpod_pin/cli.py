@@ -625,6 +625,19 @@ def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
     else:
         sub.add_parser("calibrate", help=CALIBRATE_HELP, parents=[common], epilog=EPILOG)
 
+    p = add("serve", "the controller's TCP text protocol on virtual SmarPods, until SIGINT or SIGTERM")
+    p.add_argument("--host", default="127.0.0.1",
+                   help="address to listen on (default 127.0.0.1; another needs --allow-remote)")
+    p.add_argument("--port", type=_port, default=2000, help="TCP port (default 2000; 0: a free one)")
+    p.add_argument("--config", type=Path, default=None, metavar="FILE",
+                   help="virtual controller configuration (TOML; default: $SMARPOD_PIN_CONFIG, else every "
+                        "unit the nominal robot)")
+    p.add_argument("--time-scale", type=float, default=None, metavar="S",
+                   help="real s per virtual s for every unit (default: the configuration's, 1 = real time)")
+    p.add_argument("--allow-remote", action="store_true",
+                   help="allow a --host that is not loopback (the protocol has no authentication)")
+    p.set_defaults(func=cmd_serve)
+
     p = add("preview", "standalone meshcat HTML of the robot at a pose or actuator values (1: unreachable)")
     _add_pose_flags(p)
     _add_q_flag(p, required=False)
@@ -634,6 +647,24 @@ def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="JSON output")
     p.set_defaults(func=cmd_preview)
     return parser
+
+
+def _port(text: str) -> int:
+    """A TCP port, 0 to 65535 (argparse type)."""
+    try:
+        port = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a port number: {text!r}") from None
+    if not 0 <= port <= 65535:
+        raise argparse.ArgumentTypeError(f"port must be in [0, 65535], got {port}")
+    return port
+
+
+def cmd_serve(args: argparse.Namespace) -> int:
+    """``serve``: :func:`smarpod_pin.virtual.server.serve_command` (loaded with the command only)."""
+    from .virtual.server import serve_command
+
+    return serve_command(args)
 
 
 def _add_q_flag(p: argparse.ArgumentParser, required: bool) -> None:

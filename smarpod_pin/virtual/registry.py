@@ -24,13 +24,15 @@ from __future__ import annotations
 import os
 import sys
 import threading
+import weakref
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from .._validate import integer
-from ..exceptions import ArgumentTypeError, ConfigFileError
+from ..exceptions import ArgumentTypeError, ConfigFileError, SmarPodError
 from ..geometry import Geometry
+from ..pose import Pose
 from ..robot import SmarPod
 from ..scene import Scene
 from .clocks import VirtualClock
@@ -88,6 +90,8 @@ _printed: set[str] = set()
 _last_error: str = ""
 _nominal: SmarPod | None = None
 _nominal_lock = threading.Lock()
+_warm: weakref.WeakSet[SmarPod] = weakref.WeakSet()  # robots whose first calls were made
+_warm_lock = threading.Lock()
 
 
 def _locator(value: Any) -> str:
@@ -200,6 +204,24 @@ def _shared_nominal() -> SmarPod:
         return _nominal
 
 
+def warm_up(robot: SmarPod) -> None:
+    """Make once the first calls of what a move asks of ``robot`` (reachability, path check,
+    batch IGM: imports and compiled loops load there, 0.1 to 1 s), so that no client's timed
+    call pays for them; ``Open`` calls this (each robot once). Never raises."""
+    with _warm_lock:
+        if robot in _warm:
+            return
+        a = Pose(convention="smaract", pivot=robot.home_position)
+        b = Pose(1e-6, convention="smaract", pivot=robot.home_position)
+        try:
+            robot.reachable(b)
+            robot.check_path(a, b)
+            robot.igm_batch([a.as_array(), b.as_array()], "smaract", a.pivot, a.pivot_mode)
+        except SmarPodError:  # a scene in the way at home: the loops are loaded all the same
+            pass
+        _warm.add(robot)
+
+
 def _forget(b: Binding | None) -> None:
     """Drop the robots built for the scene of binding ``b`` (``_lock`` held)."""
     if b is not None and b.scene is not None:
@@ -207,8 +229,9 @@ def _forget(b: Binding | None) -> None:
             del _robots[key]
 
 
-def _resolve(locator: str) -> Resolved:
-    """What ``Open`` of ``locator`` gets, or a refusal (``NO_SYSTEMS_FOUND``, ``SYSTEM_CONFIGURATION``)."""
+def _lookup_settings(locator: str) -> tuple[Config, Binding | None, Settings]:
+    """The configuration, the binding and the file's settings of ``locator``, or a refusal
+    (``NO_SYSTEMS_FOUND``, ``SYSTEM_CONFIGURATION``)."""
     cfg = _config()
     with _lock:
         b = _bindings.get(locator)
@@ -218,6 +241,16 @@ def _resolve(locator: str) -> Resolved:
             raise Refusal(ErrorCode.NO_SYSTEMS_FOUND, f"no virtual system at {locator!r}: the configuration "
                           f"{cfg.path} lists {', '.join(map(repr, cfg.listed or ()))}")
         s = cfg.defaults
+    return cfg, b, s
+
+
+def _model(b: Binding | None, s: Settings) -> int | None:
+    return b.model if b is not None and b.model is not None else s.model
+
+
+def _resolve(locator: str) -> Resolved:
+    """What ``Open`` of ``locator`` gets, or a refusal (``NO_SYSTEMS_FOUND``, ``SYSTEM_CONFIGURATION``)."""
+    cfg, b, s = _lookup_settings(locator)
     if b is not None and b.robot is not None:
         robot = b.robot if b.scene is None else b.robot.with_scene(b.scene)
     else:
@@ -229,8 +262,18 @@ def _resolve(locator: str) -> Resolved:
             raise Refusal(ErrorCode.SYSTEM_CONFIGURATION, f"{where}: cannot build the robot of {locator!r}: "
                           f"{type(exc).__name__}: {exc}") from None
     scale = b.time_scale if b is not None and b.time_scale is not None else s.time_scale
-    model = b.model if b is not None and b.model is not None else s.model
-    return Resolved(robot, 1.0 if scale is None else scale, model)
+    return Resolved(robot, 1.0 if scale is None else scale, _model(b, s))
+
+
+def model_for(locator: str) -> int:
+    """The model code to open ``locator`` with: its configured code, else :data:`VIRTUAL_MODEL`.
+
+    Raises:
+        Refusal: ``INVALID_SYSTEM_LOCATOR``, ``NO_SYSTEMS_FOUND``, ``SYSTEM_CONFIGURATION``.
+    """
+    _refuse_locator(locator)
+    model = _model(*_lookup_settings(locator)[1:])
+    return VIRTUAL_MODEL if model is None else model
 
 
 # -- Python configuration ------------------------------------------------------------------------
@@ -372,6 +415,7 @@ def open_device(model: int, locator: str) -> int:
     if r.model is not None and model != r.model:
         raise Refusal(ErrorCode.SYSTEM_CONFIGURATION, f"{locator!r} is configured for model {r.model}, "
                       f"not {model}")
+    warm_up(r.robot)
     with _lock:
         handle = _next_handle
         _next_handle += 1
