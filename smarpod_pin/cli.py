@@ -625,6 +625,15 @@ def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
     else:
         sub.add_parser("calibrate", help=CALIBRATE_HELP, parents=[common], epilog=EPILOG)
 
+    p = add("preview", "standalone meshcat HTML of the robot at a pose or actuator values (1: unreachable)")
+    _add_pose_flags(p)
+    _add_q_flag(p, required=False)
+    p.add_argument("--allow-out-of-travel", action="store_true", help="with --q-mm: beyond the travel too")
+    p.add_argument("--out", type=Path, required=True, help="HTML file to write (an existing one is replaced)")
+    p.add_argument("--collisions", action="store_true", help="show the collision shapes")
+    p.add_argument("--json", action="store_true", help="JSON output")
+    p.set_defaults(func=cmd_preview)
+
     p = add("serve", "the controller's TCP text protocol on virtual SmarPods, until SIGINT or SIGTERM")
     p.add_argument("--host", default="127.0.0.1",
                    help="address to listen on (default 127.0.0.1; another needs --allow-remote)")
@@ -637,15 +646,6 @@ def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
     p.add_argument("--allow-remote", action="store_true",
                    help="allow a --host that is not loopback (the protocol has no authentication)")
     p.set_defaults(func=cmd_serve)
-
-    p = add("preview", "standalone meshcat HTML of the robot at a pose or actuator values (1: unreachable)")
-    _add_pose_flags(p)
-    _add_q_flag(p, required=False)
-    p.add_argument("--allow-out-of-travel", action="store_true", help="with --q-mm: beyond the travel too")
-    p.add_argument("--out", type=Path, required=True, help="HTML file to write (an existing one is replaced)")
-    p.add_argument("--collisions", action="store_true", help="show the collision shapes")
-    p.add_argument("--json", action="store_true", help="JSON output")
-    p.set_defaults(func=cmd_preview)
     return parser
 
 
