@@ -154,6 +154,9 @@ def test_units_are_the_configured_locators(tmp_path):
         _referenced(b)
         assert b.ask("ref?") == "1" and a.ask("ref?") == "0"  # unit 1 referenced, unit 0 not
         assert smarpod.IsReferenced(srv.units[1].handle) and not smarpod.IsReferenced(srv.units[0].handle)
+        b.send("%unit 0\nref\n%unit 1\n")  # a referencing stays on the unit it was sent to
+        assert [b.line(), b.line(), b.line()] == ["!0", "!0", "!0"]
+        assert a.ask("ref?") == "1" and b.ask("%unit?") == "1"
 
 
 # -- several clients on one device ----------------------------------------------------------------

@@ -49,7 +49,8 @@ from . import registry, smarpod
 from .codes import Refusal
 from .text_protocol import DEFAULT_PORT, MAX_LINE, Call, Session, Unit, encode, prepare
 
-#: Worker threads for the commands that take time (``mov``, ``rea?``, ``ref``, ``cal``).
+#: Worker threads for the commands that take time (``mov``, ``rea?``, ``ref``, ``cal``); at least
+#: two per unit.
 WORKERS: int = 8
 #: Longest wait [s] for the connections and the workers to end when the server stops.
 SHUTDOWN_TIMEOUT: float = 30.0
@@ -130,7 +131,8 @@ class Server:
 
     def __init__(self) -> None:
         self._units = open_units()
-        self._pool = ThreadPoolExecutor(WORKERS, thread_name_prefix="smarpod-serve")
+        workers = max(WORKERS, 2 * len(self._units))
+        self._pool = ThreadPoolExecutor(workers, thread_name_prefix="smarpod-serve")
         self._server: asyncio.Server | None = None
         self._tasks: set[asyncio.Task[Any]] = set()
         self._writers: set[asyncio.StreamWriter] = set()
@@ -346,7 +348,9 @@ class ServerThread:
 
     def __enter__(self) -> ServerThread:
         self._thread.start()
-        self._ready.wait(SHUTDOWN_TIMEOUT * 4)
+        if not self._ready.wait(SHUTDOWN_TIMEOUT * 4):
+            self.close()
+            raise TimeoutError(f"the server did not start within {SHUTDOWN_TIMEOUT * 4:g} s")
         if self._error is not None:
             self._thread.join(SHUTDOWN_TIMEOUT)
             raise self._error

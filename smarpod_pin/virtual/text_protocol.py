@@ -223,10 +223,7 @@ class _Line:
     rest: str  # the text after the command word, leading blanks removed
     session: Session
     host: Host
-
-    @property
-    def h(self) -> int:
-        return self.host.units[self.session.unit].handle
+    h: int  # the handle of the session's unit when the line came (a deferred call keeps it)
 
     def numbers(self, *values: float | int) -> list[str]:
         return [" ".join(format_number(v, self.session.number_format) for v in values)]
@@ -429,7 +426,8 @@ def prepare(line: str, session: Session, host: Host) -> Call:
     if spec is None:
         return Call(word, _ANSWER_NOW, _refused(ErrorCode.FEATURE_UNAVAILABLE))
     mode, fn = spec
-    parsed = _Line(word, tail.split(), text[len(head):].lstrip(" \t"), session, host)
+    parsed = _Line(word, tail.split(), text[len(head):].lstrip(" \t"), session, host,
+                   host.units[session.unit].handle)
 
     def run() -> list[str]:
         try:
