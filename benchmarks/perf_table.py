@@ -26,7 +26,8 @@ sys.path.insert(0, str(HERE.parent / "tests"))  # the tests' pose generators
 
 START, END = "<!-- performance-table -->", "<!-- /performance-table -->"
 BENCHMARKS = (
-    "bench_igm", "bench_dgm", "bench_collisions", "bench_scene", "bench_calibration", "bench_startup"
+    "bench_igm", "bench_dgm", "bench_collisions", "bench_scene", "bench_calibration", "bench_startup",
+    "bench_server",
 )
 
 

@@ -28,8 +28,10 @@ pytestmark = pytest.mark.skipif(sys.platform == "win32", reason="POSIX signals")
 class Serve:
     """``smarpod-pin serve ARGS`` in a child process, its stdout read line by line in a thread."""
 
-    def __init__(self, *args: str, cwd: Path) -> None:
+    def __init__(self, *args: str, cwd: Path, config: Path | None = None) -> None:
         env = {k: v for k, v in os.environ.items() if k != "SMARPOD_PIN_CONFIG"}
+        if config is not None:
+            env["SMARPOD_PIN_CONFIG"] = str(config)
         self.proc = subprocess.Popen(
             [sys.executable, "-m", "smarpod_pin", "serve", *args], cwd=cwd, env=env,
             stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
@@ -136,8 +138,8 @@ def test_sigterm_during_a_reference(tmp_path):
         serve.kill()
 
 
-def _fails(tmp_path: Path, *args: str) -> tuple[int, str, str]:
-    serve = Serve(*args, cwd=tmp_path)
+def _fails(tmp_path: Path, *args: str, config: Path | None = None) -> tuple[int, str, str]:
+    serve = Serve(*args, cwd=tmp_path, config=config)
     try:
         status = serve.proc.wait(STARTUP)
         out = []
@@ -148,10 +150,14 @@ def _fails(tmp_path: Path, *args: str) -> tuple[int, str, str]:
         serve.kill()
 
 
-def test_a_bad_configuration_is_one_line_and_exit_2(tmp_path):
+@pytest.mark.parametrize("how", ["--config", "SMARPOD_PIN_CONFIG"])
+def test_a_bad_configuration_is_one_line_and_exit_2(tmp_path, how):
     path = tmp_path / "bad.toml"
     path.write_text("schema = 1\n[defaults]\ntimescale = 0.1\n")
-    status, err, out = _fails(tmp_path, "--port", "0", "--config", str(path))
+    if how == "--config":
+        status, err, out = _fails(tmp_path, "--port", "0", "--config", str(path))
+    else:
+        status, err, out = _fails(tmp_path, "--port", "0", config=path)
     assert status == 2 and out == ""
     lines = err.strip().splitlines()
     assert len(lines) == 1 and str(path) in lines[0] and "defaults.timescale" in lines[0]

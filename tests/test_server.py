@@ -319,3 +319,35 @@ def test_numbers_read_back_exactly():
         with pytest.raises(Exception) as ei:
             parse_number(bad)
         assert getattr(ei.value, "code", None) == ErrorCode.INVALID_PARAMETER, bad
+
+
+def test_the_command_line_overrides_every_unit(tmp_path, monkeypatch):
+    import argparse
+
+    from smarpod_pin.virtual.server import set_up
+
+    examples = Path(__file__).resolve().parents[1] / "examples"
+    path = tmp_path / "two.toml"
+    path.write_text('schema = 1\n[defaults]\ntime_scale = 0.5\n[locators."usb:ix:0"]\n[locators."usb:ix:1"]\n'
+                    'scene = "none"\n')
+    monkeypatch.setenv(virtual.ENV_VAR, str(path))  # read by set_up when --config is not given
+    args = argparse.Namespace(config=None, host="127.0.0.1", allow_remote=False, time_scale=0.25,
+                              geometry=examples / "calibrated_geometry.toml", urdf=None,
+                              scene=examples / "sem_scene.toml")
+    assert set_up(args) is None
+    with ServerThread() as srv:
+        assert [u.locator for u in srv.units] == ["usb:ix:0", "usb:ix:1"]
+        for u in srv.units:
+            dev = virtual.device(u.handle)
+            assert dev.robot.geometry.name == "simulated bench robot, calibrated"
+            assert len(dev.scene) == 4 and dev.clock.time_scale == 0.25
+    args.geometry = args.scene = args.time_scale = None
+    assert set_up(args) is None  # nothing to override: the file's settings
+    virtual.unconfigure()
+    with ServerThread() as srv:
+        assert [virtual.device(u.handle).clock.time_scale for u in srv.units] == [0.5, 0.5]
+    args.host = "0.0.0.0"
+    with pytest.raises(InvalidInputError):
+        set_up(args)
+    args.allow_remote = True
+    assert "without authentication" in set_up(args)  # the warning the command prints

@@ -366,13 +366,14 @@ class ServerThread:
         self.close()
 
 
-def serve_command(args: Any) -> int:
-    """``smarpod-pin serve``: the configuration, the overrides of the command line, then :func:`run`.
+def set_up(args: Any) -> str | None:
+    """What ``smarpod-pin serve`` does before serving: check the host, use the configuration, apply
+    the command line's overrides; the warning to print (a remote host), or ``None``.
 
-    ``args``: ``config`` (a file, else ``SMARPOD_PIN_CONFIG``'s), ``host``, ``port``,
-    ``allow_remote``, ``time_scale``, and the global ``geometry``, ``urdf``, ``scene``: these
-    replace the configuration's robot, scene and time scale for every unit (a robot given
-    without a scene has none).
+    ``args``: ``config`` (a file, else ``SMARPOD_PIN_CONFIG``'s), ``host``, ``allow_remote``,
+    ``time_scale``, and the global ``geometry``, ``urdf``, ``scene``: these replace the
+    configuration's robot, scene and time scale for every unit
+    (:func:`smarpod_pin.virtual.configure`; a robot given without a scene has none).
 
     Raises:
         ConfigFileError: a bad configuration file. InvalidInputError: a host refused
@@ -396,10 +397,16 @@ def serve_command(args: Any) -> int:
     if robot is not None or scene is not None or args.time_scale is not None:
         for locator in smarpod.FindSystems().splitlines():
             registry.configure(locator, robot=robot, scene=scene, time_scale=args.time_scale)
+    return warning
+
+
+def serve_command(args: Any) -> int:
+    """``smarpod-pin serve``: :func:`set_up`, the warning if any, then :func:`run`; the exit status."""
+    warning = set_up(args)
     if warning:
         print(f"smarpod-pin serve: {warning}", file=sys.stderr, flush=True)
     return run(args.host, args.port)
 
 
 __all__ = ["DEFAULT_HOST", "Server", "ServerThread", "address_text", "check_host", "close_units",
-           "open_units", "run", "serve_command"]
+           "open_units", "run", "serve_command", "set_up"]
