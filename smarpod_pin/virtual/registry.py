@@ -47,7 +47,7 @@ SIM_LOCATOR: str = "sim:"
 VIRTUAL_MODEL: int = 11525
 
 __all__ = ["SIM_LOCATOR", "VIRTUAL_MODEL", "clock", "config_error", "configure", "current_config", "device",
-           "handles", "unconfigure", "use_config"]
+           "handles", "unconfigure", "use_config", "warm_up"]
 
 
 @dataclass(frozen=True)
