@@ -497,6 +497,16 @@ def cmd_workspace(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_virtual_lib(args: argparse.Namespace) -> int:
+    from .virtual.clib.build import Interpreter, build_library
+
+    folder = build_library(args.cache, force=args.force)
+    interp = Interpreter.current()
+    print(f"libsmarpod.so.1 for Python {interp.version} ({interp.executable}), smarpod-pin {__version__}")
+    print(folder)
+    return 0
+
+
 class _Parser(argparse.ArgumentParser):
     """Argument parser whose usage errors are one line on stderr and exit status 2."""
 
@@ -633,6 +643,13 @@ def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
     p.add_argument("--collisions", action="store_true", help="show the collision shapes")
     p.add_argument("--json", action="store_true", help="JSON output")
     p.set_defaults(func=cmd_preview)
+
+    p = add("virtual-lib", "build (or reuse) libsmarpod.so.1, the vendor's C library answered by the virtual "
+                           "controller; the last line is its folder")
+    p.add_argument("--cache", type=Path, default=None, metavar="DIR",
+                   help="cache root (default: $SMARPOD_PIN_CACHE, else $XDG_CACHE_HOME/smarpod-pin)")
+    p.add_argument("--force", action="store_true", help="build again even if the cache holds a build")
+    p.set_defaults(func=cmd_virtual_lib)
     return parser
 
 
