@@ -126,9 +126,10 @@ def test_pose_and_error():
 def test_status_info_systems_models():
     for code in ErrorCode:
         assert isinstance(smarpod.GetStatusInfo(code), str) and smarpod.GetStatusInfo(int(code))
-    with pytest.raises(Error) as ei:
-        smarpod.GetStatusInfo(12345)
-    assert _code(ei) == ErrorCode.STATUS_CODE_UNKNOWN and ei.value.func == "GetStatusInfo"
+    for bad in (12345, 13, 499, -1, 2**32):  # the header: INVALID_PARAMETER for an unknown code
+        with pytest.raises(Error) as ei:
+            smarpod.GetStatusInfo(bad)
+        assert _code(ei) == ErrorCode.INVALID_PARAMETER and ei.value.func == "GetStatusInfo"
     assert smarpod.FindSystems().splitlines() == ["sim:"]
     virtual.configure("usb:ix:0", time_scale=0)
     virtual.configure("sim:chamber", time_scale=0, model=4242)
@@ -136,9 +137,15 @@ def test_status_info_systems_models():
     assert smarpod.GetModels() == sorted([virtual.VIRTUAL_MODEL, 4242])
     assert "115.25" in smarpod.GetModelName(virtual.VIRTUAL_MODEL)
     assert "sim:chamber" in smarpod.GetModelName(4242)
-    with pytest.raises(Error) as ei:
-        smarpod.GetModelName(7)
-    assert _code(ei) == ErrorCode.HARDWARE_MODEL_UNKNOWN
+    # every code Open accepts has a name (Open takes any code on a locator configured without one)
+    for code in (7, 10001, 0, 2**32 - 1):
+        h = smarpod.Open(code, "sim:")
+        assert str(code) in smarpod.GetModelName(code) and "virtual" in smarpod.GetModelName(code)
+        smarpod.Close(h)
+    for bad in (-1, 2**32, 1.5, "10001"):
+        with pytest.raises(Error) as ei:
+            smarpod.GetModelName(bad)
+        assert _code(ei) == ErrorCode.INVALID_PARAMETER
 
 
 def test_open_locators_and_models():
@@ -458,3 +465,107 @@ def test_a_vendor_script_meets_the_error_path(monkeypatch, import_line):
     assert isinstance(err, smarpod.Error) and err.code == ErrorCode.POSE_UNREACHABLE
     assert "leg A radial" in err.message  # the model's reasons, with values and units
     assert not virtual.handles()
+
+
+def test_turning_speed_and_acceleration_control_off_accepts_any_value():
+    """``SetSpeed(h, 0, 0.0)`` (Odemis turns speed control off so) is accepted, and the same for
+    the acceleration; with control on the value must still be positive."""
+    h = smarpod.Open(1, "sim:")
+    smarpod.SetSpeed(h, smarpod.TRUE, 3e-3)
+    smarpod.SetSpeed(h, smarpod.FALSE, 0.0)
+    assert smarpod.GetSpeed(h) == (0, 0.0)
+    smarpod.SetAcceleration(h, 1, 0.5)
+    smarpod.SetAcceleration(h, 0, 0.0)
+    assert smarpod.GetAcceleration(h) == (0, 0.0)
+    for fn, args in [(smarpod.SetSpeed, (0, -1e-3)), (smarpod.SetSpeed, (0, 2.0)),
+                     (smarpod.SetSpeed, (1, 0.0)), (smarpod.SetSpeed, (0, float("nan"))),
+                     (smarpod.SetAcceleration, (0, -1.0)),
+                     (smarpod.SetAcceleration, (1, 0.0)), (smarpod.SetAcceleration, (0, 2e3))]:
+        with pytest.raises(Error) as ei:
+            fn(h, *args)
+        assert _code(ei) == ErrorCode.INVALID_PARAMETER, (fn.__name__, args)
+    # the refusals changed nothing
+    assert smarpod.GetSpeed(h) == (0, 0.0) and smarpod.GetAcceleration(h) == (0, 0.0)
+    # a move with speed control off runs at the actuators' speed, whatever speed was given with it
+    smarpod.FindReferenceMarks(h)
+    smarpod.Move(h, Pose(1e-3, 0, 0, 0, 0, 0), 0, True)
+    move = virtual.device(h).moves[-1]
+    assert move.profile.speed == virtual.device(h).robot.actuator_max_speed
+    assert move.profile.acceleration is None
+
+
+def _numeric_arguments():
+    """(function, arguments) for each numeric argument of the interface but the handle: ``"N"`` is
+    the argument, ``"H"`` an open handle, ``"POSEk"`` a pose whose field ``k`` is the argument."""
+    return [
+        (smarpod.GetModelName, ["N"]), (smarpod.GetStatusInfo, ["N"]), (smarpod.Open, ["N", "sim:"]),
+        (smarpod.ConfigureController, ["N", "sim:x"]),
+        (smarpod.Set_ui, ["H", "N", 0]), (smarpod.Set_ui, ["H", Property.PIVOT_MODE, "N"]),
+        (smarpod.Get_ui, ["H", "N"]), (smarpod.Set_i, ["H", Property.PIVOT_MODE, "N"]),
+        (smarpod.Get_i, ["H", "N"]), (smarpod.Set_d, ["H", Property.POSITIONERS_MIN_SPEED, "N"]),
+        (smarpod.Set_d, ["H", "N", 0.0]), (smarpod.Get_d, ["H", "N"]),
+        (smarpod.SetSensorMode, ["H", "N"]), (smarpod.SetMaxFrequency, ["H", "N"]),
+        (smarpod.SetSpeed, ["H", "N", 1e-3]), (smarpod.SetSpeed, ["H", 1, "N"]),
+        (smarpod.SetAcceleration, ["H", "N", 1.0]), (smarpod.SetAcceleration, ["H", 1, "N"]),
+        (smarpod.SetPivot, ["H", ["N", 0, 0]]), (smarpod.SetPivot, ["H", [0, 0, "N"]]),
+        (smarpod.SetAxesOrientation, ["H", "N", 0, 0]), (smarpod.SetAxesOrientation, ["H", 0, 0, "N"]),
+        (smarpod.StopAndHold, ["H", "N"]), (smarpod.Move, ["H", Pose(), "N", False]),
+        (smarpod.Move, ["H", Pose(), 0, "N"]),
+        *[(smarpod.Move, ["H", f"POSE{k}", 0, False]) for k in range(6)],
+        *[(fn, ["H", f"POSE{k}"]) for fn in (smarpod.IsPoseReachable, smarpod.SetCoordinateSystem)
+          for k in range(6)],
+    ]
+
+
+def _filled(args: list, h: int, huge: object) -> list:
+    """``args`` of :func:`_numeric_arguments` with the handle and the number put in."""
+    out: list = []
+    for a in args:
+        if a == "H":
+            out.append(h)
+        elif a == "N":
+            out.append(huge)
+        elif isinstance(a, str) and a.startswith("POSE"):
+            values: list = [0.0] * 6
+            values[int(a[4:])] = huge
+            out.append(Pose(*values))
+        elif isinstance(a, list):
+            out.append([huge if v == "N" else v for v in a])
+        else:
+            out.append(a)
+    return out
+
+
+@pytest.mark.parametrize("huge", [10**400, -(10**400), 10**309, __import__("fractions").Fraction(10**400, 3)],
+                         ids=["1e400", "-1e400", "1e309", "fraction"])
+def test_a_number_beyond_the_doubles_is_an_invalid_parameter_for_every_numeric_argument(huge):
+    """No OverflowError (nor any other Python exception) escapes: every numeric argument of every
+    function, given a number no double holds, answers ``INVALID_PARAMETER``, and nothing changes."""
+    h = smarpod.Open(1, "sim:")
+    smarpod.FindReferenceMarks(h)
+    before = len(virtual.device(h).events)
+    for fn, args in _numeric_arguments():
+        with pytest.raises(Error) as ei:
+            fn(*_filled(args, h, huge))
+        assert _code(ei) == ErrorCode.INVALID_PARAMETER, (fn.__name__, args, str(ei.value))
+        assert len(str(ei.value)) < 1000  # the number is shortened in the message
+    assert virtual.device(h).events[before:] == ()  # refused before reaching the device
+    assert smarpod.GetPose(h) == Pose(0, 0, 0, 0, 0, 0)
+    assert smarpod.GetSpeed(h) == (0, virtual.device(h).robot.actuator_max_speed)
+    with pytest.raises(Error) as ei:  # a huge handle is no open handle
+        smarpod.GetPose(huge)
+    assert _code(ei) == ErrorCode.INVALID_ID
+
+
+@pytest.mark.parametrize("locator", ["", "sim:" + "x" * 1020, "sim:é", "sim:\x00", "sim:a\nb", b"sim:", None])
+def test_bad_locators_are_refused(locator):
+    """A locator is printable ASCII of at most 1023 characters (the C locator buffer): anything else
+    is ``INVALID_SYSTEM_LOCATOR`` and opens nothing."""
+    before = virtual.handles()
+    for fn, args in [(smarpod.Open, (1, locator)), (smarpod.ConfigureController, (1, locator))]:
+        with pytest.raises(Error) as ei:
+            fn(*args)
+        assert _code(ei) == ErrorCode.INVALID_SYSTEM_LOCATOR, (fn.__name__, locator)
+    assert virtual.handles() == before
+    h = smarpod.Open(1, "sim:" + "x" * 1019)  # 1023 characters: taken
+    assert len(smarpod.GetSystemLocator(h)) == smarpod.MAX_LOCATOR

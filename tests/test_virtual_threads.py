@@ -14,6 +14,7 @@ import pytest
 
 import smarpod_pin.virtual as virtual
 import smarpod_pin.virtual.smarpod as smarpod
+from smarpod_pin import SmarPod
 from smarpod_pin.virtual.smarpod import Error, ErrorCode, MoveStatus, Pose
 
 #: A direction in pose space [m, m, m, deg, deg, deg]: every move below runs along the ray k * V.
@@ -199,3 +200,92 @@ def test_handles_driven_from_their_own_threads():
     for h, target in zip(handles, targets):
         assert _values(smarpod.GetPose(h)) == pytest.approx(target, abs=1e-12)
         assert len(virtual.device(h).moves) == 3
+
+
+def _gated_device(monkeypatch):
+    """A referenced device of a robot whose path check then waits for a gate: a ``Move`` stays in
+    its judgement until the test opens it (bounded: 10 s). Its clock runs on demand."""
+    robot = SmarPod.nominal()
+    virtual.configure("sim:gated", robot=robot, time_scale=0.0)
+    h = smarpod.Open(1, "sim:gated")  # warmed up before the gate is put in
+    smarpod.FindReferenceMarks(h)
+    entered, gate = threading.Event(), threading.Event()
+    check_path = robot.check_path
+
+    def gated(*args, **kwargs):
+        entered.set()
+        assert gate.wait(10), "the gate was never opened"
+        return check_path(*args, **kwargs)
+
+    monkeypatch.setattr(robot, "check_path", gated)
+    return h, entered, gate
+
+
+def test_polls_never_wait_behind_a_path_check(monkeypatch):
+    """While one thread's ``Move`` is being judged (its path check), another thread's
+    ``GetMoveStatus``, ``GetPose``, ``IsPoseReachable`` and settings readings answer: the path
+    check here waits until they have (were it judged holding the device's lock, they would block
+    and the gate would time out)."""
+    h, entered, gate = _gated_device(monkeypatch)
+    thread, errors = _run(smarpod.Move, h, Pose(*(0.5 * V)), 0, True)
+    assert entered.wait(10)
+    answers = {}
+
+    def poll() -> None:
+        answers["status"] = smarpod.GetMoveStatus(h)
+        answers["pose"] = smarpod.GetPose(h)
+        answers["reachable"] = smarpod.IsPoseReachable(h, Pose(*(0.2 * V)))
+        answers["speed"] = smarpod.GetSpeed(h)
+
+    poller, poll_errors = _run(poll)
+    poller.join(10)
+    assert not poller.is_alive() and not poll_errors
+    gate.set()
+    thread.join(10)
+    assert not errors
+    assert answers["status"] == MoveStatus.STOPPED and answers["pose"] == Pose(0, 0, 0, 0, 0, 0)
+    assert answers["reachable"] is True
+    assert _values(smarpod.GetPose(h)) == pytest.approx(0.5 * V, abs=1e-12)
+
+
+def test_a_stop_while_a_move_is_judged_comes_first(monkeypatch):
+    """A ``Stop`` (or any command) that lands while a ``Move`` is judged is applied first; the
+    ``Move`` then judges again from the device as it is, and starts."""
+    h, entered, gate = _gated_device(monkeypatch)
+    thread, errors = _run(smarpod.Move, h, Pose(*(0.5 * V)), 0, False)
+    assert entered.wait(10)
+    smarpod.SetSpeed(h, 1, 1e-3)  # lands while the move is judged
+    gate.set()
+    thread.join(10)
+    assert not errors
+    dev = virtual.device(h)
+    kinds = [e.kind for e in dev.events]
+    assert kinds[-2:] == ["setting", "move"]  # the setting first, then the move, judged again
+    assert dev.moves[-1].profile.speed == 1e-3  # with the new speed
+
+
+def test_stop_during_referencing_leaves_the_device_unreferenced():
+    """Referencing again drops the old reference when it starts: a ``Stop`` meanwhile leaves the
+    device unreferenced (``GetPose`` and ``Move`` answer ``NOT_REFERENCED``) until a referencing
+    runs to its end. The platform stays where it was (the referencing motion is not modelled)."""
+    h = _ready(0.05)
+    smarpod.Move(h, Pose(*(0.3 * V)), 0, True)
+    virtual.clock(h).time_scale = 0.01  # 5 virtual s: 50 ms
+    thread, errors = _run(smarpod.FindReferenceMarks, h)
+    deadline = time.monotonic() + 10
+    while smarpod.GetMoveStatus(h) != MoveStatus.REFERENCING:
+        assert time.monotonic() < deadline
+    assert not smarpod.IsReferenced(h)
+    smarpod.Stop(h)
+    thread.join(10)
+    assert len(errors) == 1 and errors[0].code == ErrorCode.STOPPED
+    assert not smarpod.IsReferenced(h) and smarpod.GetMoveStatus(h) == MoveStatus.STOPPED
+    for fn, args in [(smarpod.GetPose, ()), (smarpod.Move, (Pose(), 0, False))]:
+        with pytest.raises(Error) as ei:
+            fn(h, *args)
+        assert ei.value.code == ErrorCode.NOT_REFERENCED
+    assert virtual.device(h).pose.as_array()[:3] == pytest.approx(
+        virtual.device(h).moves[-1].target.as_array()[:3], abs=1e-15)
+    virtual.clock(h).time_scale = 0.0
+    smarpod.FindReferenceMarks(h)
+    assert smarpod.IsReferenced(h) and smarpod.GetPose(h) == Pose(0, 0, 0, 0, 0, 0)

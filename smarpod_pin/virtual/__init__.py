@@ -87,11 +87,17 @@ With ``L`` the largest rate :math:`|dq_k/ds|` [m] of the six actuators along the
 the IGM at :data:`TIMING_INTERVALS` intervals; for a translation, the slowest actuator's
 travel :math:`\max_k |\Delta q_k|`), a move takes :math:`L / v`; with acceleration control
 on (``SetAcceleration``, ``a`` [m/s^2]) the limiting actuator follows a trapezoidal profile,
-:math:`L/v + v/a` (:math:`2\sqrt{L/a}` when it never reaches ``v``). The frequencies,
-``POSITIONERS_MIN_SPEED`` and the referencing options are stored, not modelled.
+:math:`L/v + v/a` (:math:`2\sqrt{L/a}` when it never reaches ``v``). Turning a control off
+accepts any speed in [0, 1] m/s (acceleration in [0, 1000] m/s^2), ``0`` included (as
+``SetSpeed(h, FALSE, 0.0)``); on, the value must be positive. The frequencies,
+``POSITIONERS_MIN_SPEED`` and the referencing options are stored, not modelled. The clock
+runs at real time unless configured otherwise. ``Open`` runs once, per robot and process,
+what a move runs (reachability, path check, IGM: compiled code loaded from numba's cache,
+about a second), so that no later call pays for it.
 
 **Status, override, stop, hold.** ``MOVING`` until the end of the move, then ``HOLDING`` for
-the hold time (``HOLDTIME_INFINITE``, 60000 ms: until the next command), then ``STOPPED``.
+the hold time (``HOLDTIME_INFINITE``, 60000 ms: until the next command, so that a client
+waiting for ``STOPPED`` after an infinite hold waits until it sends one), then ``STOPPED``.
 A ``Move`` during a move overrides it: the new move starts where the platform is when the
 call is made, the first move's record ends ``"overridden"``, and a ``Move`` call still
 waiting for the first (another thread) raises ``COMMAND_OVERRIDDEN``. A refused ``Move``
@@ -103,13 +109,27 @@ change what a pose means (pivot, pivot mode, coordinate system, axes orientation
 ``FindReferenceMarks`` (:data:`REFERENCING_TIME` virtual seconds, ``REFERENCING``; the
 platform ends at home, the motion itself is not modelled) and ``Calibrate``
 (:data:`CALIBRATION_TIME`, ``CALIBRATING``) block; meanwhile a move from another thread is
-refused with ``BUSY``.
+refused with ``BUSY``. Referencing drops the old reference when it starts (the positioners
+search their marks anew): a ``Stop`` during it leaves the device **unreferenced**
+(``IsReferenced`` false, ``GetPose`` and ``Move`` ``NOT_REFERENCED``) until a referencing runs
+to its end; the platform stays where it was.
+
+**Codes and names.** ``GetStatusInfo`` of a code that is none answers ``INVALID_PARAMETER``
+(as the vendor's header says). ``GetModelName`` names every code ``Open`` accepts: the codes of
+``GetModels`` by their robot, any other unsigned code as the virtual SmarPod with that code.
 
 **Threads.** Each device has its own lock: a call from any thread sees the device before or
 after another call, never half-way (``GetPose`` and ``GetMoveStatus`` from a GUI thread
 while a script thread moves). A blocking call waits on a condition of that lock, so other
-threads keep polling, and may ``Stop``, meanwhile. Accepting a move (its reachability and
-path checks) holds the lock.
+threads keep polling, and may ``Stop``, meanwhile. Accepting a move reads the device under
+the lock, judges the move (reachability, path check, timing: milliseconds) without it, and
+starts it under the lock if nothing happened on the device meanwhile, else judges it again
+(:data:`~smarpod_pin.virtual.devices.MOVE_ATTEMPTS` tries, the last one holding the lock):
+polls never wait behind a path check, and a command that lands meanwhile (a ``Stop``, a
+setting) comes first. ``IsPoseReachable`` is judged without the lock too. A move from rest
+starts when it is accepted; a move that overrides one under way is dated when its start
+was read on the moving platform (a ``GetPose`` during its judgement, a few milliseconds,
+may show the first move going on: the history records the override at the call).
 """
 
 from __future__ import annotations

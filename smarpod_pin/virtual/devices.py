@@ -7,8 +7,10 @@ threads) are set out in :mod:`smarpod_pin.virtual`.
 
 from __future__ import annotations
 
+import contextlib
 import math
 import threading
+import weakref
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -17,7 +19,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .. import rotations
-from ..exceptions import OutOfRangeError
+from ..exceptions import OutOfRangeError, SmarPodError
 from ..pose import MAX_ANGLE, MAX_TRANSLATION, Pose
 from ..robot import SmarPod
 from ..scene import Scene
@@ -41,11 +43,16 @@ REFERENCING_TIME: float = 5.0
 CALIBRATION_TIME: float = 3.0
 #: Intervals of the path at which a move's actuator rates and travels are sampled.
 TIMING_INTERVALS: int = 64
+#: Times a ``Move`` is judged without the device's lock before it is judged holding it (each
+#: try starts again when something happened on the device meanwhile).
+MOVE_ATTEMPTS: int = 4
 #: Largest frequency [Hz] accepted by ``SetMaxFrequency`` and ``FREF_AND_CAL_FREQUENCY``
 #: (the virtual controller's range: 1 Hz to this).
 MAX_FREQUENCY: int = 18500
 
 _DEG = math.pi / 180.0
+_warm_lock = threading.Lock()
+_warmed: dict[int, weakref.ref[SmarPod]] = {}  # robots warmed up (VirtualDevice.warm_up), by id
 _MODES = {PivotMode.RELATIVE: "relative", PivotMode.FIXED: "fixed"}
 _DIRECTIONS = {DEFAULT, Direction.POSITIVE, Direction.NEGATIVE, Direction.POSITIVE | Direction.REVERSE,
                Direction.NEGATIVE | Direction.REVERSE, Direction.REVERSE}
@@ -227,6 +234,32 @@ class Snapshot:
     pose: Pose
     user_pose: tuple[float, float, float, float, float, float]
     q: NDArray = field(repr=False)
+
+
+@dataclass(frozen=True)
+class _Plan:
+    """A move as read from the device: ``time`` [s] it is dated, ``stamp`` (events so far)..."""
+
+    time: float
+    stamp: int
+    user: tuple[float, ...]
+    start: Pose
+    target: Pose
+    check_path: bool
+    clearance: float
+    speed: float
+    acceleration: float | None
+
+
+@dataclass(frozen=True)
+class _Verdict:
+    """A judged move: its ``profile`` and ``q_start``, or why it is refused."""
+
+    profile: Profile | None = None
+    q_start: NDArray | None = None
+    code: ErrorCode = ErrorCode.POSE_UNREACHABLE
+    reason: str = ""
+    violation: Any = None
 
 
 def _lerp(a: Pose, b: Pose, s: float) -> NDArray:
@@ -446,6 +479,33 @@ class VirtualDevice:
         preview.title = f"virtual SmarPod {self.locator}: {n_moves} moves"
         return preview.save_html(path)
 
+    def warm_up(self) -> None:
+        """Run once what a move runs on this device's robot (once per robot and process).
+
+        The first reachability check, path check and batch IGM of a process load compiled
+        code (numba's cache) and modules, seconds on a slow machine; ``Open`` calls this so
+        that no call a client times (a non-blocking ``Move``) pays for it. Later devices of
+        the same robot return at once.
+        """
+        key = id(self.robot)
+        with _warm_lock:
+            ref = _warmed.get(key)
+            if ref is not None and ref() is self.robot:
+                return
+        home = self._model_pose(np.zeros(6))
+        near = self._model_pose(np.array([1e-6, 0.0, 0.0, 0.0, 0.0, 1e-6]))
+        vmax = self.robot.actuator_max_speed
+        with contextlib.suppress(SmarPodError):  # a robot the checks refuse: nothing to warm
+            self.robot.reachable(near)
+            check_path = getattr(self.robot, "check_path", None)
+            if check_path is not None:
+                check_path(home, near)
+            self._profile(home, near, vmax, None)
+            self.robot.igm(home)
+            self._to_user(home)
+        with _warm_lock:
+            _warmed[key] = weakref.ref(self.robot)
+
     # -- internals: state ----------------------------------------------------------------------
     def _record(self, t: float, kind: str, detail: str = "") -> None:
         self._events.append(Event(float(t), kind, detail))
@@ -606,9 +666,6 @@ class VirtualDevice:
             raise Refusal(ErrorCode.POSE_UNREACHABLE, f"outside the model's pose range "
                           f"(+-{MAX_TRANSLATION:g} m, +-{MAX_ANGLE:.6g} rad): {exc}") from None
 
-    def _reach(self, pose: Pose) -> Any:
-        return self.robot.reachable(pose, min_clearance=self._doubles[Property.SIM_MIN_CLEARANCE])
-
     # -- internals: timing ---------------------------------------------------------------------
     def _samples_q(self, a: Pose, b: Pose, s_end: float) -> NDArray:
         s = np.linspace(0.0, s_end, TIMING_INTERVALS + 1)
@@ -621,11 +678,9 @@ class VirtualDevice:
             return np.zeros((3, 3))
         return np.abs(np.diff(self._samples_q(a, b, s_end), axis=0)).sum(axis=0)
 
-    def _profile(self, a: Pose, b: Pose) -> Profile:
-        """The time law of the move from ``a`` to ``b`` at the current speed and acceleration."""
-        vmax = self.robot.actuator_max_speed
-        v = min(self._speed, vmax) if self._speed_control else vmax
-        acc = self._accel if self._accel_control else None
+    def _profile(self, a: Pose, b: Pose, v: float, acc: float | None) -> Profile:
+        """The time law of the move from ``a`` to ``b`` at actuator speed ``v`` [m/s] and
+        acceleration ``acc`` [m/s^2] (``None``: none)."""
         if np.array_equal(a.as_array(), b.as_array()):
             return Profile.make(0.0, v, acc)
         Q = self._samples_q(a, b, 1.0)
@@ -772,8 +827,11 @@ class VirtualDevice:
             now = self._enter()
             if control not in (0, 1):
                 raise Refusal(ErrorCode.INVALID_PARAMETER, f"speed control must be 0 or 1, got {control!r}")
-            if not (math.isfinite(speed) and 0.0 < speed <= 1.0):
+            if control and not (math.isfinite(speed) and 0.0 < speed <= 1.0):
                 raise Refusal(ErrorCode.INVALID_PARAMETER, f"speed must be in (0, 1] m/s, got {speed!r}")
+            if not control and not (math.isfinite(speed) and 0.0 <= speed <= 1.0):
+                raise Refusal(ErrorCode.INVALID_PARAMETER,
+                              f"speed must be in [0, 1] m/s (speed control off), got {speed!r}")
             self._speed_control, self._speed = int(control), float(speed)
             self._record(now, "setting", f"speed control {control}, speed {speed:g} m/s")
 
@@ -788,9 +846,12 @@ class VirtualDevice:
             if control not in (0, 1):
                 raise Refusal(ErrorCode.INVALID_PARAMETER,
                               f"acceleration control must be 0 or 1, got {control!r}")
-            if not (math.isfinite(accel) and 0.0 < accel <= 1e3):
+            if control and not (math.isfinite(accel) and 0.0 < accel <= 1e3):
                 raise Refusal(ErrorCode.INVALID_PARAMETER,
                               f"acceleration must be in (0, 1000] m/s^2, got {accel!r}")
+            if not control and not (math.isfinite(accel) and 0.0 <= accel <= 1e3):
+                raise Refusal(ErrorCode.INVALID_PARAMETER, "acceleration must be in [0, 1000] m/s^2 "
+                              f"(acceleration control off), got {accel!r}")
             self._accel_control, self._accel = int(control), float(accel)
             self._record(now, "setting", f"acceleration control {control}, acceleration {accel:g} m/s^2")
 
@@ -805,6 +866,9 @@ class VirtualDevice:
             self._require_sensors()
             self._require_idle()
             interrupts = self._interrupts
+            if self._referenced:
+                self._referenced = False
+                self._record(now, "setting", "referencing again: the old reference is dropped")
             self._busy = (MoveStatus.REFERENCING, now, now + REFERENCING_TIME)
             self._wait_busy(now + REFERENCING_TIME, interrupts, "referencing")
 
@@ -845,7 +909,9 @@ class VirtualDevice:
                 target = self._target(pose_user)
             except Refusal:
                 return False
-            return bool(self._reach(target).ok)
+            clearance = self._doubles[Property.SIM_MIN_CLEARANCE]
+        # judged without the lock: the robot is thread-safe, and polls from other threads go on
+        return bool(self.robot.reachable(target, min_clearance=clearance).ok)
 
     def get_pose(self) -> tuple[float, float, float, float, float, float]:
         with self._lock:
@@ -861,42 +927,93 @@ class VirtualDevice:
             return int(self._status())
 
     def move(self, pose_user: tuple[float, ...], hold_ms: int, wait: bool) -> None:
-        """Start (and with ``wait`` finish) the move to ``pose_user`` [m, deg], holding ``hold_ms``."""
-        with self._lock:
-            now = self._enter()
-            self._require_sensors()
-            if self._busy is not None:
-                raise Refusal(ErrorCode.BUSY, f"the controller is {self._busy[0].name.lower()}")
-            if not self._referenced:
-                raise Refusal(ErrorCode.NOT_REFERENCED, "the positioners are not referenced "
-                              "(FindReferenceMarks)")
-            try:
-                index = self._accept(now, pose_user, hold_ms)
-            except Refusal as r:
-                self._record(now, "refuse", f"{r.code.name}: {r.message}")
-                raise
-            if wait:
+        """Start (and with ``wait`` finish) the move to ``pose_user`` [m, deg], holding ``hold_ms``.
+
+        Accepting a move reads the device (the start, the target, the settings) holding the lock,
+        judges it (reachability, path check, timing) without the lock, then takes the lock
+        again to start it if nothing happened on the device meanwhile (no event recorded);
+        otherwise it judges again, up to :data:`MOVE_ATTEMPTS` times, the last one holding
+        the lock. Polls from other threads thus never wait behind a path check.
+        """
+        for attempt in range(MOVE_ATTEMPTS):
+            with self._lock:
+                now = self._enter()
+                plan = self._plan(now, pose_user)
+                if attempt == MOVE_ATTEMPTS - 1:
+                    verdict = self._judge(plan)
+                    index = self._commit(plan, verdict, hold_ms, self._settle())
+                    break
+            verdict = self._judge(plan)
+            with self._lock:
+                now = self._enter()
+                if len(self._events) != plan.stamp:
+                    continue  # something happened on the device meanwhile: judge again
+                index = self._commit(plan, verdict, hold_ms, now)
+                break
+        if wait:
+            with self._lock:
                 self._wait_move(index)
 
-    def _accept(self, now: float, pose_user: tuple[float, ...], hold_ms: int) -> int:
-        target = self._target(pose_user)
-        reach = self._reach(target)
+    def _plan(self, now: float, pose_user: tuple[float, ...]) -> _Plan:
+        """What a move to ``pose_user`` needs, read from the device at ``now`` (the lock held)."""
+        self._require_sensors()
+        if self._busy is not None:
+            raise Refusal(ErrorCode.BUSY, f"the controller is {self._busy[0].name.lower()}")
+        if not self._referenced:
+            raise Refusal(ErrorCode.NOT_REFERENCED, "the positioners are not referenced "
+                          "(FindReferenceMarks)")
+        try:
+            target = self._target(pose_user)
+        except Refusal as r:
+            self._record(now, "refuse", f"{r.code.name}: {r.message}")
+            raise
+        vmax = self.robot.actuator_max_speed
+        return _Plan(
+            time=now, stamp=len(self._events), user=tuple(float(v) for v in pose_user),
+            start=self._pose_now(now), target=target, check_path=bool(self._ints[Property.SIM_CHECK_PATH]),
+            clearance=self._doubles[Property.SIM_MIN_CLEARANCE],
+            speed=min(self._speed, vmax) if self._speed_control else vmax,
+            acceleration=self._accel if self._accel_control else None,
+        )
+
+    def _judge(self, plan: _Plan) -> _Verdict:
+        """Reachability of the target, the path check and the timing of ``plan`` (no device state)."""
+        reach = self.robot.reachable(plan.target, min_clearance=plan.clearance)
         if not reach.ok:
-            raise Refusal(ErrorCode.POSE_UNREACHABLE, f"target {_fmt(pose_user)} {reach}")
-        start = self._pose_now(now)
-        if self._ints[Property.SIM_CHECK_PATH]:
+            return _Verdict(reason=f"target {_fmt(plan.user)} {reach}")
+        if plan.check_path:
             check_path = getattr(self.robot, "check_path", None)
             if check_path is None:
-                raise Refusal(ErrorCode.FEATURE_UNAVAILABLE, "this smarpod_pin has no path check "
-                              "(SmarPod.check_path); set Property.SIM_CHECK_PATH to 0")
-            check = check_path(start, target, min_clearance=self._doubles[Property.SIM_MIN_CLEARANCE])
+                return _Verdict(code=ErrorCode.FEATURE_UNAVAILABLE, reason="this smarpod_pin has no path "
+                                "check (SmarPod.check_path); set Property.SIM_CHECK_PATH to 0")
+            check = check_path(plan.start, plan.target, min_clearance=plan.clearance)
             if not check.ok:
-                v = check.first_violation
+                return _Verdict(violation=check.first_violation)
+        return _Verdict(profile=self._profile(plan.start, plan.target, plan.speed, plan.acceleration),
+                        q_start=self.robot.igm(plan.start))
+
+    def _commit(self, plan: _Plan, verdict: _Verdict, hold_ms: int, now: float) -> int:
+        """Start the judged move of ``plan``, or refuse it; its index.
+
+        ``now`` [s] is the time of the commit. A platform at rest starts then (it is where it
+        was when the plan was read: nothing happened since). A move that overrides one under
+        way is dated ``plan.time``, when its start pose was read on the moving platform.
+        """
+        pose_user, start, target = plan.user, plan.start, plan.target
+        if self._move is not None:
+            now = plan.time
+        if verdict.profile is None:
+            if verdict.violation is not None:
+                v = verdict.violation
                 where = _fmt(_user_tuple(self._to_user(v.pose)))
-                raise Refusal(ErrorCode.POSE_UNREACHABLE, f"the straight path to {_fmt(pose_user)} leaves "
-                              f"the reachable set at fraction {v.fraction:.6g}, pose {where}: "
-                              + "; ".join(str(r) for r in v.reasons))
-        profile = self._profile(start, target)
+                r = Refusal(ErrorCode.POSE_UNREACHABLE, f"the straight path to {_fmt(pose_user)} leaves "
+                            f"the reachable set at fraction {v.fraction:.6g}, pose {where}: "
+                            + "; ".join(str(r) for r in v.reasons))
+            else:
+                r = Refusal(verdict.code, verdict.reason)
+            self._record(now, "refuse", f"{r.code.name}: {r.message}")
+            raise r
+        profile = verdict.profile
         if self._move is not None:
             old = self._finish_move(now, "overridden")
             self._interrupts += 1
@@ -904,8 +1021,7 @@ class VirtualDevice:
         index = len(self._moves)
         self._moves.append(MoveRecord(
             index=index, t_start=now, profile=profile, start=start, target=target,
-            target_user=tuple(float(v) for v in pose_user), hold_time=hold_ms,  # type: ignore[arg-type]
-            q_start=self.robot.igm(start),
+            target_user=pose_user, hold_time=hold_ms, q_start=verdict.q_start,  # type: ignore[arg-type]
         ))
         self._move = index
         self._base_status = MoveStatus.STOPPED
@@ -1003,6 +1119,7 @@ def _fmt(values: tuple[float, ...] | list[float]) -> str:
 __all__ = [
     "CALIBRATION_TIME",
     "MAX_FREQUENCY",
+    "MOVE_ATTEMPTS",
     "REFERENCING_TIME",
     "TIMING_INTERVALS",
     "Event",

@@ -43,7 +43,8 @@ gives ``INVALID_ID``; an unknown property ``UNKNOWN_PROPERTY``; a bad value
 ``INVALID_PARAMETER``; a move before referencing ``NOT_REFERENCED``, with the sensors off
 ``SENSORS_DISABLED``, to an unreachable pose (or along a path that leaves the reachable set,
 with ``Property.SIM_CHECK_PATH`` on) ``POSE_UNREACHABLE`` with every reason in the message.
-A call with the wrong number of arguments raises :class:`TypeError`, as Python does.
+A number no double holds (``10**400``) is an ``INVALID_PARAMETER`` like any bad value. A call
+with the wrong number of arguments raises :class:`TypeError`, as Python does.
 """
 
 from __future__ import annotations
@@ -134,8 +135,14 @@ def _int(name: str, value: Any, lo: int | None = None, hi: int | None = None) ->
         raise _bad(f"{name} must be an integer, got {value!r}")
     v = int(value)
     if (lo is not None and v < lo) or (hi is not None and v > hi):
-        raise _bad(f"{name} must be in [{lo}, {hi}], got {v}")
+        raise _bad(f"{name} must be in [{lo}, {hi}], got {_short(v)}")
     return v
+
+
+def _short(value: Any) -> str:
+    """``repr(value)``, shortened to 60 characters (a 400-digit integer in a message)."""
+    text = repr(value)
+    return text if len(text) <= 60 else f"{text[:28]}...{text[-28:]} ({len(text)} characters)"
 
 
 def _uint(name: str, value: Any) -> int:
@@ -145,10 +152,33 @@ def _uint(name: str, value: Any) -> int:
 def _float(name: str, value: Any, unit: str) -> float:
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
         raise _bad(f"{name} must be a real number [{unit}], got {value!r}")
-    v = float(value)
+    try:
+        v = float(value)
+    except OverflowError:  # an int or Fraction beyond the doubles (10**400)
+        raise _bad(f"{name} must be a finite real number [{unit}], got {_short(value)} "
+                   "(beyond the largest double)") from None
     if not math.isfinite(v):
         raise _bad(f"{name} must be finite [{unit}], got {value!r}")
     return v
+
+
+#: The longest locator ``Open`` and ``ConfigureController`` take [characters] (the C interface's
+#: locator buffer of 1024 bytes, less its terminating ``NUL``).
+MAX_LOCATOR: int = 1023
+
+
+def _locator(value: Any) -> str:
+    """A locator: a non-empty string of printable ASCII, at most :data:`MAX_LOCATOR` characters."""
+    if not isinstance(value, str) or not value:
+        raise Refusal(ErrorCode.INVALID_SYSTEM_LOCATOR, f"locator must be a non-empty string: "
+                      f"{_short(value)}")
+    if len(value) > MAX_LOCATOR:
+        raise Refusal(ErrorCode.INVALID_SYSTEM_LOCATOR,
+                      f"locator is {len(value)} characters long, at most {MAX_LOCATOR}: {_short(value)}")
+    if not (value.isascii() and value.isprintable()):
+        raise Refusal(ErrorCode.INVALID_SYSTEM_LOCATOR,
+                      f"locator must be printable ASCII characters: {_short(value)}")
+    return value
 
 
 def _switch(name: str, value: Any) -> int:
@@ -185,6 +215,8 @@ def _api(fn: F) -> F:
             raise Error(name, r.code, r.message) from None
         except InvalidInputError as exc:
             raise Error(name, ErrorCode.INVALID_PARAMETER, str(exc)) from None
+        except OverflowError as exc:  # a number beyond what a computation takes: a bad argument
+            raise Error(name, ErrorCode.INVALID_PARAMETER, f"a number is too large: {exc}") from None
         except SmarPodError as exc:
             raise Error(name, ErrorCode.OTHER, f"{type(exc).__name__}: {exc}") from None
 
@@ -219,20 +251,25 @@ def GetModels() -> list[int]:
 
 @_api
 def GetModelName(model: int) -> str:
-    """The name of a model code of :func:`GetModels` (else ``HARDWARE_MODEL_UNKNOWN``)."""
-    name = registry.model_name(_uint("model", model))
-    if name is None:
-        raise Refusal(ErrorCode.HARDWARE_MODEL_UNKNOWN, f"model code {model} is not among {GetModels()}")
-    return name
+    """The name of a model code: every code ``Open`` accepts (any unsigned 32-bit integer) has one.
+
+    The codes of :func:`GetModels` have their robot's name; any other code (``Open`` takes any
+    code for a locator configured without one, e.g. the vendor's 10001 of an existing
+    script) is named as the virtual SmarPod with that code. ``INVALID_PARAMETER`` for a value
+    that is not an unsigned 32-bit integer.
+    """
+    code = _uint("model", model)
+    name = registry.model_name(code)
+    return name if name is not None else f"SmarPod (virtual, smarpod_pin), model code {code}"
 
 
 @_api
 def GetStatusInfo(code: int) -> str:
-    """A text for an error code (``STATUS_CODE_UNKNOWN`` for a code that is none)."""
+    """A text for an error code; ``INVALID_PARAMETER`` for a code that is none (as the header says)."""
     try:
         c = ErrorCode(_int("code", code))
     except ValueError:
-        raise Refusal(ErrorCode.STATUS_CODE_UNKNOWN, f"no status code {code!r}") from None
+        raise Refusal(ErrorCode.INVALID_PARAMETER, f"no status code {_short(code)}") from None
     return STATUS_INFO[c]
 
 
@@ -245,9 +282,7 @@ def ConfigureController(model: int, locator: str) -> None:
     and a calibration should follow; here it only records the code.
     """
     code = _uint("model", model)
-    if not isinstance(locator, str):
-        raise Refusal(ErrorCode.INVALID_SYSTEM_LOCATOR, f"locator must be a string, got {locator!r}")
-    registry.set_model(code, locator)
+    registry.set_model(code, _locator(locator))
 
 
 @_api
@@ -256,7 +291,9 @@ def Open(model: int, locator: str) -> int:
 
     Each ``Open`` is a new device, independent of every other (even of the same locator):
     at home, unreferenced, sensors enabled, default settings, its own virtual clock
-    (the locator's ``time_scale``, :func:`smarpod_pin.virtual.configure`).
+    (the locator's ``time_scale``, :func:`smarpod_pin.virtual.configure`). The first ``Open``
+    of a robot in a process warms it up (a reachability check, a path check, an IGM: about a
+    second), so that the calls a client times afterwards (a non-blocking ``Move``) do not.
 
     Args:
         model: Model code (unsigned); any, unless the locator was configured with one.
@@ -264,13 +301,14 @@ def Open(model: int, locator: str) -> int:
             or a locator bound by :func:`smarpod_pin.virtual.configure`.
 
     Raises:
-        Error: ``INVALID_SYSTEM_LOCATOR`` (an unbound locator that is not ``"sim:..."``),
+        Error: ``INVALID_SYSTEM_LOCATOR`` (an unbound locator that is not ``"sim:..."``, or a
+            locator that is not 1 to :data:`MAX_LOCATOR` printable ASCII characters),
             ``SYSTEM_CONFIGURATION`` (not the configured model code), ``INVALID_PARAMETER``.
     """
     code = _uint("model", model)
-    if not isinstance(locator, str) or not locator:
-        raise Refusal(ErrorCode.INVALID_SYSTEM_LOCATOR, f"locator must be a non-empty string: {locator!r}")
-    return registry.open_device(code, locator)
+    h = registry.open_device(code, _locator(locator))
+    registry.lookup(h).warm_up()
+    return h
 
 
 @_api
@@ -373,7 +411,7 @@ def GetMaxFrequency(h: int) -> int:
 
 @_api
 def SetSpeed(h: int, speed_control: int, speed: float) -> None:
-    """Set speed control on (``TRUE``) or off (``FALSE``) and the speed [m/s], in (0, 1].
+    """Set speed control on (``TRUE``) or off (``FALSE``) and the speed [m/s]: on (0, 1], off [0, 1].
 
     On, the actuators move at most at ``speed`` (clipped to the robot's
     ``actuator_max_speed``); off (the default), at ``actuator_max_speed``. A move takes the
@@ -390,7 +428,7 @@ def GetSpeed(h: int) -> tuple[int, float]:
 
 @_api
 def SetAcceleration(h: int, acceleration_control: int, acceleration: float) -> None:
-    """Set acceleration control on/off and the acceleration [m/s^2], in (0, 1000].
+    """Set acceleration control on/off and the acceleration [m/s^2]: on (0, 1000], off [0, 1000].
 
     On, the limiting actuator follows a trapezoidal speed profile (accelerate, cruise,
     brake); off (the default), moves start and stop at full speed.
@@ -411,9 +449,10 @@ def FindReferenceMarks(h: int) -> None:
     """Reference the positioners; afterwards :func:`IsReferenced` is true and the platform is at home.
 
     Blocks for :data:`~smarpod_pin.virtual.REFERENCING_TIME` virtual seconds (status
-    ``REFERENCING``; the referencing motion itself is not modelled). A ``Stop`` from another
-    thread aborts it (``STOPPED``, still unreferenced). Refused with the sensors disabled
-    (``SENSORS_DISABLED``) or while moving (``NOT_STOPPED``).
+    ``REFERENCING``; the referencing motion itself is not modelled). It drops the old
+    reference when it starts: a ``Stop`` from another thread aborts it (``STOPPED``) and
+    leaves the device unreferenced, even if it was referenced before. Refused with the sensors
+    disabled (``SENSORS_DISABLED``) or while moving (``NOT_STOPPED``).
     """
     registry.lookup(h).find_reference_marks()
 
@@ -603,6 +642,7 @@ __all__ = [
     "DEFAULT",
     "FALSE",
     "HOLDTIME_INFINITE",
+    "MAX_LOCATOR",
     "TRUE",
     "Axis",
     "Calibrate",
