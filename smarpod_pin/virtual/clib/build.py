@@ -15,21 +15,20 @@ of either builds a new library and an unchanged pair reuses the old one. A build
 temporary folder beside the final one, renamed onto it at the end: concurrent builds never
 see each other's half-written files, the first rename wins and the others use its result.
 
-Two kinds of interpreter:
+Two cases:
 
-- **libpython shared** (``sysconfig`` ``Py_ENABLE_SHARED``: pyenv, conda, python.org builds,
-  Fedora): the library links ``libpythonX.Y.so`` with a run path to its folder. Loaded into a
-  Python process of that interpreter it uses that process's interpreter (the same
-  ``libpython`` is already loaded); loaded by a C or C++ program it starts one, as if it were
+- **a shared ``libpython`` exists** (pyenv, conda, python.org builds, Fedora; Debian's and
+  Ubuntu's ``/usr/bin/python3`` too, whose executable holds the runtime but whose shared
+  library ``libpython3.Y`` is installed, and loaded by pinocchio's extension modules anyway):
+  the library links it, with a run path to its folder. Loaded into a Python process it uses
+  that process's interpreter (the executable's symbols, or the same ``libpython`` already
+  loaded, come first); loaded by a C or C++ program it starts one, as if it were
   ``sys.executable`` (its virtual environment and site folders, editable installs included),
   after making ``libpython``'s symbols global (extension modules need them).
-- **libpython static** (Debian's and Ubuntu's ``/usr/bin/python3``): the library does not link
-  ``libpython`` (linking it would bring a second runtime into such a process); it takes the
-  interpreter's symbols from the process that loads it. It works loaded into a Python process
-  of that interpreter (ctypes, Odemis). A C program must bring the runtime itself: link it
-  with ``-lpython3.Y`` (Debian's ``libpython3.Y`` package) or start it with
-  ``LD_PRELOAD=libpython3.Y.so.1.0``; :func:`build_library` records which kind it built
-  (``build.json``, ``"libpython": "shared"`` or ``"static"``).
+- **no shared ``libpython``**: the library links none and takes the interpreter's symbols from
+  the process that loads it. It works loaded into a Python process of that interpreter
+  (ctypes, Odemis); a C program cannot load it. ``build.json`` says which case it is
+  (``"libpython": "shared"`` or ``"static"``).
 
 In both cases a library loaded into a Python process of another version refuses every call
 (``SMARPOD_OTHER_ERROR``, one line on stderr): the library is built per interpreter.
@@ -104,12 +103,8 @@ class Interpreter:
     @classmethod
     def current(cls) -> Interpreter:
         """The running interpreter."""
-        shared = bool(sysconfig.get_config_var("Py_ENABLE_SHARED"))
-        libpython = ""
-        if shared:
-            libdir = sysconfig.get_config_var("LIBDIR") or ""
-            name = sysconfig.get_config_var("INSTSONAME") or sysconfig.get_config_var("LDLIBRARY") or ""
-            libpython = str(Path(libdir) / name)
+        libpython = _libpython()
+        shared = bool(libpython)
         here = str(Path(__file__).resolve().parents[3])  # the folder smarpod_pin is imported from
         sites = [here] + [p for p in sys.path if p.endswith(("site-packages", "dist-packages")) and p != here]
         return cls(
@@ -121,6 +116,29 @@ class Interpreter:
     def major_minor(self) -> str:
         """``"3.11"``."""
         return ".".join(self.version.split(".")[:2])
+
+
+def _libpython() -> str:
+    """The shared ``libpython`` of this interpreter, or ``""`` when there is none.
+
+    The one mapped into this process if any, else ``sysconfig``'s (``LIBDIR``/``INSTSONAME``)
+    if the file exists. Debian's ``/usr/bin/python3`` holds the runtime in its executable, but
+    Debian ships the shared library too (package ``libpython3.Y``), and pinocchio's extension
+    modules load it into that process anyway: the executable's symbols come first in the
+    lookup, so every call goes to the running interpreter.
+    """
+    name = f"libpython{sys.version_info[0]}.{sys.version_info[1]}"
+    try:
+        with open("/proc/self/maps", encoding="utf-8", errors="replace") as maps:
+            for line in maps:
+                fields = line.split(maxsplit=5)
+                if len(fields) == 6 and Path(fields[5].strip()).name.startswith(name + ".so"):
+                    return fields[5].strip()
+    except OSError:
+        pass
+    so = sysconfig.get_config_var("INSTSONAME") or ""
+    path = Path(sysconfig.get_config_var("LIBDIR") or "") / so
+    return str(path) if so.startswith(name + ".so") and path.is_file() else ""
 
 
 def cache_root() -> Path:
