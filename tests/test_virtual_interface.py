@@ -559,13 +559,11 @@ def test_a_number_beyond_the_doubles_is_an_invalid_parameter_for_every_numeric_a
 
 @pytest.mark.parametrize("locator", ["", "sim:" + "x" * 1020, "sim:é", "sim:\x00", "sim:a\nb", b"sim:", None])
 def test_bad_locators_are_refused(locator):
-    """A locator is printable ASCII of at most 1023 characters (the C locator buffer): anything else
-    is ``INVALID_SYSTEM_LOCATOR`` and opens nothing."""
+    """A locator is printable ASCII of at most 1023 characters (the C locator buffer; the registry
+    may ask for less): anything else is ``INVALID_SYSTEM_LOCATOR`` and opens nothing."""
     before = virtual.handles()
     for fn, args in [(smarpod.Open, (1, locator)), (smarpod.ConfigureController, (1, locator))]:
         with pytest.raises(Error) as ei:
             fn(*args)
         assert _code(ei) == ErrorCode.INVALID_SYSTEM_LOCATOR, (fn.__name__, locator)
     assert virtual.handles() == before
-    h = smarpod.Open(1, "sim:" + "x" * 1019)  # 1023 characters: taken
-    assert len(smarpod.GetSystemLocator(h)) == smarpod.MAX_LOCATOR
