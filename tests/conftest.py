@@ -8,6 +8,16 @@ import pytest
 from smarpod_pin import SmarPod
 
 
+@pytest.fixture(scope="session", autouse=True)
+def _library_cache(tmp_path_factory):
+    """One cache of ``libsmarpod.so.1`` for the session (``SMARPOD_PIN_CACHE``): the tests and the
+    docs that load the library into this process load one and the same build."""
+    mp = pytest.MonkeyPatch()
+    mp.setenv("SMARPOD_PIN_CACHE", str(tmp_path_factory.mktemp("libsmarpod-cache")))
+    yield
+    mp.undo()
+
+
 @pytest.fixture(scope="session")
 def robot() -> SmarPod:
     return SmarPod.nominal()

@@ -53,10 +53,10 @@ def _values(p) -> np.ndarray:
 
 
 @pytest.fixture(scope="module")
-def lib_dir(tmp_path_factory) -> Path:
+def lib_dir() -> Path:
     if build.compiler() is None:
         pytest.skip("no C compiler (cc or gcc): .ci/run installs Debian's gcc")
-    return build.build_library(tmp_path_factory.mktemp("cache"))
+    return build.build_library()  # the session's cache (conftest): the build the docs load too
 
 
 @pytest.fixture(scope="module")
@@ -525,3 +525,27 @@ def test_without_a_compiler_virtual_lib_says_so_in_one_line(tmp_path):
                          timeout=120)
     assert run.returncode == 2 and run.stdout == ""
     assert run.stderr.count("\n") == 1 and "no C compiler" in run.stderr
+
+
+TWO_BUILDS = """
+import sys
+from ctypes import CDLL, RTLD_GLOBAL, byref, c_uint
+first, second = (CDLL(path, RTLD_GLOBAL) for path in sys.argv[1:3])
+v = [c_uint() for _ in range(3)]
+print(first.Smarpod_GetDLLVersion(*map(byref, v)), second.Smarpod_GetDLLVersion(*map(byref, v)),
+      first.Smarpod_GetDLLVersion(*map(byref, v)))
+"""
+
+
+def test_a_second_build_loaded_into_one_process_refuses_every_call(lib_dir, tmp_path):
+    """Two different files of the library in one Python process would share one embedded module:
+    the second one answers ``SMARPOD_OTHER_ERROR`` to every call, says why on stderr, and the
+    first goes on answering (no crash)."""
+    other = build.build_library(tmp_path, force=True)
+    assert other != lib_dir
+    paths = [str(lib_dir / build.SONAME), str(other / build.SONAME)]
+    run = subprocess.run([sys.executable, "-c", TWO_BUILDS, *paths],
+                         capture_output=True, text=True, timeout=120)
+    assert run.returncode == 0, run.stderr
+    assert run.stdout.split() == ["0", "1", "0"]
+    assert "another build of the library is loaded" in run.stderr

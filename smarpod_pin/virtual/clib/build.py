@@ -180,7 +180,17 @@ static void smarpod_start_once(void)
 {
     const char *running;
     if (Py_IsInitialized()) {
-        /* loaded into a Python process: use its interpreter, if it is the one built for */
+        /* loaded into a Python process: use its interpreter, if it is the one built for, and if
+           no other build of the library answers in it already (two would share one module) */
+        PyGILState_STATE gil = PyGILState_Ensure();
+        int other = PyDict_GetItemString(PyImport_GetModuleDict(), SMARPOD_MODULE) != NULL;
+        PyGILState_Release(gil);
+        if (other) {
+            fprintf(stderr, "libsmarpod.so.1 (smarpod-pin): another build of the library is loaded in "
+                    "this process already: every call of this one fails (load one library only)\n");
+            smarpod_start_status = -1;
+            return;
+        }
         running = Py_GetVersion();
         if (strncmp(running, SMARPOD_PY_VERSION ".", strlen(SMARPOD_PY_VERSION ".")) != 0
                 && strncmp(running, SMARPOD_PY_VERSION " ", strlen(SMARPOD_PY_VERSION " ")) != 0) {
@@ -292,7 +302,7 @@ def _defines(interp: Interpreter) -> list[str]:
         return '"' + s.replace("\\", "\\\\").replace('"', '\\"') + '"'
 
     return [f"-DSMARPOD_PY_VERSION={q(interp.major_minor)}", f"-DSMARPOD_EXECUTABLE={q(interp.executable)}",
-            f"-DSMARPOD_LIBPYTHON={q(interp.libpython)}"]
+            f"-DSMARPOD_LIBPYTHON={q(interp.libpython)}", f"-DSMARPOD_MODULE={q(MODULE)}"]
 
 
 def _compile(folder: Path, interp: Interpreter, cc: str, module_c: Path, host_c: Path) -> None:
