@@ -52,6 +52,15 @@ class Client:
             time.sleep(0.005)
         raise AssertionError(f"mst? did not read {status} within {timeout} s")
 
+    def wait_answer(self, line: str, answer: str, timeout: float = TIMEOUT) -> None:
+        """Send ``line`` until it is answered ``answer`` (bounded)."""
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            if self.ask(line) == answer:
+                return
+            time.sleep(0.005)
+        raise AssertionError(f"{line!r} was not answered {answer!r} within {timeout} s")
+
     def close(self) -> None:
         self.sock.close()
 

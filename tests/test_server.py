@@ -14,7 +14,7 @@ import time
 from pathlib import Path
 
 import pytest
-from tcp_client import Client
+from tcp_client import TIMEOUT, Client
 
 import smarpod_pin.virtual as virtual
 import smarpod_pin.virtual.smarpod as smarpod
@@ -129,7 +129,7 @@ def test_settings_and_their_queries(fast):
 def test_codes_info_and_units(fast):
     with Client(fast.address) as c:
         assert c.ask("%code? 551") == STATUS_INFO[ErrorCode.POSE_UNREACHABLE]
-        assert c.ask("%code? 12345") == f"!{ErrorCode.STATUS_CODE_UNKNOWN:d}"
+        assert c.ask("%code? 12345") == f"!{ErrorCode.INVALID_PARAMETER:d}"  # the header's rule
         version = c.ask("%info version", 4)
         assert version[0] == "Versions:" and version[1].startswith("  SmarAct Embedded Controller ")
         assert version[2].startswith("  MCS library") and version[3] == "  SmarPod library: 1.11.0"
@@ -191,11 +191,18 @@ def test_a_client_that_drops_mid_move_leaves_the_server_serving(fast):
         b.wait_status(0)
         assert b.numbers("pos?") == pytest.approx([1e-3, 0, 0, 0, 0, 0], abs=1e-12)
         assert virtual.device(h).moves[-1].outcome == "arrived"
+    def references() -> int:
+        return sum(e.kind == "reference" for e in virtual.device(h).events)
+
+    done = references()
     with Client(fast.address) as a:  # a drop without reading the reply, while referencing
         a.send("ref\n")
-    with Client(fast.address) as b:
-        b.wait_status(0)
-        assert b.ask("ref?") == "1" and b.ask("%echo still here") == "still here"
+    with Client(fast.address) as b:  # the referencing may start after this client connects
+        end = time.monotonic() + TIMEOUT
+        while references() == done and time.monotonic() < end:
+            time.sleep(0.005)
+        assert references() == done + 1, "the referencing of the client that dropped did not end"
+        assert b.ask("ref?") == "1" and b.ask("mst?") == "0" and b.ask("%echo still here") == "still here"
 
 
 def test_a_reference_holds_up_no_client_and_a_stop_ends_it(tmp_path):

@@ -65,8 +65,8 @@ from ..scene import Scene
 ENV_VAR: str = "SMARPOD_PIN_CONFIG"
 #: The schema version of the configuration file (its ``schema`` key).
 SCHEMA_VERSION: int = 1
-#: Most characters in a locator.
-MAX_LOCATOR_LENGTH: int = 255
+#: Most characters in a locator (the C interface's locator buffer of 1024 bytes, less its ``NUL``).
+MAX_LOCATOR_LENGTH: int = 1023
 #: Largest model code (an unsigned 32-bit integer).
 MAX_MODEL: int = 0xFFFF_FFFF
 #: Largest ``time_scale`` [real s per virtual s] (as :class:`~smarpod_pin.virtual.VirtualClock`).

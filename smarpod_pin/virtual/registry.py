@@ -24,15 +24,13 @@ from __future__ import annotations
 import os
 import sys
 import threading
-import weakref
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from .._validate import integer
-from ..exceptions import ArgumentTypeError, ConfigFileError, SmarPodError
+from ..exceptions import ArgumentTypeError, ConfigFileError
 from ..geometry import Geometry
-from ..pose import Pose
 from ..robot import SmarPod
 from ..scene import Scene
 from .clocks import VirtualClock
@@ -47,7 +45,7 @@ SIM_LOCATOR: str = "sim:"
 VIRTUAL_MODEL: int = 11525
 
 __all__ = ["SIM_LOCATOR", "VIRTUAL_MODEL", "clock", "config_error", "configure", "current_config", "device",
-           "handles", "unconfigure", "use_config", "warm_up"]
+           "handles", "unconfigure", "use_config"]
 
 
 @dataclass(frozen=True)
@@ -90,8 +88,6 @@ _printed: set[str] = set()
 _last_error: str = ""
 _nominal: SmarPod | None = None
 _nominal_lock = threading.Lock()
-_warm: weakref.WeakSet[SmarPod] = weakref.WeakSet()  # robots whose first calls were made
-_warm_lock = threading.Lock()
 
 
 def _locator(value: Any) -> str:
@@ -202,24 +198,6 @@ def _shared_nominal() -> SmarPod:
         if _nominal is None:
             _nominal = SmarPod.nominal()
         return _nominal
-
-
-def warm_up(robot: SmarPod) -> None:
-    """Make once the first calls of what a move asks of ``robot`` (reachability, path check,
-    batch IGM: imports and compiled loops load there, 0.1 to 1 s), so that no client's timed
-    call pays for them; ``Open`` calls this (each robot once). Never raises."""
-    with _warm_lock:
-        if robot in _warm:
-            return
-        a = Pose(convention="smaract", pivot=robot.home_position)
-        b = Pose(1e-6, convention="smaract", pivot=robot.home_position)
-        try:
-            robot.reachable(b)
-            robot.check_path(a, b)
-            robot.igm_batch([a.as_array(), b.as_array()], "smaract", a.pivot, a.pivot_mode)
-        except SmarPodError:  # a scene in the way at home: the loops are loaded all the same
-            pass
-        _warm.add(robot)
 
 
 def _forget(b: Binding | None) -> None:
@@ -415,7 +393,8 @@ def open_device(model: int, locator: str) -> int:
     if r.model is not None and model != r.model:
         raise Refusal(ErrorCode.SYSTEM_CONFIGURATION, f"{locator!r} is configured for model {r.model}, "
                       f"not {model}")
-    warm_up(r.robot)
+    # the first calls of a move, made here so that no call a client times pays for them
+    VirtualDevice(-1, locator, model, r.robot, VirtualClock(0.0)).warm_up()
     with _lock:
         handle = _next_handle
         _next_handle += 1

@@ -43,7 +43,8 @@ gives ``INVALID_ID``; an unknown property ``UNKNOWN_PROPERTY``; a bad value
 ``INVALID_PARAMETER``; a move before referencing ``NOT_REFERENCED``, with the sensors off
 ``SENSORS_DISABLED``, to an unreachable pose (or along a path that leaves the reachable set,
 with ``Property.SIM_CHECK_PATH`` on) ``POSE_UNREACHABLE`` with every reason in the message.
-A call with the wrong number of arguments raises :class:`TypeError`, as Python does.
+A number no double holds (``10**400``) is an ``INVALID_PARAMETER`` like any bad value. A call
+with the wrong number of arguments raises :class:`TypeError`, as Python does.
 """
 
 from __future__ import annotations
@@ -76,6 +77,7 @@ from .codes import (
     Refusal,
     SensorPowerMode,
 )
+from .config import MAX_LOCATOR_LENGTH, locator_problem
 
 #: The interface version ``(major, minor, update)`` (the vendor's API 1.11 this module mirrors).
 api_version: tuple[int, int, int] = API_VERSION
@@ -134,8 +136,14 @@ def _int(name: str, value: Any, lo: int | None = None, hi: int | None = None) ->
         raise _bad(f"{name} must be an integer, got {value!r}")
     v = int(value)
     if (lo is not None and v < lo) or (hi is not None and v > hi):
-        raise _bad(f"{name} must be in [{lo}, {hi}], got {v}")
+        raise _bad(f"{name} must be in [{lo}, {hi}], got {_short(v)}")
     return v
+
+
+def _short(value: Any) -> str:
+    """``repr(value)``, shortened to 60 characters (a 400-digit integer in a message)."""
+    text = repr(value)
+    return text if len(text) <= 60 else f"{text[:28]}...{text[-28:]} ({len(text)} characters)"
 
 
 def _uint(name: str, value: Any) -> int:
@@ -145,10 +153,27 @@ def _uint(name: str, value: Any) -> int:
 def _float(name: str, value: Any, unit: str) -> float:
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
         raise _bad(f"{name} must be a real number [{unit}], got {value!r}")
-    v = float(value)
+    try:
+        v = float(value)
+    except OverflowError:  # an int or Fraction beyond the doubles (10**400)
+        raise _bad(f"{name} must be a finite real number [{unit}], got {_short(value)} "
+                   "(beyond the largest double)") from None
     if not math.isfinite(v):
         raise _bad(f"{name} must be finite [{unit}], got {value!r}")
     return v
+
+
+#: The longest locator ``Open`` and ``ConfigureController`` take [characters] (the C interface's
+#: locator buffer of 1024 bytes, less its terminating ``NUL``).
+MAX_LOCATOR: int = MAX_LOCATOR_LENGTH
+
+
+def _locator(value: Any) -> str:
+    """A locator (:func:`smarpod_pin.virtual.config.locator_problem`), else ``INVALID_SYSTEM_LOCATOR``."""
+    problem = locator_problem(value)
+    if problem is not None:
+        raise Refusal(ErrorCode.INVALID_SYSTEM_LOCATOR, problem)
+    return value
 
 
 def _switch(name: str, value: Any) -> int:
@@ -185,6 +210,8 @@ def _api(fn: F) -> F:
             raise Error(name, r.code, r.message) from None
         except InvalidInputError as exc:
             raise Error(name, ErrorCode.INVALID_PARAMETER, str(exc)) from None
+        except OverflowError as exc:  # a number beyond what a computation takes: a bad argument
+            raise Error(name, ErrorCode.INVALID_PARAMETER, f"a number is too large: {exc}") from None
         except SmarPodError as exc:
             raise Error(name, ErrorCode.OTHER, f"{type(exc).__name__}: {exc}") from None
 
@@ -220,20 +247,29 @@ def GetModels() -> list[int]:
 
 @_api
 def GetModelName(model: int) -> str:
-    """The name of a model code of :func:`GetModels` (else ``HARDWARE_MODEL_UNKNOWN``)."""
-    name = registry.model_name(_uint("model", model))
+    """The name of a model code: every code ``Open`` accepts has one.
+
+    Without a configuration, or for a locator configured without a model code, ``Open`` takes
+    any code (e.g. the vendor's 10001 of an existing script), and every code is named as the
+    robot it opens; a configuration that fixes every locator's code names those only
+    (``HARDWARE_MODEL_UNKNOWN`` for another). ``INVALID_PARAMETER`` for a value that is not an
+    unsigned 32-bit integer.
+    """
+    code = _uint("model", model)
+    name = registry.model_name(code)
     if name is None:
-        raise Refusal(ErrorCode.HARDWARE_MODEL_UNKNOWN, f"model code {model} is not among {GetModels()}")
+        raise Refusal(ErrorCode.HARDWARE_MODEL_UNKNOWN, f"model code {code} is not among {GetModels()}, "
+                      "the codes the configuration lets Open take")
     return name
 
 
 @_api
 def GetStatusInfo(code: int) -> str:
-    """A text for an error code (``STATUS_CODE_UNKNOWN`` for a code that is none)."""
+    """A text for an error code; ``INVALID_PARAMETER`` for a code that is none (as the header says)."""
     try:
         c = ErrorCode(_int("code", code))
     except ValueError:
-        raise Refusal(ErrorCode.STATUS_CODE_UNKNOWN, f"no status code {code!r}") from None
+        raise Refusal(ErrorCode.INVALID_PARAMETER, f"no status code {_short(code)}") from None
     return STATUS_INFO[c]
 
 
@@ -246,9 +282,7 @@ def ConfigureController(model: int, locator: str) -> None:
     and a calibration should follow; here it only records the code.
     """
     code = _uint("model", model)
-    if not isinstance(locator, str):
-        raise Refusal(ErrorCode.INVALID_SYSTEM_LOCATOR, f"locator must be a string, got {locator!r}")
-    registry.set_model(code, locator)
+    registry.set_model(code, _locator(locator))
 
 
 @_api
@@ -257,7 +291,9 @@ def Open(model: int, locator: str) -> int:
 
     Each ``Open`` is a new device, independent of every other (even of the same locator):
     at home, unreferenced, sensors enabled, default settings, its own virtual clock
-    (the locator's ``time_scale``, :func:`smarpod_pin.virtual.configure`).
+    (the locator's ``time_scale``, :func:`smarpod_pin.virtual.configure`). The first ``Open``
+    of a robot in a process warms it up (a reachability check, a path check, an IGM: about a
+    second), so that the calls a client times afterwards (a non-blocking ``Move``) do not.
 
     Args:
         model: Model code (unsigned); any, unless the locator was configured with one.
@@ -265,14 +301,13 @@ def Open(model: int, locator: str) -> int:
             robot unless configured, :mod:`smarpod_pin.virtual.config`).
 
     Raises:
-        Error: ``INVALID_SYSTEM_LOCATOR`` (not a locator), ``NO_SYSTEMS_FOUND`` (the
-            configuration file lists other locators), ``SYSTEM_CONFIGURATION`` (not the
-            configured model code, or a bad configuration file), ``INVALID_PARAMETER``.
+        Error: ``INVALID_SYSTEM_LOCATOR`` (not a locator: 1 to :data:`MAX_LOCATOR` printable
+            ASCII characters, ``scheme:rest``), ``NO_SYSTEMS_FOUND`` (the configuration file lists
+            other locators), ``SYSTEM_CONFIGURATION`` (not the configured model code, or a bad
+            configuration file), ``INVALID_PARAMETER``.
     """
     code = _uint("model", model)
-    if not isinstance(locator, str) or not locator:
-        raise Refusal(ErrorCode.INVALID_SYSTEM_LOCATOR, f"locator must be a non-empty string: {locator!r}")
-    return registry.open_device(code, locator)
+    return registry.open_device(code, _locator(locator))
 
 
 @_api
@@ -375,7 +410,7 @@ def GetMaxFrequency(h: int) -> int:
 
 @_api
 def SetSpeed(h: int, speed_control: int, speed: float) -> None:
-    """Set speed control on (``TRUE``) or off (``FALSE``) and the speed [m/s], in (0, 1].
+    """Set speed control on (``TRUE``) or off (``FALSE``) and the speed [m/s]: on (0, 1], off [0, 1].
 
     On, the actuators move at most at ``speed`` (clipped to the robot's
     ``actuator_max_speed``); off (the default), at ``actuator_max_speed``. A move takes the
@@ -392,7 +427,7 @@ def GetSpeed(h: int) -> tuple[int, float]:
 
 @_api
 def SetAcceleration(h: int, acceleration_control: int, acceleration: float) -> None:
-    """Set acceleration control on/off and the acceleration [m/s^2], in (0, 1000].
+    """Set acceleration control on/off and the acceleration [m/s^2]: on (0, 1000], off [0, 1000].
 
     On, the limiting actuator follows a trapezoidal speed profile (accelerate, cruise,
     brake); off (the default), moves start and stop at full speed.
@@ -413,9 +448,10 @@ def FindReferenceMarks(h: int) -> None:
     """Reference the positioners; afterwards :func:`IsReferenced` is true and the platform is at home.
 
     Blocks for :data:`~smarpod_pin.virtual.REFERENCING_TIME` virtual seconds (status
-    ``REFERENCING``; the referencing motion itself is not modelled). A ``Stop`` from another
-    thread aborts it (``STOPPED``, still unreferenced). Refused with the sensors disabled
-    (``SENSORS_DISABLED``) or while moving (``NOT_STOPPED``).
+    ``REFERENCING``; the referencing motion itself is not modelled). It drops the old
+    reference when it starts: a ``Stop`` from another thread aborts it (``STOPPED``) and
+    leaves the device unreferenced, even if it was referenced before. Refused with the sensors
+    disabled (``SENSORS_DISABLED``) or while moving (``NOT_STOPPED``).
     """
     registry.lookup(h).find_reference_marks()
 
@@ -605,6 +641,7 @@ __all__ = [
     "DEFAULT",
     "FALSE",
     "HOLDTIME_INFINITE",
+    "MAX_LOCATOR",
     "TRUE",
     "Axis",
     "Calibrate",
