@@ -52,10 +52,9 @@ from typing import Any
 import numpy as np
 
 from ..atomic import check_output
-from ..exceptions import InvalidInputError
 from ..geometry import Geometry
 from .identifiability import RANK_RTOL
-from .solver import TOL
+from .solver import SCALES, TOL
 
 
 def add_subparser(subparsers: Any, **kwargs: Any) -> argparse.ArgumentParser:
@@ -101,11 +100,18 @@ def add_subparser(subparsers: Any, **kwargs: Any) -> argparse.ArgumentParser:
                    help="scale of the robust loss [standard deviations] (default huber 1.345, cauchy 2.385)")
     p.add_argument("--outlier-alpha", type=float, default=0.01,
                    help="chance to flag any row of clean data, family-wise [-] (default 0.01)")
+    p.add_argument("--robust-scale", choices=SCALES, default="mad",
+                   help="residual scale of the robust fit's weights and outlier rule: estimated from the "
+                   "residuals (mad, default: 1.4826 MAD per block, refreshed as the fit goes) or the stated "
+                   "sigmas (stated)")
     p.add_argument("--gauge", choices=("auto", "none"), default="auto",
                    help="hold the parameters that fix the instrument registration's gauge (default auto)")
     p.add_argument("--validate", action="append", metavar="TEST.json", type=Path, default=None,
                    help="held-out measurement file(s): prediction errors of the calibrated and the base "
                    "model")
+    p.add_argument("--robust-validation", action="store_true",
+                   help="with --validate: also the robust rms and the flagged rows of the held-out data "
+                   "(the default with --loss huber|cauchy)")
     p.add_argument("--json", action="store_true", help="print a JSON summary instead of the text report")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_calibrate)
@@ -113,18 +119,18 @@ def add_subparser(subparsers: Any, **kwargs: Any) -> argparse.ArgumentParser:
 
 
 def _check(args: argparse.Namespace) -> None:
-    if not 0.0 < args.rank_rtol < 1.0:
-        raise InvalidInputError(f"--rank-rtol must be in (0, 1), got {args.rank_rtol!r}")
-    if not args.step_tol_sigma > 0.0:
-        raise InvalidInputError(f"--step-tol-sigma must be positive, got {args.step_tol_sigma!r}")
-    if args.max_iter < 1:
-        raise InvalidInputError(f"--max-iter must be at least 1, got {args.max_iter!r}")
-    if args.loss_scale_sigma is not None and not args.loss_scale_sigma > 0.0:
-        raise InvalidInputError(f"--loss-scale-sigma must be positive, got {args.loss_scale_sigma!r}")
-    if not 0.0 < args.outlier_alpha < 1.0:
-        raise InvalidInputError(f"--outlier-alpha must be in (0, 1), got {args.outlier_alpha!r}")
-    if args.cv_folds < 2:
-        raise InvalidInputError(f"--cv-folds must be at least 2, got {args.cv_folds!r}")
+    """The numbers' ranges, as :func:`~smarpod_pin.calibration.identification.identify` checks them (typed
+    errors naming the option: exit 2, one line), before any file is read."""
+    from .._validate import integer, positive, real
+    from .identification import MAX_ITER
+
+    real("--rank-rtol", args.rank_rtol, "(dimensionless)", lo=0.0, hi=1.0, lo_open=True, hi_open=True)
+    positive("--step-tol-sigma", args.step_tol_sigma, "standard deviations")
+    integer("--max-iter", args.max_iter, lo=1, hi=MAX_ITER)
+    if args.loss_scale_sigma is not None:
+        positive("--loss-scale-sigma", args.loss_scale_sigma, "standard deviations")
+    real("--outlier-alpha", args.outlier_alpha, "(dimensionless)", lo=0.0, hi=1.0, lo_open=True, hi_open=True)
+    integer("--cv-folds", args.cv_folds, lo=2, hi=1000)
     if args.sensor_model:
         from ..sensors import SensorSpec
 
@@ -218,8 +224,16 @@ def _summary(result: Any, out: Path, counts: dict[str, list[tuple[str, int]]], v
             path, row = _origin(counts, o.kind, o.row)
             outl.append({"kind": o.kind, "row": o.row, "file": path, "file_row": row, "chi2": o.chi2,
                          "threshold": o.threshold})
-        doc["robust"] = {"loss": result.loss, "scale_sigma": result.loss_scale,
-                         "outlier_alpha": result.outlier_alpha, "outliers": outl}
+        doc["robust"] = {
+            "loss": result.loss, "scale_sigma": result.loss_scale, "robust_scale": result.robust_scale,
+            "outlier_alpha": result.outlier_alpha, "outliers": outl,
+            "residual_scale": {sc.kind: {"scale_sigma": sc.scale, "range": list(sc.range),
+                                         "residuals": sc.size, "stated": sc.stated, "agrees": sc.agrees,
+                                         **({"note": sc.note()} if sc.note() else {})}
+                               for sc in result.residual_scales},
+            "scale_refreshes": result.scale_refreshes,
+            "iterations": result.robust.iterations if result.robust is not None else 0,
+        }
     if validation is not None:
         doc["validation"] = validation.to_dict()
     return doc
@@ -254,8 +268,10 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
         sensor_model=list(args.sensor_model) if args.sensor_model else None,
         sensor_selection=args.sensor_selection, loss=args.loss, loss_scale=args.loss_scale_sigma,
         outlier_alpha=args.outlier_alpha, gauge=args.gauge, cv_folds=args.cv_folds,
+        robust_scale=args.robust_scale,
     )
-    validation = result.validate(held_out) if held_out is not None else None
+    robust = args.robust_validation or args.loss != "none"
+    validation = result.validate(held_out, robust=robust) if held_out is not None else None
     out = result.save(args.output_toml)
     if args.json:
         print(json.dumps(_summary(result, out, counts, validation), indent=2))

@@ -34,11 +34,13 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .._validate import finite_array
-from ..exceptions import CalibrationError, InvalidInputError
+from .._validate import finite_array, flag, integer, positive
+from ..exceptions import CalibrationError
 from ..pose import rigid_motions
 from ..progress import tqdm
 from ..robot import SmarPod
+from ._checks import function, instance, strings
+from ._checks import rtol as check_rtol
 from .identifiability import RANK_RTOL, Identifiability, analyse
 from .identification import nominal_sensitivity
 from .measurements import MeasurementSet
@@ -85,7 +87,14 @@ def _blocks(robot: SmarPod, params: ParameterSet, mset: MeasurementSet, k: int) 
 
 
 def _current(params: ParameterSet, robot: SmarPod | None) -> SmarPod:
+    instance("params", params, ParameterSet, "a ParameterSet")
+    instance("robot", robot, SmarPod, "a SmarPod", optional=True)
     return SmarPod(params.base) if robot is None else robot
+
+
+def _picks(design: Design, n: int | None) -> int:
+    """``n`` (default every pick) checked against the design's picks."""
+    return len(design.order) if n is None else integer("n", n, lo=1, hi=len(design.order))
 
 
 def pose_candidates(
@@ -99,9 +108,15 @@ def pose_candidates(
     """(a) Pose measurements at ``poses`` (K, 6) [m, rad]: 6 rows each.
 
     The model is ``robot`` (default: the base geometry's).
+
+    Raises:
+        ArgumentTypeError, ShapeError, NonFiniteInputError, OutOfRangeError: a bad argument.
     """
     rob = _current(params, robot)
     P = finite_array("poses", poses, (None, 6), "(K, 6) [m, rad]")
+    sigma_translation = positive("sigma_translation", sigma_translation, "m")
+    sigma_rotation = positive("sigma_rotation", sigma_rotation, "rad")
+    sigma_actuator = positive("sigma_actuator", sigma_actuator, "m")
     m = simulate_poses(rob, P, sigma_translation, sigma_rotation, sigma_actuator, noise=False)
     return CandidateSet("poses", P, _blocks(rob, params, MeasurementSet(poses=m), len(P)), params, rob)
 
@@ -117,9 +132,13 @@ def interferometer_candidates(
     """(b) Stage displacements of ``joints`` from ``reference`` (default home) to each pose.
 
     ``len(joints)`` rows per pose (default the thesis' q1, q2, q4, q5, q7).
+
+    Raises:
+        ArgumentTypeError, ShapeError, NonFiniteInputError, OutOfRangeError: a bad argument.
     """
     rob = _current(params, robot)
     P = finite_array("poses", poses, (None, 6), "(K, 6) [m, rad]")
+    sigma = positive("sigma", sigma, "m")
     rows = interferometer_rows(P, joints, reference)
     m = simulate_joint_displacements(rob, *rows, sigma=sigma, noise=False)
     return CandidateSet("joint_displacements", P, _blocks(rob, params, MeasurementSet(joint_displacements=m),
@@ -138,9 +157,14 @@ def distance_candidates(
     """(c) Distances from a platform ``target`` (3,) in ``P`` [m] to a ``base_point`` (3,) in ``B`` [m].
 
     One row per pose (a ball bar).
+
+    Raises:
+        ArgumentTypeError, ShapeError, NonFiniteInputError, OutOfRangeError: a bad argument.
     """
     rob = _current(params, robot)
     P = finite_array("poses", poses, (None, 6), "(K, 6) [m, rad]")
+    sigma = positive("sigma", sigma, "m")
+    sigma_actuator = positive("sigma_actuator", sigma_actuator, "m")
     t = np.tile(finite_array("target", target, (3,), "(3,) [m]"), (len(P), 1))
     b = np.tile(finite_array("base_point", base_point, (3,), "(3,) [m]"), (len(P), 1))
     m = simulate_distances(rob, P, t, b, sigma=sigma, sigma_actuator=sigma_actuator, noise=False)
@@ -175,11 +199,11 @@ class Design:
 
     def poses(self, n: int | None = None) -> NDArray:
         """Poses (n, 6) [m, rad] of the first ``n`` picks (default all)."""
-        return self.candidates.poses[self.order[: len(self.order) if n is None else n]]
+        return self.candidates.poses[self.order[: _picks(self, n)]]
 
     def information(self, n: int | None = None) -> NDArray:
         """Fisher information (r, r) of the first ``n`` picks, scaled units."""
-        B = self.candidates.blocks[self.order[: len(self.order) if n is None else n]][:, :, self.columns]
+        B = self.candidates.blocks[self.order[: _picks(self, n)]][:, :, self.columns]
         return np.einsum("kmi,kmj->ij", B, B)
 
     def covariance(self, n: int | None = None) -> NDArray:
@@ -219,12 +243,18 @@ def d_optimal(
             and a log-determinant would chase them.
 
     Raises:
-        InvalidInputError: ``n`` not positive, or more than the candidates with ``distinct``.
+        ArgumentTypeError: an argument of the wrong type. OutOfRangeError: ``n`` not positive, or
+            more than the candidates with ``distinct``; ``rtol`` not in (0, 1).
         CalibrationError: an ``identifiable`` name that is not a candidate parameter.
     """
+    instance("candidates", candidates, CandidateSet, "a CandidateSet")
     K = len(candidates)
-    if n < 1 or (distinct and n > K):
-        raise InvalidInputError(f"n must be in [1, {K}] (the candidates), got {n}")
+    distinct = flag("distinct", distinct)
+    progress = flag("progress", progress)
+    n = integer("n", n, lo=1, hi=K if distinct else None)
+    rtol = check_rtol("rtol", rtol)
+    if identifiable is not None:
+        identifiable = strings("identifiable", identifiable, "parameter names")
     names = candidates.parameters.names
     flat = candidates.blocks.reshape(-1, candidates.blocks.shape[2])
     ident = analyse(flat / candidates.parameters.typical, candidates.parameters, rtol)
@@ -277,6 +307,7 @@ class PositionStd:
     """
 
     def __init__(self, design: Design, poses: ArrayLike) -> None:
+        instance("design", design, Design, "a Design")
         rob = design.candidates.robot
         params = design.candidates.parameters
         P = finite_array("poses", poses, (None, 6), "(V, 6) [m, rad]")
@@ -287,6 +318,8 @@ class PositionStd:
 
     def covariances(self, cov: NDArray) -> NDArray:
         """Predicted twist covariances (V, 6, 6) for a parameter covariance (r, r)."""
+        r = self.G.shape[2]
+        cov = finite_array("cov", cov, (r, r), f"({r}, {r}) [SI^2] (the design's parameters)")
         return self.G @ cov @ np.swapaxes(self.G, 1, 2)
 
     def __call__(self, cov: NDArray) -> float:
@@ -301,8 +334,15 @@ class PositionStd:
 
 def parameter_std(design: Design) -> Callable[[NDArray], float]:
     """Metric: the largest standard deviation in typical units, :math:`\\max_k \\sigma_k / s_k` [-]."""
+    instance("design", design, Design, "a Design")
     s = design.candidates.parameters.typical[design.columns]
-    return lambda cov: float(np.max(np.sqrt(np.diag(cov)) / s))
+    r = len(s)
+
+    def metric(cov: NDArray) -> float:
+        c = finite_array("cov", cov, (r, r), f"({r}, {r}) [SI^2] (the design's parameters)")
+        return float(np.max(np.sqrt(np.diag(c)) / s))
+
+    return metric
 
 
 @dataclass(frozen=True)
@@ -339,10 +379,12 @@ def measurements_needed(
     """Smallest number of measurements whose ``metric`` is at most ``target``.
 
     Raises:
-        InvalidInputError: ``target`` not positive.
+        ArgumentTypeError: ``design`` not a :class:`Design`, ``metric`` not callable, ``target`` not
+            a number. OutOfRangeError: ``target`` not positive.
     """
-    if not target > 0:
-        raise InvalidInputError(f"target must be positive, got {target!r}")
+    instance("design", design, Design, "a Design")
+    target = positive("target", target, "(the metric's unit)")
+    function("metric", metric, "a function of a covariance matrix, e.g. PositionStd(design, poses)")
     curve = precision_curve(design, metric)
     ok = np.flatnonzero(curve <= target)
     if ok.size:

@@ -36,7 +36,10 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from .._validate import finite_array
 from ..exceptions import CalibrationError
+from ._checks import instance
+from ._checks import rtol as check_rtol
 from .parameters import ParameterSet
 
 #: Default relative threshold on the singular values of the scaled Jacobian.
@@ -124,12 +127,15 @@ def analyse(jacobian: NDArray, params: ParameterSet, rtol: float = RANK_RTOL) ->
         rtol: Relative singular-value threshold.
 
     Raises:
-        CalibrationError: wrong shape, or nothing identifiable.
+        ArgumentTypeError: ``params`` not a :class:`~.parameters.ParameterSet`, ``rtol`` not a number,
+            ``jacobian`` not real numbers. ShapeError: ``jacobian`` not (m, len(params)).
+        NonFiniteInputError: NaN or infinity in ``jacobian``. OutOfRangeError: ``rtol`` not in (0, 1).
+        CalibrationError: nothing identifiable.
     """
-    J = np.asarray(jacobian, dtype=float)
+    instance("params", params, ParameterSet, "a ParameterSet")
+    rtol = check_rtol("rtol", rtol)
     n = len(params)
-    if J.ndim != 2 or J.shape[1] != n:
-        raise CalibrationError(f"jacobian must have shape (m, {n}), got {J.shape}")
+    J = finite_array("jacobian", jacobian, (None, n), f"(m, {n}) [1/unit of each parameter]")
     Js = J * params.typical
     s = np.linalg.svd(Js, compute_uv=False) if J.shape[0] else np.zeros(0)
     s_full = np.zeros(n)

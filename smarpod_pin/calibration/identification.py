@@ -114,19 +114,23 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.special import gammaincinv
 
-from .._validate import integer, option, real
+from .._validate import finite_array, flag, integer, option, path_arg, positive, real
 from ..atomic import write_text
 from ..blas import blas_threads as _blas_threads
-from ..exceptions import CalibrationError, CalibrationWarning
+from ..exceptions import ArgumentTypeError, CalibrationError, CalibrationWarning, ShapeError
 from ..geometry import Geometry
 from ..robot import SmarPod
 from ..rotations import angles
 from ..sensors import SensorModel, SensorModelError, SensorSpec
+from ._checks import instance, strings, text
+from ._checks import rtol as check_rtol
+from ._checks import seed as check_seed
 from .identifiability import RANK_RTOL, Identifiability, analyse
 from .kinematics import KinematicsEvaluator
-from .measurements import MeasurementSet
+from .measurements import MeasurementSet, measurement_set
 from .models import Evaluation, Model, ModelState, models_for
 from .parameters import PER_LEG, Nuisance, ParameterSet, Placement, with_deviation_vector
+from .robust import SCALES, ResidualScale, check_breakdown, outlier_threshold, robust_fit, stated_sigmas
 from .sensitivity import GeometrySensitivity
 from .solver import TOL, LMResult, Loss, levenberg_marquardt
 
@@ -137,6 +141,8 @@ if TYPE_CHECKING:
 DISPLAY: dict[str, tuple[str, float]] = {"m": ("um", 1e6), "rad": ("urad", 1e6), "-": ("ppm", 1e6)}
 #: Default family-wise false-alarm probability of the outlier rule on clean data.
 OUTLIER_ALPHA: float = 0.01
+#: Largest iteration cap of a fit.
+MAX_ITER: int = 100_000
 #: Sensor-model selection criteria.
 SELECTIONS: tuple[str, ...] = ("bic", "aic", "cv", "none")
 _NO_SENSOR_TERMS = SensorSpec()
@@ -267,6 +273,10 @@ class Problem:
 
     def __init__(self, measurements: MeasurementSet, parameters: ParameterSet, urdf: object = None,
                  kinematics: KinematicsEvaluator | None = None) -> None:
+        measurements = measurement_set("measurements", measurements)
+        instance("parameters", parameters, ParameterSet, "a ParameterSet")
+        urdf = None if urdf is None else path_arg("urdf", urdf)
+        instance("kinematics", kinematics, KinematicsEvaluator, "a KinematicsEvaluator", optional=True)
         if not len(measurements):
             raise CalibrationError("no measurements")
         self.measurements = measurements
@@ -287,9 +297,28 @@ class Problem:
         self._prepared = False
 
     def use_rows(self, masks: Sequence[NDArray] | None = None) -> None:
-        """Use only the rows ``masks`` (per model, booleans; ``None``: all rows)."""
-        self.masks = ([np.ones(len(m), dtype=bool) for m in self.models] if masks is None
-                      else [np.asarray(k, dtype=bool).copy() for k in masks])
+        """Use only the rows ``masks`` (per model, booleans; ``None``: all rows).
+
+        Raises:
+            ArgumentTypeError: not one mask per model (:attr:`models`), or one not booleans.
+            ShapeError: a mask not of its model's rows.
+        """
+        if masks is None:
+            self.masks = [np.ones(len(m), dtype=bool) for m in self.models]
+            return
+        if isinstance(masks, (str, bytes)) or not isinstance(masks, (Sequence, np.ndarray)) \
+                or len(masks) != len(self.models):
+            raise ArgumentTypeError("masks", masks, f"a list of {len(self.models)} boolean masks (one per "
+                                    f"block: {', '.join(m.kind for m in self.models)}) or None")
+        out = []
+        for k, (mask, mdl) in enumerate(zip(masks, self.models)):
+            a = np.asarray(mask)
+            if a.dtype != bool:
+                raise ArgumentTypeError(f"masks[{k}]", mask, f"a mask of {len(mdl)} booleans")
+            if a.shape != (len(mdl),):
+                raise ShapeError(f"masks[{k}]", f"({len(mdl)},) (the {mdl.kind} rows)", a.shape)
+            out.append(a.copy())
+        self.masks = out
 
     def state(self, theta: NDArray, params: ParameterSet | None = None) -> ModelState:
         """The robot at estimated values ``theta`` of ``params`` (default: the candidates).
@@ -298,7 +327,7 @@ class Problem:
             CalibrationError: ``params`` on another assembly than the candidates' (a base
                 geometry differing in more than its deviations).
         """
-        ps = self.parameters if params is None else params
+        ps = self.parameters if params is None else instance("params", params, ParameterSet, "a ParameterSet")
         if not self.kinematics.compatible(ps.base):
             raise CalibrationError(
                 f"parameters on geometry {ps.base.name!r}, not the problem's assembly "
@@ -354,8 +383,9 @@ class Problem:
         self, theta: NDArray, params: ParameterSet | None = None, jacobian: bool = True
     ) -> tuple[NDArray, NDArray | None, ResidualReport]:
         """Whitened residuals (m,) of the rows used, Jacobian (m, len(params)) [1/unit], residual report."""
+        ps = self.parameters if params is None else instance("params", params, ParameterSet, "a ParameterSet")
+        jacobian = flag("jacobian", jacobian)
         self.prepare()
-        ps = self.parameters if params is None else params
         state = self.state(theta, ps)
         evs = [m.evaluate(state, jacobian) for m in self.models]
         keep = [_rows(e, m.residual_size, k) for m, e, k in zip(self.models, evs, self.masks)]
@@ -375,7 +405,7 @@ class Problem:
 
     def nominal_parameters(self, params: ParameterSet | None = None) -> ParameterSet:
         """The candidates on the base geometry with every deviation and sensor coefficient removed."""
-        ps = self.parameters if params is None else params
+        ps = self.parameters if params is None else instance("params", params, ParameterSet, "a ParameterSet")
         bare = with_deviation_vector(ps.base, np.zeros(3 * PER_LEG))
         if ps.base.sensors.has_terms:
             bare = bare.with_sensors(ps.base.sensors.zeroed())
@@ -394,8 +424,9 @@ class Problem:
                 (singular values about :math:`|\theta|\, s_1`), as weak as they are misleading.
             params: Candidates other than the problem's (same base and references).
         """
+        rtol = check_rtol("rtol", rtol)
         option("at", at, ("nominal", "base"))
-        ps = self.parameters if params is None else params
+        ps = self.parameters if params is None else instance("params", params, ParameterSet, "a ParameterSet")
         use = self.nominal_parameters(ps) if at == "nominal" else ps
         _, J, _ = self.evaluate(use.values(), use)
         return analyse(J, ps, rtol)  # type: ignore[arg-type]
@@ -404,6 +435,17 @@ class Problem:
         """Every measurement-model quantity of the problem at ``theta`` of ``params`` (those not in
         ``params`` at their references)."""
         return self.nuisance.corrected(self.state(theta, params).corrections)
+
+    def residual_blocks(self) -> tuple[tuple[str, ...], NDArray]:
+        """The kinds of the blocks with rows used, and the block (an index into them) of each stacked
+        residual of :meth:`evaluate` (m,)."""
+        kinds, groups = [], []
+        for mdl, keep in zip(self.models, self.masks):
+            n = int(np.count_nonzero(keep)) * mdl.residual_size
+            if n:
+                groups.append(np.full(n, len(kinds)))
+                kinds.append(mdl.kind)
+        return tuple(kinds), np.concatenate(groups) if groups else np.zeros(0, dtype=int)
 
     def row_labels(self) -> list[tuple[str, int]]:
         """``(kind, row)`` of every row used, in the order of the stacked residuals."""
@@ -420,7 +462,13 @@ def gauge_holds(measurements: MeasurementSet, geometry: Geometry, axes: NDArray
         geometry: The base geometry (leg names, the platform points' layout).
         axes: The nominal joint axes in ``B`` (3, 3, 3), ``axes[i][:, k]`` (:attr:`LegAffineMaps.axes
             <smarpod_pin.leg_maps.LegAffineMaps.axes>`): they pick the components held.
+
+    Raises:
+        ArgumentTypeError, ShapeError, NonFiniteInputError: an argument of the wrong type or shape.
     """
+    measurements = measurement_set("measurements", measurements)
+    instance("geometry", geometry, Geometry, "a Geometry")
+    axes = finite_array("axes", axes, (3, 3, 3), "(3, 3, 3) [m/m]")
     from .sensitivity import tilt_directions
 
     p = measurements.poses
@@ -543,9 +591,16 @@ class CalibrationResult:
         gauge: Parameters held to fix the gauge (:func:`gauge_holds`).
         gauge_reasons: Why, one line per rule.
         loss: ``"none"``, ``"huber"`` or ``"cauchy"``; ``loss_scale`` its scale [standard deviations].
-        robust: The robust fit's solver result (``None`` without a loss).
+        robust: The robust fit's solver result (``None`` without a loss): its last run, with the
+            iterations and cost history of every run (:func:`~.robust.robust_fit`).
         outliers: The rows flagged by the robust fit and left out of the final one.
-        outlier_threshold_alpha: The rule's family-wise probability :math:`\\alpha`.
+        outlier_alpha: The rule's family-wise probability :math:`\\alpha`.
+        residual_scales: With a robust loss, each block's robust residual scale at the robust
+            solution [stated sigmas] (:class:`~.robust.ResidualScale`; 1 when the stated sigmas are
+            right; outside its 99 % range the model misses something, :meth:`~.robust.ResidualScale.note`).
+        robust_scale: ``"mad"`` (the weights and the outlier rule used :attr:`residual_scales`) or
+            ``"stated"`` (they used the stated sigmas).
+        scale_refreshes: Residual-scale refreshes of the robust fit after the first.
         sensor_selection: The sensor-model selection (``None`` without one).
         urdf: The one-leg URDF of the fit (``None``: the packaged one), for :meth:`validate`.
     """
@@ -569,6 +624,9 @@ class CalibrationResult:
     robust: LMResult | None = None
     outliers: tuple[Outlier, ...] = ()
     outlier_alpha: float = OUTLIER_ALPHA
+    residual_scales: tuple[ResidualScale, ...] = ()
+    robust_scale: str = "mad"
+    scale_refreshes: int = 0
     sensor_selection: SensorSelection | None = None
     urdf: Any = None
 
@@ -613,6 +671,7 @@ class CalibrationResult:
 
     def value(self, name: str) -> tuple[float, float]:
         """``(estimate, std)`` of one estimated parameter [SI]."""
+        text("name", name)
         if name not in self.estimated.names:
             raise CalibrationError(
                 f"{name!r} was not estimated; estimated: {', '.join(self.estimated.names)}")
@@ -641,11 +700,13 @@ class CalibrationResult:
         old content or the whole new one, and an existing file keeps its permissions.
 
         Raises:
+            ArgumentTypeError: ``path`` not a path (a ``str`` or ``os.PathLike``).
             OutputFileError: ``path`` is a folder, its folder does not exist, or the write failed.
         """
-        return write_text(path, self.geometry.to_toml())
+        return write_text(path_arg("path", path), self.geometry.to_toml())
 
-    def validate(self, measurements: MeasurementSet) -> Validation:
+    def validate(self, measurements: MeasurementSet, robust: bool = False,
+                 outlier_alpha: float | None = None) -> Validation:
         """Prediction errors of the calibrated and of the base model on held-out ``measurements``.
 
         Per kind, root mean squares over every coordinate of every row (:mod:`.validation`), in
@@ -656,11 +717,23 @@ class CalibrationResult:
         stated sigmas, the actuator noise carried through the base geometry), at the calibrated
         values :attr:`theta` and at the base values :attr:`start`.
 
+        Args:
+            measurements: The held-out rows.
+            robust: Also the robust figures (:class:`~.validation.RobustValidation`): robust RMS,
+                residual scale, the rows flagged by the fit's outlier rule on that scale, the RMS
+                without them.
+            outlier_alpha: The flagging rule's family-wise false-alarm probability (default the fit's,
+                :attr:`outlier_alpha`).
+
         Raises:
             CalibrationError: no measurements.
         """
         from .validation import validation_of
 
+        measurements = measurement_set("measurements", measurements)
+        robust = flag("robust", robust)
+        alpha = self.outlier_alpha if outlier_alpha is None else real(
+            "outlier_alpha", outlier_alpha, lo=0.0, hi=1.0, lo_open=True, hi_open=True)
         if not len(measurements):
             raise CalibrationError("no validation measurements")
         # the fit's references, and its held quantities (those of the data beyond the candidates)
@@ -669,7 +742,8 @@ class CalibrationResult:
         _, J, cal = prob.evaluate(self.theta, ps, jacobian=True)
         _, _, base = prob.evaluate(self.start, ps, jacobian=False)
         inflation = np.einsum("ij,ij->i", J @ self.covariance, J)  # diag(J C J^T) per residual
-        return validation_of(cal, base, inflation, measurements.source)
+        stated = {m.kind: stated_sigmas(m.meas) for m in prob.models}
+        return validation_of(cal, base, inflation, measurements.source, robust, alpha, stated)
 
     def parameter_lines(self) -> list[str]:
         """One line per estimated parameter: value and std in um / urad / ppm."""
@@ -710,13 +784,24 @@ class CalibrationResult:
                 f"weakly visible through second-order effects of the deviations; they stay held")
 
     def outlier_lines(self) -> list[str]:
-        """The robust fit and its outliers, one line each."""
+        """The robust fit: its residual scales beside the stated sigmas, their notes, its outliers."""
         if self.loss == "none":
             return []
         n = len(self.outliers)
-        out = [f"robust fit ({self.loss}, scale {self.loss_scale:g} sigma): {n} outlier row(s) flagged "
-               f"(squared whitened residual above the chi2 quantile 1 - {self.outlier_alpha:g}/rows), "
-               "the fit repeated without them" + (":" if n else "")]
+        sol = self.robust
+        runs = (f", {self.scale_refreshes} scale refresh(es), {sol.iterations} iterations" if sol is not None
+                else "")
+        mad = self.robust_scale == "mad"
+        used = "the residual scale" if mad else "the stated sigmas (robust_scale 'stated')"
+        c = "x the residual scale" if self.robust_scale == "mad" else "sigma"
+        out = [f"robust fit ({self.loss}, scale {self.loss_scale:g} {c}{runs}); residual scale "
+               "(1.4826 MAD of the whitened residuals, per block) beside the stated sigmas:"]
+        out += [sc.line() for sc in self.residual_scales]
+        out += [f"warning: {note}" for sc in self.residual_scales if (note := sc.note())]
+        thr = "the residual scale squared times " if self.robust_scale == "mad" else ""
+        out.append(f"{n} outlier row(s) flagged (squared whitened residual above {thr}the chi2 quantile "
+                   f"1 - {self.outlier_alpha:g}/rows; weights and threshold from {used}), the fit repeated "
+                   "without them" + (":" if n else ""))
         out += [f"  {o}" for o in self.outliers]
         return out
 
@@ -772,6 +857,8 @@ class _Fit:
     solver: LMResult
     rank: int
     notes: tuple[str, ...]
+    scales: tuple[ResidualScale, ...] = ()
+    refreshes: int = 0
 
     @property
     def full(self) -> NDArray:
@@ -780,9 +867,11 @@ class _Fit:
 
 
 def _fit(prob: Problem, params: ParameterSet, rtol: float, tol: float, max_iter: int, progress: bool,
-         analyse_at: str, auto_fix: bool, loss: Loss | None = None, start: NDArray | None = None) -> _Fit:
+         analyse_at: str, auto_fix: bool, loss: Loss | None = None, start: NDArray | None = None,
+         robust_scale: str = "mad") -> _Fit:
     """Identifiability, redundancy checks, Levenberg-Marquardt from the base values (or the full vector
-    ``start``), covariance and residuals, on the rows ``prob`` uses."""
+    ``start``), covariance and residuals, on the rows ``prob`` uses. With a ``loss``, the robust fit
+    of :func:`~.robust.robust_fit` (the residual scales estimated, or the stated ones)."""
     theta_c = params.values()
     r0, _, before = prob.evaluate(theta_c, params, jacobian=False)
     ident = prob.identifiability(rtol, analyse_at, params)
@@ -814,24 +903,35 @@ def _fit(prob: Problem, params: ParameterSet, rtol: float, tol: float, max_iter:
             return np.full(r0.size, np.inf), np.zeros((r0.size, len(est)))
         return r, J * s  # type: ignore[operator]
 
-    sol = levenberg_marquardt(fun, z0, tol=tol, max_iter=max_iter, progress=progress, loss=loss)
+    scales: tuple[ResidualScale, ...] = ()
+    refreshes = 0
+    if loss is None:
+        sol = levenberg_marquardt(fun, z0, tol=tol, max_iter=max_iter, progress=progress)
+    else:
+        kinds, groups = prob.residual_blocks()
+        stated = [stated_sigmas(m.meas) for m in prob.models if m.kind in kinds]
+        rob = robust_fit(fun, z0, loss, groups, kinds, len(est), tol, max_iter, progress,
+                         estimate_scale=robust_scale == "mad", stated=stated)
+        sol, scales, refreshes = rob.solution, rob.scales, rob.refreshes
     theta = theta0 + s * sol.z
     cov_z = np.linalg.inv(sol.jacobian.T @ sol.jacobian)
     cov = cov_z * np.outer(s, s)
     _, J_all, after = prob.evaluate(est.full_vector(theta)[params.index], params)
     rank_sol = analyse(J_all, params, rtol).rank  # type: ignore[arg-type]
-    return _Fit(params, est, ident, theta, theta0, cov, before, after, sol, rank_sol, tuple(notes))
+    return _Fit(params, est, ident, theta, theta0, cov, before, after, sol, rank_sol, tuple(notes), scales,
+                refreshes)
 
 
-def _outliers(report: ResidualReport, alpha: float) -> tuple[Outlier, ...]:
-    """Rows whose squared whitened residual norm exceeds the chi2_m quantile 1 - alpha / rows."""
-    from scipy.special import gammainccinv
-
+def _outliers(report: ResidualReport, alpha: float, scales: Sequence[ResidualScale] = (),
+              use_scale: bool = True) -> tuple[Outlier, ...]:
+    """Rows whose squared whitened residual norm exceeds the block's scale squared times the chi2_m
+    quantile 1 - alpha / rows (:func:`~.robust.outlier_threshold`; ``use_scale=False``: scale 1)."""
     n_rows = sum(b.rows for b in report.blocks)
+    by_kind = {sc.kind: sc.scale for sc in scales}
     out = []
     for b in report.blocks:
-        m = b.size // b.rows
-        thr = float(2.0 * gammainccinv(m / 2.0, alpha / n_rows))
+        scale = by_kind.get(b.kind, 1.0) if use_scale else 1.0
+        thr = outlier_threshold(b.size // b.rows, n_rows, alpha, scale)
         c = b.row_chi2()
         for k in np.flatnonzero(c > thr):
             out.append(Outlier(b.kind, int(b.row_index[k]), float(c[k]), thr, b.values[k].copy()))  # type: ignore[index]
@@ -846,13 +946,22 @@ def _masks(prob: Problem, outliers: Sequence[Outlier]) -> list[NDArray]:
     return masks
 
 
-def _robust_fit(prob: Problem, params: ParameterSet, loss: Loss | None, alpha: float, kw: dict[str, Any]
-                ) -> tuple[_Fit, _Fit | None, tuple[Outlier, ...]]:
-    """The fit (with ``loss``: robust, outliers flagged, repeated by least squares without them)."""
-    first = _fit(prob, params, loss=loss, **kw)
+def _robust_fit(prob: Problem, params: ParameterSet, loss: Loss | None, alpha: float, kw: dict[str, Any],
+                robust_scale: str = "mad") -> tuple[_Fit, _Fit | None, tuple[Outlier, ...]]:
+    """The fit (with ``loss``: robust, outliers flagged, repeated by least squares without them).
+
+    Raises:
+        CalibrationError: more than half the rows of a block flagged (:func:`~.robust.check_breakdown`).
+    """
     if loss is None:
-        return first, None, ()
-    outliers = _outliers(first.after, alpha)
+        return _fit(prob, params, **kw), None, ()
+    first = _fit(prob, params, loss=loss, robust_scale=robust_scale, **kw)
+    outliers = _outliers(first.after, alpha, first.scales, use_scale=robust_scale == "mad")
+    flagged: dict[str, int] = {}
+    for o in outliers:
+        flagged[o.kind] = flagged.get(o.kind, 0) + 1
+    check_breakdown(flagged, {b.kind: b.rows for b in first.after.blocks}, first.scales,
+                    stated=robust_scale == "stated")
     prob.use_rows(_masks(prob, outliers))
     final = _fit(prob, params, start=first.full, **kw)
     return final, first, outliers
@@ -898,6 +1007,7 @@ def identify(
     gauge: str = "auto",
     cv_folds: int = 5,
     seed: int = 0,
+    robust_scale: str = "mad",
 ) -> CalibrationResult:
     """Calibrate: estimate the identifiable parameters from ``measurements`` (module docstring).
 
@@ -929,6 +1039,10 @@ def identify(
         loss: ``"none"`` (least squares), ``"huber"`` or ``"cauchy"``.
         loss_scale: The loss's scale [standard deviations] (default :data:`~.solver.LOSSES`).
         outlier_alpha: Family-wise false-alarm probability of the outlier rule.
+        robust_scale: With a robust ``loss``, the residuals' scale its weights and the outlier rule
+            use: ``"mad"`` (default: estimated from the residuals, per block, refreshed as the fit
+            goes, :mod:`smarpod_pin.calibration.robust`) or ``"stated"`` (the stated sigmas). Either
+            way the estimated scale is reported (:attr:`CalibrationResult.residual_scales`).
         gauge: ``"auto"`` (hold :func:`gauge_holds`) or ``"none"``.
         cv_folds: Folds of the cross-validation.
         seed: Seed of the folds' random split.
@@ -940,22 +1054,42 @@ def identify(
             Nothing is estimated then.
 
     Warns:
-        CalibrationWarning: a variance factor outside its 99 % range, or fewer than two
-            residuals per estimated parameter (of the final fit).
+        CalibrationWarning: a variance factor outside its 99 % range, fewer than two
+            residuals per estimated parameter (of the final fit), or (robust fits) a residual scale
+            outside its 99 % range (:meth:`~.robust.ResidualScale.note`: the model misses something).
         IdentificationConvergenceError: the tolerance not reached.
     """
+    measurements = measurement_set("measurements", measurements)
+    base = instance("base", base, Geometry, "a Geometry", optional=True)
+    estimate = strings("estimate", estimate, "glob patterns of parameter names")
+    fix = strings("fix", fix, "glob patterns of parameter names")
+    parameters = instance("parameters", parameters, ParameterSet, "a ParameterSet", optional=True)
+    rtol = check_rtol("rtol", rtol)
+    tol = positive("tol", tol, "standard deviations")
+    max_iter = integer("max_iter", max_iter, lo=1, hi=MAX_ITER)
+    progress = flag("progress", progress)
+    name = text("name", name, optional=True)
+    urdf = None if urdf is None else path_arg("urdf", urdf)
+    option("analyse_at", analyse_at, ("nominal", "base"))
+    auto_fix = flag("auto_fix", auto_fix)
+    if blas_threads is not None:
+        integer("blas_threads", blas_threads, lo=1, hi=4096)
+    if sensor_model is not None and not isinstance(sensor_model, str):
+        sensor_model = strings("sensor_model", sensor_model, "sensor terms like 'poly:3'")
     loss = "none" if loss is None else loss
     option("loss", loss, ("none", "huber", "cauchy"))
     option("sensor_selection", sensor_selection, SELECTIONS)
     option("gauge", gauge, ("auto", "none"))
+    option("robust_scale", robust_scale, SCALES)
     alpha = real("outlier_alpha", outlier_alpha, lo=0.0, hi=1.0, lo_open=True, hi_open=True)
     folds = integer("cv_folds", cv_folds, lo=2, hi=1000)
+    seed = check_seed("seed", seed)
     lossf = None if loss == "none" else Loss.make(loss, loss_scale)
     spec = SensorSpec.parse(sensor_model) if sensor_model is not None else SensorSpec()
     with _blas_threads(blas_threads):
         return _identify(measurements, base, estimate, fix, parameters, rtol, tol, max_iter, progress, name,
                          urdf, analyse_at, auto_fix, spec, sensor_selection, lossf, alpha, gauge, folds,
-                         seed)
+                         seed, robust_scale)
 
 
 def _identify(
@@ -979,6 +1113,7 @@ def _identify(
     gauge: str = "auto",
     folds: int = 5,
     seed: int = 0,
+    robust_scale: str = "mad",
 ) -> CalibrationResult:
     """:func:`identify` in the caller's BLAS pool."""
     kw = {"rtol": rtol, "tol": tol, "max_iter": max_iter, "progress": progress, "analyse_at": analyse_at,
@@ -1008,7 +1143,7 @@ def _identify(
         prob = Problem(measurements, parameters, urdf, ev)
     else:
         prob = Problem(measurements, parameters, urdf)
-    fit, robust, outliers = _robust_fit(prob, parameters, loss, alpha, kw)
+    fit, robust, outliers = _robust_fit(prob, parameters, loss, alpha, kw, robust_scale)
     chosen: SensorSelection | None = None
     if candidates:
         masks = prob.masks
@@ -1056,12 +1191,15 @@ def _identify(
         robust=None if robust is None else robust.solver,
         outliers=outliers,
         outlier_alpha=alpha,
+        residual_scales=() if robust is None else robust.scales,
+        robust_scale=robust_scale,
+        scale_refreshes=0 if robust is None else robust.refreshes,
         sensor_selection=chosen,
         urdf=urdf,
     )
-    note = result.variance_factor_note()
-    if note is not None:
-        warnings.warn(note, CalibrationWarning, stacklevel=3)
+    for note in (*(sc.note() for sc in result.residual_scales), result.variance_factor_note()):
+        if note is not None:
+            warnings.warn(note, CalibrationWarning, stacklevel=3)
     return result
 
 

@@ -75,6 +75,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -90,6 +91,8 @@ from ..exceptions import ArgumentTypeError, InvalidInputError, MeasurementFileEr
 from ..geometry import did_you_mean, nesting_too_deep, utf8_reason
 from ..rotations import CONVENTIONS, check_convention
 from ..units import DEG, MM, NM, UM, URAD
+from ._checks import instance, row_index, text
+from ._checks import leg_names as check_leg_names
 
 FORMAT = "smarpod-pin calibration measurements"
 SCHEMA = 1
@@ -175,8 +178,13 @@ class PoseMeasurements:
         return 6
 
     def take(self, idx: ArrayLike) -> PoseMeasurements:
-        """The rows ``idx``."""
-        i = np.asarray(idx)
+        """The rows ``idx``: integer indices in ``[-N, N)`` (any number, repeats allowed; none gives an
+        empty block) or a mask of ``N`` booleans.
+
+        Raises:
+            ArgumentTypeError, ShapeError, OutOfRangeError: other indices (:func:`._checks.row_index`).
+        """
+        i = row_index("idx", idx, len(self))
         return PoseMeasurements(self.q_active[i], self.poses[i], self.sigma_translation[i],
                                 self.sigma_rotation[i], self.sigma_actuator[i], self.convention, self.frame)
 
@@ -239,8 +247,8 @@ class JointDisplacementMeasurements:
         return 1
 
     def take(self, idx: ArrayLike) -> JointDisplacementMeasurements:
-        """The rows ``idx``."""
-        i = np.asarray(idx)
+        """The rows ``idx`` (as :meth:`PoseMeasurements.take`)."""
+        i = row_index("idx", idx, len(self))
         return JointDisplacementMeasurements(self.pose_from[i], self.pose_to[i], self.leg[i], self.joint[i],
                                              self.displacement[i], self.sigma[i], self.convention,
                                              tuple(np.asarray(self.run, dtype=object)[i].tolist()),
@@ -330,8 +338,8 @@ class DistanceMeasurements:
         return 1
 
     def take(self, idx: ArrayLike) -> DistanceMeasurements:
-        """The rows ``idx``."""
-        i = np.asarray(idx)
+        """The rows ``idx`` (as :meth:`PoseMeasurements.take`)."""
+        i = row_index("idx", idx, len(self))
         return DistanceMeasurements(
             self.point_a[i], self.q_active_a[i], self.point_b[i], self.q_active_b[i],
             self.b_on_platform[i], self.distance[i], self.sigma[i], self.sigma_actuator[i],
@@ -359,6 +367,13 @@ class MeasurementSet:
     distances: DistanceMeasurements | None = None
     source: str = ""
 
+    def __post_init__(self) -> None:
+        instance("poses", self.poses, PoseMeasurements, "a PoseMeasurements", optional=True)
+        instance("joint_displacements", self.joint_displacements, JointDisplacementMeasurements,
+                 "a JointDisplacementMeasurements", optional=True)
+        instance("distances", self.distances, DistanceMeasurements, "a DistanceMeasurements", optional=True)
+        text("source", self.source)
+
     def blocks(self) -> list[Measurements]:
         """The non-empty blocks, in the order poses, joint displacements, distances."""
         return [b for b in (self.poses, self.joint_displacements, self.distances) if b is not None and len(b)]
@@ -367,7 +382,13 @@ class MeasurementSet:
         return sum(len(b) for b in self.blocks())
 
     def merged(self, other: MeasurementSet) -> MeasurementSet:
-        """Both sets' rows together (poses must share one orientation convention)."""
+        """Both sets' rows together (poses must share one orientation convention).
+
+        Raises:
+            ArgumentTypeError: ``other`` not a :class:`MeasurementSet`. InvalidInputError: blocks
+                of one kind that differ in their convention, frame or estimated quantities.
+        """
+        measurement_set("other", other)
 
         def cat(a: Any, b: Any) -> Any:
             if a is None or b is None:
@@ -393,6 +414,19 @@ class MeasurementSet:
             cat(self.distances, other.distances),
             source=" + ".join(s for s in (self.source, other.source) if s),
         )
+
+
+def measurement_set(name: str, value: Any, optional: bool = False) -> MeasurementSet:
+    """``value`` if it is a :class:`MeasurementSet` (or ``None`` with ``optional``).
+
+    Raises:
+        ArgumentTypeError: anything else; a file path is refused with the function that reads one
+            (:func:`load_measurements`): one input type, read with explicit leg names.
+    """
+    if isinstance(value, (str, bytes, os.PathLike)):
+        raise ArgumentTypeError(name, value, "a MeasurementSet, not a file path (read a measurement file "
+                                "with smarpod_pin.calibration.load_measurements(path))")
+    return instance(name, value, MeasurementSet, "a MeasurementSet", optional)
 
 
 # -- file --------------------------------------------------------------------------------------
@@ -531,9 +565,7 @@ def load_measurements(path: str | Path, leg_names: Sequence[str] = ("A", "B", "C
             type, count, non-finite or non-positive value (field path and value), no rows at all.
     """
     p = path_arg("path", path)
-    if (isinstance(leg_names, (str, bytes)) or not isinstance(leg_names, (list, tuple))
-            or not all(isinstance(n, str) for n in leg_names)):
-        raise ArgumentTypeError("leg_names", leg_names, "a sequence of leg names (strings)")
+    leg_names = check_leg_names("leg_names", leg_names)
     rd = _Reader(str(p))
     try:
         raw = p.read_bytes()
@@ -657,7 +689,13 @@ def _f(x: float) -> float:
 
 
 def to_json(mset: MeasurementSet, leg_names: Sequence[str] = ("A", "B", "C")) -> str:
-    """The measurements as JSON text in the file format (per-row sigmas, mm, deg, um, urad, nm)."""
+    """The measurements as JSON text in the file format (per-row sigmas, mm, deg, um, urad, nm).
+
+    Raises:
+        ArgumentTypeError: ``mset`` not a :class:`MeasurementSet`, ``leg_names`` not three distinct names.
+    """
+    mset = measurement_set("mset", mset)
+    leg_names = check_leg_names("leg_names", leg_names)
     conventions = {b.convention for b in (mset.poses, mset.joint_displacements) if b is not None}
     if len(conventions) > 1:
         raise InvalidInputError(f"one file holds one orientation convention, got {sorted(conventions)}")
@@ -735,6 +773,9 @@ def save_measurements(
     old content or the whole new one, and an existing file keeps its permissions.
 
     Raises:
+        ArgumentTypeError: ``path`` not a path, ``mset`` not a :class:`MeasurementSet`, ``leg_names``
+            not three distinct names.
         OutputFileError: ``path`` is a folder, its folder does not exist, or the write failed.
     """
+    path = path_arg("path", path)
     return write_text(path, to_json(mset, leg_names) + "\n")

@@ -50,15 +50,19 @@ from __future__ import annotations
 import fnmatch
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .._validate import finite_array
-from ..exceptions import CalibrationError
+from .._validate import finite_array, option
+from ..exceptions import ArgumentTypeError, CalibrationError, InvalidInputError
 from ..geometry import Geometry, LegDeviation
 from ..rotations import exp3
 from ..sensors import SensorModel
+from ._checks import instance, proper_rotation, strings, text
+from ._checks import leg_names as check_leg_names
+from ._checks import typical as check_typical
 
 #: Components of one leg, in :meth:`LegDeviation.as_vector` order: (name, unit).
 LEG_COMPONENTS: tuple[tuple[str, str], ...] = (
@@ -87,7 +91,12 @@ TYPICAL: dict[str, float] = {"m": 50e-6, "rad": 2e-3, "-": 1e-2}
 
 
 def all_names(leg_names: Sequence[str] = ("A", "B", "C")) -> tuple[str, ...]:
-    """The 42 parameter names, leg-major, in :meth:`LegDeviation.as_vector` order."""
+    """The 42 parameter names, leg-major, in :meth:`LegDeviation.as_vector` order.
+
+    Raises:
+        ArgumentTypeError: ``leg_names`` not three distinct names.
+    """
+    leg_names = check_leg_names("leg_names", leg_names)
     return tuple(f"{leg}.{c}" for leg in leg_names for c, _ in LEG_COMPONENTS)
 
 
@@ -103,6 +112,8 @@ def deviation_vector(geometry: Geometry) -> NDArray:
 
 def with_deviation_vector(geometry: Geometry, theta: ArrayLike, name: str | None = None) -> Geometry:
     """A copy of ``geometry`` whose deviations are the full vector ``theta`` (42,)."""
+    instance("geometry", geometry, Geometry, "a Geometry")
+    text("name", name, optional=True)
     t = finite_array("theta", theta, (3 * PER_LEG,), f"({3 * PER_LEG},) [m, rad, -]")
     devs = tuple(LegDeviation.from_vector(t[i * PER_LEG : (i + 1) * PER_LEG]) for i in range(3))
     return geometry.with_deviations(devs, name=name)
@@ -138,11 +149,24 @@ class Placement:
     rotation: tuple[float, ...] = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
     translation: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
+    def __post_init__(self) -> None:
+        R = finite_array("rotation", self.rotation, (9,), "(9,) (R row-major) [-]")
+        t = finite_array("translation", self.translation, (3,), "(3,) [m]")
+        proper_rotation("rotation", R.reshape(3, 3))
+        object.__setattr__(self, "rotation", tuple(R.tolist()))
+        object.__setattr__(self, "translation", tuple(t.tolist()))
+
     @classmethod
     def of(cls, R: ArrayLike, t: ArrayLike) -> Placement:
-        """From ``R`` (3, 3) and ``t`` (3,) [m]."""
-        return cls(tuple(np.asarray(R, dtype=float).ravel().tolist()),
-                   tuple(np.asarray(t, dtype=float).ravel().tolist()))  # type: ignore[arg-type]
+        """From ``R`` (3, 3) and ``t`` (3,) [m].
+
+        Raises:
+            ArgumentTypeError, ShapeError, NonFiniteInputError: not a finite (3, 3) and (3,).
+            PlacementError: ``R`` not a rotation (:data:`ORTHONORMAL_TOLERANCE`, ``det R > 0``).
+        """
+        R = finite_array("R", R, (3, 3), "(3, 3) [-]")
+        t = finite_array("t", t, (3,), "(3,) [m]")
+        return cls(tuple(R.ravel().tolist()), tuple(t.tolist()))  # type: ignore[arg-type]
 
     @property
     def R(self) -> NDArray:
@@ -156,7 +180,7 @@ class Placement:
 
     def corrected(self, c: ArrayLike) -> Placement:
         """``(exp([phi]_x) R, t + tau)`` for the correction ``c = (tau, phi)`` (6,) [m, rad]."""
-        c = np.asarray(c, dtype=float)
+        c = finite_array("c", c, (6,), "(6,) [m, m, m, rad, rad, rad]")
         if not c.any():
             return self
         return Placement.of(exp3(c[None, 3:])[0] @ self.R, self.t + c[:3])
@@ -186,6 +210,17 @@ class NuisanceItem:
     label: str
     reference: Placement | tuple[float, ...]
 
+    def __post_init__(self) -> None:
+        option("kind", self.kind, tuple(NUISANCE_KINDS))
+        text("label", self.label)
+        if self.kind in ("instrument", "target"):
+            instance("reference", self.reference, Placement, f"a Placement (the {self.kind}'s)")
+        else:
+            n = len(NUISANCE_KINDS[self.kind])
+            unit = "[m]" if self.kind == "point" else "[-]"
+            ref = finite_array("reference", self.reference, (n,), f"({n},) {unit}")
+            object.__setattr__(self, "reference", tuple(ref.tolist()))
+
     @property
     def key(self) -> tuple[str, str]:
         """``(kind, label)``."""
@@ -209,7 +244,7 @@ class NuisanceItem:
 
     def corrected(self, c: ArrayLike) -> NuisanceItem:
         """The item with the correction ``c`` (size,) applied to its reference."""
-        c = np.asarray(c, dtype=float)
+        c = finite_array("c", c, (self.size,), f"({self.size},) [{', '.join(self.units)}]")
         if isinstance(self.reference, Placement):
             return NuisanceItem(self.kind, self.label, self.reference.corrected(c))
         return NuisanceItem(self.kind, self.label, tuple((np.array(self.reference) + c).tolist()))
@@ -224,6 +259,14 @@ class Nuisance:
     """
 
     items: tuple[NuisanceItem, ...] = ()
+
+    def __post_init__(self) -> None:
+        items = _items("items", self.items)
+        keys = [i.key for i in items]
+        dup = next((k for k in keys if keys.count(k) > 1), None)
+        if dup is not None:
+            raise InvalidInputError(f"items must have distinct (kind, label), got {dup!r} twice")
+        object.__setattr__(self, "items", items)
 
     @property
     def size(self) -> int:
@@ -250,17 +293,19 @@ class Nuisance:
 
     def get(self, kind: str, label: str = "") -> NuisanceItem | None:
         """The item ``(kind, label)``, or ``None``."""
+        text("kind", kind)
+        text("label", label)
         return next((i for i in self.items if i.key == (kind, label)), None)
 
     def with_items(self, items: Iterable[NuisanceItem]) -> Nuisance:
         """These items with ``items`` appended where their key is new (existing ones kept)."""
         have = {i.key for i in self.items}
-        new = [i for i in items if i.key not in have]
+        new = [i for i in _items("items", items) if i.key not in have]
         return Nuisance((*self.items, *new))
 
     def corrected(self, c: ArrayLike) -> Nuisance:
         """Every item with its part of the corrections ``c`` (size,) applied."""
-        c = np.asarray(c, dtype=float)
+        c = finite_array("c", c, (self.size,), f"({self.size},) [{', '.join(self.units)}]")
         return Nuisance(tuple(i.corrected(c[s]) for i, s in zip(self.items, self.slices().values())))
 
 
@@ -287,6 +332,22 @@ class ParameterSet:
     sensors: SensorModel = field(default_factory=SensorModel.identity)
     nuisance: Nuisance = field(default_factory=Nuisance)
 
+    def __post_init__(self) -> None:
+        instance("base", self.base, Geometry, "a Geometry")
+        names = strings("names", self.names, "parameter names")
+        instance("sensors", self.sensors, SensorModel, "a SensorModel")
+        instance("nuisance", self.nuisance, Nuisance, "a Nuisance")
+        n = len(names)
+        object.__setattr__(self, "names", names)
+        object.__setattr__(self, "units", strings("units", self.units, "units"))
+        typ = finite_array("typical", self.typical, (n,), f"({n},) [m, rad, -]")
+        object.__setattr__(self, "typical", typ)
+        idx = np.asarray(self.index)
+        if idx.shape != (n,) or idx.dtype.kind not in "iu" or len(self.units) != n:
+            raise InvalidInputError(f"index and units must have one entry per name ({n}); build a "
+                                    "ParameterSet with ParameterSet.make or ParameterSet.from_names")
+        object.__setattr__(self, "index", idx.astype(int))
+
     @classmethod
     def make(
         cls,
@@ -309,8 +370,14 @@ class ParameterSet:
             nuisance: Measurement-model parameters (default none).
 
         Raises:
+            ArgumentTypeError: an argument of the wrong type (patterns: lists or tuples of strings).
             CalibrationError: a pattern matching nothing, or nothing left to estimate.
         """
+        base = instance("base", base, Geometry, "a Geometry")
+        estimate = strings("estimate", estimate, "glob patterns of parameter names")
+        fix = strings("fix", fix, "glob patterns of parameter names")
+        instance("sensors", sensors, SensorModel, "a SensorModel", optional=True)
+        instance("nuisance", nuisance, Nuisance, "a Nuisance", optional=True)
         sens = base.sensors if sensors is None else sensors
         nuis = Nuisance() if nuisance is None else nuisance
         full = full_names(base.leg_names, sens, nuis)
@@ -331,8 +398,14 @@ class ParameterSet:
         """Parameters with these exact names (any order; stored in full-vector order).
 
         Raises:
+            ArgumentTypeError: an argument of the wrong type.
             CalibrationError: an unknown or repeated name.
         """
+        base = instance("base", base, Geometry, "a Geometry")
+        names = strings("names", names, "parameter names")
+        typical = check_typical("typical", typical)
+        instance("sensors", sensors, SensorModel, "a SensorModel", optional=True)
+        instance("nuisance", nuisance, Nuisance, "a Nuisance", optional=True)
         sens = base.sensors if sensors is None else sensors
         nuis = Nuisance() if nuisance is None else nuisance
         full = full_names(base.leg_names, sens, nuis)
@@ -379,6 +452,7 @@ class ParameterSet:
 
     def subset(self, names: Sequence[str]) -> ParameterSet:
         """The same base with only ``names`` (a subset of :attr:`names`) estimated."""
+        names = strings("names", names, "parameter names")
         bad = [n for n in names if n not in self.names]
         if bad:
             raise CalibrationError(f"{bad} are not parameters of this set; names are {', '.join(self.names)}")
@@ -386,13 +460,15 @@ class ParameterSet:
 
     def with_base(self, base: Geometry, sensors: SensorModel | None = None) -> ParameterSet:
         """The same names, sensor terms and nuisance on another base geometry (and sensor coefficients)."""
+        instance("base", base, Geometry, "a Geometry")
+        instance("sensors", sensors, SensorModel, "a SensorModel", optional=True)
         return ParameterSet.from_names(base, self.names, self._typical(),
                                        self.sensors if sensors is None else sensors, self.nuisance)
 
     def base_full_vector(self, geometry: Geometry | None = None) -> NDArray:
         """The full vector of ``geometry`` (default: the base): its deviations, its sensor coefficients
         (in :attr:`sensors`' terms; those of :attr:`sensors` when it has none of them), corrections 0."""
-        g = self.base if geometry is None else geometry
+        g = self.base if geometry is None else instance("geometry", geometry, Geometry, "a Geometry")
         sens = g.sensors if g.sensors.structure == self.sensors.structure else self.sensors
         return np.concatenate([deviation_vector(g), sens.coefficients, np.zeros(self.nuisance.size)])
 
@@ -409,6 +485,8 @@ class ParameterSet:
 
     def geometry_of_full(self, full: NDArray, name: str | None = None) -> Geometry:
         """The base geometry with the deviations and sensor coefficients of the full vector ``full``."""
+        full = finite_array("full", full, (self.full_size,), f"({self.full_size},) [m, rad, -]")
+        text("name", name, optional=True)
         g = with_deviation_vector(self.base, full[: 3 * PER_LEG], name=name)
         if self.sensors.size:
             n0 = 3 * PER_LEG
@@ -417,6 +495,7 @@ class ParameterSet:
 
     def geometry(self, theta: ArrayLike, name: str | None = None) -> Geometry:
         """The base geometry with the estimated deviations and sensor coefficients set to ``theta`` (n,)."""
+        text("name", name, optional=True)
         return self.geometry_of_full(self.full_vector(theta), name=name)
 
     def corrections(self, theta: ArrayLike) -> NDArray:
@@ -436,3 +515,13 @@ def full_names(leg_names: Sequence[str], sensors: SensorModel, nuisance: Nuisanc
 def full_units(leg_names: Sequence[str], sensors: SensorModel, nuisance: Nuisance) -> tuple[str, ...]:
     """Units of :func:`full_names`."""
     return (*all_units(leg_names), *("m",) * sensors.size, *nuisance.units)
+
+
+def _items(name: str, value: Any) -> tuple[NuisanceItem, ...]:
+    """A list or tuple of :class:`NuisanceItem` (named by index when one is not)."""
+    if isinstance(value, (str, bytes)) or not isinstance(value, (Sequence, Iterable)):
+        raise ArgumentTypeError(name, value, "a list or tuple of NuisanceItem")
+    out = tuple(value)
+    for k, v in enumerate(out):
+        instance(f"{name}[{k}]", v, NuisanceItem, "a NuisanceItem")
+    return out

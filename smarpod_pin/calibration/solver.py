@@ -42,6 +42,10 @@ from ..progress import tqdm
 #: Default stopping tolerance: Mahalanobis length of the Gauss-Newton step [standard deviations].
 TOL: float = 1e-3
 
+#: How a robust fit scales the residuals: ``"mad"`` (estimated from them,
+#: :mod:`smarpod_pin.calibration.robust`) or ``"stated"`` (the stated sigmas).
+SCALES: tuple[str, ...] = ("mad", "stated")
+
 #: Robust losses and their default scales [standard deviations] (95 % efficiency on normal residuals).
 LOSSES: dict[str, float] = {"huber": 1.345, "cauchy": 2.385}
 
@@ -116,9 +120,15 @@ def levenberg_marquardt(
     progress: bool = True,
     desc: str = "calibration",
     loss: Loss | None = None,
+    scale: NDArray | None = None,
 ) -> LMResult:
     r"""Minimise :math:`\tfrac12|r(z)|^2` (with a ``loss``: :math:`\tfrac12\sum\rho(r_i^2)`) from ``z0``;
     ``fun(z)`` returns ``(r, J)``.
+
+    With a ``loss`` and ``scale`` (m,) (each residual's scale [standard deviations], e.g. the robust
+    scale of :mod:`smarpod_pin.calibration.robust`), the cost is
+    :math:`\tfrac12\sum_i s_i^2 \rho(r_i^2/s_i^2)`: the loss's scale :math:`c` counts in :math:`s_i`, and the
+    cost is still :math:`\tfrac12 |r|^2` where every residual is in the quadratic zone.
 
     Raises:
         IdentificationConvergenceError: ``tol`` not reached within ``max_iter`` Jacobian evaluations,
@@ -133,12 +143,14 @@ def levenberg_marquardt(
 
         return _lm(system, z0, tol, max_iter, lam0, progress, desc, "", gn_at_zero=True)
 
+    s2 = 1.0 if scale is None else np.asarray(scale, dtype=float) ** 2
+
     def weighted(z: NDArray) -> tuple[NDArray, NDArray, NDArray, NDArray, float]:
         # the robust cost, iteratively reweighted (module docstring)
         r, J = fun(z)
-        s = r * r
-        w = np.sqrt(loss.weight(s))
-        return r, J, w * r, w[:, None] * J, 0.5 * float(np.sum(loss.rho(s)))
+        u = r * r / s2
+        w = np.sqrt(loss.weight(u))
+        return r, J, w * r, w[:, None] * J, 0.5 * float(np.sum(s2 * loss.rho(u)))
 
     what, label = f"{loss.kind} loss, ", f"{desc} ({loss.kind})"
     return _lm(weighted, z0, tol, max_iter, lam0, progress, desc, what, label)

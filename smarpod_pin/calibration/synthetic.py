@@ -20,15 +20,17 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .._validate import finite_array
-from ..exceptions import InvalidInputError
+from .._validate import finite_array, flag, integer, positive, real
+from ..exceptions import ArgumentTypeError, InvalidInputError, OutOfRangeError
 from ..geometry import Geometry, LegDeviation
 from ..igm import closed_form_batch
 from ..limits import rotule_tilt
 from ..pose import PoseOptions, rigid_motions
 from ..robot import SmarPod
-from ..rotations import angles, exp3
+from ..rotations import angles, check_convention, exp3
 from ..sensors import SensorSpec
+from ._checks import instance, text
+from ._checks import seed as check_seed
 from .measurements import DistanceMeasurements, JointDisplacementMeasurements, PoseMeasurements
 from .parameters import Placement
 
@@ -55,9 +57,14 @@ def perturbed_geometry(
         base: Geometry to perturb (its deviations are replaced).
         seed: Random seed.
         offset: Zero offsets [m]; ``tilt`` axis tilts [rad]; ``scale`` actuator
-            scales [-]; ``point`` platform points [m].
+            scales [-]; ``point`` platform points [m] (each >= 0).
+        name: The geometry's name.
     """
-    rng = np.random.default_rng(seed)
+    instance("base", base, Geometry, "a Geometry")
+    offset, point = real("offset", offset, "m", lo=0.0), real("point", point, "m", lo=0.0)
+    tilt, scale = real("tilt", tilt, "rad", lo=0.0), real("scale", scale, "(dimensionless)", lo=0.0)
+    text("name", name)
+    rng = np.random.default_rng(check_seed("seed", seed))
     devs = tuple(
         LegDeviation.from_vector(np.concatenate([
             rng.normal(0, offset, 3), rng.normal(0, tilt, 6), rng.normal(0, scale, 2),
@@ -79,7 +86,13 @@ def with_sensor_errors(
     (:class:`~smarpod_pin.sensors.SensorSpec`), each term's amplitude uniform in ``amplitude``
     [m] with a random sign (a periodic term: that amplitude at a random phase), polynomial
     length ``length`` [m] (the SmarPod 115.25's half travel)."""
-    rng = np.random.default_rng(seed)
+    instance("geometry", geometry, Geometry, "a Geometry")
+    text("spec", spec)
+    amp = finite_array("amplitude", amplitude, (2,), "(2,) [m] (lowest, highest)")
+    if not 0.0 <= amp[0] <= amp[1]:
+        raise OutOfRangeError("amplitude", tuple(amplitude), "0 <= lowest <= highest [m]")
+    length = positive("length", length, "m")
+    rng = np.random.default_rng(check_seed("seed", seed))
     tpl = SensorSpec.parse(spec).template(np.full((3, 2), length), geometry.leg_names)
     out = []
     for a in tpl.actuators:
@@ -94,11 +107,14 @@ def with_sensor_errors(
 def true_joints(robot: SmarPod, poses: ArrayLike, convention: str = "thesis") -> NDArray:
     """The robot's true joint values (N, 3, 3) [m] at ``poses`` (N, 6): the geometric IGM of its maps
     (what :meth:`SmarPod.igm_batch` computes, without any sensor model)."""
+    _robot(robot)
     return closed_form_batch(robot.maps, poses, robot.home_position, PoseOptions.make(convention))
 
 
 def readings(robot: SmarPod, q: NDArray) -> NDArray:
     """The sensor readings (N, 3, 2) [m] of true joint values ``q`` (N, 3, 3): :math:`f^{-1}(q_a)`."""
+    _robot(robot)
+    q = finite_array("q", q, (None, 3, 3), "(N, 3, 3) [m]")
     sensors = robot.geometry.sensors
     qa = q[:, :, :2]
     return qa if sensors.is_identity else sensors.readings(qa)
@@ -119,8 +135,14 @@ def random_poses(
     Raises:
         InvalidInputError: fewer than 1 % of the candidates are within the limits.
     """
+    _robot(robot)
+    n = integer("n", n, lo=0, hi=10**8)
     h = finite_array("half_ranges", half_ranges, (6,), "(6,) [m, m, m, rad, rad, rad]")
-    rng = np.random.default_rng(seed)
+    if (h < 0).any():
+        k = int(np.argmax(h < 0))
+        raise OutOfRangeError(f"half_ranges[{k}]", float(h[k]), "[0, inf) [m or rad]")
+    check_convention(convention)
+    rng = np.random.default_rng(check_seed("seed", seed))
     out: list[NDArray] = []
     got, tried = 0, 0
     while got < n:
@@ -146,7 +168,12 @@ class _NoNoise:
 
 
 def _rng(seed: int, noise: bool) -> np.random.Generator:
+    seed, noise = check_seed("seed", seed), flag("noise", noise)
     return np.random.default_rng(seed) if noise else _NoNoise()  # type: ignore[return-value]
+
+
+def _robot(robot: SmarPod) -> SmarPod:
+    return instance("robot", robot, SmarPod, "a SmarPod")
 
 
 def _noisy_rotation(R: NDArray, sigma: NDArray, rng: np.random.Generator) -> NDArray:
@@ -175,7 +202,14 @@ def simulate_poses(
     coordinate of ``I``, its rotation :math:`\\exp(n_R)\\, {}^I R_T`.
     With ``noise=False`` the data are exact (the sigmas are still stated).
     """
+    _robot(robot)
     P = finite_array("poses", poses, (None, 6), "(N, 6) [m, rad]")
+    sigma_translation = positive("sigma_translation", sigma_translation, "m")
+    sigma_rotation = positive("sigma_rotation", sigma_rotation, "rad")
+    sigma_actuator = positive("sigma_actuator", sigma_actuator, "m")
+    instance("instrument", instrument, Placement, "a Placement (B <- I)", optional=True)
+    instance("target", target, Placement, "a Placement (P <- T)", optional=True)
+    check_convention(convention)
     rng = _rng(seed, noise)
     n = len(P)
     q = readings(robot, true_joints(robot, P, convention)) + rng.normal(0.0, sigma_actuator, (n, 3, 2))
@@ -211,7 +245,7 @@ def interferometer_rows(
     """
     P = finite_array("poses", poses, (None, 6), "(N, 6) [m, rad]")
     ref = np.zeros(6) if reference is None else finite_array("reference", reference, (6,), "(6,) [m, rad]")
-    J = np.asarray(joints, dtype=int).reshape(-1, 2)
+    J = _joints("joints", joints)
     k = len(J)
     return (np.tile(ref, (len(P) * k, 1)), np.repeat(P, k, axis=0), np.tile(J[:, 0], len(P)),
             np.tile(J[:, 1], len(P)))
@@ -243,10 +277,17 @@ def simulate_joint_displacements(
     (``noise=False``: exact data, sigmas still stated). ``cosine_error``: per run (``"A.radial"``...,
     one per stage) the beam's true cosine error :math:`\\varepsilon` (the reading is
     :math:`(1 - \\varepsilon)` times the displacement); given, the rows ask for its estimation."""
+    _robot(robot)
     A = finite_array("pose_from", pose_from, (None, 6), "(N, 6) [m, rad]")
     B = finite_array("pose_to", pose_to, (len(A), 6), f"({len(A)}, 6) [m, rad]")
-    legs = np.asarray(leg, dtype=int)
-    joints = np.asarray(joint, dtype=int)
+    sigma = positive("sigma", sigma, "m")
+    check_convention(convention)
+    if cosine_error is not None:
+        instance("cosine_error", cosine_error, dict, "a dict of run -> cosine error [-]")
+        cosine_error = {text("cosine_error key", k): real(f"cosine_error[{k!r}]", v, "(dimensionless)",
+                                                          lo=-1.0, hi=1.0) for k, v in cosine_error.items()}
+    legs, joints = (np.array([_index(f"{name}[{k}]", v) for k, v in enumerate(_ints(name, value))], dtype=int)
+                    for name, value in (("leg", leg), ("joint", joint)))
     rng = _rng(seed, noise)
     n = np.arange(len(A))
     dq = (true_joints(robot, B, convention) - true_joints(robot, A, convention))[n, legs, joints]
@@ -273,7 +314,11 @@ def simulate_distances(
     """(c) Distances [m] of the true ``robot``: platform targets ``points_a`` (N, 3) in ``P`` at
     ``poses_a`` to platform targets ``points_b`` at ``poses_b``, or, with ``poses_b=None``,
     to base points ``points_b`` (N, 3) in ``B`` (``noise=False``: exact data, sigmas still stated)."""
+    _robot(robot)
     Pa = finite_array("poses_a", poses_a, (None, 6), "(N, 6) [m, rad]")
+    sigma = positive("sigma", sigma, "m")
+    sigma_actuator = positive("sigma_actuator", sigma_actuator, "m")
+    check_convention(convention)
     n = len(Pa)
     ta = finite_array("points_a", points_a, (n, 3), f"({n}, 3) [m]")
     tb = finite_array("points_b", points_b, (n, 3), f"({n}, 3) [m]")
@@ -306,8 +351,14 @@ def with_outliers(
     """``meas`` with ``round(fraction * N)`` random rows made gross errors of ``size`` [m]: a pose's
     measured position moved by ``size`` in a random direction, a displacement or distance changed by
     ``+-size``. Returns the measurements and the sorted rows changed."""
-    rng = np.random.default_rng(seed)
+    instance("meas", meas, (PoseMeasurements, JointDisplacementMeasurements, DistanceMeasurements),
+             "a PoseMeasurements, JointDisplacementMeasurements or DistanceMeasurements")
+    fraction = real("fraction", fraction, "(dimensionless)", lo=0.0, hi=1.0)
+    size = positive("size", size, "m")
+    rng = np.random.default_rng(check_seed("seed", seed))
     n = len(meas)
+    if not n:
+        raise InvalidInputError("meas has no rows to make outliers of")
     rows = np.sort(rng.choice(n, max(1, round(fraction * n)), replace=False))
     if isinstance(meas, PoseMeasurements):
         u = rng.normal(size=(len(rows), 3))
@@ -318,3 +369,33 @@ def with_outliers(
     v = getattr(meas, field_name).copy()
     v[rows] += size * rng.choice([-1.0, 1.0], len(rows))
     return dataclasses.replace(meas, **{field_name: v}), rows
+
+
+def _ints(name: str, value: object) -> list:
+    """``value`` as a list (a scalar or a 1-D sequence)."""
+    if isinstance(value, (str, bytes)) or value is None:
+        raise ArgumentTypeError(name, value, "integers (a 1-D sequence)")
+    try:
+        arr = np.asarray(value)
+    except (TypeError, ValueError) as exc:
+        raise ArgumentTypeError(name, value, "integers (a 1-D sequence)") from exc
+    if arr.ndim > 1:
+        raise ArgumentTypeError(name, value, "integers (a 1-D sequence)")
+    return arr.reshape(-1).tolist()
+
+
+def _index(name: str, value: object) -> int:
+    """A leg or joint index: 0, 1 or 2."""
+    return integer(name, value, lo=0, hi=2)
+
+
+def _joints(name: str, value: object) -> NDArray:
+    """``(leg, joint)`` pairs (K, 2), each index 0, 1 or 2."""
+    if isinstance(value, (str, bytes)) or not isinstance(value, (Sequence, np.ndarray)):
+        raise ArgumentTypeError(name, value, "a sequence of (leg, joint) pairs, each 0, 1 or 2")
+    out = []
+    for k, pair in enumerate(value):
+        if isinstance(pair, (str, bytes)) or not isinstance(pair, (Sequence, np.ndarray)) or len(pair) != 2:
+            raise ArgumentTypeError(f"{name}[{k}]", pair, "a (leg, joint) pair, each 0, 1 or 2")
+        out.append([_index(f"{name}[{k}][{i}]", v) for i, v in enumerate(pair)])
+    return np.array(out, dtype=int).reshape(-1, 2)

@@ -34,8 +34,10 @@ from numpy.typing import NDArray
 from ..exceptions import CalibrationError
 from ..robot import SmarPod
 from ..rotations import log3
+from ._checks import instance
 from .measurements import JointDisplacementMeasurements, PoseMeasurements
 from .models import JointDisplacementModel, PoseModel, forward
+from .robust import ResidualScale, mad_scale, outlier_threshold, robust_rms
 
 
 @dataclass(frozen=True)
@@ -71,8 +73,12 @@ def pose_prediction_errors(robot: SmarPod, meas: PoseMeasurements) -> Prediction
     ``meas`` (robot-frame poses; instrument-frame ones need a registration: :func:`validate`).
 
     Raises:
+        ArgumentTypeError: ``robot`` not a :class:`~smarpod_pin.robot.SmarPod`, ``meas`` not
+            :class:`~.measurements.PoseMeasurements`.
         CalibrationError: instrument-frame measurements.
     """
+    instance("robot", robot, SmarPod, "a SmarPod")
+    instance("meas", meas, PoseMeasurements, "a PoseMeasurements")
     if meas.frame != "robot":
         raise CalibrationError("pose_prediction_errors compares robot-frame poses; instrument-frame ones "
                                "need the calibrated registration: use CalibrationResult.validate")
@@ -85,7 +91,14 @@ def pose_prediction_errors(robot: SmarPod, meas: PoseMeasurements) -> Prediction
 
 
 def displacement_prediction_errors(robot: SmarPod, meas: JointDisplacementMeasurements) -> NDArray:
-    """Measured minus predicted stage displacements (N,) [m] on ``robot`` (no cosine error)."""
+    """Measured minus predicted stage displacements (N,) [m] on ``robot`` (no cosine error).
+
+    Raises:
+        ArgumentTypeError: ``robot`` not a :class:`~smarpod_pin.robot.SmarPod`, ``meas`` not
+            :class:`~.measurements.JointDisplacementMeasurements`.
+    """
+    instance("robot", robot, SmarPod, "a SmarPod")
+    instance("meas", meas, JointDisplacementMeasurements, "a JointDisplacementMeasurements")
     return meas.displacement - JointDisplacementModel(meas).predict(robot)
 
 
@@ -99,6 +112,55 @@ FIGURES: dict[str, tuple[tuple[str, slice, float], ...]] = {
 
 def _figures(kind: str, values: NDArray) -> dict[str, float]:
     return {name: float(np.sqrt(np.mean(values[:, cols] ** 2)) * f) for name, cols, f in FIGURES[kind]}
+
+
+def _robust_figures(kind: str, values: NDArray) -> dict[str, float]:
+    return {name: robust_rms(values[:, cols]) * f for name, cols, f in FIGURES[kind]}
+
+
+_UNITS = {"rms_translation_um": "um", "rms_rotation_urad": "urad", "rms_um": "um"}
+
+
+def _text(figures: dict[str, float]) -> str:
+    return ", ".join(f"{k[4:].split('_')[0]} {v:.4g} {_UNITS[k]}" for k, v in figures.items())
+
+
+@dataclass(frozen=True)
+class RobustValidation:
+    r"""Robust figures of one kind's held-out rows: what a minority of gross errors does not move.
+
+    Attributes:
+        figures: Robust RMS figures (the keys of :data:`FIGURES`): :math:`1.4826\,\operatorname{med}|r|`
+            over the same coordinates as the RMS (:func:`~.robust.robust_rms`: the RMS of normal
+            errors, about zero, so a bias counts as in the RMS).
+        scale: The robust scale of the whitened residuals (:class:`~.robust.ResidualScale`, no
+            degrees of freedom taken: held-out rows) [stated sigmas].
+        outliers: The rows flagged (indices into the block): squared whitened norm above
+            :attr:`threshold`.
+        threshold: ``scale**2`` times the :math:`\chi^2_m` quantile :math:`1 - \alpha/N` (:math:`N`
+            held-out rows of every kind: :func:`~.robust.outlier_threshold`) [-].
+        clean: The RMS figures of the rows not flagged.
+    """
+
+    figures: dict[str, float]
+    scale: ResidualScale
+    outliers: tuple[int, ...]
+    threshold: float
+    clean: dict[str, float]
+
+    def to_dict(self) -> dict[str, Any]:
+        """``{figures..., "residual_scale_sigma", "residual_scale_range", "outlier_rows", "threshold",
+        "without_outliers": {figures...}}``."""
+        return {**self.figures, "residual_scale_sigma": self.scale.scale,
+                "residual_scale_range": list(self.scale.range), "outlier_rows": list(self.outliers),
+                "threshold": self.threshold, "without_outliers": dict(self.clean)}
+
+    def line(self) -> str:
+        """The robust figures, the scale and the flagged rows, on one line."""
+        rows = ", ".join(map(str, self.outliers))
+        flagged = f"{len(self.outliers)} row(s) flagged" + (f": {rows}" if self.outliers else "")
+        return (f"    robust rms {_text(self.figures)}; residual scale {self.scale.scale:.3g} x the stated "
+                f"sigmas; {flagged} (rms without them {_text(self.clean)})")
 
 
 @dataclass(frozen=True)
@@ -117,6 +179,7 @@ class ValidationBlock:
         expected_chi2: :math:`m + \\mathrm{tr}(\\tilde J C \\tilde J^\\top)`, the calibrated model's
             :math:`\\chi^2` expectation on these rows if the model is right [-].
         residuals: The calibrated model's residuals (rows, m) [SI].
+        robust: The robust figures and flagged rows (:class:`RobustValidation`; ``None`` unless asked for).
     """
 
     kind: str
@@ -128,19 +191,23 @@ class ValidationBlock:
     size: int
     expected_chi2: float
     residuals: NDArray = field(repr=False)
+    robust: RobustValidation | None = None
 
     def to_dict(self) -> dict[str, Any]:
-        """The JSON form: ``{figures..., "rows", "chi2", "expected_chi2", "base": {figures..., "chi2"}}``."""
-        return {**self.figures, "rows": self.rows, "chi2": self.chi2, "expected_chi2": self.expected_chi2,
-                "size": self.size, "base": {**self.base, "chi2": self.base_chi2}}
+        """The JSON form: ``{figures..., "rows", "chi2", "expected_chi2", "base": {figures..., "chi2"}}``,
+        and ``"robust"`` (:meth:`RobustValidation.to_dict`) when computed."""
+        out = {**self.figures, "rows": self.rows, "chi2": self.chi2, "expected_chi2": self.expected_chi2,
+               "size": self.size, "base": {**self.base, "chi2": self.base_chi2}}
+        if self.robust is not None:
+            out["robust"] = self.robust.to_dict()
+        return out
 
     def line(self) -> str:
-        """One line: calibrated and base figures."""
-        units = {"rms_translation_um": "um", "rms_rotation_urad": "urad", "rms_um": "um"}
-        cal = ", ".join(f"{k[4:].split('_')[0]} {v:.4g} {units[k]}" for k, v in self.figures.items())
+        """One line: calibrated and base figures (and a second one with the robust figures)."""
         base = ", ".join(f"{v:.4g}" for v in self.base.values())
-        return (f"  {self.kind:<20} {self.rows:>5} rows  calibrated rms {cal}  (base geometry {base}); "
-                f"chi2 {self.chi2:.5g} for an expected {self.expected_chi2:.5g}")
+        head = (f"  {self.kind:<20} {self.rows:>5} rows  calibrated rms {_text(self.figures)}  (base "
+                f"geometry {base}); chi2 {self.chi2:.5g} for an expected {self.expected_chi2:.5g}")
+        return head if self.robust is None else f"{head}\n{self.robust.line()}"
 
 
 @dataclass(frozen=True)
@@ -174,7 +241,24 @@ class Validation:
         return [f"validation on {self.source or 'held-out measurements'}:", *[b.line() for b in self.blocks]]
 
 
-def validation_of(cal: Any, base: Any, inflation: NDArray, source: str = "") -> Validation:
+def robust_validation(block: Any, rows: int, alpha: float, stated: dict[str, float] | None = None
+                      ) -> RobustValidation:
+    """The :class:`RobustValidation` of one kind's held-out residuals (a :class:`BlockResiduals
+    <.identification.BlockResiduals>`), ``rows`` held-out rows of every kind, false-alarm ``alpha``."""
+    scale = ResidualScale(block.kind, mad_scale(block.whitened), block.size, dict(stated or {}))
+    thr = outlier_threshold(block.size // block.rows, rows, alpha, scale.scale)
+    bad = block.row_chi2() > thr
+    keep = block.values[~bad]
+    return RobustValidation(
+        figures=_robust_figures(block.kind, block.values), scale=scale,
+        outliers=tuple(int(k) for k in block.row_index[bad]), threshold=thr,
+        clean=(_figures(block.kind, keep) if len(keep)
+               else {k: float("nan") for k, _, _ in FIGURES[block.kind]}),
+    )
+
+
+def validation_of(cal: Any, base: Any, inflation: NDArray, source: str = "", robust: bool = False,
+                  alpha: float = 0.01, stated: Any = None) -> Validation:
     r"""The :class:`Validation` of two residual reports of the same held-out rows.
 
     Args:
@@ -182,9 +266,13 @@ def validation_of(cal: Any, base: Any, inflation: NDArray, source: str = "") -> 
         base: The base geometry's.
         inflation: :math:`\mathrm{diag}(\tilde J C \tilde J^\top)` per stacked residual of ``cal``.
         source: Where the rows were read from.
+        robust: Add each kind's :class:`RobustValidation`, its outlier rule at ``alpha``.
+        alpha: The rule's family-wise false-alarm probability.
+        stated: Per kind, the stated sigmas (:func:`~.robust.stated_sigmas`), for the report.
     """
     blocks = []
     offset = 0
+    rows = sum(b.rows for b in cal.blocks)
     for bc, bb in zip(cal.blocks, base.blocks):
         part = inflation[offset : offset + bc.size]
         offset += bc.size
@@ -193,5 +281,6 @@ def validation_of(cal: Any, base: Any, inflation: NDArray, source: str = "") -> 
             base=_figures(bb.kind, bb.values),
             chi2=bc.chi2, base_chi2=bb.chi2, size=bc.size, expected_chi2=float(bc.size + part.sum()),
             residuals=bc.values,
+            robust=robust_validation(bc, rows, alpha, (stated or {}).get(bc.kind)) if robust else None,
         ))
     return Validation(tuple(blocks), source)
