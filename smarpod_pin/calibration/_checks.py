@@ -146,3 +146,46 @@ def typical(name: str, value: Any) -> dict[str, float] | None:
         text(f"{name} key", k)
         out[k] = real(f"{name}[{k!r}]", v, k, lo=0.0, lo_open=True)
     return out
+
+
+def _array(name: str, value: Any, expected: str) -> NDArray:
+    """``np.asarray(value)``, refusing strings, ``None`` and ragged sequences (:class:`ArgumentTypeError`)."""
+    if isinstance(value, (str, bytes)) or value is None:
+        raise ArgumentTypeError(name, value, expected)
+    try:
+        return np.asarray(value)
+    except (TypeError, ValueError) as exc:  # ragged
+        raise ArgumentTypeError(name, value, expected) from exc
+
+
+def indices(name: str, value: Any, n: int, hi: int) -> NDArray:
+    """``n`` integer indices in ``[0, hi)`` (a 1-D sequence) as an int array.
+
+    Raises:
+        ArgumentTypeError: not integers (bools and floats included). ShapeError: not ``(n,)``.
+        OutOfRangeError: an index out of range.
+    """
+    expected = f"{n} integers in [0, {hi})"
+    raw = _array(name, value, expected)
+    if raw.dtype.kind not in "iu" and not (raw.size == 0 and raw.dtype.kind == "f"):
+        raise ArgumentTypeError(name, value, expected)
+    if raw.shape != (n,):
+        raise ShapeError(name, f"({n},)", raw.shape)
+    for k, v in enumerate(raw.tolist()):
+        if not 0 <= v < hi:
+            raise OutOfRangeError(f"{name}[{k}]", v, f"[0, {hi})")
+    return raw.astype(int)
+
+
+def booleans(name: str, value: Any, n: int) -> NDArray:
+    """``n`` booleans (a 1-D sequence) as a bool array.
+
+    Raises:
+        ArgumentTypeError: not booleans. ShapeError: not ``(n,)``.
+    """
+    raw = _array(name, value, f"{n} booleans")
+    if raw.dtype != bool and not (raw.size == 0 and raw.dtype.kind == "f"):
+        raise ArgumentTypeError(name, value, f"{n} booleans")
+    if raw.shape != (n,):
+        raise ShapeError(name, f"({n},)", raw.shape)
+    return raw.astype(bool)

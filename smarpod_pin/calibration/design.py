@@ -35,7 +35,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .._validate import finite_array, flag, integer, positive
-from ..exceptions import CalibrationError
+from ..exceptions import ArgumentTypeError, CalibrationError, ShapeError
 from ..pose import rigid_motions
 from ..progress import tqdm
 from ..robot import SmarPod
@@ -92,6 +92,14 @@ def _current(params: ParameterSet, robot: SmarPod | None) -> SmarPod:
     return SmarPod(params.base) if robot is None else robot
 
 
+def _poses(poses: ArrayLike) -> NDArray:
+    """Candidate poses (K, 6) [m, rad], K >= 1."""
+    P = finite_array("poses", poses, (None, 6), "(K, 6) [m, rad], K >= 1")
+    if not len(P):
+        raise ShapeError("poses", "(K, 6) [m, rad], K >= 1", P.shape)
+    return P
+
+
 def _picks(design: Design, n: int | None) -> int:
     """``n`` (default every pick) checked against the design's picks."""
     return len(design.order) if n is None else integer("n", n, lo=1, hi=len(design.order))
@@ -113,7 +121,7 @@ def pose_candidates(
         ArgumentTypeError, ShapeError, NonFiniteInputError, OutOfRangeError: a bad argument.
     """
     rob = _current(params, robot)
-    P = finite_array("poses", poses, (None, 6), "(K, 6) [m, rad]")
+    P = _poses(poses)
     sigma_translation = positive("sigma_translation", sigma_translation, "m")
     sigma_rotation = positive("sigma_rotation", sigma_rotation, "rad")
     sigma_actuator = positive("sigma_actuator", sigma_actuator, "m")
@@ -137,7 +145,7 @@ def interferometer_candidates(
         ArgumentTypeError, ShapeError, NonFiniteInputError, OutOfRangeError: a bad argument.
     """
     rob = _current(params, robot)
-    P = finite_array("poses", poses, (None, 6), "(K, 6) [m, rad]")
+    P = _poses(poses)
     sigma = positive("sigma", sigma, "m")
     rows = interferometer_rows(P, joints, reference)
     m = simulate_joint_displacements(rob, *rows, sigma=sigma, noise=False)
@@ -162,7 +170,7 @@ def distance_candidates(
         ArgumentTypeError, ShapeError, NonFiniteInputError, OutOfRangeError: a bad argument.
     """
     rob = _current(params, robot)
-    P = finite_array("poses", poses, (None, 6), "(K, 6) [m, rad]")
+    P = _poses(poses)
     sigma = positive("sigma", sigma, "m")
     sigma_actuator = positive("sigma_actuator", sigma_actuator, "m")
     t = np.tile(finite_array("target", target, (3,), "(3,) [m]"), (len(P), 1))
@@ -255,6 +263,8 @@ def d_optimal(
     rtol = check_rtol("rtol", rtol)
     if identifiable is not None:
         identifiable = strings("identifiable", identifiable, "parameter names")
+        if not identifiable:
+            raise ArgumentTypeError("identifiable", identifiable, "at least one parameter name, or None")
     names = candidates.parameters.names
     flat = candidates.blocks.reshape(-1, candidates.blocks.shape[2])
     ident = analyse(flat / candidates.parameters.typical, candidates.parameters, rtol)

@@ -1084,6 +1084,8 @@ def identify(
     alpha = real("outlier_alpha", outlier_alpha, lo=0.0, hi=1.0, lo_open=True, hi_open=True)
     folds = integer("cv_folds", cv_folds, lo=2, hi=1000)
     seed = check_seed("seed", seed)
+    if loss_scale is not None:  # checked even without a loss: a bad value is a bad request
+        loss_scale = positive("loss_scale", loss_scale, "standard deviations")
     lossf = None if loss == "none" else Loss.make(loss, loss_scale)
     spec = SensorSpec.parse(sensor_model) if sensor_model is not None else SensorSpec()
     with _blas_threads(blas_threads):

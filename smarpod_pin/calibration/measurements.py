@@ -75,6 +75,7 @@ from __future__ import annotations
 
 import json
 import math
+import numbers
 import os
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -91,7 +92,7 @@ from ..exceptions import ArgumentTypeError, InvalidInputError, MeasurementFileEr
 from ..geometry import did_you_mean, nesting_too_deep, utf8_reason
 from ..rotations import CONVENTIONS, check_convention
 from ..units import DEG, MM, NM, UM, URAD
-from ._checks import instance, row_index, text
+from ._checks import booleans, indices, instance, row_index, text
 from ._checks import leg_names as check_leg_names
 
 FORMAT = "smarpod-pin calibration measurements"
@@ -104,7 +105,7 @@ _POSE_SCALE = np.array([MM, MM, MM, DEG, DEG, DEG])
 
 def _sigmas(name: str, value: ArrayLike, n: int) -> NDArray:
     """Standard deviations (n,) from a scalar or (n,) [SI], all positive."""
-    scalar = np.ndim(value) == 0
+    scalar = isinstance(value, numbers.Real) or (isinstance(value, np.ndarray) and value.ndim == 0)
     s = finite_array(name, value, () if scalar else (n,), f"({n},) or a scalar")
     s = np.broadcast_to(s, (n,))
     if not (s > 0).all():
@@ -223,11 +224,8 @@ class JointDisplacementMeasurements:
         object.__setattr__(self, "pose_from", a)
         b = finite_array("pose_to", self.pose_to, (n, 6), f"({n}, 6) [m, rad]")
         object.__setattr__(self, "pose_to", b)
-        for name, hi in (("leg", 3), ("joint", 3)):
-            v = np.asarray(getattr(self, name))
-            if v.shape != (n,) or not np.issubdtype(v.dtype, np.integer) or ((v < 0) | (v >= hi)).any():
-                raise InvalidInputError(f"{name} must be {n} integers in [0, {hi}), got {v!r}")
-            object.__setattr__(self, name, v.astype(int))
+        for name in ("leg", "joint"):
+            object.__setattr__(self, name, indices(name, getattr(self, name), n, 3))
         d = finite_array("displacement", self.displacement, (n,), f"({n},) [m]")
         object.__setattr__(self, "displacement", d)
         object.__setattr__(self, "sigma", _sigmas("sigma", self.sigma, n))
@@ -294,9 +292,8 @@ class DistanceMeasurements:
         for name in ("q_active_a", "q_active_b"):
             q = finite_array(name, getattr(self, name), (n, 3, 2), f"({n}, 3, 2) [m]")
             object.__setattr__(self, name, q)
-        b = np.asarray(self.b_on_platform)
-        if b.shape != (n,) or b.dtype != bool:
-            raise InvalidInputError(f"b_on_platform must be {n} booleans, got {b!r}")
+        b = booleans("b_on_platform", self.b_on_platform, n)
+        object.__setattr__(self, "b_on_platform", b)
         object.__setattr__(self, "distance", finite_array("distance", self.distance, (n,), f"({n},) [m]"))
         if (self.distance < 0).any():
             k = int(np.argmax(self.distance < 0))

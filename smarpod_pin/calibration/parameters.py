@@ -60,7 +60,7 @@ from ..exceptions import ArgumentTypeError, CalibrationError, InvalidInputError
 from ..geometry import Geometry, LegDeviation
 from ..rotations import exp3
 from ..sensors import SensorModel
-from ._checks import instance, proper_rotation, strings, text
+from ._checks import indices, instance, proper_rotation, strings, text
 from ._checks import leg_names as check_leg_names
 from ._checks import typical as check_typical
 
@@ -342,11 +342,13 @@ class ParameterSet:
         object.__setattr__(self, "units", strings("units", self.units, "units"))
         typ = finite_array("typical", self.typical, (n,), f"({n},) [m, rad, -]")
         object.__setattr__(self, "typical", typ)
-        idx = np.asarray(self.index)
-        if idx.shape != (n,) or idx.dtype.kind not in "iu" or len(self.units) != n:
-            raise InvalidInputError(f"index and units must have one entry per name ({n}); build a "
-                                    "ParameterSet with ParameterSet.make or ParameterSet.from_names")
-        object.__setattr__(self, "index", idx.astype(int))
+        idx = indices("index", self.index, n, self.full_size)
+        full, units = self.all_names, full_units(self.base.leg_names, self.sensors, self.nuisance)
+        if tuple(full[k] for k in idx) != names or tuple(units[k] for k in idx) != self.units:
+            raise InvalidInputError("names, index and units must agree with the full vector's (names "
+                                    f"{', '.join(full)}); build a ParameterSet with ParameterSet.make or "
+                                    "ParameterSet.from_names")
+        object.__setattr__(self, "index", idx)
 
     @classmethod
     def make(

@@ -29,7 +29,7 @@ from ..pose import PoseOptions, rigid_motions
 from ..robot import SmarPod
 from ..rotations import angles, check_convention, exp3
 from ..sensors import SensorSpec
-from ._checks import instance, text
+from ._checks import indices, instance, text
 from ._checks import seed as check_seed
 from .measurements import DistanceMeasurements, JointDisplacementMeasurements, PoseMeasurements
 from .parameters import Placement
@@ -143,7 +143,7 @@ def random_poses(
         raise OutOfRangeError(f"half_ranges[{k}]", float(h[k]), "[0, inf) [m or rad]")
     check_convention(convention)
     rng = np.random.default_rng(check_seed("seed", seed))
-    out: list[NDArray] = []
+    out: list[NDArray] = [np.zeros((0, 6))]
     got, tried = 0, 0
     while got < n:
         m = max(64, 4 * (n - got))
@@ -286,8 +286,7 @@ def simulate_joint_displacements(
         instance("cosine_error", cosine_error, dict, "a dict of run -> cosine error [-]")
         cosine_error = {text("cosine_error key", k): real(f"cosine_error[{k!r}]", v, "(dimensionless)",
                                                           lo=-1.0, hi=1.0) for k, v in cosine_error.items()}
-    legs, joints = (np.array([_index(f"{name}[{k}]", v) for k, v in enumerate(_ints(name, value))], dtype=int)
-                    for name, value in (("leg", leg), ("joint", joint)))
+    legs, joints = indices("leg", leg, len(A), 3), indices("joint", joint, len(A), 3)
     rng = _rng(seed, noise)
     n = np.arange(len(A))
     dq = (true_joints(robot, B, convention) - true_joints(robot, A, convention))[n, legs, joints]
@@ -371,24 +370,6 @@ def with_outliers(
     return dataclasses.replace(meas, **{field_name: v}), rows
 
 
-def _ints(name: str, value: object) -> list:
-    """``value`` as a list (a scalar or a 1-D sequence)."""
-    if isinstance(value, (str, bytes)) or value is None:
-        raise ArgumentTypeError(name, value, "integers (a 1-D sequence)")
-    try:
-        arr = np.asarray(value)
-    except (TypeError, ValueError) as exc:
-        raise ArgumentTypeError(name, value, "integers (a 1-D sequence)") from exc
-    if arr.ndim > 1:
-        raise ArgumentTypeError(name, value, "integers (a 1-D sequence)")
-    return arr.reshape(-1).tolist()
-
-
-def _index(name: str, value: object) -> int:
-    """A leg or joint index: 0, 1 or 2."""
-    return integer(name, value, lo=0, hi=2)
-
-
 def _joints(name: str, value: object) -> NDArray:
     """``(leg, joint)`` pairs (K, 2), each index 0, 1 or 2."""
     if isinstance(value, (str, bytes)) or not isinstance(value, (Sequence, np.ndarray)):
@@ -397,5 +378,7 @@ def _joints(name: str, value: object) -> NDArray:
     for k, pair in enumerate(value):
         if isinstance(pair, (str, bytes)) or not isinstance(pair, (Sequence, np.ndarray)) or len(pair) != 2:
             raise ArgumentTypeError(f"{name}[{k}]", pair, "a (leg, joint) pair, each 0, 1 or 2")
-        out.append([_index(f"{name}[{k}][{i}]", v) for i, v in enumerate(pair)])
+        out.append([integer(f"{name}[{k}][{i}]", v, lo=0, hi=2) for i, v in enumerate(pair)])
+    if not out:
+        raise ArgumentTypeError(name, value, "at least one (leg, joint) pair, each 0, 1 or 2")
     return np.array(out, dtype=int).reshape(-1, 2)

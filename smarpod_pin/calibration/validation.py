@@ -31,6 +31,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from .._validate import option
 from ..exceptions import CalibrationError
 from ..robot import SmarPod
 from ..rotations import log3
@@ -224,10 +225,13 @@ class Validation:
     source: str = ""
 
     def __getitem__(self, kind: str) -> ValidationBlock:
-        for b in self.blocks:
-            if b.kind == kind:
-                return b
-        raise KeyError(kind)
+        """The block of ``kind``.
+
+        Raises:
+            UnknownOptionError: no block of that kind (the kinds present are listed).
+        """
+        kinds = [b.kind for b in self.blocks]
+        return self.blocks[kinds.index(option("kind", kind, kinds))]
 
     def to_dict(self) -> dict[str, Any]:
         """``{"poses": {...}, "joint_displacements": {...}, "distances": {...}, "source"}``, kinds present."""
