@@ -26,6 +26,7 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
+from test_bad_input import BAD_VALUES as KINEMATICS_BAD_VALUES
 
 import smarpod_pin.calibration as cal
 from smarpod_pin import (
@@ -44,8 +45,8 @@ from smarpod_pin.calibration.parameters import Nuisance, NuisanceItem, Placement
 #: Public names of smarpod_pin.calibration that are records the library builds (results, reports).
 RECORDS = {
     "CalibrationResult", "CandidateSet", "Combination", "Design", "Identifiability", "MeasurementCount",
-    "Outlier", "PredictionErrors", "ResidualReport", "SensorCandidate", "SensorSelection", "Validation",
-    "ValidationBlock",
+    "Outlier", "PredictionErrors", "ResidualReport", "ResidualScale", "RobustValidation", "SensorCandidate",
+    "SensorSelection", "Validation", "ValidationBlock",
 }
 
 
@@ -243,24 +244,9 @@ def test_a_wrong_value_is_refused_naming_its_argument(calls):
     assert not misses, "\n".join(misses)
 
 
-#: Values wrong for nearly every argument (a few may be valid for some: then accepted).
-BAD_VALUES = st.one_of(
-    st.none(),
-    st.booleans(),
-    st.complex_numbers(allow_nan=True, allow_infinity=True),
-    st.text(max_size=6),
-    st.binary(max_size=4),
-    st.floats(allow_nan=True, allow_infinity=True),
-    st.sampled_from([-(10**12), -1, 0, 10**12, 10**40]),
-    st.lists(st.floats(allow_nan=True, allow_infinity=True), max_size=7),
-    st.lists(st.lists(st.integers(-3, 3), max_size=3), max_size=4),  # ragged
-    st.sampled_from([
-        object(), {"x": 1}, {1, 2}, (0.0,) * 6, np.zeros(5), np.zeros((3, 2)) + 1j, np.full((3, 2), np.nan),
-        np.ones((3, 3), dtype=bool), np.zeros((0, 6)), np.array(["a", "b"]), np.full(6, np.inf),
-        [[0, 0], [0]],
-        np.float64("nan"), np.int64(-5), math.pi, -1.0, 1e300, "x.json", ("x",), [True, False], np.eye(4),
-    ]),
-)
+#: Values wrong for nearly every argument (a few may be valid for some: then accepted): the kinematics'
+#: bad-input test's, and a path where an object goes, a tuple of strings, booleans, a 4x4 placement.
+BAD_VALUES = st.one_of(KINEMATICS_BAD_VALUES, st.sampled_from(["x.json", ("x",), [True, False], np.eye(4)]))
 
 
 @settings(max_examples=1500, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])

@@ -23,7 +23,8 @@ Pipeline (one module per step):
   (column-pivoted QR), unidentifiable combinations named;
 - :mod:`.solver`, :mod:`.identification` -- weighted Levenberg-Marquardt
   :math:`\min \tfrac12 \sum |L^{-1}(y - h(\theta))|^2` (or a robust loss, outliers flagged and
-  the fit repeated without them), the gauge of the registrations, sensor-model selection
+  the fit repeated without them; :mod:`.robust`: the residual scale it estimates), the gauge of the
+  registrations, sensor-model selection
   (BIC, AIC, cross-validation), covariance :math:`(\tilde J^\top \tilde J)^{-1}`, residual
   report, calibrated geometry file (with its sensor model, :mod:`smarpod_pin.sensors`);
 - :mod:`.design` -- D-optimal choice of poses in the workspace, measurements needed for a precision;
@@ -79,8 +80,10 @@ if TYPE_CHECKING:  # the names, for type checkers and readers; imported on first
         save_measurements,
     )
     from .parameters import Nuisance, NuisanceItem, ParameterSet, Placement, all_names
+    from .robust import ResidualScale
     from .validation import (
         PredictionErrors,
+        RobustValidation,
         Validation,
         ValidationBlock,
         displacement_prediction_errors,
@@ -121,7 +124,9 @@ _EXPORTS = {
     "ParameterSet": ".parameters",
     "Placement": ".parameters",
     "all_names": ".parameters",
+    "ResidualScale": ".robust",
     "PredictionErrors": ".validation",
+    "RobustValidation": ".validation",
     "Validation": ".validation",
     "ValidationBlock": ".validation",
     "displacement_prediction_errors": ".validation",
@@ -149,6 +154,8 @@ __all__ = [
     "PredictionErrors",
     "Problem",
     "ResidualReport",
+    "ResidualScale",
+    "RobustValidation",
     "SensorCandidate",
     "SensorSelection",
     "Validation",

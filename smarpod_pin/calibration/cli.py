@@ -22,10 +22,14 @@ Bench options (:func:`~smarpod_pin.calibration.identification.identify`)::
   ``--sensor-selection`` (``bic`` default, ``aic``, ``cv`` with ``--cv-folds``, ``none``) picks
   among the nested models and reports the table;
 - ``--loss huber|cauchy`` with ``--loss-scale-sigma``: a robust fit, its outliers (rows whose
-  whitened residual exceeds the chi2 quantile ``1 - alpha/rows``, ``--outlier-alpha``) listed
-  by block, file and row, and the fit repeated without them;
+  whitened residual exceeds the residual scale squared times the chi2 quantile ``1 - alpha/rows``,
+  ``--outlier-alpha``) listed by block, file and row, and the fit repeated without them; the
+  residual scale is estimated from the residuals (``--robust-scale mad``, the default: 1.4826 MAD
+  per block, :mod:`smarpod_pin.calibration.robust`) and reported beside the stated sigmas, or
+  taken from them (``--robust-scale stated``);
 - ``--validate TEST.json`` (repeatable): held-out rows; the report and ``--json`` add, per kind,
-  the calibrated and the base model's RMS prediction errors;
+  the calibrated and the base model's RMS prediction errors, and with ``--robust-validation``
+  (or a robust ``--loss``) the robust RMS, the residual scale and the rows flagged;
 - ``--gauge none``: no parameter held for the instrument registration's gauge (the analysis
   then holds what it finds).
 
@@ -36,22 +40,30 @@ The JSON (``--json``) has ``output_toml``, ``candidates``, ``rank``, ``rank_at_s
 ``platform_from_target``, each ``translation_mm`` and ``rotation_deg`` in the thesis
 convention, and ``rotation_matrix``), ``targets`` and ``beams`` (when estimated),
 ``sensor_model`` (``model`` and per actuator its terms; ``selection`` with every candidate),
-``robust`` (``loss``, ``scale_sigma``, ``outlier_alpha``, ``outliers``: kind, row, file,
-file_row, chi2, threshold), and ``validation`` (per kind ``rms_translation_um`` and
-``rms_rotation_urad`` or ``rms_um``, ``rows``, ``chi2``, ``expected_chi2``, ``size`` and
-``base``: the same figures for the base geometry).
+``robust`` (``loss``, ``scale_sigma``, ``robust_scale``, ``outlier_alpha``, ``outliers``: kind,
+row, file, file_row, chi2, threshold; ``residual_scale`` per kind: ``scale_sigma`` [stated sigmas],
+``range``, ``residuals``, ``stated`` (the stated sigmas in um, urad, nm), ``agrees`` and a
+``note`` when it does not; ``scale_refreshes``, ``iterations``), ``validation`` (per kind
+``rms_translation_um`` and ``rms_rotation_urad`` or ``rms_um``, ``rows``, ``chi2``,
+``expected_chi2``, ``size``, ``base``: the same figures for the base geometry, and ``robust``:
+the robust figures, ``residual_scale_sigma``, ``residual_scale_range``, ``outlier_rows``,
+``threshold``, ``without_outliers``), and ``warnings`` (the calibration's warnings, also one
+line each on stderr).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import sys
+import warnings
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from ..atomic import check_output
+from ..exceptions import CalibrationWarning
 from ..geometry import Geometry
 from .identifiability import RANK_RTOL
 from .solver import SCALES, TOL
@@ -258,6 +270,37 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     base = Geometry.nominal() if base_path is None else Geometry.from_file(base_path)
     mset, counts = _load(list(args.measurements), base.leg_names)
     held_out = _load(validate, base.leg_names)[0] if validate else None
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", CalibrationWarning)
+        result, validation = _fit(args, identify, mset, base, held_out)
+    notes = []
+    for w in caught:  # the calibration's warnings: one line each, without the source line
+        if issubclass(w.category, CalibrationWarning):
+            notes.append(str(w.message))
+        else:
+            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+    out = result.save(args.output_toml)
+    if args.json:
+        print(json.dumps({**_summary(result, out, counts, validation), "warnings": notes}, indent=2))
+    else:
+        report = result.report()
+        print(report)
+        for o in result.outliers:
+            path, row = _origin(counts, o.kind, o.row)
+            print(f"  outlier {o.kind} row {o.row}: {path} {o.kind}.rows[{row}]")
+        if validation is not None:
+            print("\n".join(validation.lines()))
+        print(f"calibrated geometry written to {out}")
+    sys.stdout.flush()
+    for note in notes:
+        if args.json or f"warning: {note}" not in report:
+            print(f"smarpod-pin calibrate: warning: {note}", file=sys.stderr)
+    return 0
+
+
+def _fit(args: argparse.Namespace, identify: Any, mset: Any, base: Geometry, held_out: Any
+         ) -> tuple[Any, Any]:
+    """The calibration of ``args`` and its validation on ``held_out`` (``None``: none)."""
     result = identify(
         mset, base,
         estimate=tuple(args.estimate) if args.estimate else ("*",),
@@ -271,16 +314,4 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
         robust_scale=args.robust_scale,
     )
     robust = args.robust_validation or args.loss != "none"
-    validation = result.validate(held_out, robust=robust) if held_out is not None else None
-    out = result.save(args.output_toml)
-    if args.json:
-        print(json.dumps(_summary(result, out, counts, validation), indent=2))
-    else:
-        print(result.report())
-        for o in result.outliers:
-            path, row = _origin(counts, o.kind, o.row)
-            print(f"  outlier {o.kind} row {o.row}: {path} {o.kind}.rows[{row}]")
-        if validation is not None:
-            print("\n".join(validation.lines()))
-        print(f"calibrated geometry written to {out}")
-    return 0
+    return result, result.validate(held_out, robust=robust) if held_out is not None else None

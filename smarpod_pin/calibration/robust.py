@@ -65,7 +65,8 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.special import gammainccinv, ndtri
 
-from ..exceptions import CalibrationError, IdentificationConvergenceError
+from .._validate import finite_array, integer, positive, real, real_array
+from ..exceptions import CalibrationError, IdentificationConvergenceError, InvalidInputError, ShapeError
 from .solver import SCALES, LMResult, Loss, levenberg_marquardt
 
 #: Consistency factor of the MAD for normal residuals, :math:`1/\Phi^{-1}(3/4)`.
@@ -86,19 +87,27 @@ MIN_SCALE: float = 1e-6
 def mad_scale(r: NDArray, dof_factor: float = 1.0) -> float:
     r""":math:`c\,\operatorname{med}|r - \operatorname{med} r|` times ``dof_factor`` [units of ``r``]
     (module docstring), at least :data:`MIN_SCALE`."""
-    r = np.asarray(r, dtype=float)
+    r = finite_array("r", r, (None,), "(n,) residuals, n >= 1")
+    if not r.size:
+        raise ShapeError("r", "(n,) residuals, n >= 1", r.shape)
+    dof_factor = real("dof_factor", dof_factor, "(dimensionless)", lo=1.0)
     return max(MIN_SCALE, MAD_CONSISTENCY * float(np.median(np.abs(r - np.median(r)))) * dof_factor)
 
 
 def robust_rms(r: NDArray) -> float:
     r""":math:`c\,\operatorname{med}|r|`: the root mean square of normal errors of mean zero, which a
     minority of gross errors moves little (about zero, as a root mean square: a bias counts) [unit of r]."""
-    return MAD_CONSISTENCY * float(np.median(np.abs(np.asarray(r, dtype=float))))
+    a = real_array("r", r, "(...) errors")
+    if not a.size or not np.isfinite(a).all():
+        raise InvalidInputError(f"r must hold at least one error, all finite (shape {a.shape})")
+    return MAD_CONSISTENCY * float(np.median(np.abs(a)))
 
 
 def scale_range(size: int, level: float = SCALE_LEVEL) -> tuple[float, float]:
     r"""Two-sided ``level`` range of :math:`\hat s/\sigma` from ``size`` normal residuals:
     :math:`1 \pm z\,\kappa/\sqrt{n}` (module docstring)."""
+    size = integer("size", size, lo=1)
+    level = real("level", level, "(dimensionless)", lo=0.0, hi=1.0, lo_open=True, hi_open=True)
     half = float(ndtri(0.5 + level / 2.0)) * MAD_SPREAD / math.sqrt(max(1, size))
     return max(0.0, 1.0 - half), 1.0 + half
 
@@ -106,6 +115,9 @@ def scale_range(size: int, level: float = SCALE_LEVEL) -> tuple[float, float]:
 def outlier_threshold(m: int, rows: int, alpha: float, scale: float = 1.0) -> float:
     r""":math:`s^2\,\chi^2_m(1 - \alpha/N)`: the squared whitened norm beyond which one of ``rows`` rows of
     ``m`` residuals is an outlier (module docstring) [-]."""
+    m, rows = integer("m", m, lo=1), integer("rows", rows, lo=1)
+    alpha = real("alpha", alpha, "(dimensionless)", lo=0.0, hi=1.0, lo_open=True, hi_open=True)
+    scale = positive("scale", scale, "stated sigmas")
     return scale**2 * float(2.0 * gammainccinv(m / 2.0, alpha / rows))
 
 

@@ -70,7 +70,7 @@ class Loss:
             UnknownOptionError: an unknown ``kind``. OutOfRangeError: a scale not positive.
         """
         option("loss", kind, tuple(LOSSES))
-        c = LOSSES[kind] if scale is None else positive("loss scale", scale, "standard deviations")
+        c = LOSSES[kind] if scale is None else positive("scale", scale, "standard deviations")
         return cls(kind, float(c))
 
     def rho(self, s: NDArray) -> NDArray:
