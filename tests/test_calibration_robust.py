@@ -2,9 +2,11 @@
 repeated without them reaches the noise floor of the clean rows.
 
 Outlier rule: a row is flagged when its squared whitened residual norm at the robust solution
-exceeds the chi2_m quantile 1 - alpha / N (alpha = 0.01, N rows): a 0.5 mm error is 500 sigma
-of a 1 um sensor, far above (the quantile is about 29 for a pose row of m = 6, 17 for one
-residual), and on clean data the rule flags no row with probability 0.99.
+exceeds the residual scale squared (estimated, about 1 here: the stated sigmas are right) times
+the chi2_m quantile 1 - alpha / N (alpha = 0.01, N rows): a 0.5 mm error is 500 sigma of a 1 um
+sensor, far above (the quantile is about 29 for a pose row of m = 6, 17 for one residual), and
+on clean data the rule flags no row with probability 0.99. (The scale itself:
+test_calibration_robust_scale.)
 
 Noise floor: the repeated fit's variance factor chi2 / (m - r) within its two-sided 99 % range
 (the chi2_nu quantiles over nu = m - r), its estimate within the solver's stopping tolerance of

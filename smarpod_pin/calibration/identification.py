@@ -61,14 +61,22 @@ parameter, and held as before.
 
 Robust estimation and outliers
 ------------------------------
-With ``loss="huber"`` or ``"cauchy"`` (scale in standard deviations, :class:`~.solver.Loss`), a
-row :math:`k` (one pose, one displacement, one distance) is an outlier when its squared
-whitened residual norm at the robust solution exceeds the :math:`1 - \alpha/N` quantile of
-:math:`\chi^2_m` (:math:`m` residuals per row, :math:`N` rows, :math:`\alpha` =
-``outlier_alpha`` = 0.01: on clean data, a 1 % chance that any row at all is flagged). The
-fit is then repeated by least squares without them (from the robust solution), and the
-result (covariance, residuals, variance factor) is that of the repeated fit; the outliers are
-listed by block and row (:attr:`CalibrationResult.outliers`).
+With ``loss="huber"`` or ``"cauchy"`` (:class:`~.solver.Loss`) the fit first minimises the robust
+cost with each block's **residual scale** :math:`\hat s_b` estimated from the residuals
+(1.4826 MAD of the whitened residuals, refreshed as the fit goes: :mod:`smarpod_pin.calibration.robust`;
+with ``robust_scale="stated"``, :math:`\hat s_b = 1`, the stated sigmas), the loss's scale counted
+in :math:`\hat s_b`. A row :math:`k` (one pose, one displacement, one distance) of block
+:math:`b` is an outlier when its squared whitened residual norm at the robust solution exceeds
+:math:`\hat s_b^2` times the :math:`1 - \alpha/N` quantile of :math:`\chi^2_m` (:math:`m`
+residuals per row, :math:`N` rows, :math:`\alpha` = ``outlier_alpha`` = 0.01: on residuals
+normal of scale :math:`\hat s_b`, a 1 % chance that any row at all is flagged). The fit is
+then repeated by least squares without them (from the robust solution), and the result
+(covariance, residuals, variance factor) is that of the repeated fit; the outliers are listed by
+block and row (:attr:`CalibrationResult.outliers`), the scales beside the stated sigmas
+(:attr:`CalibrationResult.residual_scales`). A scale outside its 99 % range when the stated sigmas
+are right says that the model misses something most rows see (a :class:`CalibrationWarning`:
+a sensor non-linearity, geometry the error model cannot absorb) or that the sigmas are wrong;
+more than half a block flagged is refused (:func:`~.robust.check_breakdown`).
 
 Sensor-model selection
 ----------------------
@@ -92,6 +100,11 @@ What it refuses
 - With ``auto_fix=False``, candidates the data cannot identify (rank below the number of
   candidates): :class:`~smarpod_pin.exceptions.CalibrationError` naming them, instead of
   holding them at their base values.
+- A robust fit flagging more than half the rows of a block: no minority of gross errors does
+  that; :class:`~smarpod_pin.exceptions.CalibrationError` saying the model misses something.
+- A bad argument (a file path for ``measurements``, a string for a flag, a tolerance that is not
+  a finite positive number...): a typed error naming it (the package's rule for every public
+  function).
 
 A variance factor :math:`\hat\sigma^2 = \chi^2/(m - r)` outside the two-sided 99 % range of
 :math:`\chi^2_{m-r}/(m - r)` is reported as a

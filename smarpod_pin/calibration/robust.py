@@ -39,11 +39,12 @@ Fit (:func:`robust_fit`)
 ------------------------
 Alternate: with the scales :math:`\hat s` fixed, minimise :math:`\tfrac12\sum_i \hat s_{b(i)}^2\,
 \rho(r_i^2/\hat s_{b(i)}^2)` (Levenberg-Marquardt, :func:`~.solver.levenberg_marquardt`, to its
-Gauss-Newton stopping rule); recompute :math:`\hat s` from the residuals there; stop when no
-block's scale moved by more than :data:`SCALE_RTOL` relative (a fortieth of the scale's own
-statistical spread for 900 residuals). The first scales come from the residuals at the start,
-large on an uncalibrated geometry, so the first run is nearly least squares and the scale
-shrinks onto the bulk's in a few refreshes.
+Gauss-Newton stopping rule, :data:`SCALE_STEP_TOL` while the scale moves); recompute :math:`\hat s`
+from the residuals there; once no block's scale moved by more than :data:`SCALE_RTOL` relative (a
+fortieth of the scale's own statistical spread for 900 residuals), a last run to the fit's own
+tolerance at that scale, and the scale measured again (refreshing on if it moved). The first
+scales come from the residuals at the start, large on an uncalibrated geometry, so the first run
+is nearly least squares and the scale shrinks onto the bulk's in a few refreshes.
 
 Outlier rule (:func:`outlier_threshold`)
 ----------------------------------------
@@ -78,6 +79,10 @@ MAD_SPREAD: float = float(MAD_CONSISTENCY * 0.5 * math.sqrt(2.0 * math.pi)
 SCALE_LEVEL: float = 0.99
 #: Relative change of every block's scale below which the refreshes stop.
 SCALE_RTOL: float = 1e-3
+#: Stopping tolerance of the Levenberg-Marquardt runs between scale refreshes [standard deviations]:
+#: a step of a tenth of a standard deviation moves the residuals' MAD by far less than
+#: :data:`SCALE_RTOL`; the last run, at the settled scale, goes to the fit's own tolerance.
+SCALE_STEP_TOL: float = 0.1
 #: Most scale refreshes of :func:`robust_fit`.
 MAX_REFRESHES: int = 50
 #: Smallest scale [stated sigmas]: a floor for exact data (zero MAD).
@@ -246,25 +251,37 @@ def robust_fit(
     g = np.asarray(groups, dtype=int)
     m = g.size
     dof = math.sqrt(m / max(1, m - n_params))
+    last: dict[bytes, tuple[NDArray, NDArray]] = {}
+
+    def cached(z: NDArray) -> tuple[NDArray, NDArray]:
+        # a run ends where the next one starts: its residuals and Jacobian there are evaluated once
+        key = np.asarray(z, dtype=float).tobytes()
+        if key not in last:
+            last.clear()
+            last[key] = fun(z)
+        return last[key]
 
     def measure(r: NDArray) -> NDArray:
         return np.array([s.scale for s in block_scales(r, g, kinds, dof)])
 
     z = np.asarray(z0, dtype=float)
-    s = measure(fun(z)[0]) if estimate_scale else np.ones(len(kinds))
+    s = measure(cached(z)[0]) if estimate_scale else np.ones(len(kinds))
     iterations, history = 0, []
+    loose = estimate_scale and tol < SCALE_STEP_TOL  # the runs between refreshes stop at SCALE_STEP_TOL
     for refresh in range(MAX_REFRESHES + 1):
-        sol = levenberg_marquardt(fun, z, tol=tol, max_iter=max_iter, progress=progress, loss=loss,
+        run_tol = SCALE_STEP_TOL if loose else tol
+        sol = levenberg_marquardt(cached, z, tol=run_tol, max_iter=max_iter, progress=progress, loss=loss,
                                   scale=s[g])
         iterations += sol.iterations
         history += list(sol.history)
         z = sol.z
         new = measure(sol.residual)
         change = float(np.max(np.abs(new / s - 1.0)))
-        if not estimate_scale or change <= SCALE_RTOL:
+        if not estimate_scale or (change <= SCALE_RTOL and not loose):
             out = replace(sol, iterations=iterations, history=tuple(history))
             scales = block_scales(sol.residual, g, kinds, dof, stated)
             return RobustSolution(out, scales, refresh)
+        loose = loose and change > SCALE_RTOL  # settled: the last run to ``tol`` (at the settled scale)
         s = new
     raise IdentificationConvergenceError(
         f"calibration ({loss.kind} loss, residual scale refreshes: relative change)", change, SCALE_RTOL,
