@@ -390,6 +390,26 @@ class IdentificationConvergenceError(ConvergenceError):
         )
 
 
+class ResidualScaleConvergenceError(IdentificationConvergenceError):
+    """A robust calibration's residual scale still moved after the most refreshes
+    (:func:`smarpod_pin.calibration.robust.robust_fit`).
+
+    Attributes (as :class:`IdentificationConvergenceError`): ``residual`` is the last relative change
+    of a block's scale and ``tolerance`` the one required [-]; ``iterations`` the refreshes done.
+    """
+
+    def __init__(self, solver: str, residual: float, tolerance: float, iterations: int) -> None:
+        self.solver = solver
+        self.residual = float(residual)
+        self.tolerance = float(tolerance)
+        self.iterations = int(iterations)
+        SmarPodError.__init__(
+            self,
+            f"{solver} did not converge: the residual scale still moved by {self.residual:.3e} (relative) "
+            f"> tolerance {self.tolerance:.1e} after {self.iterations} refreshes",
+        )
+
+
 # -- scenes (samples on the platform, obstacles in the chamber) -------------------
 class SceneNameError(InvalidInputError):
     """A scene body's name is refused: not a valid name, already taken in the scene, one of the

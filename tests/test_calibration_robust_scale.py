@@ -198,3 +198,14 @@ def test_validation_robust_rms_and_flagged_rows(tmp_path, capsys):
     assert cli.main(args) == 0
     text = capsys.readouterr().out
     assert f"3 row(s) flagged: {', '.join(map(str, rows))}" in text and "robust rms translation" in text
+
+
+def test_a_scale_still_moving_is_a_convergence_error(campaign, monkeypatch):
+    from smarpod_pin.calibration import robust
+    from smarpod_pin.exceptions import IdentificationConvergenceError, ResidualScaleConvergenceError
+
+    _, data, _ = campaign
+    monkeypatch.setattr(robust, "MAX_REFRESHES", 1)  # the campaign needs 4
+    with pytest.raises(ResidualScaleConvergenceError, match="residual scale still moved by") as e:
+        _quiet(measurements=data, loss="huber")
+    assert isinstance(e.value, IdentificationConvergenceError) and e.value.residual > e.value.tolerance

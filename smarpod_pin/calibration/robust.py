@@ -67,7 +67,7 @@ from numpy.typing import NDArray
 from scipy.special import gammainccinv, ndtri
 
 from .._validate import finite_array, integer, positive, real, real_array
-from ..exceptions import CalibrationError, IdentificationConvergenceError, InvalidInputError, ShapeError
+from ..exceptions import CalibrationError, InvalidInputError, ResidualScaleConvergenceError, ShapeError
 from .solver import SCALES, LMResult, Loss, levenberg_marquardt
 
 #: Consistency factor of the MAD for normal residuals, :math:`1/\Phi^{-1}(3/4)`.
@@ -244,9 +244,9 @@ def robust_fit(
         stated: Each block's stated sigmas, for the report (:func:`stated_sigmas`).
 
     Raises:
-        IdentificationConvergenceError: a run not converged, or the scales still moving after
-            :data:`MAX_REFRESHES` refreshes (its residual is the last relative change, its
-            tolerance :data:`SCALE_RTOL`).
+        IdentificationConvergenceError: a run not converged.
+        ResidualScaleConvergenceError: the scales still moving after :data:`MAX_REFRESHES`
+            refreshes (its residual is the last relative change, its tolerance :data:`SCALE_RTOL`).
     """
     g = np.asarray(groups, dtype=int)
     m = g.size
@@ -283,9 +283,8 @@ def robust_fit(
             return RobustSolution(out, scales, refresh)
         loose = loose and change > SCALE_RTOL  # settled: the last run to ``tol`` (at the settled scale)
         s = new
-    raise IdentificationConvergenceError(
-        f"calibration ({loss.kind} loss, residual scale refreshes: relative change)", change, SCALE_RTOL,
-        MAX_REFRESHES)
+    raise ResidualScaleConvergenceError(f"calibration ({loss.kind} loss, residual scale)", change, SCALE_RTOL,
+                                        MAX_REFRESHES)
 
 
 def check_breakdown(flagged: dict[str, int], rows: dict[str, int], scales: Sequence[ResidualScale],
