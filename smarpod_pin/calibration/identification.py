@@ -806,12 +806,12 @@ class CalibrationResult:
                 else "")
         mad = self.robust_scale == "mad"
         used = "the residual scale" if mad else "the stated sigmas (robust_scale 'stated')"
-        c = "x the residual scale" if self.robust_scale == "mad" else "sigma"
+        c = "x the residual scale" if mad else "sigma"
         out = [f"robust fit ({self.loss}, scale {self.loss_scale:g} {c}{runs}); residual scale "
                "(1.4826 MAD of the whitened residuals, per block) beside the stated sigmas:"]
         out += [sc.line() for sc in self.residual_scales]
         out += [f"warning: {note}" for sc in self.residual_scales if (note := sc.note())]
-        thr = "the residual scale squared times " if self.robust_scale == "mad" else ""
+        thr = "the residual scale squared times " if mad else ""
         out.append(f"{n} outlier row(s) flagged (squared whitened residual above {thr}the chi2 quantile "
                    f"1 - {self.outlier_alpha:g}/rows; weights and threshold from {used}), the fit repeated "
                    "without them" + (":" if n else ""))
