@@ -383,11 +383,11 @@ class IdentificationConvergenceError(ConvergenceError):
         self.residual = float(residual)
         self.tolerance = float(tolerance)
         self.iterations = int(iterations)
-        SmarPodError.__init__(
-            self,
-            f"{solver} did not converge: Gauss-Newton step {self.residual:.3e} standard deviations "
-            f"> tolerance {self.tolerance:.1e} after {self.iterations} iterations",
-        )
+        SmarPodError.__init__(self, f"{solver} did not converge: {self._what()}")
+
+    def _what(self) -> str:
+        return (f"Gauss-Newton step {self.residual:.3e} standard deviations > tolerance {self.tolerance:.1e} "
+                f"after {self.iterations} iterations")
 
 
 class ResidualScaleConvergenceError(IdentificationConvergenceError):
@@ -398,16 +398,9 @@ class ResidualScaleConvergenceError(IdentificationConvergenceError):
     of a block's scale and ``tolerance`` the one required [-]; ``iterations`` the refreshes done.
     """
 
-    def __init__(self, solver: str, residual: float, tolerance: float, iterations: int) -> None:
-        self.solver = solver
-        self.residual = float(residual)
-        self.tolerance = float(tolerance)
-        self.iterations = int(iterations)
-        SmarPodError.__init__(
-            self,
-            f"{solver} did not converge: the residual scale still moved by {self.residual:.3e} (relative) "
-            f"> tolerance {self.tolerance:.1e} after {self.iterations} refreshes",
-        )
+    def _what(self) -> str:
+        return (f"the residual scale still moved by {self.residual:.3e} (relative) > tolerance "
+                f"{self.tolerance:.1e} after {self.iterations} refreshes")
 
 
 # -- scenes (samples on the platform, obstacles in the chamber) -------------------
