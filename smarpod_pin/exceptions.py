@@ -383,11 +383,24 @@ class IdentificationConvergenceError(ConvergenceError):
         self.residual = float(residual)
         self.tolerance = float(tolerance)
         self.iterations = int(iterations)
-        SmarPodError.__init__(
-            self,
-            f"{solver} did not converge: Gauss-Newton step {self.residual:.3e} standard deviations "
-            f"> tolerance {self.tolerance:.1e} after {self.iterations} iterations",
-        )
+        SmarPodError.__init__(self, f"{solver} did not converge: {self._what()}")
+
+    def _what(self) -> str:
+        return (f"Gauss-Newton step {self.residual:.3e} standard deviations > tolerance {self.tolerance:.1e} "
+                f"after {self.iterations} iterations")
+
+
+class ResidualScaleConvergenceError(IdentificationConvergenceError):
+    """A robust calibration's residual scale still moved after the most refreshes
+    (:func:`smarpod_pin.calibration.robust.robust_fit`).
+
+    Attributes (as :class:`IdentificationConvergenceError`): ``residual`` is the last relative change
+    of a block's scale and ``tolerance`` the one required [-]; ``iterations`` the refreshes done.
+    """
+
+    def _what(self) -> str:
+        return (f"the residual scale still moved by {self.residual:.3e} (relative) > tolerance "
+                f"{self.tolerance:.1e} after {self.iterations} refreshes")
 
 
 # -- scenes (samples on the platform, obstacles in the chamber) -------------------

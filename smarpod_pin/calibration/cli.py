@@ -22,10 +22,14 @@ Bench options (:func:`~smarpod_pin.calibration.identification.identify`)::
   ``--sensor-selection`` (``bic`` default, ``aic``, ``cv`` with ``--cv-folds``, ``none``) picks
   among the nested models and reports the table;
 - ``--loss huber|cauchy`` with ``--loss-scale-sigma``: a robust fit, its outliers (rows whose
-  whitened residual exceeds the chi2 quantile ``1 - alpha/rows``, ``--outlier-alpha``) listed
-  by block, file and row, and the fit repeated without them;
+  whitened residual exceeds the residual scale squared times the chi2 quantile ``1 - alpha/rows``,
+  ``--outlier-alpha``) listed by block, file and row, and the fit repeated without them; the
+  residual scale is estimated from the residuals (``--robust-scale mad``, the default: 1.4826 MAD
+  per block, :mod:`smarpod_pin.calibration.robust`) and reported beside the stated sigmas, or
+  taken from them (``--robust-scale stated``);
 - ``--validate TEST.json`` (repeatable): held-out rows; the report and ``--json`` add, per kind,
-  the calibrated and the base model's RMS prediction errors;
+  the calibrated and the base model's RMS prediction errors, and with ``--robust-validation``
+  (or a robust ``--loss``) the robust RMS, the residual scale and the rows flagged;
 - ``--gauge none``: no parameter held for the instrument registration's gauge (the analysis
   then holds what it finds).
 
@@ -36,26 +40,33 @@ The JSON (``--json``) has ``output_toml``, ``candidates``, ``rank``, ``rank_at_s
 ``platform_from_target``, each ``translation_mm`` and ``rotation_deg`` in the thesis
 convention, and ``rotation_matrix``), ``targets`` and ``beams`` (when estimated),
 ``sensor_model`` (``model`` and per actuator its terms; ``selection`` with every candidate),
-``robust`` (``loss``, ``scale_sigma``, ``outlier_alpha``, ``outliers``: kind, row, file,
-file_row, chi2, threshold), and ``validation`` (per kind ``rms_translation_um`` and
-``rms_rotation_urad`` or ``rms_um``, ``rows``, ``chi2``, ``expected_chi2``, ``size`` and
-``base``: the same figures for the base geometry).
+``robust`` (``loss``, ``scale_sigma``, ``robust_scale``, ``outlier_alpha``, ``outliers``: kind,
+row, file, file_row, chi2, threshold; ``residual_scale`` per kind: ``scale_sigma`` [stated sigmas],
+``range``, ``residuals``, ``stated`` (the stated sigmas in um, urad, nm), ``agrees`` and a
+``note`` when it does not; ``scale_refreshes``, ``iterations``), ``validation`` (per kind
+``rms_translation_um`` and ``rms_rotation_urad`` or ``rms_um``, ``rows``, ``chi2``,
+``expected_chi2``, ``size``, ``base``: the same figures for the base geometry, and ``robust``:
+the robust figures, ``residual_scale_sigma``, ``residual_scale_range``, ``outlier_rows``,
+``threshold``, ``without_outliers``), and ``warnings`` (the calibration's warnings, also one
+line each on stderr).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import sys
+import warnings
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from ..atomic import check_output
-from ..exceptions import InvalidInputError
+from ..exceptions import CalibrationWarning
 from ..geometry import Geometry
 from .identifiability import RANK_RTOL
-from .solver import TOL
+from .solver import SCALES, TOL
 
 
 def add_subparser(subparsers: Any, **kwargs: Any) -> argparse.ArgumentParser:
@@ -101,11 +112,18 @@ def add_subparser(subparsers: Any, **kwargs: Any) -> argparse.ArgumentParser:
                    help="scale of the robust loss [standard deviations] (default huber 1.345, cauchy 2.385)")
     p.add_argument("--outlier-alpha", type=float, default=0.01,
                    help="chance to flag any row of clean data, family-wise [-] (default 0.01)")
+    p.add_argument("--robust-scale", choices=SCALES, default="mad",
+                   help="residual scale of the robust fit's weights and outlier rule: estimated from the "
+                   "residuals (mad, default: 1.4826 MAD per block, refreshed as the fit goes) or the stated "
+                   "sigmas (stated)")
     p.add_argument("--gauge", choices=("auto", "none"), default="auto",
                    help="hold the parameters that fix the instrument registration's gauge (default auto)")
     p.add_argument("--validate", action="append", metavar="TEST.json", type=Path, default=None,
                    help="held-out measurement file(s): prediction errors of the calibrated and the base "
                    "model")
+    p.add_argument("--robust-validation", action="store_true",
+                   help="with --validate: also the robust rms and the flagged rows of the held-out data "
+                   "(the default with --loss huber|cauchy)")
     p.add_argument("--json", action="store_true", help="print a JSON summary instead of the text report")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_calibrate)
@@ -113,18 +131,18 @@ def add_subparser(subparsers: Any, **kwargs: Any) -> argparse.ArgumentParser:
 
 
 def _check(args: argparse.Namespace) -> None:
-    if not 0.0 < args.rank_rtol < 1.0:
-        raise InvalidInputError(f"--rank-rtol must be in (0, 1), got {args.rank_rtol!r}")
-    if not args.step_tol_sigma > 0.0:
-        raise InvalidInputError(f"--step-tol-sigma must be positive, got {args.step_tol_sigma!r}")
-    if args.max_iter < 1:
-        raise InvalidInputError(f"--max-iter must be at least 1, got {args.max_iter!r}")
-    if args.loss_scale_sigma is not None and not args.loss_scale_sigma > 0.0:
-        raise InvalidInputError(f"--loss-scale-sigma must be positive, got {args.loss_scale_sigma!r}")
-    if not 0.0 < args.outlier_alpha < 1.0:
-        raise InvalidInputError(f"--outlier-alpha must be in (0, 1), got {args.outlier_alpha!r}")
-    if args.cv_folds < 2:
-        raise InvalidInputError(f"--cv-folds must be at least 2, got {args.cv_folds!r}")
+    """The numbers' ranges, as :func:`~smarpod_pin.calibration.identification.identify` checks them (typed
+    errors naming the option: exit 2, one line), before any file is read."""
+    from .._validate import integer, positive, real
+    from .identification import MAX_ITER
+
+    real("--rank-rtol", args.rank_rtol, "(dimensionless)", lo=0.0, hi=1.0, lo_open=True, hi_open=True)
+    positive("--step-tol-sigma", args.step_tol_sigma, "standard deviations")
+    integer("--max-iter", args.max_iter, lo=1, hi=MAX_ITER)
+    if args.loss_scale_sigma is not None:
+        positive("--loss-scale-sigma", args.loss_scale_sigma, "standard deviations")
+    real("--outlier-alpha", args.outlier_alpha, "(dimensionless)", lo=0.0, hi=1.0, lo_open=True, hi_open=True)
+    integer("--cv-folds", args.cv_folds, lo=2, hi=1000)
     if args.sensor_model:
         from ..sensors import SensorSpec
 
@@ -218,8 +236,16 @@ def _summary(result: Any, out: Path, counts: dict[str, list[tuple[str, int]]], v
             path, row = _origin(counts, o.kind, o.row)
             outl.append({"kind": o.kind, "row": o.row, "file": path, "file_row": row, "chi2": o.chi2,
                          "threshold": o.threshold})
-        doc["robust"] = {"loss": result.loss, "scale_sigma": result.loss_scale,
-                         "outlier_alpha": result.outlier_alpha, "outliers": outl}
+        doc["robust"] = {
+            "loss": result.loss, "scale_sigma": result.loss_scale, "robust_scale": result.robust_scale,
+            "outlier_alpha": result.outlier_alpha, "outliers": outl,
+            "residual_scale": {sc.kind: {"scale_sigma": sc.scale, "range": list(sc.range),
+                                         "residuals": sc.size, "stated": sc.stated, "agrees": sc.agrees,
+                                         **({"note": sc.note()} if sc.note() else {})}
+                               for sc in result.residual_scales},
+            "scale_refreshes": result.scale_refreshes,
+            "iterations": result.robust.iterations if result.robust is not None else 0,
+        }
     if validation is not None:
         doc["validation"] = validation.to_dict()
     return doc
@@ -244,6 +270,37 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     base = Geometry.nominal() if base_path is None else Geometry.from_file(base_path)
     mset, counts = _load(list(args.measurements), base.leg_names)
     held_out = _load(validate, base.leg_names)[0] if validate else None
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", CalibrationWarning)
+        result, validation = _fit(args, identify, mset, base, held_out)
+    notes = []
+    for w in caught:  # the calibration's warnings: one line each, without the source line
+        if issubclass(w.category, CalibrationWarning):
+            notes.append(str(w.message))
+        else:
+            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+    out = result.save(args.output_toml)
+    if args.json:
+        print(json.dumps({**_summary(result, out, counts, validation), "warnings": notes}, indent=2))
+    else:
+        report = result.report()
+        print(report)
+        for o in result.outliers:
+            path, row = _origin(counts, o.kind, o.row)
+            print(f"  outlier {o.kind} row {o.row}: {path} {o.kind}.rows[{row}]")
+        if validation is not None:
+            print("\n".join(validation.lines()))
+        print(f"calibrated geometry written to {out}")
+    sys.stdout.flush()
+    for note in notes:
+        if args.json or f"warning: {note}" not in report:
+            print(f"smarpod-pin calibrate: warning: {note}", file=sys.stderr)
+    return 0
+
+
+def _fit(args: argparse.Namespace, identify: Any, mset: Any, base: Geometry, held_out: Any
+         ) -> tuple[Any, Any]:
+    """The calibration of ``args`` and its validation on ``held_out`` (``None``: none)."""
     result = identify(
         mset, base,
         estimate=tuple(args.estimate) if args.estimate else ("*",),
@@ -254,17 +311,7 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
         sensor_model=list(args.sensor_model) if args.sensor_model else None,
         sensor_selection=args.sensor_selection, loss=args.loss, loss_scale=args.loss_scale_sigma,
         outlier_alpha=args.outlier_alpha, gauge=args.gauge, cv_folds=args.cv_folds,
+        robust_scale=args.robust_scale,
     )
-    validation = result.validate(held_out) if held_out is not None else None
-    out = result.save(args.output_toml)
-    if args.json:
-        print(json.dumps(_summary(result, out, counts, validation), indent=2))
-    else:
-        print(result.report())
-        for o in result.outliers:
-            path, row = _origin(counts, o.kind, o.row)
-            print(f"  outlier {o.kind} row {o.row}: {path} {o.kind}.rows[{row}]")
-        if validation is not None:
-            print("\n".join(validation.lines()))
-        print(f"calibrated geometry written to {out}")
-    return 0
+    robust = args.robust_validation or args.loss != "none"
+    return result, result.validate(held_out, robust=robust) if held_out is not None else None
