@@ -15,7 +15,24 @@ import numpy as np
 
 
 class SmarPodError(Exception):
-    """Root of every exception raised by smarpod-pin."""
+    """Root of every exception raised by smarpod-pin.
+
+    Every subclass pickles with its message and attributes (an error raised in a worker process,
+    a Dask task or a thread pool reaches the caller whole), whatever its constructor takes.
+    """
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        # Exception's own reduction calls cls(*self.args): the message alone, which the
+        # subclasses' constructors (taking the offending values) do not accept
+        return _rebuild, (type(self), self.args, self.__dict__)
+
+
+def _rebuild(cls: type[SmarPodError], args: tuple[Any, ...], state: dict[str, Any]) -> SmarPodError:
+    """An exception of ``cls`` with ``args`` and attributes ``state``, without its constructor."""
+    error = cls.__new__(cls)
+    Exception.__init__(error, *args)
+    error.__dict__.update(state)
+    return error
 
 
 class InvalidInputError(SmarPodError, ValueError):

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -125,3 +126,67 @@ def test_malformed_urdf(tmp_path):
             SmarPod.from_files(nominal_geometry_path(), urdf=p)
     with pytest.raises(GeometryFileError, match="not found"):
         SmarPod.from_files(nominal_geometry_path(), urdf=tmp_path / "none.urdf")
+
+
+# -- every error pickles ---------------------------------------------------------------------------
+def _all_error_classes() -> list[type]:
+    """Every subclass of SmarPodError defined in the package (all its modules imported)."""
+    import importlib
+    import pkgutil
+
+    import smarpod_pin
+
+    for info in pkgutil.walk_packages(smarpod_pin.__path__, "smarpod_pin."):
+        if not info.name.endswith("__main__"):  # runs the command line
+            importlib.import_module(info.name)
+    found, todo = [], [SmarPodError]
+    while todo:
+        cls = todo.pop()
+        found.append(cls)
+        todo += cls.__subclasses__()
+    return sorted({c for c in found if c.__module__.startswith("smarpod_pin")}, key=lambda c: c.__qualname__)
+
+
+def _example(cls: type) -> SmarPodError:
+    """An instance of ``cls`` built with plausible values for its constructor's arguments."""
+    import inspect
+
+    from smarpod_pin import NoFeasibleAssemblyError
+
+    if cls is NoFeasibleAssemblyError:  # takes the DGM's results
+        robot = SmarPod.nominal()
+        q = robot.igm(Pose.from_mm_deg(z=-1.0))[:, :2]
+        return cls(q, robot.dgm_all(q))
+
+    params = [p for p in list(inspect.signature(cls.__init__).parameters.values())[1:]
+              if p.default is p.empty and p.kind is p.POSITIONAL_OR_KEYWORD]
+    for value in ("x", 1.0, [1.0], np.zeros((3, 3))):
+        try:
+            return cls(*[value] * len(params))
+        except Exception:
+            continue
+    signature = inspect.signature(cls.__init__)
+    raise AssertionError(f"add a way to build {cls.__qualname__}{signature} to this test")
+
+
+def _same(a: object, b: object) -> bool:
+    if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
+        return np.array_equal(a, b, equal_nan=True)
+    if isinstance(a, (list, tuple)) and isinstance(b, (list, tuple)):
+        return type(a) is type(b) and len(a) == len(b) and all(_same(x, y) for x, y in zip(a, b))
+    if isinstance(a, dict) and isinstance(b, dict):
+        return a.keys() == b.keys() and all(_same(a[k], b[k]) for k in a)
+    if dataclasses.is_dataclass(a) and type(a) is type(b):  # results holding arrays
+        return all(_same(getattr(a, f.name), getattr(b, f.name)) for f in dataclasses.fields(a))
+    return a == b or (isinstance(a, float) and math.isnan(a) and isinstance(b, float) and math.isnan(b))
+
+
+@pytest.mark.parametrize("cls", _all_error_classes(), ids=lambda c: c.__qualname__)
+def test_every_error_pickles_with_its_message_and_values(cls):
+    """An error raised in a worker process (ProcessPoolExecutor, Dask) reaches the caller whole."""
+    import pickle
+
+    error = _example(cls)
+    again = pickle.loads(pickle.dumps(error))
+    assert type(again) is cls and str(again) == str(error) and again.args == error.args
+    assert _same(vars(again), vars(error))
