@@ -7,7 +7,8 @@ Build (warnings are errors), from the repository root::
 Markdown pages are MyST; the notebooks of ``notebooks/`` (``docs/notebooks`` is a symlink
 to that folder, nothing is copied) are rendered from their stored outputs by myst-nb,
 never executed here (``python notebooks/execute.py`` re-executes them); the API pages are
-autodoc with napoleon (Google-style docstrings); maths is MathJax.
+autodoc with napoleon (Google-style docstrings); maths is MathJax 3, served from the site's
+``_static`` folder by the ``sphinx-mathjax-offline`` package (the site reads without a network).
 
 ``SMARPOD_DOCS_NITPICKY=1`` also reports every cross-reference that resolves to nothing
 (external types such as numpy's and Pinocchio's aside: there is no network for
@@ -48,6 +49,7 @@ extensions = [
     "sphinx.ext.autosummary",
     "sphinx.ext.napoleon",
     "sphinx.ext.mathjax",
+    "sphinx-mathjax-offline",  # MathJax 3 served from the site's _static, not from a CDN
     "sphinx.ext.viewcode",
     "myst_nb",  # MyST Markdown (myst_parser) and notebooks
 ]
