@@ -24,6 +24,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import re
 import sys
 import traceback
 from collections.abc import Sequence
@@ -497,8 +498,18 @@ def cmd_workspace(args: argparse.Namespace) -> int:
     return 0
 
 
+#: A negative number as a value, exponent included (``--rz-deg -1e-5``): argparse before Python 3.13
+#: takes ``-1e-5`` for an option.
+NEGATIVE_NUMBER = re.compile(r"^-(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?$|^-(inf|infinity|nan)$", re.I)
+
+
 class _Parser(argparse.ArgumentParser):
-    """Argument parser whose usage errors are one line on stderr and exit status 2."""
+    """Argument parser whose usage errors are one line on stderr and exit status 2, and that reads
+    ``-1e-5`` as a negative number (:data:`NEGATIVE_NUMBER`)."""
+
+    def __init__(self, *args: object, **kwargs: object) -> None:
+        super().__init__(*args, **kwargs)  # type: ignore[arg-type]
+        self._negative_number_matcher = NEGATIVE_NUMBER
 
     def error(self, message: str) -> NoReturn:
         self.exit(BAD_REQUEST, f"{self.prog}: error: {message} (see --help)\n")

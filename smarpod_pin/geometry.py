@@ -51,7 +51,7 @@ import numpy as np
 import tomllib
 from numpy.typing import NDArray
 
-from . import resources
+from . import resources, toml_writer
 from ._validate import path_arg
 from .exceptions import GeometryFileError
 from .sensors import ACTUATORS, ActuatorSensor, SensorModel, SensorModelError
@@ -350,14 +350,28 @@ class Geometry:
         return self.home_position + self.rotule_circumradius * self.radial_units()
 
     def to_toml(self) -> str:
-        """The geometry as TOML text that :meth:`from_file` reads back to an equal geometry."""
+        """The geometry as TOML text that :meth:`from_file` reads back to an equal geometry.
+
+        Every string (the name, leg names, sources) and number is written by
+        :mod:`smarpod_pin.toml_writer`: any text round-trips (quotes, backslashes, newlines,
+        NUL, non-ASCII), floats are written in SI as their shortest ``repr`` (exact).
+
+        The text is read back (:meth:`from_dict`) before it is returned: a geometry built in
+        memory that its file reader would refuse is refused here, before any file is written.
+
+        Raises:
+            InvalidInputError: a string holding a lone surrogate (no UTF-8 file holds one), or a
+                value the file format refuses (naming the key and why).
+            NonFiniteInputError: a value that is NaN or infinite.
+        """
+        s = toml_writer.string
         lines = [
             "# smarpod-pin geometry file",
             f"schema = {SCHEMA_VERSION}",
-            f"name = {_toml_str(self.name)}",
+            f"name = {s(self.name, 'name')}",
         ]
         sections: dict[str, list[str]] = {}
-        names = ", ".join(_toml_str(n) for n in self.leg_names)
+        names = ", ".join(s(n, "leg name") for n in self.leg_names)
         sections.setdefault("assembly", []).append(
             f'leg_names = {{ value = [{names}], unit = "", source = "" }}'
         )
@@ -367,7 +381,7 @@ class Geometry:
         for leg, dev in zip(self.leg_names, self.deviations):
             if dev.is_zero:
                 continue
-            entries = sections.setdefault(f"deviations.{leg}", [])
+            entries = sections.setdefault(f"deviations.{toml_writer.key(leg)}", [])
             values = (dev.zero_offset, *dev.axis_tilt, dev.scale, dev.platform_point)
             for (k, units, _), v in zip(_DEVIATION_SCHEMA, values):
                 entries.append(_toml_entry(k, v, units[0], "calibration"))
@@ -376,7 +390,7 @@ class Geometry:
                 a = self.sensors.actuator(i, j)
                 if not a.size:
                     continue
-                entries = sections.setdefault(f"sensors.{leg}", [])
+                entries = sections.setdefault(f"sensors.{toml_writer.key(leg)}", [])
                 if a.poly:
                     entries.append(_toml_entry(f"{act}_poly", a.poly, "m", "calibration"))
                     entries.append(_toml_entry(f"{act}_poly_length", a.length, "m", "calibration"))
@@ -385,13 +399,21 @@ class Geometry:
                         entries.append(_toml_entry(f"{act}_{key}", v, "m", "calibration"))
         for section, entries in sections.items():
             lines += ["", f"[{section}]", *entries]
-        return "\n".join(lines) + "\n"
+        text = "\n".join(lines) + "\n"
+        try:  # what is written must load: refuse, before writing, what the reader would refuse
+            Geometry.from_dict(tomllib.loads(text), path="<geometry to write>")
+        except GeometryFileError as exc:
+            from .exceptions import InvalidInputError
+
+            raise InvalidInputError(f"geometry {self.name!r} cannot be written as a file that loads: "
+                                    f"[{exc.key}] {exc.reason}") from exc
+        return text
 
 
 def _toml_entry(key: str, value: object, unit: str, source: str) -> str:
-    v = np.asarray(value, dtype=float)
-    val = repr(float(v)) if v.ndim == 0 else "[" + ", ".join(repr(float(x)) for x in v) + "]"
-    return f"{key} = {{ value = {val}, unit = {_toml_str(unit)}, source = {_toml_str(source)} }}"
+    s = toml_writer.string
+    return (f"{key} = {{ value = {toml_writer.numbers(value, key)}, unit = {s(unit, 'unit')}, "
+            f"source = {s(source, f'source of {key}')} }}")
 
 
 def _deviations(data: dict[str, Any], path: str, names: list[str]) -> tuple[LegDeviation, ...]:
@@ -501,10 +523,6 @@ def _sensors(data: dict[str, Any], path: str, names: list[str]) -> SensorModel:
             except SensorModelError as exc:
                 raise GeometryFileError(path, f"sensors.{leg}", f"{act}: {exc.reason}") from exc
     return SensorModel(tuple(out))
-
-
-def _toml_str(s: str) -> str:
-    return '"' + s.replace("\\", "\\\\").replace('"', '\\"') + '"'
 
 
 def _entry(data: dict[str, Any], path: str, section: str, key: str, prefix: str = "") -> dict[str, Any]:

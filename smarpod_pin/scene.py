@@ -95,6 +95,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
+from . import toml_writer
 from ._validate import finite_array, integer, path_arg, positive, real
 from .assembly import BASE_PLATE, Assembly
 from .atomic import check_target, write_text
@@ -939,36 +940,8 @@ def _exact_text(x: float, factor: Decimal) -> str:
     for digits in range(1, 41):
         d = Context(prec=digits).divide(exact, factor)
         if _si(d, factor) == x:
-            return _toml_decimal(d)
-    return _toml_decimal(_CTX.divide(exact, factor))  # pragma: no cover - 40 digits always suffice
-
-
-def _toml_decimal(d: Decimal) -> str:
-    """A decimal as a TOML float literal (a point or an exponent always present)."""
-    if d.is_zero():
-        return "-0.0" if d.is_signed() else "0.0"
-    d = d.normalize(_CTX)
-    sign, digits, _ = d.as_tuple()
-    adjusted = d.adjusted()
-    if -6 <= adjusted < 16:
-        text = format(d, "f")
-        return text if "." in text else text + ".0"
-    mantissa = "".join(map(str, digits))
-    head = mantissa[0] + "." + (mantissa[1:] or "0")
-    return f"{'-' if sign else ''}{head}e{adjusted}"
-
-
-def _toml_str(s: str) -> str:
-    """A TOML basic string."""
-    out = []
-    for ch in s:
-        if ch in '"\\':
-            out.append("\\" + ch)
-        elif ord(ch) < 0x20 or ord(ch) == 0x7F:
-            out.append(f"\\u{ord(ch):04x}")
-        else:
-            out.append(ch)
-    return '"' + "".join(out) + '"'
+            return toml_writer.decimal(d)
+    return toml_writer.decimal(_CTX.divide(exact, factor))  # pragma: no cover - 40 digits always suffice
 
 
 def _list(values: Sequence[float], factor: Decimal) -> str:
@@ -978,7 +951,8 @@ def _list(values: Sequence[float], factor: Decimal) -> str:
 def _body_lines(b: SceneBody, folder: Path | None) -> list[str]:
     """The ``[[body]]`` table of one body."""
     s = b.shape
-    lines = [f"name = {_toml_str(b.name)}", f"frame = {_toml_str(b.frame)}", f"shape = {_toml_str(s.kind)}"]
+    text = toml_writer.string
+    lines = [f"name = {text(b.name)}", f"frame = {text(b.frame)}", f"shape = {text(s.kind)}"]
     if isinstance(s, Box):
         lines.append(f"size_mm = {_list(s.size, _MM)}")
     elif isinstance(s, Cylinder | Cone):
@@ -987,7 +961,7 @@ def _body_lines(b: SceneBody, folder: Path | None) -> list[str]:
         lines.append(f"radius_mm = {_exact_text(s.radius, _MM)}")
     elif isinstance(s, Mesh):
         scale = _exact_text(s.scale[0], _ONE) if len(set(s.scale)) == 1 else _list(s.scale, _ONE)
-        lines += [f"path = {_toml_str(_mesh_path_text(s.path, folder))}", f"scale = {scale}"]
+        lines += [f"path = {text(_mesh_path_text(s.path, folder), 'mesh path')}", f"scale = {scale}"]
     lines += [f"xyz_mm = {_list(b.xyz, _MM)}", f"rpy_deg = {_list(b.rpy, _DEG)}"]
     return lines
 

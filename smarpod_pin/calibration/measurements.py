@@ -543,6 +543,11 @@ def load_measurements(path: str | Path, leg_names: Sequence[str] = ("A", "B", "C
         text = raw.decode("utf-8")
     except UnicodeDecodeError as exc:
         raise rd.fail(f"byte {exc.start}", utf8_reason(raw, exc, "a JSON")) from exc
+    return _from_text(rd, text, leg_names)
+
+
+def _from_text(rd: _Reader, text: str, leg_names: Sequence[str]) -> MeasurementSet:
+    """The measurements of the JSON ``text`` of file ``rd.path`` (:func:`load_measurements`)."""
     try:
         data = json.loads(text, parse_constant=lambda c: _reject_constant(rd, c),
                           object_pairs_hook=lambda pairs: _unique_fields(rd, pairs))
@@ -632,7 +637,7 @@ def load_measurements(path: str | Path, leg_names: Sequence[str] = ("A", "B", "C
                 )
             except InvalidInputError as exc:  # a label at two points
                 raise rd.fail(where, str(exc)) from exc
-    out = MeasurementSet(poses, disp, dist, source=str(p))
+    out = MeasurementSet(poses, disp, dist, source=rd.path)
     if not len(out):
         raise rd.fail("", "no measurement rows (poses, joint_displacements or distances)")
     return out
@@ -657,7 +662,15 @@ def _f(x: float) -> float:
 
 
 def to_json(mset: MeasurementSet, leg_names: Sequence[str] = ("A", "B", "C")) -> str:
-    """The measurements as JSON text in the file format (per-row sigmas, mm, deg, um, urad, nm)."""
+    """The measurements as JSON text in the file format (per-row sigmas, mm, deg, um, urad, nm).
+
+    The text is read back by the file reader before it is returned: what it would refuse (a
+    value the file format does not take, e.g. a distance of 0) is refused here.
+
+    Raises:
+        InvalidInputError: the measurements hold what a measurement file may not (naming the
+            field and why), or two orientation conventions.
+    """
     conventions = {b.convention for b in (mset.poses, mset.joint_displacements) if b is not None}
     if len(conventions) > 1:
         raise InvalidInputError(f"one file holds one orientation convention, got {sorted(conventions)}")
@@ -723,7 +736,13 @@ def to_json(mset: MeasurementSet, leg_names: Sequence[str] = ("A", "B", "C")) ->
                 for n in range(len(m))
             ],
         }
-    return json.dumps(out, indent=1)
+    text = json.dumps(out, indent=1)
+    try:  # what is written must load: refuse, before writing, what the reader would refuse
+        _from_text(_Reader("<measurements to write>"), text, leg_names)
+    except MeasurementFileError as exc:
+        raise InvalidInputError(f"these measurements cannot be written as a file that loads: {exc.field}: "
+                                f"{exc.reason}") from exc
+    return text
 
 
 def save_measurements(
@@ -736,5 +755,6 @@ def save_measurements(
 
     Raises:
         OutputFileError: ``path`` is a folder, its folder does not exist, or the write failed.
+        InvalidInputError: as :func:`to_json` (nothing is written).
     """
     return write_text(path, to_json(mset, leg_names) + "\n")

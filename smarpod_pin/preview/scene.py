@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import html as html_lib
 import math
+import re
 from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
@@ -38,7 +39,7 @@ from pinocchio.visualize import MeshcatVisualizer
 from .._validate import finite_array, flag, integer, positive, real
 from ..assembly import Assembly
 from ..atomic import check_target, write_text
-from ..exceptions import InvalidInputError
+from ..exceptions import ArgumentTypeError, InvalidInputError
 from ..scene import Scene
 from . import bodies, server
 from . import overlays as ov
@@ -52,6 +53,30 @@ GRID_SCALE = 0.02
 """Scale of meshcat's 20 m grid (0.5 m cells): 0.4 m with 10 mm cells."""
 AXES_SCALE = 0.04
 """Scale of meshcat's 0.5 m axes of ``B`` at ``O``: 20 mm."""
+
+
+#: Characters a page title cannot carry: an HTML parser drops or replaces them (NUL, the other
+#: C0 and C1 controls but tab and line feed, a carriage return it turns into a line feed, lone
+#: surrogates, noncharacters).
+_NOT_IN_HTML = re.compile("[\x00-\x08\x0b-\x1f\x7f-\x9f\ud800-\udfff\ufdd0-\ufdef\ufffe\uffff]")
+
+
+def html_title(text: object) -> str:
+    """``text`` escaped for a page's ``<title>``: what a browser shows is ``text`` itself.
+
+    Raises:
+        ArgumentTypeError: ``text`` is not a string.
+        InvalidInputError: it holds a character an HTML page cannot carry (a control character
+            other than tab and line feed, a carriage return, a lone surrogate, a noncharacter).
+    """
+    if not isinstance(text, str):
+        raise ArgumentTypeError("title", text, "a string (or None: meshcat's title)")
+    bad = _NOT_IN_HTML.search(text)
+    if bad is not None:
+        raise InvalidInputError(
+            f"title holds U+{ord(bad.group()):04X} at character {bad.start()}, which an HTML page cannot "
+            "carry (a control character, a carriage return, a lone surrogate or a noncharacter)")
+    return html_lib.escape(text, quote=False)
 
 
 class Preview:
@@ -477,7 +502,7 @@ class Preview:
             self.render(vis)
             page = vis.static_html()
         if self.title:
-            page = page.replace("<title>MeshCat</title>", f"<title>{html_lib.escape(self.title)}</title>", 1)
+            page = page.replace("<title>MeshCat</title>", f"<title>{html_title(self.title)}</title>", 1)
         return page
 
     def save_html(self, path: str | Path) -> Path:
