@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import re
 import xml.etree.ElementTree as ET
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -44,6 +45,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
+from . import resources
 from ._validate import finite_array, path_arg
 from .atomic import write_text
 from .exceptions import GeometryFileError, OutOfRangeError
@@ -114,6 +116,13 @@ class Assembly:
     #: What it was built from, ``(geometry, urdf path, urdf text)``: it pickles as that and
     #: is rebuilt on unpickling (Pinocchio's constraint models do not pickle).
     source: tuple[Geometry, str, str] | None = field(default=None, repr=False, compare=False)
+
+    def input_files(self) -> tuple[Path, ...]:
+        """The files it was built from (:mod:`smarpod_pin.inputs`): its geometry file, the URDF and
+        the mesh files its visual and collision objects name."""
+        geometry, urdf = (self.source[0], self.source[1]) if self.source is not None else (None, "")
+        files = _model_files(urdf, (self.visual_model, self.collision_model))
+        return (*(geometry.input_files() if geometry is not None else ()), *files)
 
     def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:
         if self.source is None:
@@ -375,6 +384,25 @@ def _check_leg_axes(path: Path, model: pin.Model) -> None:
             f"(|det| = {abs(det):.3g} for unit axes in the leg frame); expected three linearly independent "
             f"axes (|det| >= {AXIS_DEPENDENCE_TOLERANCE:g})"
         )
+
+
+def _model_files(urdf: str | Path, models: Sequence[pin.GeometryModel]) -> tuple[Path, ...]:
+    """The URDF and the mesh files the objects of ``models`` name, those that are files."""
+    from .inputs import existing_files
+
+    return existing_files([urdf, *(go.meshPath for gm in models for go in gm.geometryObjects)])
+
+
+def urdf_files(urdf: str | Path | None) -> tuple[Path, ...]:
+    """The files a one-leg URDF makes a robot read: the URDF and the meshes it names
+    (:mod:`smarpod_pin.inputs`); ``None``: the packaged URDF's.
+
+    Raises:
+        GeometryFileError: as :func:`load_leg`.
+    """
+    path = resources.leg_urdf_path() if urdf is None else urdf
+    _, collision, visual = load_leg(path)
+    return _model_files(path, (visual, collision))
 
 
 def load_leg(urdf: str | Path) -> tuple[pin.Model, pin.GeometryModel, pin.GeometryModel]:

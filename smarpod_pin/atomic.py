@@ -178,5 +178,6 @@ def check_output(
     """
     for src in inputs:
         if same_file(path, src):
-            raise OutputFileError(path, f"{flag} is one of this command's inputs ({src}): not overwritten")
+            raise OutputFileError(path, f"{flag} is {str(src)!r}, one of this command's inputs (a file it "
+                                        "reads): not overwritten")
     return check_target(path)

@@ -35,7 +35,7 @@ import numpy as np
 
 from . import __version__
 from ._validate import real
-from .atomic import check_output, save_figure
+from .atomic import save_figure
 from .exceptions import (
     ActuatorLimitError,
     InvalidInputError,
@@ -45,6 +45,7 @@ from .exceptions import (
     SmarPodError,
 )
 from .geometry import Geometry
+from .inputs import check_output
 from .pose import Pose
 from .robot import SmarPod
 from .units import DEG, MM, UM
@@ -99,16 +100,18 @@ def _scene(args: argparse.Namespace) -> Scene | None:
 
 
 def _inputs(args: argparse.Namespace) -> list[Path]:
-    """The files a command reads (geometry, URDF, scene, measurements...)."""
+    """The files named on the command line (geometry, URDF, scene, measurements...)."""
     given = (args.geometry, args.urdf, getattr(args, "scene", None), getattr(args, "base_geometry", None))
     out = [p for p in given if p is not None]
-    out += list(getattr(args, "measurements", None) or [])
+    out += list(getattr(args, "measurements", None) or []) + list(getattr(args, "validate", None) or [])
     return [Path(p) for p in out]
 
 
-def _output(args: argparse.Namespace, flag: str, path: Path) -> Path:
-    """``path`` checked as an output of this command (:func:`smarpod_pin.atomic.check_output`)."""
-    return check_output(path, flag, _inputs(args))
+def _output(args: argparse.Namespace, flag: str, path: Path, *read: object) -> Path:
+    """``path`` checked as an output of this command (:func:`smarpod_pin.inputs.check_output`): none
+    of the files named on the command line, nor of those ``read`` read (the robot: its geometry,
+    URDF and meshes, the scene's meshes)."""
+    return check_output(path, flag, _inputs(args), *read)
 
 
 POSE_FLAGS = ("x_mm", "y_mm", "z_mm", "rx_deg", "ry_deg", "rz_deg")
@@ -222,8 +225,9 @@ def cmd_preview(args: argparse.Namespace) -> int:
         raise InvalidInputError(
             f"--q-mm (actuator values) and {', '.join(given)} (a pose) say two different things: give one"
         )
-    out = _output(args, "--out", args.out)
+    _output(args, "--out", args.out)  # the files named, before reading them
     robot = _robot(args)
+    out = _output(args, "--out", args.out, robot)  # and the files they name (meshes)
     if args.q_mm is not None:
         res = robot.dgm(_q_active(args), check_travel=not args.allow_out_of_travel)
         pose, reasons = res.pose, [str(v) for v in res.violations]
@@ -451,6 +455,8 @@ def cmd_workspace(args: argparse.Namespace) -> int:
     if args.plot is not None:
         _output(args, "--plot", args.plot)
     robot = _robot(args)
+    if args.plot is not None:
+        _output(args, "--plot", args.plot, robot)
     ws = robot.constant_orientation_workspace(
         args.rx_deg * DEG, args.ry_deg * DEG, args.rz_deg * DEG, convention=args.convention
     )

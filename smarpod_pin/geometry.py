@@ -294,6 +294,13 @@ class Geometry:
         return cls(path=path, name=name, leg_names=tuple(names), quantities=quantities, deviations=deviations,
                    sensors=sensors)
 
+    def input_files(self) -> tuple[Path, ...]:
+        """The file it was read from, if it is one (:mod:`smarpod_pin.inputs`): a calibrated copy
+        keeps the path of the geometry it started from, so a save never replaces that file."""
+        from .inputs import existing_files
+
+        return existing_files([self.path])
+
     def with_deviations(self, deviations: tuple[LegDeviation, ...], name: str | None = None) -> Geometry:
         """A copy with other leg deviations (and optionally another name)."""
         return replace(self, deviations=tuple(deviations), name=self.name if name is None else name)

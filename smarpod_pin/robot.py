@@ -209,6 +209,13 @@ class SmarPod:
         scene = f", scene={n} bodies" if n else ""
         return f"SmarPod({self.geometry.name!r}, urdf={urdf!r}{scene})"
 
+    def input_files(self) -> tuple[Path, ...]:
+        """The files this robot was built from (:mod:`smarpod_pin.inputs`): its geometry file, the
+        URDF and its meshes, the scene's meshes. A writer refuses to replace any of them."""
+        from .inputs import files_read
+
+        return files_read(self.assembly, self._scene)
+
     def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:
         """Pickle as the geometry, the URDF (path and text) and the scene; the Pinocchio side is rebuilt."""
         return _rebuild, (self.geometry, self.assembly, self._urdf_given, self._scene)

@@ -98,7 +98,7 @@ from numpy.typing import NDArray
 from . import toml_writer
 from ._validate import finite_array, integer, path_arg, positive, real
 from .assembly import BASE_PLATE, Assembly
-from .atomic import check_target, write_text
+from .atomic import write_text
 from .exceptions import (
     ArgumentTypeError,
     InvalidInputError,
@@ -113,6 +113,7 @@ from .exceptions import (
 from .geometry import did_you_mean, nesting_too_deep, read_toml
 from .geometry import kind_of as _kind
 from .geometry import shown as _show
+from .inputs import check_output
 
 #: Largest size of a shape and largest coordinate of a placement [m]. The SmarPod works in an
 #: SEM chamber, well under a metre across: a larger value is taken for a unit slip (mm given as m).
@@ -684,6 +685,10 @@ class Scene:
         ``"sample"`` or ``"obstacle"``."""
         return tuple((b.name, b.kind) for b in self.bodies)
 
+    def input_files(self) -> tuple[Path, ...]:
+        """The mesh files of its bodies (:mod:`smarpod_pin.inputs`)."""
+        return tuple(Path(b.shape.path) for b in self.bodies if isinstance(b.shape, Mesh))
+
     def check_names(self, robot_names: Iterable[str]) -> None:
         """Refuse a body named like one of ``robot_names`` (the robot's geometry objects).
 
@@ -773,9 +778,10 @@ class Scene:
         Mesh paths inside the file's folder are written relative to it (the folder can move).
 
         Raises:
-            OutputFileError: ``path`` cannot be written (a folder, a missing folder...).
+            OutputFileError: ``path`` cannot be written (a folder, a missing folder...), or is one
+                of the scene's mesh files (:mod:`smarpod_pin.inputs`).
         """
-        p = check_target(path_arg("path", path))
+        p = check_output(path_arg("path", path), "path", self)
         return write_text(p, self.toml_text(Path(os.path.abspath(p)).parent))
 
 

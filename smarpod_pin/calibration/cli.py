@@ -51,9 +51,10 @@ from typing import Any
 
 import numpy as np
 
-from ..atomic import check_output
+from ..assembly import urdf_files
 from ..exceptions import InvalidInputError
 from ..geometry import Geometry
+from ..inputs import check_output
 from .identifiability import RANK_RTOL
 from .solver import TOL
 
@@ -236,14 +237,17 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
 
     _check(args)
     validate = list(args.validate or [])
+    urdf = getattr(args, "urdf", None)
     inputs = [*args.measurements, *validate] + [
-        p for p in (args.base_geometry, getattr(args, "geometry", None), getattr(args, "urdf", None)) if p
+        p for p in (args.base_geometry, getattr(args, "geometry", None), urdf) if p
     ]
-    check_output(args.output_toml, "--output-toml", inputs)
+    check_output(args.output_toml, "--output-toml", inputs)  # the files named, before reading them
     base_path = args.base_geometry if args.base_geometry is not None else getattr(args, "geometry", None)
     base = Geometry.nominal() if base_path is None else Geometry.from_file(base_path)
     mset, counts = _load(list(args.measurements), base.leg_names)
     held_out = _load(validate, base.leg_names)[0] if validate else None
+    # ... and the files they name (the URDF's meshes), before the fit
+    check_output(args.output_toml, "--output-toml", inputs, base, urdf_files(urdf))
     result = identify(
         mset, base,
         estimate=tuple(args.estimate) if args.estimate else ("*",),

@@ -114,7 +114,8 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.special import gammaincinv
 
-from .._validate import integer, option, real
+from .._validate import integer, option, path_arg, real
+from ..assembly import urdf_files
 from ..atomic import write_text
 from ..blas import blas_threads as _blas_threads
 from ..exceptions import CalibrationError, CalibrationWarning
@@ -641,9 +642,23 @@ class CalibrationResult:
         old content or the whole new one, and an existing file keeps its permissions.
 
         Raises:
-            OutputFileError: ``path`` is a folder, its folder does not exist, or the write failed.
+            OutputFileError: ``path`` is a folder, its folder does not exist, the write failed, or it
+                is a file the fit read (the base geometry, the URDF and its meshes:
+                :meth:`input_files`).
+            InvalidInputError: the geometry cannot be written as a file that loads
+                (:meth:`Geometry.to_toml <smarpod_pin.geometry.Geometry.to_toml>`); nothing is written.
         """
-        return write_text(path, self.geometry.to_toml())
+        from ..inputs import check_output
+
+        target = check_output(path_arg("path", path), "path", self)
+        return write_text(target, self.geometry.to_toml())
+
+    def input_files(self) -> tuple[Path, ...]:
+        """The files the fit read (:mod:`smarpod_pin.inputs`): the base geometry's file, the URDF
+        and its meshes (the measurement files are the caller's: ``MeasurementSet.input_files``)."""
+        from ..inputs import files_read
+
+        return files_read(self.parameters.base, self.geometry, urdf_files(self.urdf))
 
     def validate(self, measurements: MeasurementSet) -> Validation:
         """Prediction errors of the calibrated and of the base model on held-out ``measurements``.

@@ -359,6 +359,13 @@ class MeasurementSet:
     distances: DistanceMeasurements | None = None
     source: str = ""
 
+    def input_files(self) -> tuple[Path, ...]:
+        """The files it was read from (:attr:`source`, merged sets joined by ``" + "``), if files
+        (:mod:`smarpod_pin.inputs`)."""
+        from ..inputs import existing_files
+
+        return existing_files(self.source.split(" + ")) if self.source else ()
+
     def blocks(self) -> list[Measurements]:
         """The non-empty blocks, in the order poses, joint displacements, distances."""
         return [b for b in (self.poses, self.joint_displacements, self.distances) if b is not None and len(b)]
@@ -754,7 +761,11 @@ def save_measurements(
     old content or the whole new one, and an existing file keeps its permissions.
 
     Raises:
-        OutputFileError: ``path`` is a folder, its folder does not exist, or the write failed.
+        OutputFileError: ``path`` is a folder, its folder does not exist, the write failed, or it
+            is a file the measurements were read from (:mod:`smarpod_pin.inputs`).
         InvalidInputError: as :func:`to_json` (nothing is written).
     """
-    return write_text(path, to_json(mset, leg_names) + "\n")
+    from ..inputs import check_output
+
+    target = check_output(path_arg("path", path), "path", mset if isinstance(mset, MeasurementSet) else None)
+    return write_text(target, to_json(mset, leg_names) + "\n")

@@ -38,8 +38,9 @@ from pinocchio.visualize import MeshcatVisualizer
 
 from .._validate import finite_array, flag, integer, positive, real
 from ..assembly import Assembly
-from ..atomic import check_target, write_text
+from ..atomic import write_text
 from ..exceptions import ArgumentTypeError, InvalidInputError
+from ..inputs import check_output, files_read
 from ..scene import Scene
 from . import bodies, server
 from . import overlays as ov
@@ -513,11 +514,17 @@ class Preview:
         whole page, never part of it, and an existing file keeps its permissions.
 
         Raises:
-            OutputFileError: ``path`` is a folder, its folder does not exist, or the write failed.
+            OutputFileError: ``path`` is a folder, its folder does not exist, the write failed, or
+                it is a file the preview draws from (the URDF, its meshes, the scene's meshes, the
+                geometry file: :mod:`smarpod_pin.inputs`).
             PreviewError: the meshcat server could not render the scene.
         """
-        out = check_target(path)
+        out = check_output(path, "path", self)
         return write_text(out, self.html())
+
+    def input_files(self) -> tuple[Path, ...]:
+        """The files the preview draws from (:mod:`smarpod_pin.inputs`): its robot's and its scene's."""
+        return files_read(self.assembly, self._scene)
 
     def url(self) -> str:
         """Draw the scene in the running meshcat server and return its address on ``127.0.0.1``.
