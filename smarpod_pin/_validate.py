@@ -10,7 +10,12 @@ The rules, the same for every public function:
   documented shape (:class:`~smarpod_pin.exceptions.ShapeError`), all finite;
 - a **pose** is a :class:`~smarpod_pin.pose.Pose` where one pose is taken; batches of poses
   are (N, 6) arrays. A tuple or array where a ``Pose`` is required is refused (build one
-  with ``Pose(*values)`` or ``Pose.from_array(values)``).
+  with ``Pose(*values)`` or ``Pose.from_array(values)``);
+- a **length** or an **angle** is at most :data:`~smarpod_pin.bounds.MAX_LENGTH` [m] or
+  :data:`~smarpod_pin.bounds.MAX_ANGLE` [rad] in magnitude (:func:`length`, :func:`angle`,
+  :func:`length_array`, :func:`angle_array`), checked before any arithmetic that could
+  overflow; a **direction** is a finite non-zero vector, normalised without overflow
+  (:func:`direction`).
 """
 
 from __future__ import annotations
@@ -25,6 +30,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .bounds import MAX_ANGLE, MAX_LENGTH
 from .exceptions import (
     ArgumentTypeError,
     NonFiniteInputError,
@@ -161,3 +167,61 @@ def path_arg(name: str, value: Any) -> Path:
     if isinstance(value, (str, os.PathLike)) and str(value) != "" and "\x00" not in str(value):
         return Path(value)
     raise ArgumentTypeError(name, value, "a file path (str or pathlib.Path, without NUL characters)")
+
+
+def length(name: str, value: Any, *, positive: bool = False, hi: float = MAX_LENGTH) -> float:
+    """A length [m]: a finite real within +-``hi`` (default :data:`~smarpod_pin.bounds.MAX_LENGTH`),
+    or in ``(0, hi]`` with ``positive``.
+
+    Raises:
+        ArgumentTypeError, NonFiniteInputError, OutOfRangeError: as :func:`real`.
+    """
+    if positive:
+        return real(name, value, "m", lo=0.0, lo_open=True, hi=hi)
+    return real(name, value, "m", lo=-hi, hi=hi)
+
+
+def angle(name: str, value: Any, *, hi: float = MAX_ANGLE) -> float:
+    """An angle [rad]: a finite real within +-``hi`` (default :data:`~smarpod_pin.bounds.MAX_ANGLE`)."""
+    return real(name, value, "rad", lo=-hi, hi=hi)
+
+
+def within(name: str, arr: NDArray, bound: float, unit: str) -> NDArray:
+    """``arr`` (finite floats, any shape) if every entry is at most ``bound`` in magnitude.
+
+    Raises:
+        OutOfRangeError: naming the first entry beyond it (its index), its value and the range.
+    """
+    big = np.abs(arr) > bound
+    if big.any():
+        bad = tuple(int(i) for i in np.argwhere(big)[0])
+        where = f"[{', '.join(map(str, bad))}]" if bad else ""
+        raise OutOfRangeError(f"{name}{where}", float(arr[bad]), f"[{-bound:g}, {bound:g}] {unit}")
+    return arr
+
+
+def length_array(name: str, value: ArrayLike, shape: Sequence[int | None], expected: str) -> NDArray:
+    """:func:`finite_array` of lengths [m], each within +-:data:`~smarpod_pin.bounds.MAX_LENGTH`."""
+    return within(name, finite_array(name, value, shape, expected), MAX_LENGTH, "m")
+
+
+def angle_array(name: str, value: ArrayLike, shape: Sequence[int | None], expected: str) -> NDArray:
+    """:func:`finite_array` of angles [rad], each within +-:data:`~smarpod_pin.bounds.MAX_ANGLE`."""
+    return within(name, finite_array(name, value, shape, expected), MAX_ANGLE, "rad")
+
+
+def direction(name: str, value: ArrayLike, size: int = 3) -> NDArray:
+    """A unit vector (``size``,) along ``value``: finite, not zero, normalised without overflow or
+    underflow (scaled by its largest entry first), so ``(1e200, 1e200, 1e200)`` and
+    ``(1e-300, 0, 0)`` are directions like any other.
+
+    Raises:
+        ArgumentTypeError, ShapeError, NonFiniteInputError: as :func:`finite_array`.
+        OutOfRangeError: the zero vector (no direction).
+    """
+    a = finite_array(name, value, (size,), f"({size},) [-], a direction")
+    top = float(np.abs(a).max())
+    if top == 0.0:
+        raise OutOfRangeError(f"norm of {name}", 0.0, "(0, inf) (a direction: a non-zero vector)")
+    u = a / top
+    return u / float(np.sqrt(u @ u))

@@ -293,14 +293,15 @@ def max_speeds(inverse: NDArray, directions: ArrayLike, vmax: float) -> NDArray:
         vmax: Actuator speed limit [m/s].
 
     Returns:
-        (..., M) [units of ``s``: 1 per unit of ``d``].
+        (..., M) [units of ``s``: 1 per unit of ``d``]; ``inf`` where no actuator moves, or where
+        ``s`` is beyond the float range (a direction of subnormal size).
     """
     D = finite_array("directions", directions, (None, 6), "(M, 6) [m/s, rad/s]")
     if np.any(np.all(D == 0.0, axis=1)):
         raise InvalidInputError("twist directions must be non-zero")
     v = _vmax(vmax)
     rates = np.abs(np.einsum("...ij,mj->...mi", inverse, D)).max(axis=-1)
-    with np.errstate(divide="ignore"):
+    with np.errstate(divide="ignore", over="ignore"):  # beyond the float range (a tiny d): inf
         return np.where(rates > 0, v / rates, np.inf)
 
 

@@ -46,7 +46,7 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from . import resources
-from ._validate import finite_array, path_arg
+from ._validate import length_array, path_arg
 from .atomic import write_text
 from .exceptions import GeometryFileError, OutOfRangeError
 from .geometry import Geometry, LegDeviation, did_you_mean, utf8_reason
@@ -138,7 +138,7 @@ class Assembly:
             OutOfRangeError: the quaternion's norm is not 1 (a zero quaternion, say).
         """
         nq = self.model.nq
-        qp = finite_array(name, q_pin, (nq,), f"({nq},) full configuration")
+        qp = length_array(name, q_pin, (nq,), f"({nq},) full configuration [m; quaternion -]")
         k = self.platform_idx_q
         norm = float(np.linalg.norm(qp[k + 3 : k + 7]))
         if abs(norm - 1.0) > 1e-6:

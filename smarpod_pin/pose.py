@@ -20,7 +20,6 @@ is ``E`` at home.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -28,15 +27,16 @@ import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
 from . import rotations
-from ._validate import finite_array, option, real
+from ._validate import finite_array, length_array, option, real, within
+from .bounds import MAX_ANGLE, MAX_LENGTH
 from .exceptions import OutOfRangeError
 from .units import DEG, MM
 
 PIVOT_MODES: tuple[str, ...] = ("relative", "fixed")
-#: Largest pose translation accepted [m]: ten times the robot's size (a larger one is a unit slip).
+#: Largest pose translation accepted [m]: ten times the robot's size (a larger one is a unit slip);
+#: narrower than :data:`~smarpod_pin.bounds.MAX_LENGTH`, the bound of a pivot.
 MAX_TRANSLATION: float = 1.0
-#: Largest pose angle accepted [rad]: two turns.
-MAX_ANGLE: float = 4.0 * math.pi
+# MAX_ANGLE (two turns) is smarpod_pin.bounds.MAX_ANGLE, re-exported here for the pose's angles.
 
 
 @dataclass(frozen=True)
@@ -49,8 +49,9 @@ class PoseOptions:
 
     Attributes:
         convention: ``"thesis"`` (R = Rx Ry Rz) or ``"smaract"`` (R = Rz Ry Rx).
-        pivot: Centre of rotation [m], a point given in ``B`` at home; ``None`` is the
-            platform centre ``E`` of the robot at hand.
+        pivot: Centre of rotation [m], a point given in ``B`` at home, each coordinate within
+            +-:data:`~smarpod_pin.bounds.MAX_LENGTH`; ``None`` is the platform centre ``E`` of
+            the robot at hand.
         pivot_mode: ``"relative"`` (pivot moves with the platform) or ``"fixed"``.
     """
 
@@ -62,7 +63,7 @@ class PoseOptions:
         rotations.check_convention(self.convention)
         option("pivot_mode", self.pivot_mode, PIVOT_MODES)
         if self.pivot is not None:
-            c = finite_array("pivot", self.pivot, (3,), "(3,) [m]")
+            c = length_array("pivot", self.pivot, (3,), "(3,) [m]")
             object.__setattr__(self, "pivot", (float(c[0]), float(c[1]), float(c[2])))
 
     @classmethod
@@ -89,7 +90,7 @@ DEFAULT_POSE_OPTIONS = PoseOptions()
 
 
 def _home(e_home: ArrayLike) -> NDArray:
-    return finite_array("e_home", e_home, (3,), "(3,) [m]: the robot's home_position")
+    return length_array("e_home", e_home, (3,), "(3,) [m]: the robot's home_position")
 
 
 @dataclass(frozen=True)
@@ -148,7 +149,8 @@ class Pose:
         """Pose from the controller's units: translations [mm], angles [deg], pivot [mm]."""
         pivot = None
         if pivot_mm is not None:
-            pivot = tuple(finite_array("pivot_mm", pivot_mm, (3,), "(3,) [mm]") * MM)
+            mm = finite_array("pivot_mm", pivot_mm, (3,), "(3,) [mm]")
+            pivot = tuple(within("pivot_mm", mm, MAX_LENGTH / MM, "mm") * MM)
         lim = MAX_TRANSLATION / MM
         t = [real(n, v, "mm", lo=-lim, hi=lim) * MM for n, v in (("x", x), ("y", y), ("z", z))]
         a = [real(n, v, "deg") * DEG for n, v in (("rx", rx), ("ry", ry), ("rz", rz))]
@@ -180,7 +182,7 @@ class Pose:
         E0 = _home(e_home)
         R = np.asarray(placement.rotation)
         p = np.asarray(placement.translation) - R @ E0
-        c = E0 if pivot is None else finite_array("pivot", pivot, (3,), "(3,) [m]")
+        c = E0 if pivot is None else length_array("pivot", pivot, (3,), "(3,) [m]")
         option("pivot_mode", pivot_mode, PIVOT_MODES)
         t = p - c + R @ c if pivot_mode == "relative" else R.T @ (p - c) + c
         ang = rotations.angles(R, convention)

@@ -22,7 +22,8 @@ from numpy.typing import ArrayLike, NDArray
 
 from . import resources
 from ._lazy import lazy_module
-from ._validate import finite_array, flag, integer, path_arg, positive, real
+from ._validate import flag, integer, length_array, path_arg, positive, real
+from ._validate import length as length_arg
 from .assembly import PLATFORM_DISC, Assembly, build_assembly
 from .closure import ClosureEquations
 from .exceptions import ArgumentTypeError, InvalidInputError
@@ -408,7 +409,7 @@ class SmarPod:
 
     def configuration_from(self, q: ArrayLike, placement: pin.SE3) -> NDArray:
         """Full configuration from joint values ``q`` (3, 3) [m] and the platform ``placement`` in ``B``."""
-        qj = finite_array("q", q, (3, 3), "(3, 3) [m]")
+        qj = length_array("q", q, (3, 3), "(3, 3) [m]")
         if not isinstance(placement, pin.SE3):
             raise InvalidInputError(f"placement must be a pinocchio.SE3, got {type(placement).__name__}")
         return self.assembly.configuration(qj, placement)
@@ -436,7 +437,7 @@ class SmarPod:
         value, limit, side, unit); with ``strict`` raises
         :class:`~smarpod_pin.exceptions.LimitError` instead when it is not empty.
         """
-        qj = true_joints_of(self.geometry.sensors, finite_array("q", q, (3, 3), "(3, 3) [m]"))
+        qj = true_joints_of(self.geometry.sensors, length_array("q", q, (3, 3), "(3, 3) [m]"))
         R = None if pose is None else _pose_arg(pose).rotation
         return self.limits.check(qj, R, strict=flag("strict", strict))
 
@@ -647,7 +648,9 @@ class SmarPod:
         ``workers`` as in :meth:`igm_batch`.
         """
         poses = poses_in_range(poses)
-        L = self.characteristic_length if length is None else length  # checked by measures_batch
+        # The functions below the facade are unit-agnostic; here lengths are metres, within MAX_LENGTH.
+        L = self.characteristic_length if length is None else length_arg(
+            "length (characteristic length)", length, positive=True)
         options = PoseOptions.make(convention, pivot, pivot_mode)
         return singularity.measures_batch(self.maps, poses, self._E0, L, options, check_workers(workers))
 

@@ -99,6 +99,7 @@ from . import toml_writer
 from ._validate import finite_array, integer, path_arg, positive, real
 from .assembly import BASE_PLATE, Assembly
 from .atomic import write_text
+from .bounds import MAX_LENGTH as _MAX_LENGTH
 from .exceptions import (
     ArgumentTypeError,
     InvalidInputError,
@@ -115,9 +116,10 @@ from .geometry import kind_of as _kind
 from .geometry import shown as _show
 from .inputs import check_output
 
-#: Largest size of a shape and largest coordinate of a placement [m]. The SmarPod works in an
-#: SEM chamber, well under a metre across: a larger value is taken for a unit slip (mm given as m).
-MAX_LENGTH = 2.0
+#: Largest size of a shape and largest coordinate of a placement [m]: the model's largest length,
+#: :data:`smarpod_pin.bounds.MAX_LENGTH` (the SmarPod works in an SEM chamber, well under a metre
+#: across: a larger value is taken for a unit slip, mm given as m).
+MAX_LENGTH = _MAX_LENGTH
 #: Largest ``max |R^T R - I|`` [-] of a rotation given in a placement.
 ORTHONORMAL_TOLERANCE = 1e-9
 #: Frame of a sample (placed in ``P``, moving with the platform) and of an obstacle (placed in ``B``).

@@ -447,7 +447,8 @@ class SensorSpec:
 # -- what the facade calls -------------------------------------------------------------------
 def _values(name: str, value: ArrayLike, last: tuple[tuple[int, ...], ...], expected: str) -> NDArray:
     """``value`` as finite floats whose trailing shape is one of ``last`` (typed errors otherwise)."""
-    from ._validate import real_array
+    from ._validate import real_array, within
+    from .bounds import MAX_LENGTH
     from .exceptions import NonFiniteInputError, ShapeError
 
     a = real_array(name, value, expected)
@@ -455,6 +456,7 @@ def _values(name: str, value: ArrayLike, last: tuple[tuple[int, ...], ...], expe
         raise ShapeError(name, expected, a.shape)
     if not np.isfinite(a).all():
         raise NonFiniteInputError(name, value)
+    within(name, a, MAX_LENGTH, "m")  # before the polynomial (a huge reading overflows it)
     return np.array(a, dtype=float, copy=True)
 
 

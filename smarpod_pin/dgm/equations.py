@@ -37,8 +37,9 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .._validate import finite_array, real_array
+from .._validate import length_array, real_array, within
 from ..assembly import BASE_PLATE, Assembly
+from ..bounds import MAX_LENGTH
 from ..exceptions import (
     ActuatorLimitError,
     ArgumentTypeError,
@@ -198,6 +199,8 @@ class DGMEquations:
         for k, x in enumerate(qa):
             if not math.isfinite(x):
                 raise NonFiniteInputError(f"q_active[{k // 2}, {k % 2}]", x)
+            if abs(x) > MAX_LENGTH:  # checked before any arithmetic (check_travel or not)
+                within("q_active", arr.reshape(3, 2), MAX_LENGTH, "m")
         if check_travel:
             lo, hi = self._lo, self._hi
             for k, x in enumerate(qa):
@@ -237,6 +240,7 @@ class DGMEquations:
         if not np.isfinite(arr).all():
             n, i, j = np.argwhere(~np.isfinite(arr))[0]
             raise NonFiniteInputError(f"Q[{n}, {i}, {j}]", float(arr[n, i, j]))
+        within("Q", arr, MAX_LENGTH, "m")  # checked before any arithmetic (check_travel or not)
         if check_travel:
             lo = self.actuator_lower - LIMIT_TOL  # the same floats as self._lo, self._hi
             hi = self.actuator_upper + LIMIT_TOL
@@ -305,7 +309,7 @@ class DGMEquations:
         arr = real_array("guess", guess, "(3, 3) or (3,) [m]")
         if arr.shape not in ((3, 3), (3,)):
             raise ShapeError("guess", "(3, 3) or (3,) [m]", arr.shape)
-        s = finite_array("guess", arr, arr.shape, "(3, 3) or (3,) [m]")
+        s = length_array("guess", arr, arr.shape, "(3, 3) or (3,) [m]")
         s = s[:, 2] if s.ndim == 2 else s
         return float(s[0]), float(s[1]), float(s[2])
 

@@ -19,7 +19,7 @@ import meshcat.geometry as mg
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .._validate import finite_array
+from .._validate import finite_array, length_array
 from ..exceptions import InvalidInputError, ShapeError
 
 
@@ -161,7 +161,7 @@ def point_cloud(
         cmap, vmin, vmax: As :func:`colours_from_values`.
         size: Side of each point [m], > 0.
     """
-    P = finite_array("points", points, (None, 3), "(N, 3) [m]")
+    P = length_array("points", points, (None, 3), "(N, 3) [m]")
     n = len(P)
     if colours is not None and values is not None:
         raise InvalidInputError("give colours or values, not both")
@@ -190,7 +190,7 @@ def mesh(
         InvalidInputError: a face index outside ``[0, V)``, a colour outside [0, 1],
             an opacity outside [0, 1].
     """
-    V = finite_array("vertices", vertices, (None, 3), "(V, 3) [m]")
+    V = length_array("vertices", vertices, (None, 3), "(V, 3) [m]")
     idx = np.asarray(faces)
     if idx.ndim != 2 or idx.shape[1] != 3 or (idx.size and not np.issubdtype(idx.dtype, np.integer)):
         raise ShapeError("faces", "(F, 3) integer indices into the vertices", idx.shape)
@@ -215,7 +215,7 @@ def convex_hull(points: ArrayLike, **kwargs: object) -> Mesh:
     Raises:
         InvalidInputError: fewer than 4 points, or all in one plane.
     """
-    P = finite_array("points", points, (None, 3), "(N, 3) [m]")
+    P = length_array("points", points, (None, 3), "(N, 3) [m]")
     from scipy.spatial import ConvexHull, QhullError
 
     try:
@@ -229,7 +229,7 @@ def convex_hull(points: ArrayLike, **kwargs: object) -> Mesh:
 
 def polyline(points: ArrayLike, colour: ArrayLike = (0.85, 0.1, 0.1)) -> Polyline:
     """Check and build a :class:`Polyline` through ``points`` (N, 3) [m], N >= 2."""
-    P = finite_array("points", points, (None, 3), "(N, 3) [m]")
+    P = length_array("points", points, (None, 3), "(N, 3) [m]")
     if len(P) < 2:
         raise ShapeError("points", "(N, 3) with N >= 2", P.shape)
     return Polyline(P, _colour_array("colour", colour, 1)[0])

@@ -36,7 +36,7 @@ import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 from pinocchio.visualize import MeshcatVisualizer
 
-from .._validate import finite_array, flag, integer, positive, real
+from .._validate import finite_array, flag, integer, length_array, positive, real
 from ..assembly import Assembly
 from ..atomic import write_text
 from ..exceptions import ArgumentTypeError, InvalidInputError
@@ -322,8 +322,8 @@ class Preview:
         self, target: ArrayLike, position: ArrayLike, fov: float = math.radians(45.0)
     ) -> Preview:
         """Fix the camera: look at ``target`` from ``position`` (3,) [m] in ``B``; ``fov`` [rad]."""
-        t = finite_array("target", target, (3,), "(3,) [m]")
-        p = finite_array("position", position, (3,), "(3,) [m]")
+        t = length_array("target", target, (3,), "(3,) [m]")
+        p = length_array("position", position, (3,), "(3,) [m]")
         d = float(np.linalg.norm(p - t))
         self._camera = Camera(t, p, fov, near=d / 100, far=100 * d)
         return self

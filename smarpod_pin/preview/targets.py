@@ -35,12 +35,13 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
-from .._validate import finite_array, positive
+from .._validate import finite_array, length_array, positive, within
 from ..assembly import Assembly
+from ..bounds import MAX_LENGTH
 from ..exceptions import ClosureError, InvalidInputError, ShapeError
 from ..igm import closed_form
 from ..leg_maps import LegAffineMaps
-from ..pose import DEFAULT_POSE_OPTIONS, Pose, PoseOptions, rigid_motions
+from ..pose import DEFAULT_POSE_OPTIONS, Pose, PoseOptions, poses_in_range, rigid_motions
 
 #: The direct geometric model a target of actuator values needs: ``(q_active (3, 2) [m],
 #: guess) -> result`` with ``.q`` (3, 3) [m], ``.placement`` (SE3 of ``P`` in ``B``) and
@@ -67,7 +68,7 @@ def placement_from_joints(
         ShapeError, NonFiniteInputError: ``q`` is not a finite (3, 3) array.
         ClosureError: the joint values do not close the loops within ``tol``.
     """
-    qj = finite_array("q", q, (3, 3), "(3, 3) [m]")
+    qj = length_array("q", q, (3, 3), "(3, 3) [m]")
     v = maps.v  # (3 legs, 3 xyz): platform points, in B at home
     p_i = maps.rotule_points(qj)  # (3 legs, 3 xyz): rotules, in B
     v_bar, p_bar = v.mean(axis=0), p_i.mean(axis=0)
@@ -142,6 +143,7 @@ def configuration_of(
     nq = model.nq
     expected = f"a Pose, joint values (3, 3) [m], actuator values (3, 2) [m] or a configuration ({nq},)"
     arr = finite_array("target", target, (None,) * _ndim("target", target, expected), expected)
+    within("target", arr, MAX_LENGTH, "m")  # lengths (a configuration's quaternion is within 1)
     if arr.shape == (3, 3):
         return asm.configuration(arr, placement_from_joints(maps, e_home, arr, tol))
     if arr.shape == (3, 2):
@@ -198,11 +200,13 @@ def trajectory_configurations(
         raise ShapeError("trajectory", expected + ", with at least one frame", arr.shape)
     shape = arr.shape[1:]
     if shape == (6,):
+        arr = poses_in_range(arr, "trajectory")
         e_home = np.array(asm.home_placement.translation)
         R, p = rigid_motions(arr, e_home, options)
         Q = maps.joints_batch(R, p)  # (F, 3, 3)
         E = np.einsum("nij,j->ni", R, e_home) + p  # (F, 3): E in B
         return np.array([asm.configuration(Q[k], pin.SE3(R[k], E[k])) for k in range(len(arr))])
+    within("trajectory", arr, MAX_LENGTH, "m")  # lengths (a configuration's quaternion is within 1)
     if shape == (3, 3):
         return np.array([configuration_of(asm, maps, qk, tol, dgm) for qk in arr])
     if shape == (3, 2):

@@ -55,7 +55,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .._validate import finite_array
+from .._validate import angle_array, finite_array, length, length_array
+from .._validate import direction as unit_vector
 from ..exceptions import ConvergenceError, EmptyWorkspaceError, InvalidInputError
 from ..leg_maps import LegAffineMaps
 from ..limits import LIMIT_TOL, TILT_TOL, rotule_tilt
@@ -74,11 +75,11 @@ AXIS_NAMES: tuple[str, ...] = ("x", "y", "z")
 
 
 def _pivot(robot_home: NDArray, pivot: ArrayLike | None) -> NDArray:
-    return robot_home.copy() if pivot is None else finite_array("pivot", pivot, (3,), "(3,) [m]")
+    return robot_home.copy() if pivot is None else length_array("pivot", pivot, (3,), "(3,) [m]")
 
 
 def _box(box: ArrayLike) -> NDArray:
-    b = finite_array("box", box, (3, 2), "(3, 2) [m]: rows x, y, z; columns min, max")
+    b = length_array("box", box, (3, 2), "(3, 2) [m]: rows x, y, z; columns min, max")
     if np.any(b[:, 0] >= b[:, 1]):
         raise InvalidInputError(f"box rows must have min < max, got {b.tolist()} [m]")
     return b
@@ -278,7 +279,7 @@ class ConstantOrientationWorkspace:
         P = np.asarray(points, dtype=float)
         if P.ndim == 1:
             P = P[None]
-        return finite_array("points", P, (None, 3), "(N, 3) [m] translations")
+        return length_array("points", P, (None, 3), "(N, 3) [m] translations")
 
     def slack(self, points: ArrayLike) -> NDArray:
         """``h - H t`` (N, m) [m]: distance-like margin to each limit, negative where violated."""
@@ -322,11 +323,7 @@ class ConstantOrientationWorkspace:
 
     @staticmethod
     def _unit(direction: ArrayLike) -> NDArray:
-        d = finite_array("direction", direction, (3,), "(3,)")
-        n = float(np.linalg.norm(d))
-        if n == 0.0:
-            raise InvalidInputError("direction must be a non-zero vector, got (0, 0, 0)")
-        return d / n
+        return unit_vector("direction", direction)
 
     def extent(self, direction: ArrayLike) -> tuple[float, float]:
         """``(min, max)`` [m] of :math:`u \\cdot t` over the polytope, :math:`u` = ``direction`` / norm."""
@@ -355,7 +352,7 @@ class ConstantOrientationWorkspace:
                 its tolerance :data:`~smarpod_pin.limits.LIMIT_TOL`).
         """
         u = self._unit(direction)
-        o = np.zeros(3) if origin is None else finite_array("origin", origin, (3,), "(3,) [m]")
+        o = np.zeros(3) if origin is None else length_array("origin", origin, (3,), "(3,) [m]")
         slack = self.h - self.H @ o
         if np.any(slack < -LIMIT_TOL):
             raise EmptyWorkspaceError(self.angles, f"the origin {o.tolist()} m is outside the polytope")
@@ -375,7 +372,7 @@ class ConstantOrientationWorkspace:
             raise InvalidInputError(f"axis must be 0, 1, 2 or one of {AXIS_NAMES}, got {axis!r}")
         others = [i for i in range(3) if i != k]
         H2 = self.H[:, others]
-        h2 = self.h - self.H[:, k] * float(value)
+        h2 = self.h - self.H[:, k] * length("value", value)
         return _polygon(H2, h2)
 
     def clipped(self, box: ArrayLike) -> ConstantOrientationWorkspace:
@@ -472,7 +469,7 @@ def constant_orientation_workspace(
         options: Convention and pivot (default: thesis, relative pivot at ``E``).
         box: Optional box of translations (3, 2) [m] to clip to.
     """
-    ang = finite_array("angles", [rx, ry, rz], (3,), "(3,) [rad]")
+    ang = angle_array("angles", [rx, ry, rz], (3,), "(3,) [rad]")
     R = matrix(*ang.tolist(), options.convention)
     return from_rotation(evaluator, R, options, box, ang)
 

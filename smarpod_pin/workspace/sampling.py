@@ -46,7 +46,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.stats import qmc
 
-from .._validate import finite_array, flag, integer, option
+from .._validate import finite_array, flag, integer, length_array, option, within
+from ..bounds import MAX_ANGLE, MAX_LENGTH
 from ..exceptions import ArgumentTypeError, InvalidInputError
 from ..limits import rotule_tilt
 from ..pose import DEFAULT_POSE_OPTIONS, PoseOptions
@@ -87,7 +88,12 @@ class VolumeEstimate:
 
 
 def _check_box(name: str, box: ArrayLike, d: int, unit: str) -> NDArray:
+    """A box (d, 2) [``unit``]: finite, lengths within MAX_LENGTH and angles within MAX_ANGLE
+    (``unit`` lists the rows' units, or one for all), min < max."""
     b = finite_array(name, box, (d, 2), f"({d}, 2) [{unit}]: rows coordinates, columns min, max")
+    units = [u.strip() for u in unit.split(",")] * (d if "," not in unit else 1)
+    for k, u in enumerate(units[:d]):
+        within(f"{name}[{k}]", b[k], MAX_ANGLE if u == "rad" else MAX_LENGTH, u)
     if np.any(b[:, 0] >= b[:, 1]):
         raise InvalidInputError(f"{name} rows must have min < max, got {b.tolist()} [{unit}]")
     return b
@@ -344,7 +350,7 @@ def orientation_workspace(
     Returns:
         The samples with their verdicts and reasons, and the volume [rad^3].
     """
-    pos = finite_array("position", position, (3,), "(3,) [m]")
+    pos = length_array("position", position, (3,), "(3,) [m]")
     box = _check_box("angle_box", DEFAULT_ANGLE_BOX if angle_box is None else angle_box, 3, "rad")
     pts, rep, shape = sample_box(box, n, method, seed, replicates)
     poses = np.hstack([np.broadcast_to(pos, pts.shape), pts])

@@ -46,8 +46,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .._validate import finite_array, option, positive
-from ..exceptions import ArgumentTypeError, OutOfRangeError, UnreachablePoseError
+from .._validate import angle_array, direction, length_array, option, positive
+from ..exceptions import ArgumentTypeError, UnreachablePoseError
 from ..pose import MAX_ANGLE, Pose, PoseOptions
 from ..rotations import angles, check_convention, exp3
 from .paths import (
@@ -215,14 +215,6 @@ class TiltMap:
         return self.upper - self.lower
 
 
-def _axis(axis: ArrayLike) -> NDArray:
-    a = finite_array("axis", axis, (3,), "(3,) [-], a direction in B")
-    n = float(np.linalg.norm(a))
-    if not n > 1e-12:
-        raise OutOfRangeError("norm of axis", n, "(1e-12, inf) (a direction: a non-zero vector)")
-    return a / n
-
-
 def _tilt_tolerance(tolerance: Any) -> float:
     return positive("tolerance", tolerance, "rad", hi=MAX_TILT_TOLERANCE)
 
@@ -254,9 +246,9 @@ def tilt_range(
     Raises:
         UnreachablePoseError: the base pose itself is not reachable (with the clearance).
     """
-    a = _axis(axis)
+    a = direction("axis", axis)
     E0 = checker.E0
-    c = E0.copy() if pivot is None else finite_array("pivot", pivot, (3,), "(3,) [m], in B at home")
+    c = E0.copy() if pivot is None else length_array("pivot", pivot, (3,), "(3,) [m], in B at home")
     if base is None:
         base = Pose()
     elif not isinstance(base, Pose):
@@ -306,13 +298,13 @@ def tilt_map(
         azimuths: The azimuths ``a`` (M,) [rad] of the axes, from ``x`` towards ``y``.
         base, min_clearance, tolerance, max_angle, collisions: as :func:`tilt_range`.
     """
-    az = finite_array("azimuths", azimuths, (None,), "(M,) [rad]")
+    az = angle_array("azimuths", azimuths, (None,), "(M,) [rad]")
     ranges = tuple(
         tilt_range(checker, (math.cos(x), math.sin(x), 0.0), pivot, base=base, min_clearance=min_clearance,
                    tolerance=tolerance, max_angle=max_angle, collisions=collisions)
         for x in az.tolist()
     )
-    c = checker.E0.copy() if pivot is None else finite_array("pivot", pivot, (3,), "(3,) [m], in B at home")
+    c = checker.E0.copy() if pivot is None else length_array("pivot", pivot, (3,), "(3,) [m], in B at home")
     return TiltMap(
         azimuths=az.copy(), lower=np.array([r.lower for r in ranges]),
         upper=np.array([r.upper for r in ranges]), ranges=ranges, pivot=c,
