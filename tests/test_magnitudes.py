@@ -71,10 +71,12 @@ def entries(robot: SmarPod) -> dict:
         "dgm_batch": (r.dgm_batch, {"Q": np.stack([q[:, :2]] * 2), "check_travel": False}, ("Q",)),
         "jacobian_batch": (r.jacobian_batch, {"poses": poses, "pivot": piv}, ("poses", "pivot")),
         "direct_jacobian_batch": (r.direct_jacobian_batch, {"poses": poses}, ("poses",)),
-        "singularity_measures": (r.singularity_measures, {"poses": poses, "length": 0.02}, ("poses", "length")),
+        "singularity_measures": (r.singularity_measures, {"poses": poses, "length": 0.02},
+                                 ("poses", "length")),
         "classify_singularity": (r.classify_singularity, {"pose": P, "length": 0.02}, ("length",)),
         "error_sources": (r.error_sources, {"encoder_accuracy": 1e-6}, ("encoder_accuracy",)),
-        "accuracy_map": (r.accuracy_map, {"poses": poses, "encoder_accuracy": 1e-6}, ("poses", "encoder_accuracy")),
+        "accuracy_map": (r.accuracy_map, {"poses": poses, "encoder_accuracy": 1e-6},
+                         ("poses", "encoder_accuracy")),
         "velocity_limits": (r.velocity_limits, {"pose": P, "vmax": 1e-3}, ()),
         "velocity_limits_batch": (r.velocity_limits_batch, {"poses": poses, "vmax": 1e-3}, ("poses",)),
         "max_speeds": (r.max_speeds, {"pose": P, "directions": np.eye(6), "vmax": 1e-3}, ()),
@@ -96,7 +98,8 @@ def entries(robot: SmarPod) -> dict:
         "tilt_map": (r.tilt_map, {"pivot": piv, "azimuths": [0.0, 1.0], "tolerance": 1e-3, "max_angle": 0.2,
                                   "collisions": "none"}, ("pivot", "azimuths", "max_angle")),
         "preview target": (r.preview, {"target": q}, ("target",)),
-        "preview_trajectory": (r.preview_trajectory, {"trajectory": poses, "pivot": piv}, ("trajectory", "pivot")),
+        "preview_trajectory": (r.preview_trajectory, {"trajectory": poses, "pivot": piv},
+                               ("trajectory", "pivot")),
         "Preview.add_path": (pv.add_path, {"points": [[0, 0, 0.01], [0, 0.01, 0.02]]}, ("points",)),
         "Preview.add_points": (pv.add_points, {"points": [[0, 0, 0.01], [0, 0.01, 0.02]]}, ("points",)),
         "Preview.look_at": (pv.look_at, {"target": [0, 0, 0.01], "position": [0.1, 0.1, 0.1]},
@@ -128,7 +131,8 @@ def _mutate(value, extreme: float, everywhere: bool, k: int):
 def test_huge_and_tiny_values_give_typed_errors_and_print_nothing(entries, data, capfd):
     name = data.draw(st.sampled_from(sorted(entries)), label="entry")
     fn, kwargs, kinds = entries[name]
-    numeric = [a for a, v in kwargs.items() if not isinstance(v, (bool, str, Pose, pin.SE3)) and v is not None]
+    skip = (bool, str, Pose, pin.SE3)
+    numeric = [a for a, v in kwargs.items() if v is not None and not isinstance(v, skip)]
     arg = data.draw(st.sampled_from(sorted(numeric)), label="argument")
     huge = data.draw(st.booleans(), label="huge")
     extreme = data.draw(st.sampled_from(HUGE if huge else TINY), label="value")
@@ -143,7 +147,8 @@ def test_huge_and_tiny_values_give_typed_errors_and_print_nothing(entries, data,
         except SmarPodError as exc:
             refused = exc
         except Exception as exc:
-            pytest.fail(f"{name}({arg}={extreme!r}, every entry: {everywhere}) raised {type(exc).__name__}: {exc}")
+            pytest.fail(f"{name}({arg}={extreme!r}, every entry: {everywhere}) raised "
+                        f"{type(exc).__name__}: {exc}")
     err = capfd.readouterr().err
     assert not err, f"{name}({arg}={extreme!r}) printed on stderr: {err!r}"
     bound = 1e5 if name == "Pose.from_mm_deg" else max(MAX_LENGTH, MAX_ANGLE)  # mm, deg there
@@ -181,7 +186,8 @@ def test_far_pivots_are_refused(robot):
 @pytest.mark.parametrize("call", ["dgm", "dgm_all", "dgm_batch"])
 def test_huge_actuator_values_are_refused_out_of_travel_unchecked(robot, call, capfd):
     q = np.full((3, 2), 1e300)
-    fn = {"dgm": lambda: robot.dgm(q, check_travel=False), "dgm_all": lambda: robot.dgm_all(q, check_travel=False),
+    fn = {"dgm": lambda: robot.dgm(q, check_travel=False),
+          "dgm_all": lambda: robot.dgm_all(q, check_travel=False),
           "dgm_batch": lambda: robot.dgm_batch(q[None], check_travel=False)}[call]
     with pytest.raises(OutOfRangeError) as info:
         fn()
@@ -194,3 +200,48 @@ def test_bounds_are_the_documented_constants():
 
     assert scene.MAX_LENGTH == MAX_LENGTH and pose.MAX_ANGLE == MAX_ANGLE
     assert pose.MAX_TRANSLATION <= MAX_LENGTH
+
+
+#: Each subcommand with its numeric flags (one value each; --q-mm, --axis, --pivot-mm take several).
+CLI_FLAGS = {
+    "igm": ["--x-mm", "--z-mm", "--rx-deg", "--pivot-mm"],
+    "reachable": ["--y-mm", "--rz-deg", "--pivot-mm"],
+    "dgm": ["--q-mm"],
+    "path": ["--to-x-mm", "--to-rz-deg", "--pivot-mm", "--tolerance-um"],
+    "tilt-range": ["--axis", "--pivot-mm"],
+    "workspace": ["--rx-deg", "--rz-deg"],
+}
+NARGS = {"--q-mm": 6, "--axis": 3, "--pivot-mm": 3}
+
+
+@settings(max_examples=60, deadline=None)
+@given(command=st.sampled_from(sorted(CLI_FLAGS)), data=st.data(),
+       value=st.sampled_from(["1e300", "-1e300", "1e155", "1e-300", "5e-324", "1e20", "-1e20"]))
+def test_command_line_huge_and_tiny_values_exit_cleanly(command, data, value):
+    """A huge value is refused (exit 2, one line); a tiny one answers (exit 0 or 1) or is refused."""
+    from smarpod_pin.cli import main
+
+    flag = data.draw(st.sampled_from(CLI_FLAGS[command]))
+    n = NARGS.get(flag, 1)
+    values = [value] + ["0"] * (n - 1) if flag != "--axis" else [value, "0", "0"]
+    argv = [command, flag, *values]
+    if command == "dgm":
+        argv.append("--allow-out-of-travel")
+    if command in ("path", "tilt-range"):
+        argv.append("--no-collisions")
+    if command == "tilt-range" and flag != "--axis":
+        argv += ["--axis", "1", "0", "0"]
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err), warnings.catch_warnings():
+        warnings.simplefilter("error")
+        status = main(argv)
+    text = err.getvalue()
+    assert "Traceback" not in text and "RuntimeWarning" not in text, text
+    if status == 2:
+        assert text.count("\n") == 1 and text.startswith(f"smarpod-pin {command}: error: "), text
+        assert "OverflowError" not in text and "LinAlgError" not in text, text
+    big = abs(float(value)) > 1e5
+    if big and flag != "--axis":
+        assert status == 2, (argv, status, out.getvalue(), text)
+    else:
+        assert status in (0, 1, 2), (argv, status, text)
