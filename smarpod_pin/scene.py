@@ -73,7 +73,7 @@ coordinates within it; names valid and unique. Every problem raises
 Exact round trip: numbers are read as decimals (not through a binary float first) and
 converted to SI in decimal arithmetic, then rounded once to the nearest float; the writer
 writes, for each SI float, the shortest decimal (in mm or deg) that reads back to it
-exactly. So ``Scene.from_file(p) == scene`` after ``scene.to_toml(p)``.
+exactly (:mod:`smarpod_pin.decimal_units`). So ``Scene.from_file(p) == scene`` after ``scene.to_toml(p)``.
 
 **Pinocchio.** :meth:`Scene.geometry_objects` makes the :class:`pinocchio.GeometryObject`
 of every body (samples on the platform joint, obstacles on the universe), and
@@ -86,7 +86,7 @@ import os
 import re
 from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
-from decimal import Context, Decimal
+from decimal import Decimal
 from pathlib import Path
 from typing import Any, ClassVar
 
@@ -95,7 +95,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
-from . import toml_writer
+from . import decimal_units, toml_writer
 from ._validate import finite_array, integer, path_arg, positive, real
 from .assembly import BASE_PLATE, Assembly
 from .atomic import write_text
@@ -927,29 +927,9 @@ _SHAPE_KEYS: dict[str, tuple[tuple[str, bool], ...]] = {
     "mesh": (("path", True), ("scale", False)),
 }
 _ALL_KEYS: tuple[str, ...] = (*_COMMON_KEYS, *dict.fromkeys(k for ks in _SHAPE_KEYS.values() for k, _ in ks))
-#: Decimal arithmetic wide enough for exact unit conversions of any float written in full.
-_CTX = Context(prec=80)
-#: One millimetre [m] and one degree [rad], as decimals (pi to 100 digits).
-_PI = Decimal("3.14159265358979323846264338327950288419716939937510"
-              "58209749445923078164062862089986280348253421170679")
-_MM = Decimal("0.001")
-_DEG = _CTX.divide(_PI, 180)
-_ONE = Decimal(1)
-
-
-def _si(d: Decimal, factor: Decimal) -> float:
-    """``d`` (in a unit) times ``factor`` (SI per unit), rounded once to the nearest float."""
-    return float(_CTX.multiply(d, factor))
-
-
-def _exact_text(x: float, factor: Decimal) -> str:
-    """The shortest decimal (in the unit of ``factor``) that :func:`_si` reads back to ``x`` exactly."""
-    exact = Decimal(x)
-    for digits in range(1, 41):
-        d = Context(prec=digits).divide(exact, factor)
-        if _si(d, factor) == x:
-            return toml_writer.decimal(d)
-    return toml_writer.decimal(_CTX.divide(exact, factor))  # pragma: no cover - 40 digits always suffice
+#: One millimetre [m], one degree [rad] and one, as decimals (exact conversions: smarpod_pin.decimal_units).
+_MM, _DEG, _ONE = decimal_units.MM, decimal_units.DEG, decimal_units.ONE
+_si, _exact_text = decimal_units.to_si, decimal_units.exact_text
 
 
 def _list(values: Sequence[float], factor: Decimal) -> str:

@@ -34,10 +34,7 @@ def mset():
 def _same(a, b):
     for f in a.__dataclass_fields__:
         x, y = getattr(a, f), getattr(b, f)
-        if isinstance(x, np.ndarray) and x.dtype.kind == "f":
-            # mm/deg in the file: one rounding each way (x 1e3, x 1e-3), 2 ulp
-            np.testing.assert_allclose(x, y, rtol=4.5e-16, atol=1e-300)
-        elif isinstance(x, np.ndarray):
+        if isinstance(x, np.ndarray):  # mm/deg in the file, converted exactly: bit for bit
             np.testing.assert_array_equal(x, y)
         else:
             assert x == y

@@ -191,9 +191,11 @@ def measurement_sets(draw):
     from smarpod_pin.calibration.measurements import DistanceMeasurements, JointDisplacementMeasurements
 
     n = draw(st.integers(1, 3))
-    q = _floats(-6e-3, 6e-3)
-    t, a = _floats(-1e-2, 1e-2), _floats(-0.3, 0.3)
-    sig = _floats(1e-12, 1e-3).filter(lambda x: x > 0)
+    # The containers take any finite value: every size, up to the float range (in SI).
+    big = 1.7976931348623157e308
+    q = _floats(-6e-3, 6e-3) | _floats(-big, big)
+    t, a = _floats(-1e-2, 1e-2) | _floats(-big, big), _floats(-0.3, 0.3) | _floats(-big, big)
+    sig = (_floats(1e-12, 1e-3) | _floats(5e-324, big)).filter(lambda x: x > 0)
 
     def poses() -> np.ndarray:
         return np.array([[draw(t) for _ in range(3)] + [draw(a) for _ in range(3)] for _ in range(n)])
@@ -214,8 +216,6 @@ def measurement_sets(draw):
     return MeasurementSet(joint_displacements=disp, distances=dist)
 
 
-#: Lengths and angles are written in mm and deg: one rounding each way (x 1e3, x 1e-3), 2 ulp.
-RTOL = 4.5e-16
 
 
 @SETTINGS
@@ -234,10 +234,8 @@ def test_measurement_json_reads_back_equal(mset, tmp_path_factory):
     for a, b in zip(mset.blocks(), back.blocks(), strict=True):
         for f in a.__dataclass_fields__:
             x, y = getattr(a, f), getattr(b, f)
-            if isinstance(x, np.ndarray) and x.dtype.kind == "f":
-                np.testing.assert_allclose(y, x, rtol=RTOL, atol=1e-300)
-            elif isinstance(x, np.ndarray):
-                np.testing.assert_array_equal(y, x)
+            if isinstance(x, np.ndarray):  # mm, deg, um... written exactly (decimal_units): bit for bit
+                np.testing.assert_array_equal(y, x, strict=True)
             else:
                 assert y == x, f  # labels, runs, flags: exact
 

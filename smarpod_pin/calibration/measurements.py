@@ -77,26 +77,30 @@ import json
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from decimal import Decimal
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .. import decimal_units as du
 from .._validate import finite_array, flag, option, path_arg
 from ..assembly import JOINTS
 from ..atomic import write_text
 from ..exceptions import ArgumentTypeError, InvalidInputError, MeasurementFileError
 from ..geometry import did_you_mean, nesting_too_deep, utf8_reason
 from ..rotations import CONVENTIONS, check_convention
-from ..units import DEG, MM, NM, UM, URAD
+from ..toml_writer import decimal as literal_decimal
+from ..units import MM
 
 FORMAT = "smarpod-pin calibration measurements"
 SCHEMA = 1
 #: Deepest nesting of objects and arrays the format has (the file itself counts 1):
 #: file > ``distances`` > ``rows`` > row > ``a`` > ``q_active_mm``.
 MAX_DEPTH = 6
-_POSE_SCALE = np.array([MM, MM, MM, DEG, DEG, DEG])
+#: Units of a pose in the file (mm, mm, mm, deg, deg, deg), as exact decimal factors to SI.
+_POSE_UNITS = (du.MM, du.MM, du.MM, du.DEG, du.DEG, du.DEG)
 
 
 def _sigmas(name: str, value: ArrayLike, n: int) -> NDArray:
@@ -427,24 +431,30 @@ class _Reader:
                 raise self.fail(f"{where}.{k}" if where else k, "missing field")
         return obj
 
-    def number(self, obj: dict, key: str, where: str, positive: bool = False) -> float:
+    def number(self, obj: dict, key: str, where: str, positive: bool = False, factor: Decimal = du.ONE
+               ) -> float:
+        """Field ``key`` in SI: the number as written times ``factor``, converted exactly
+        (:func:`smarpod_pin.decimal_units.to_si`)."""
         v = obj[key]
         w = f"{where}.{key}"
-        if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+        if not _finite_number(v):
             raise self.fail(w, f"must be a finite number, got {_show(v)}", v)
         if positive and not v > 0:
             raise self.fail(w, f"must be positive, got {_show(v)}", v)
-        return float(v)
+        return _si(v, factor, w, self)
 
-    def numbers(self, obj: dict, key: str, where: str, n: int) -> list[float]:
+    def numbers(self, obj: dict, key: str, where: str, n: int,
+                factor: Decimal | Sequence[Decimal] = du.ONE) -> list[float]:
+        """Field ``key``, a list of ``n`` numbers, in SI (``factor`` one for all, or one each)."""
         v = obj[key]
         w = f"{where}.{key}"
         if not isinstance(v, list) or len(v) != n:
             raise self.fail(w, f"must be a list of {n} numbers, got {_show(v)}", v)
         for k, x in enumerate(v):
-            if isinstance(x, bool) or not isinstance(x, int | float) or not math.isfinite(x):
+            if not _finite_number(x):
                 raise self.fail(f"{w}[{k}]", f"must be a finite number, got {_show(x)}", x)
-        return [float(x) for x in v]
+        factors = [factor] * n if isinstance(factor, Decimal) else list(factor)
+        return [_si(x, f, f"{w}[{k}]", self) for k, (x, f) in enumerate(zip(v, factors))]
 
     def boolean(self, obj: dict, key: str, where: str) -> bool:
         v = obj[key]
@@ -469,7 +479,25 @@ class _Reader:
         return rows
 
 
+def _finite_number(v: Any) -> bool:
+    """A JSON number (an int, or a decimal as the reader parses floats), not NaN or infinite (its
+    SI value is checked by :func:`_si`: 1e310 mm is 1e307 m)."""
+    if isinstance(v, bool) or not isinstance(v, int | float | Decimal):
+        return False
+    return v.is_finite() if isinstance(v, Decimal) else isinstance(v, int) or math.isfinite(v)
+
+
+def _si(v: int | float | Decimal, factor: Decimal, where: str, rd: _Reader) -> float:
+    """``v`` (a unit) times ``factor`` (SI per unit), exact (one rounding); finite or refused."""
+    x = du.to_si(v if isinstance(v, Decimal) else Decimal(repr(v) if isinstance(v, float) else v), factor)
+    if not math.isfinite(x):
+        raise rd.fail(where, f"must be a finite number, got {_show(v)}", v)
+    return x
+
+
 def _show(v: Any) -> str:
+    if isinstance(v, Decimal):
+        v = float(v) if abs(v.adjusted()) < 300 else str(v)
     s = json.dumps(v) if not isinstance(v, float) or math.isfinite(v) else repr(v)
     return s if len(s) <= 60 else s[:57] + "..."
 
@@ -478,7 +506,8 @@ _POSE_SIGMAS = ("sigma_translation_um", "sigma_rotation_urad", "sigma_actuator_n
 _DISP_SIGMAS = ("sigma_um",)
 _DIST_SIGMAS = ("sigma_um", "sigma_actuator_nm")
 _SIGMA_UNIT = {
-    "sigma_translation_um": UM, "sigma_rotation_urad": URAD, "sigma_actuator_nm": NM, "sigma_um": UM,
+    "sigma_translation_um": du.UM, "sigma_rotation_urad": du.URAD, "sigma_actuator_nm": du.NM,
+    "sigma_um": du.UM,
 }
 
 
@@ -486,7 +515,7 @@ def _block(rd: _Reader, top: dict, where: str, sigmas: Sequence[str], optional: 
     """A block ``{sigma..., rows}``, its sigmas checked even when every row overrides them."""
     block = rd.table(top[where], where, ("rows", *sigmas), optional)
     for k in sigmas:
-        rd.number(block, k, where, positive=True)
+        rd.number(block, k, where, positive=True, factor=_SIGMA_UNIT[k])
     return block
 
 
@@ -494,7 +523,7 @@ def _row_sigmas(rd: _Reader, block: dict, row: dict, keys: Sequence[str], where:
     out = []
     for k in keys:
         src, at = (row, w) if k in row else (block, where)
-        out.append(rd.number(src, k, at, positive=True) * _SIGMA_UNIT[k])
+        out.append(rd.number(src, k, at, positive=True, factor=_SIGMA_UNIT[k]))
     return out
 
 
@@ -511,10 +540,9 @@ def _joint(rd: _Reader, row: dict, w: str, leg_names: Sequence[str]) -> tuple[in
 def _endpoint(rd: _Reader, obj: Any, w: str) -> tuple[bool, list[float], list[float], str | None]:
     if isinstance(obj, dict) and "base_point_mm" in obj:
         e = rd.table(obj, w, ("base_point_mm",))
-        return False, [x * MM for x in rd.numbers(e, "base_point_mm", w, 3)], [0.0] * 6, None
+        return False, rd.numbers(e, "base_point_mm", w, 3, du.MM), [0.0] * 6, None
     e = rd.table(obj, w, ("platform_point_mm", "q_active_mm"), ("target",))
-    return (True, [x * MM for x in rd.numbers(e, "platform_point_mm", w, 3)],
-            [x * MM for x in rd.numbers(e, "q_active_mm", w, 6)],
+    return (True, rd.numbers(e, "platform_point_mm", w, 3, du.MM), rd.numbers(e, "q_active_mm", w, 6, du.MM),
             rd.string(e, "target", w) if "target" in e else None)
 
 
@@ -530,7 +558,8 @@ def load_measurements(path: str | Path, leg_names: Sequence[str] = ("A", "B", "C
     :data:`MAX_DEPTH` deep (deeper, or too deep to parse, is rejected), the known fields only
     (the nearest valid name is suggested), ``format``, ``schema`` (the integer 1) and
     ``convention``, then every field's type (numbers are not booleans or strings), count,
-    finiteness and sign.
+    finiteness and sign. Numbers are converted to SI exactly: the decimal as written times the
+    unit (mm, deg, um...), rounded once to the nearest float (:mod:`smarpod_pin.decimal_units`).
 
     Raises:
         MeasurementFileError: unreadable file, not UTF-8, JSON syntax error (line and column),
@@ -556,7 +585,7 @@ def load_measurements(path: str | Path, leg_names: Sequence[str] = ("A", "B", "C
 def _from_text(rd: _Reader, text: str, leg_names: Sequence[str]) -> MeasurementSet:
     """The measurements of the JSON ``text`` of file ``rd.path`` (:func:`load_measurements`)."""
     try:
-        data = json.loads(text, parse_constant=lambda c: _reject_constant(rd, c),
+        data = json.loads(text, parse_float=Decimal, parse_constant=lambda c: _reject_constant(rd, c),
                           object_pairs_hook=lambda pairs: _unique_fields(rd, pairs))
     except json.JSONDecodeError as exc:
         raise rd.fail(f"line {exc.lineno}, column {exc.colno}", f"not valid JSON: {exc.msg}") from exc
@@ -587,8 +616,8 @@ def _from_text(rd: _Reader, text: str, leg_names: Sequence[str]) -> MeasurementS
         for k, row in enumerate(rd.rows(block, where)):
             w = f"{where}.rows[{k}]"
             row = rd.table(row, w, ("q_active_mm", "pose_mm_deg"), _POSE_SIGMAS)
-            qa.append(np.array(rd.numbers(row, "q_active_mm", w, 6)) * MM)
-            ps.append(np.array(rd.numbers(row, "pose_mm_deg", w, 6)) * _POSE_SCALE)
+            qa.append(np.array(rd.numbers(row, "q_active_mm", w, 6, du.MM)))
+            ps.append(np.array(rd.numbers(row, "pose_mm_deg", w, 6, _POSE_UNITS)))
             sig.append(_row_sigmas(rd, block, row, _POSE_SIGMAS, where, w))
         if qa:
             s = np.array(sig)
@@ -603,12 +632,12 @@ def _from_text(rd: _Reader, text: str, leg_names: Sequence[str]) -> MeasurementS
             w = f"{where}.rows[{k}]"
             row = rd.table(row, w, ("from_pose_mm_deg", "to_pose_mm_deg", "joint", "displacement_mm"),
                            (*_DISP_SIGMAS, "run"))
-            a.append(np.array(rd.numbers(row, "from_pose_mm_deg", w, 6)) * _POSE_SCALE)
-            b.append(np.array(rd.numbers(row, "to_pose_mm_deg", w, 6)) * _POSE_SCALE)
+            a.append(np.array(rd.numbers(row, "from_pose_mm_deg", w, 6, _POSE_UNITS)))
+            b.append(np.array(rd.numbers(row, "to_pose_mm_deg", w, 6, _POSE_UNITS)))
             i, j = _joint(rd, row, w, leg_names)
             legs.append(i)
             joints.append(j)
-            d.append(rd.number(row, "displacement_mm", w) * MM)
+            d.append(rd.number(row, "displacement_mm", w, factor=du.MM))
             sig.append(_row_sigmas(rd, block, row, _DISP_SIGMAS, where, w)[0])
             runs.append(rd.string(row, "run", w) if "run" in row else row["joint"])
         if a:
@@ -628,7 +657,7 @@ def _from_text(rd: _Reader, text: str, leg_names: Sequence[str]) -> MeasurementS
                 raise rd.fail(w, "both ends are base points: the distance depends on no parameter")
             if not on_a:  # keep the platform target first
                 on_a, pa, qa_, la, on_b, pb, qb, lb = on_b, pb, qb, lb, on_a, pa, qa_, la
-            dval = rd.number(row, "distance_mm", w, positive=True) * MM
+            dval = rd.number(row, "distance_mm", w, positive=True, factor=du.MM)
             s = _row_sigmas(rd, block, row, _DIST_SIGMAS, where, w)
             la = target_label(pa) if la is None else la
             lb = "" if not on_b else target_label(pb) if lb is None else lb
@@ -664,15 +693,43 @@ def _unique_fields(rd: _Reader, pairs: list[tuple[str, Any]]) -> dict[str, Any]:
     return out
 
 
-def _f(x: float) -> float:
-    return float(x)
+def _f(x: float, factor: Decimal) -> Decimal:
+    """SI ``x`` as the shortest decimal in the unit of ``factor`` that reads back to it exactly."""
+    return du.exact(float(x), factor)
+
+
+def _fs(values: NDArray, factor: Decimal | Sequence[Decimal]) -> list[Decimal]:
+    """:func:`_f` of each of ``values`` (one factor for all, or one each)."""
+    v = np.asarray(values, dtype=float).ravel().tolist()
+    factors = [factor] * len(v) if isinstance(factor, Decimal) else list(factor)
+    return [du.exact(x, f) for x, f in zip(v, factors)]
+
+
+def _dumps(obj: Any, level: int = 0) -> str:
+    """JSON text as ``json.dumps(obj, indent=1)`` writes it, decimals written as they are."""
+    if isinstance(obj, Decimal):
+        return literal_decimal(obj)
+    pad, end = " " * (level + 1), " " * level
+    if isinstance(obj, dict):
+        if not obj:
+            return "{}"
+        items = [f"{pad}{json.dumps(k)}: {_dumps(v, level + 1)}" for k, v in obj.items()]
+        return "{\n" + ",\n".join(items) + "\n" + end + "}"
+    if isinstance(obj, list | tuple):
+        if not obj:
+            return "[]"
+        return "[\n" + ",\n".join(pad + _dumps(v, level + 1) for v in obj) + "\n" + end + "]"
+    return json.dumps(obj)
 
 
 def to_json(mset: MeasurementSet, leg_names: Sequence[str] = ("A", "B", "C")) -> str:
     """The measurements as JSON text in the file format (per-row sigmas, mm, deg, um, urad, nm).
 
-    The text is read back by the file reader before it is returned: what it would refuse (a
-    value the file format does not take, e.g. a distance of 0) is refused here.
+    Each SI value is written as the shortest decimal (in the field's unit) that the reader,
+    converting in decimal arithmetic (:mod:`smarpod_pin.decimal_units`), reads back to it
+    exactly: :func:`load_measurements` of the file gives these measurements bit for bit. The
+    text is read back by the file reader before it is returned: what it would refuse (a value
+    the file format does not take, e.g. a distance of 0) is refused here.
 
     Raises:
         InvalidInputError: the measurements hold what a measurement file may not (naming the
@@ -687,15 +744,15 @@ def to_json(mset: MeasurementSet, leg_names: Sequence[str] = ("A", "B", "C")) ->
         m = mset.poses
         out["poses"] = {
             **({"frame": m.frame} if m.frame != "robot" else {}),
-            "sigma_translation_um": _f(np.median(m.sigma_translation) / UM),
-            "sigma_rotation_urad": _f(np.median(m.sigma_rotation) / URAD),
-            "sigma_actuator_nm": _f(np.median(m.sigma_actuator) / NM),
+            "sigma_translation_um": _f(np.median(m.sigma_translation), du.UM),
+            "sigma_rotation_urad": _f(np.median(m.sigma_rotation), du.URAD),
+            "sigma_actuator_nm": _f(np.median(m.sigma_actuator), du.NM),
             "rows": [
-                {"q_active_mm": (m.q_active[n].ravel() / MM).tolist(),
-                 "pose_mm_deg": (m.poses[n] / _POSE_SCALE).tolist(),
-                 "sigma_translation_um": _f(m.sigma_translation[n] / UM),
-                 "sigma_rotation_urad": _f(m.sigma_rotation[n] / URAD),
-                 "sigma_actuator_nm": _f(m.sigma_actuator[n] / NM)}
+                {"q_active_mm": _fs(m.q_active[n], du.MM),
+                 "pose_mm_deg": _fs(m.poses[n], _POSE_UNITS),
+                 "sigma_translation_um": _f(m.sigma_translation[n], du.UM),
+                 "sigma_rotation_urad": _f(m.sigma_rotation[n], du.URAD),
+                 "sigma_actuator_nm": _f(m.sigma_actuator[n], du.NM)}
                 for n in range(len(m))
             ],
         }
@@ -703,14 +760,14 @@ def to_json(mset: MeasurementSet, leg_names: Sequence[str] = ("A", "B", "C")) ->
         m = mset.joint_displacements
         joints = [f"{leg_names[m.leg[n]]}.{JOINTS[m.joint[n]]}" for n in range(len(m))]
         out["joint_displacements"] = {
-            "sigma_um": _f(np.median(m.sigma) / UM),
+            "sigma_um": _f(np.median(m.sigma), du.UM),
             **({"estimate_cosine_error": True} if m.estimate_cosine_error else {}),
             "rows": [
-                {"from_pose_mm_deg": (m.pose_from[n] / _POSE_SCALE).tolist(),
-                 "to_pose_mm_deg": (m.pose_to[n] / _POSE_SCALE).tolist(),
+                {"from_pose_mm_deg": _fs(m.pose_from[n], _POSE_UNITS),
+                 "to_pose_mm_deg": _fs(m.pose_to[n], _POSE_UNITS),
                  "joint": joints[n],
-                 "displacement_mm": _f(m.displacement[n] / MM),
-                 "sigma_um": _f(m.sigma[n] / UM),
+                 "displacement_mm": _f(m.displacement[n], du.MM),
+                 "sigma_um": _f(m.sigma[n], du.UM),
                  **({"run": m.run[n]} if m.run[n] != joints[n] else {})}  # type: ignore[index]
                 for n in range(len(m))
             ],
@@ -723,27 +780,27 @@ def to_json(mset: MeasurementSet, leg_names: Sequence[str] = ("A", "B", "C")) ->
 
         def end_b(n: int) -> dict:
             if m.b_on_platform[n]:
-                return {"platform_point_mm": (m.point_b[n] / MM).tolist(),
-                        "q_active_mm": (m.q_active_b[n].ravel() / MM).tolist(),
+                return {"platform_point_mm": _fs(m.point_b[n], du.MM),
+                        "q_active_mm": _fs(m.q_active_b[n], du.MM),
                         **label(m.target_b[n], m.point_b[n])}  # type: ignore[index]
-            return {"base_point_mm": (m.point_b[n] / MM).tolist()}
+            return {"base_point_mm": _fs(m.point_b[n], du.MM)}
 
         out["distances"] = {
-            "sigma_um": _f(np.median(m.sigma) / UM),
-            "sigma_actuator_nm": _f(np.median(m.sigma_actuator) / NM),
+            "sigma_um": _f(np.median(m.sigma), du.UM),
+            "sigma_actuator_nm": _f(np.median(m.sigma_actuator), du.NM),
             **({"estimate_targets": True} if m.estimate_targets else {}),
             "rows": [
-                {"a": {"platform_point_mm": (m.point_a[n] / MM).tolist(),
-                       "q_active_mm": (m.q_active_a[n].ravel() / MM).tolist(),
+                {"a": {"platform_point_mm": _fs(m.point_a[n], du.MM),
+                       "q_active_mm": _fs(m.q_active_a[n], du.MM),
                        **label(m.target_a[n], m.point_a[n])},  # type: ignore[index]
                  "b": end_b(n),
-                 "distance_mm": _f(m.distance[n] / MM),
-                 "sigma_um": _f(m.sigma[n] / UM),
-                 "sigma_actuator_nm": _f(m.sigma_actuator[n] / NM)}
+                 "distance_mm": _f(m.distance[n], du.MM),
+                 "sigma_um": _f(m.sigma[n], du.UM),
+                 "sigma_actuator_nm": _f(m.sigma_actuator[n], du.NM)}
                 for n in range(len(m))
             ],
         }
-    text = json.dumps(out, indent=1)
+    text = _dumps(out)
     try:  # what is written must load: refuse, before writing, what the reader would refuse
         _from_text(_Reader("<measurements to write>"), text, leg_names)
     except MeasurementFileError as exc:
