@@ -114,6 +114,11 @@ def _output(args: argparse.Namespace, flag: str, path: Path, *read: object) -> P
     return check_output(path, flag, _inputs(args), *read)
 
 
+def _json(doc: object, **kwargs: object) -> str:
+    """``doc`` as strict JSON (NaN or an infinity raises instead of printing what no JSON reader takes)."""
+    return json.dumps(doc, allow_nan=False, **kwargs)  # type: ignore[arg-type]
+
+
 POSE_FLAGS = ("x_mm", "y_mm", "z_mm", "rx_deg", "ry_deg", "rz_deg")
 
 
@@ -168,7 +173,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
             "violations": [str(v) for v in robot.check_limits(q, pose)],
         })
     if args.json:
-        print(json.dumps({"robot": robot.geometry.name, "protocol": steps}, indent=2))
+        print(_json({"robot": robot.geometry.name, "protocol": steps}, indent=2))
         return 0
     print(f"smarpod-pin {__version__} - {robot.geometry.name}")
     print("Thesis protocol (section 4.2): two -1 mm z translations, then three 1 deg rotations about z.")
@@ -201,7 +206,7 @@ def cmd_igm(args: argparse.Namespace) -> int:
             return NO
     viol = robot.check_limits(q, pose)
     if args.json:
-        print(json.dumps({
+        print(_json({
             "pose_mm_deg": pose.to_mm_deg().tolist(),
             "legs": list(robot.leg_names),
             "joints": list(JOINT_NAMES),
@@ -244,7 +249,7 @@ def cmd_preview(args: argparse.Namespace) -> int:
         print(f"smarpod-pin preview: warning: the pose shown is not reachable: {'; '.join(reasons)}",
               file=sys.stderr)
     if args.json:
-        print(json.dumps({"html": str(path), "bytes": path.stat().st_size, "reachable": not reasons,
+        print(_json({"html": str(path), "bytes": path.stat().st_size, "reachable": not reasons,
                           "reasons": reasons}))
     else:
         print(f"wrote {path} ({path.stat().st_size / 1e6:.1f} MB): open it in a browser")
@@ -300,7 +305,7 @@ def cmd_dgm(args: argparse.Namespace) -> int:
         return NO
     rows = [_dgm_json(r) for r in results]
     if args.json:
-        print(json.dumps({"q_active_mm": args.q_mm, "solutions": rows} if args.all else rows[0]))
+        print(_json({"q_active_mm": args.q_mm, "solutions": rows} if args.all else rows[0]))
         return YES if any(r["feasible"] for r in rows) else NO
     for row in rows:
         x, y, z, rx, ry, rz = row["pose_mm_deg"]
@@ -336,7 +341,7 @@ def cmd_reachable(args: argparse.Namespace) -> int:
     pose = _pose(args)
     res = robot.reachable(pose, collisions="none" if args.no_collisions else "all", min_clearance=margin)
     if args.json:
-        print(json.dumps({"pose_mm_deg": pose.to_mm_deg().tolist(), "reachable": bool(res.ok),
+        print(_json({"pose_mm_deg": pose.to_mm_deg().tolist(), "reachable": bool(res.ok),
                           "reasons": [_reason_json(r) for r in res.reasons]}))
     else:
         print("reachable" if res.ok else "not reachable")
@@ -365,7 +370,7 @@ def cmd_path(args: argparse.Namespace) -> int:
     v = check.first_violation
     clear = None if check.min_clearance_pair is None else check.min_clearance / MM
     if args.json:
-        print(json.dumps({
+        print(_json({
             "from_mm_deg": start.to_mm_deg().tolist(), "to_mm_deg": end.to_mm_deg().tolist(),
             "ok": bool(check.ok), "poses_checked": len(check.fractions),
             "first_violation": None if v is None else {
@@ -398,7 +403,7 @@ def cmd_tilt_range(args: argparse.Namespace) -> int:
                           collisions="none" if args.no_collisions else "all")
     lo, hi = tr.limited_by
     if args.json:
-        print(json.dumps({
+        print(_json({
             "axis": tr.axis.tolist(), "pivot_mm": (tr.pivot / MM).tolist(),
             "lower_deg": float(np.degrees(tr.lower)), "upper_deg": float(np.degrees(tr.upper)),
             "limited_by": {"lower": [_reason_json(r) for r in lo], "upper": [_reason_json(r) for r in hi]},
@@ -440,7 +445,7 @@ def cmd_clearance(args: argparse.Namespace) -> int:
         print(f"smarpod-pin clearance: warning: the pose is beyond the robot's limits: {'; '.join(limits)}",
               file=sys.stderr)
     if args.json:
-        print(json.dumps(out))
+        print(_json(out))
         return YES
     overlap = f" (they overlap by {-c.distance / MM:.4f} mm)" if c.distance < 0 else ""
     print(f"clearance {c.distance / MM:.4f} mm: {c.first} | {c.second}{overlap}")
@@ -489,7 +494,7 @@ def cmd_workspace(args: argparse.Namespace) -> int:
         save_figure(plot_polytope(ws), args.plot, dpi=120)
         out["plot"] = str(args.plot)
     if args.json:
-        print(json.dumps(out))
+        print(_json(out))
         return 0
     print(f"constant-orientation workspace at rx={args.rx_deg:g} ry={args.ry_deg:g} rz={args.rz_deg:g} deg "
           f"({args.convention}): travel-limit polytope of {len(out['vertices_mm'])} vertices")

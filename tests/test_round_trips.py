@@ -296,7 +296,7 @@ def _strict_json(text: str):
 
 @settings(max_examples=25, deadline=None)
 @given(x=_floats(-3.0, 3.0), z=_floats(-3.0, 3.0), rz=_floats(-30.0, 30.0),
-       command=st.sampled_from(["igm", "reachable", "clearance", "path", "dgm"]))
+       command=st.sampled_from(["igm", "reachable", "clearance", "path", "dgm", "tilt-range", "workspace"]))
 def test_command_line_json_is_json(x, z, rz, command, tmp_path_factory):
     """Whatever the answer (yes, no), ``--json`` prints strict JSON (no NaN or Infinity)."""
     import contextlib
@@ -312,6 +312,8 @@ def test_command_line_json_is_json(x, z, rz, command, tmp_path_factory):
                       "--z-mm", repr(z), "--all"],
         "path": ["path", "--to-x-mm", repr(x), "--to-z-mm", repr(z), "--to-rz-deg", repr(rz)],
         "dgm": ["dgm", "--q-mm", repr(x), repr(z), "0", "0", "0", "0", "--all", "--allow-out-of-travel"],
+        "tilt-range": ["tilt-range", "--axis", repr(x), repr(z), "1", "--no-collisions"],
+        "workspace": ["workspace", "--rx-deg", repr(x), "--rz-deg", repr(rz)],
     }[command]
     out, err = io.StringIO(), io.StringIO()
     with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):

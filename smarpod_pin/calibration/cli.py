@@ -262,7 +262,7 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     validation = result.validate(held_out) if held_out is not None else None
     out = result.save(args.output_toml)
     if args.json:
-        print(json.dumps(_summary(result, out, counts, validation), indent=2))
+        print(json.dumps(_summary(result, out, counts, validation), indent=2, allow_nan=False))
     else:
         print(result.report())
         for o in result.outliers:
