@@ -261,19 +261,21 @@ class Pose:
         return pin.SE3(R.copy(), R @ E0 + p)
 
 
-def poses_array(poses: ArrayLike, name: str = "poses") -> NDArray:
-    """Check a batch of poses ``(N, 6)`` [m, rad] and return it as float64 (finite, real)."""
-    return finite_array(name, poses, (None, 6), "(N, 6) [x, y, z in m; rx, ry, rz in rad]")
+def poses_array(poses: ArrayLike, name: str = "poses", rows: int | None = None) -> NDArray:
+    """Check a batch of poses ``(N, 6)`` [m, rad] (``rows`` of them, if given) and return it as
+    float64 (finite, real)."""
+    n = "N" if rows is None else str(rows)
+    return finite_array(name, poses, (rows, 6), f"({n}, 6) [x, y, z in m; rx, ry, rz in rad]")
 
 
-def poses_in_range(poses: ArrayLike, name: str = "poses") -> NDArray:
+def poses_in_range(poses: ArrayLike, name: str = "poses", rows: int | None = None) -> NDArray:
     """:func:`poses_array` with the ranges of :class:`Pose`: translations within
-    +-:data:`MAX_TRANSLATION` [m], angles within +-:data:`MAX_ANGLE` [rad].
+    +-:data:`MAX_TRANSLATION` [m], angles within +-:data:`~smarpod_pin.bounds.MAX_ANGLE` [rad].
 
     The :class:`~smarpod_pin.robot.SmarPod` batch methods check their poses with it; the
     functions below the facade are unit-agnostic and only need :func:`poses_array`.
     """
-    P = poses_array(poses, name)
+    P = poses_array(poses, name, rows)
     if P.size:
         for cols, lim, unit in ((slice(0, 3), MAX_TRANSLATION, "m"), (slice(3, 6), MAX_ANGLE, "rad")):
             big = np.abs(P[:, cols]) > lim

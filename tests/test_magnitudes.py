@@ -31,6 +31,7 @@ from hypothesis import strategies as st
 
 from smarpod_pin import OutOfRangeError, Pose, SmarPod, SmarPodError
 from smarpod_pin.bounds import MAX_ANGLE, MAX_LENGTH
+from smarpod_pin.calibration import synthetic as syn
 from smarpod_pin.scene import Box, Cone, Cylinder, Scene, Sphere
 
 HUGE = (1e155, -1e155, 1e300, -1e300, MAX_LENGTH * (1 + 1e-15) + 1e-9, 4 * MAX_ANGLE, 1e20)
@@ -104,6 +105,12 @@ def entries(robot: SmarPod) -> dict:
         "Preview.add_points": (pv.add_points, {"points": [[0, 0, 0.01], [0, 0.01, 0.02]]}, ("points",)),
         "Preview.look_at": (pv.look_at, {"target": [0, 0, 0.01], "position": [0.1, 0.1, 0.1]},
                             ("target", "position")),
+        "simulate_poses": (lambda **kw: syn.simulate_poses(r, **kw, seed=1), {"poses": poses}, ("poses",)),
+        "simulate_distances": (lambda **kw: syn.simulate_distances(r, **kw, seed=1),
+                               {"poses_a": poses, "points_a": [[0, 0, 0.005]] * 2,
+                                "points_b": [[0, 0, 0]] * 2}, ("poses_a", "points_a", "points_b")),
+        "interferometer_rows": (syn.interferometer_rows, {"poses": poses, "reference": np.zeros(6)},
+                                ("poses", "reference")),
         "Box": (Box, {"size": [0.01, 0.02, 0.03]}, ("size",)),
         "Cylinder": (Cylinder, {"radius": 0.01, "length": 0.02}, ("radius", "length")),
         "Cone": (Cone, {"radius": 0.01, "length": 0.02}, ("radius", "length")),

@@ -34,9 +34,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .._validate import finite_array
+from .._validate import length_array
 from ..exceptions import CalibrationError, InvalidInputError
-from ..pose import rigid_motions
+from ..pose import poses_in_range, rigid_motions
 from ..progress import tqdm
 from ..robot import SmarPod
 from .identifiability import RANK_RTOL, Identifiability, analyse
@@ -101,7 +101,7 @@ def pose_candidates(
     The model is ``robot`` (default: the base geometry's).
     """
     rob = _current(params, robot)
-    P = finite_array("poses", poses, (None, 6), "(K, 6) [m, rad]")
+    P = poses_in_range(poses, "poses")
     m = simulate_poses(rob, P, sigma_translation, sigma_rotation, sigma_actuator, noise=False)
     return CandidateSet("poses", P, _blocks(rob, params, MeasurementSet(poses=m), len(P)), params, rob)
 
@@ -119,7 +119,7 @@ def interferometer_candidates(
     ``len(joints)`` rows per pose (default the thesis' q1, q2, q4, q5, q7).
     """
     rob = _current(params, robot)
-    P = finite_array("poses", poses, (None, 6), "(K, 6) [m, rad]")
+    P = poses_in_range(poses, "poses")
     rows = interferometer_rows(P, joints, reference)
     m = simulate_joint_displacements(rob, *rows, sigma=sigma, noise=False)
     return CandidateSet("joint_displacements", P, _blocks(rob, params, MeasurementSet(joint_displacements=m),
@@ -140,9 +140,9 @@ def distance_candidates(
     One row per pose (a ball bar).
     """
     rob = _current(params, robot)
-    P = finite_array("poses", poses, (None, 6), "(K, 6) [m, rad]")
-    t = np.tile(finite_array("target", target, (3,), "(3,) [m]"), (len(P), 1))
-    b = np.tile(finite_array("base_point", base_point, (3,), "(3,) [m]"), (len(P), 1))
+    P = poses_in_range(poses, "poses")
+    t = np.tile(length_array("target", target, (3,), "(3,) [m]"), (len(P), 1))
+    b = np.tile(length_array("base_point", base_point, (3,), "(3,) [m]"), (len(P), 1))
     m = simulate_distances(rob, P, t, b, sigma=sigma, sigma_actuator=sigma_actuator, noise=False)
     blocks = _blocks(rob, params, MeasurementSet(distances=m), len(P))
     return CandidateSet("distances", P, blocks, params, rob)
@@ -279,7 +279,7 @@ class PositionStd:
     def __init__(self, design: Design, poses: ArrayLike) -> None:
         rob = design.candidates.robot
         params = design.candidates.parameters
-        P = finite_array("poses", poses, (None, 6), "(V, 6) [m, rad]")
+        P = poses_in_range(poses, "poses")
         R, p = rigid_motions(P, rob.home_position)
         f = Forward(R=R, E=p + R @ rob.home_position, p=p, passive=np.zeros((len(P), 3)))
         G = twist_parameter_jacobian(ModelState.of(rob, nominal_sensitivity(params.base, rob.urdf_path)), f)

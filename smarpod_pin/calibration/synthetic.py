@@ -20,12 +20,12 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .._validate import finite_array
+from .._validate import finite_array, length_array
 from ..exceptions import InvalidInputError
 from ..geometry import Geometry, LegDeviation
 from ..igm import closed_form_batch
 from ..limits import rotule_tilt
-from ..pose import PoseOptions, rigid_motions
+from ..pose import PoseOptions, poses_in_range, rigid_motions
 from ..robot import SmarPod
 from ..rotations import angles, exp3
 from ..sensors import SensorSpec
@@ -175,7 +175,7 @@ def simulate_poses(
     coordinate of ``I``, its rotation :math:`\\exp(n_R)\\, {}^I R_T`.
     With ``noise=False`` the data are exact (the sigmas are still stated).
     """
-    P = finite_array("poses", poses, (None, 6), "(N, 6) [m, rad]")
+    P = poses_in_range(poses, "poses")
     rng = _rng(seed, noise)
     n = len(P)
     q = readings(robot, true_joints(robot, P, convention)) + rng.normal(0.0, sigma_actuator, (n, 3, 2))
@@ -209,8 +209,9 @@ def interferometer_rows(
         ``(pose_from, pose_to, leg, joint)`` for :class:`JointDisplacementMeasurements`,
         ``len(poses) * len(joints)`` rows, pose-major.
     """
-    P = finite_array("poses", poses, (None, 6), "(N, 6) [m, rad]")
-    ref = np.zeros(6) if reference is None else finite_array("reference", reference, (6,), "(6,) [m, rad]")
+    P = poses_in_range(poses, "poses")
+    ref = np.zeros(6) if reference is None else poses_in_range(
+        np.reshape(finite_array("reference", reference, (6,), "(6,) [m, rad]"), (1, 6)), "reference")[0]
     J = np.asarray(joints, dtype=int).reshape(-1, 2)
     k = len(J)
     return (np.tile(ref, (len(P) * k, 1)), np.repeat(P, k, axis=0), np.tile(J[:, 0], len(P)),
@@ -243,8 +244,8 @@ def simulate_joint_displacements(
     (``noise=False``: exact data, sigmas still stated). ``cosine_error``: per run (``"A.radial"``...,
     one per stage) the beam's true cosine error :math:`\\varepsilon` (the reading is
     :math:`(1 - \\varepsilon)` times the displacement); given, the rows ask for its estimation."""
-    A = finite_array("pose_from", pose_from, (None, 6), "(N, 6) [m, rad]")
-    B = finite_array("pose_to", pose_to, (len(A), 6), f"({len(A)}, 6) [m, rad]")
+    A = poses_in_range(pose_from, "pose_from")
+    B = poses_in_range(pose_to, "pose_to", rows=len(A))
     legs = np.asarray(leg, dtype=int)
     joints = np.asarray(joint, dtype=int)
     rng = _rng(seed, noise)
@@ -273,10 +274,10 @@ def simulate_distances(
     """(c) Distances [m] of the true ``robot``: platform targets ``points_a`` (N, 3) in ``P`` at
     ``poses_a`` to platform targets ``points_b`` at ``poses_b``, or, with ``poses_b=None``,
     to base points ``points_b`` (N, 3) in ``B`` (``noise=False``: exact data, sigmas still stated)."""
-    Pa = finite_array("poses_a", poses_a, (None, 6), "(N, 6) [m, rad]")
+    Pa = poses_in_range(poses_a, "poses_a")
     n = len(Pa)
-    ta = finite_array("points_a", points_a, (n, 3), f"({n}, 3) [m]")
-    tb = finite_array("points_b", points_b, (n, 3), f"({n}, 3) [m]")
+    ta = length_array("points_a", points_a, (n, 3), f"({n}, 3) [m]")
+    tb = length_array("points_b", points_b, (n, 3), f"({n}, 3) [m]")
     rng = _rng(seed, noise)
     E0 = robot.home_position
 
@@ -290,7 +291,7 @@ def simulate_distances(
     if poses_b is None:
         xb, qb, on = tb, np.zeros((n, 3, 2)), np.zeros(n, dtype=bool)
     else:
-        Pb = finite_array("poses_b", poses_b, (n, 6), f"({n}, 6) [m, rad]")
+        Pb = poses_in_range(poses_b, "poses_b", rows=n)
         xb, qb = target(Pb, tb)
         on = np.ones(n, dtype=bool)
     d = np.linalg.norm(xa - xb, axis=1) + rng.normal(0.0, sigma, n)
