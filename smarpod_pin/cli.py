@@ -468,6 +468,9 @@ def cmd_workspace(args: argparse.Namespace) -> int:
     if ws.is_empty:  # the answer is no: no translation reaches this orientation
         at = f"rx={args.rx_deg:g} ry={args.ry_deg:g} rz={args.rz_deg:g} deg ({args.convention})"
         print(f"smarpod-pin workspace: no pose at {at} is within every joint travel", file=sys.stderr)
+        if args.json:  # the answer no, as JSON too
+            print(_json({"angles_deg": [args.rx_deg, args.ry_deg, args.rz_deg], "convention": args.convention,
+                         "empty": True}))
         return NO
     ext = ws.axis_extents() / MM
     out = {
@@ -476,6 +479,7 @@ def cmd_workspace(args: argparse.Namespace) -> int:
         "extent_mm": {k: list(v) for k, v in zip("xyz", ext.tolist())},
         "vertices_mm": (ws.vertices / MM).tolist(),
         "rotule_tilt_ok": bool(ws.tilt_ok),
+        "empty": False,
     }
     if args.ranges:
         rows = robot.single_axis_ranges().rows

@@ -698,6 +698,13 @@ def _f(x: float, factor: Decimal) -> Decimal:
     return du.exact(float(x), factor)
 
 
+def _typical(values: NDArray) -> float:
+    """A block's default sigma: the (lower) median of its rows', one of them (every row overrides it;
+    an average of two could overflow or underflow to what the reader refuses)."""
+    v = np.sort(np.asarray(values, dtype=float))
+    return float(v[(len(v) - 1) // 2])
+
+
 def _fs(values: NDArray, factor: Decimal | Sequence[Decimal]) -> list[Decimal]:
     """:func:`_f` of each of ``values`` (one factor for all, or one each)."""
     v = np.asarray(values, dtype=float).ravel().tolist()
@@ -744,9 +751,9 @@ def to_json(mset: MeasurementSet, leg_names: Sequence[str] = ("A", "B", "C")) ->
         m = mset.poses
         out["poses"] = {
             **({"frame": m.frame} if m.frame != "robot" else {}),
-            "sigma_translation_um": _f(np.median(m.sigma_translation), du.UM),
-            "sigma_rotation_urad": _f(np.median(m.sigma_rotation), du.URAD),
-            "sigma_actuator_nm": _f(np.median(m.sigma_actuator), du.NM),
+            "sigma_translation_um": _f(_typical(m.sigma_translation), du.UM),
+            "sigma_rotation_urad": _f(_typical(m.sigma_rotation), du.URAD),
+            "sigma_actuator_nm": _f(_typical(m.sigma_actuator), du.NM),
             "rows": [
                 {"q_active_mm": _fs(m.q_active[n], du.MM),
                  "pose_mm_deg": _fs(m.poses[n], _POSE_UNITS),
@@ -760,7 +767,7 @@ def to_json(mset: MeasurementSet, leg_names: Sequence[str] = ("A", "B", "C")) ->
         m = mset.joint_displacements
         joints = [f"{leg_names[m.leg[n]]}.{JOINTS[m.joint[n]]}" for n in range(len(m))]
         out["joint_displacements"] = {
-            "sigma_um": _f(np.median(m.sigma), du.UM),
+            "sigma_um": _f(_typical(m.sigma), du.UM),
             **({"estimate_cosine_error": True} if m.estimate_cosine_error else {}),
             "rows": [
                 {"from_pose_mm_deg": _fs(m.pose_from[n], _POSE_UNITS),
@@ -786,8 +793,8 @@ def to_json(mset: MeasurementSet, leg_names: Sequence[str] = ("A", "B", "C")) ->
             return {"base_point_mm": _fs(m.point_b[n], du.MM)}
 
         out["distances"] = {
-            "sigma_um": _f(np.median(m.sigma), du.UM),
-            "sigma_actuator_nm": _f(np.median(m.sigma_actuator), du.NM),
+            "sigma_um": _f(_typical(m.sigma), du.UM),
+            "sigma_actuator_nm": _f(_typical(m.sigma_actuator), du.NM),
             **({"estimate_targets": True} if m.estimate_targets else {}),
             "rows": [
                 {"a": {"platform_point_mm": _fs(m.point_a[n], du.MM),
