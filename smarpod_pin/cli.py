@@ -24,6 +24,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import re
 import sys
 import traceback
 from collections.abc import Sequence
@@ -34,7 +35,7 @@ import numpy as np
 
 from . import __version__
 from ._validate import real
-from .atomic import check_output, save_figure
+from .atomic import save_figure
 from .exceptions import (
     ActuatorLimitError,
     InvalidInputError,
@@ -44,6 +45,7 @@ from .exceptions import (
     SmarPodError,
 )
 from .geometry import Geometry
+from .inputs import check_output
 from .pose import Pose
 from .robot import SmarPod
 from .units import DEG, MM, UM
@@ -98,16 +100,23 @@ def _scene(args: argparse.Namespace) -> Scene | None:
 
 
 def _inputs(args: argparse.Namespace) -> list[Path]:
-    """The files a command reads (geometry, URDF, scene, measurements...)."""
+    """The files named on the command line (geometry, URDF, scene, measurements...)."""
     given = (args.geometry, args.urdf, getattr(args, "scene", None), getattr(args, "base_geometry", None))
     out = [p for p in given if p is not None]
-    out += list(getattr(args, "measurements", None) or [])
+    out += list(getattr(args, "measurements", None) or []) + list(getattr(args, "validate", None) or [])
     return [Path(p) for p in out]
 
 
-def _output(args: argparse.Namespace, flag: str, path: Path) -> Path:
-    """``path`` checked as an output of this command (:func:`smarpod_pin.atomic.check_output`)."""
-    return check_output(path, flag, _inputs(args))
+def _output(args: argparse.Namespace, flag: str, path: Path, *read: object) -> Path:
+    """``path`` checked as an output of this command (:func:`smarpod_pin.inputs.check_output`): none
+    of the files named on the command line, nor of those ``read`` read (the robot: its geometry,
+    URDF and meshes, the scene's meshes)."""
+    return check_output(path, flag, _inputs(args), *read)
+
+
+def _json(doc: object, **kwargs: object) -> str:
+    """``doc`` as strict JSON (NaN or an infinity raises instead of printing what no JSON reader takes)."""
+    return json.dumps(doc, allow_nan=False, **kwargs)  # type: ignore[arg-type]
 
 
 POSE_FLAGS = ("x_mm", "y_mm", "z_mm", "rx_deg", "ry_deg", "rz_deg")
@@ -164,7 +173,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
             "violations": [str(v) for v in robot.check_limits(q, pose)],
         })
     if args.json:
-        print(json.dumps({"robot": robot.geometry.name, "protocol": steps}, indent=2))
+        print(_json({"robot": robot.geometry.name, "protocol": steps}, indent=2))
         return 0
     print(f"smarpod-pin {__version__} - {robot.geometry.name}")
     print("Thesis protocol (section 4.2): two -1 mm z translations, then three 1 deg rotations about z.")
@@ -197,7 +206,7 @@ def cmd_igm(args: argparse.Namespace) -> int:
             return NO
     viol = robot.check_limits(q, pose)
     if args.json:
-        print(json.dumps({
+        print(_json({
             "pose_mm_deg": pose.to_mm_deg().tolist(),
             "legs": list(robot.leg_names),
             "joints": list(JOINT_NAMES),
@@ -221,8 +230,9 @@ def cmd_preview(args: argparse.Namespace) -> int:
         raise InvalidInputError(
             f"--q-mm (actuator values) and {', '.join(given)} (a pose) say two different things: give one"
         )
-    out = _output(args, "--out", args.out)
+    _output(args, "--out", args.out)  # the files named, before reading them
     robot = _robot(args)
+    out = _output(args, "--out", args.out, robot)  # and the files they name (meshes)
     if args.q_mm is not None:
         res = robot.dgm(_q_active(args), check_travel=not args.allow_out_of_travel)
         pose, reasons = res.pose, [str(v) for v in res.violations]
@@ -239,7 +249,7 @@ def cmd_preview(args: argparse.Namespace) -> int:
         print(f"smarpod-pin preview: warning: the pose shown is not reachable: {'; '.join(reasons)}",
               file=sys.stderr)
     if args.json:
-        print(json.dumps({"html": str(path), "bytes": path.stat().st_size, "reachable": not reasons,
+        print(_json({"html": str(path), "bytes": path.stat().st_size, "reachable": not reasons,
                           "reasons": reasons}))
     else:
         print(f"wrote {path} ({path.stat().st_size / 1e6:.1f} MB): open it in a browser")
@@ -295,7 +305,7 @@ def cmd_dgm(args: argparse.Namespace) -> int:
         return NO
     rows = [_dgm_json(r) for r in results]
     if args.json:
-        print(json.dumps({"q_active_mm": args.q_mm, "solutions": rows} if args.all else rows[0]))
+        print(_json({"q_active_mm": args.q_mm, "solutions": rows} if args.all else rows[0]))
         return YES if any(r["feasible"] for r in rows) else NO
     for row in rows:
         x, y, z, rx, ry, rz = row["pose_mm_deg"]
@@ -331,7 +341,7 @@ def cmd_reachable(args: argparse.Namespace) -> int:
     pose = _pose(args)
     res = robot.reachable(pose, collisions="none" if args.no_collisions else "all", min_clearance=margin)
     if args.json:
-        print(json.dumps({"pose_mm_deg": pose.to_mm_deg().tolist(), "reachable": bool(res.ok),
+        print(_json({"pose_mm_deg": pose.to_mm_deg().tolist(), "reachable": bool(res.ok),
                           "reasons": [_reason_json(r) for r in res.reasons]}))
     else:
         print("reachable" if res.ok else "not reachable")
@@ -360,7 +370,7 @@ def cmd_path(args: argparse.Namespace) -> int:
     v = check.first_violation
     clear = None if check.min_clearance_pair is None else check.min_clearance / MM
     if args.json:
-        print(json.dumps({
+        print(_json({
             "from_mm_deg": start.to_mm_deg().tolist(), "to_mm_deg": end.to_mm_deg().tolist(),
             "ok": bool(check.ok), "poses_checked": len(check.fractions),
             "first_violation": None if v is None else {
@@ -393,7 +403,7 @@ def cmd_tilt_range(args: argparse.Namespace) -> int:
                           collisions="none" if args.no_collisions else "all")
     lo, hi = tr.limited_by
     if args.json:
-        print(json.dumps({
+        print(_json({
             "axis": tr.axis.tolist(), "pivot_mm": (tr.pivot / MM).tolist(),
             "lower_deg": float(np.degrees(tr.lower)), "upper_deg": float(np.degrees(tr.upper)),
             "limited_by": {"lower": [_reason_json(r) for r in lo], "upper": [_reason_json(r) for r in hi]},
@@ -435,7 +445,7 @@ def cmd_clearance(args: argparse.Namespace) -> int:
         print(f"smarpod-pin clearance: warning: the pose is beyond the robot's limits: {'; '.join(limits)}",
               file=sys.stderr)
     if args.json:
-        print(json.dumps(out))
+        print(_json(out))
         return YES
     overlap = f" (they overlap by {-c.distance / MM:.4f} mm)" if c.distance < 0 else ""
     print(f"clearance {c.distance / MM:.4f} mm: {c.first} | {c.second}{overlap}")
@@ -450,12 +460,17 @@ def cmd_workspace(args: argparse.Namespace) -> int:
     if args.plot is not None:
         _output(args, "--plot", args.plot)
     robot = _robot(args)
+    if args.plot is not None:
+        _output(args, "--plot", args.plot, robot)
     ws = robot.constant_orientation_workspace(
         args.rx_deg * DEG, args.ry_deg * DEG, args.rz_deg * DEG, convention=args.convention
     )
     if ws.is_empty:  # the answer is no: no translation reaches this orientation
         at = f"rx={args.rx_deg:g} ry={args.ry_deg:g} rz={args.rz_deg:g} deg ({args.convention})"
         print(f"smarpod-pin workspace: no pose at {at} is within every joint travel", file=sys.stderr)
+        if args.json:  # the answer no, as JSON too
+            print(_json({"angles_deg": [args.rx_deg, args.ry_deg, args.rz_deg], "convention": args.convention,
+                         "empty": True}))
         return NO
     ext = ws.axis_extents() / MM
     out = {
@@ -464,6 +479,7 @@ def cmd_workspace(args: argparse.Namespace) -> int:
         "extent_mm": {k: list(v) for k, v in zip("xyz", ext.tolist())},
         "vertices_mm": (ws.vertices / MM).tolist(),
         "rotule_tilt_ok": bool(ws.tilt_ok),
+        "empty": False,
     }
     if args.ranges:
         rows = robot.single_axis_ranges().rows
@@ -482,7 +498,7 @@ def cmd_workspace(args: argparse.Namespace) -> int:
         save_figure(plot_polytope(ws), args.plot, dpi=120)
         out["plot"] = str(args.plot)
     if args.json:
-        print(json.dumps(out))
+        print(_json(out))
         return 0
     print(f"constant-orientation workspace at rx={args.rx_deg:g} ry={args.ry_deg:g} rz={args.rz_deg:g} deg "
           f"({args.convention}): travel-limit polytope of {len(out['vertices_mm'])} vertices")
@@ -507,8 +523,18 @@ def cmd_virtual_lib(args: argparse.Namespace) -> int:
     return 0
 
 
+#: A negative number as a value, exponent included (``--rz-deg -1e-5``): argparse before Python 3.13
+#: takes ``-1e-5`` for an option.
+NEGATIVE_NUMBER = re.compile(r"^-(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?$|^-(inf|infinity|nan)$", re.I)
+
+
 class _Parser(argparse.ArgumentParser):
-    """Argument parser whose usage errors are one line on stderr and exit status 2."""
+    """Argument parser whose usage errors are one line on stderr and exit status 2, and that reads
+    ``-1e-5`` as a negative number (:data:`NEGATIVE_NUMBER`)."""
+
+    def __init__(self, *args: object, **kwargs: object) -> None:
+        super().__init__(*args, **kwargs)  # type: ignore[arg-type]
+        self._negative_number_matcher = NEGATIVE_NUMBER
 
     def error(self, message: str) -> NoReturn:
         self.exit(BAD_REQUEST, f"{self.prog}: error: {message} (see --help)\n")

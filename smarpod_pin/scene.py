@@ -73,7 +73,7 @@ coordinates within it; names valid and unique. Every problem raises
 Exact round trip: numbers are read as decimals (not through a binary float first) and
 converted to SI in decimal arithmetic, then rounded once to the nearest float; the writer
 writes, for each SI float, the shortest decimal (in mm or deg) that reads back to it
-exactly. So ``Scene.from_file(p) == scene`` after ``scene.to_toml(p)``.
+exactly (:mod:`smarpod_pin.decimal_units`). So ``Scene.from_file(p) == scene`` after ``scene.to_toml(p)``.
 
 **Pinocchio.** :meth:`Scene.geometry_objects` makes the :class:`pinocchio.GeometryObject`
 of every body (samples on the platform joint, obstacles on the universe), and
@@ -86,7 +86,7 @@ import os
 import re
 from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
-from decimal import Context, Decimal
+from decimal import Decimal
 from pathlib import Path
 from typing import Any, ClassVar
 
@@ -95,9 +95,11 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
+from . import decimal_units, toml_writer
 from ._validate import finite_array, integer, path_arg, positive, real
 from .assembly import BASE_PLATE, Assembly
-from .atomic import check_target, write_text
+from .atomic import write_text
+from .bounds import MAX_LENGTH as _MAX_LENGTH
 from .exceptions import (
     ArgumentTypeError,
     InvalidInputError,
@@ -112,10 +114,12 @@ from .exceptions import (
 from .geometry import did_you_mean, nesting_too_deep, read_toml
 from .geometry import kind_of as _kind
 from .geometry import shown as _show
+from .inputs import check_output
 
-#: Largest size of a shape and largest coordinate of a placement [m]. The SmarPod works in an
-#: SEM chamber, well under a metre across: a larger value is taken for a unit slip (mm given as m).
-MAX_LENGTH = 2.0
+#: Largest size of a shape and largest coordinate of a placement [m]: the model's largest length,
+#: :data:`smarpod_pin.bounds.MAX_LENGTH` (the SmarPod works in an SEM chamber, well under a metre
+#: across: a larger value is taken for a unit slip, mm given as m).
+MAX_LENGTH = _MAX_LENGTH
 #: Largest ``max |R^T R - I|`` [-] of a rotation given in a placement.
 ORTHONORMAL_TOLERANCE = 1e-9
 #: Frame of a sample (placed in ``P``, moving with the platform) and of an obstacle (placed in ``B``).
@@ -683,6 +687,10 @@ class Scene:
         ``"sample"`` or ``"obstacle"``."""
         return tuple((b.name, b.kind) for b in self.bodies)
 
+    def input_files(self) -> tuple[Path, ...]:
+        """The mesh files of its bodies (:mod:`smarpod_pin.inputs`)."""
+        return tuple(Path(b.shape.path) for b in self.bodies if isinstance(b.shape, Mesh))
+
     def check_names(self, robot_names: Iterable[str]) -> None:
         """Refuse a body named like one of ``robot_names`` (the robot's geometry objects).
 
@@ -772,9 +780,10 @@ class Scene:
         Mesh paths inside the file's folder are written relative to it (the folder can move).
 
         Raises:
-            OutputFileError: ``path`` cannot be written (a folder, a missing folder...).
+            OutputFileError: ``path`` cannot be written (a folder, a missing folder...), or is one
+                of the scene's mesh files (:mod:`smarpod_pin.inputs`).
         """
-        p = check_target(path_arg("path", path))
+        p = check_output(path_arg("path", path), "path", self)
         return write_text(p, self.toml_text(Path(os.path.abspath(p)).parent))
 
 
@@ -918,57 +927,9 @@ _SHAPE_KEYS: dict[str, tuple[tuple[str, bool], ...]] = {
     "mesh": (("path", True), ("scale", False)),
 }
 _ALL_KEYS: tuple[str, ...] = (*_COMMON_KEYS, *dict.fromkeys(k for ks in _SHAPE_KEYS.values() for k, _ in ks))
-#: Decimal arithmetic wide enough for exact unit conversions of any float written in full.
-_CTX = Context(prec=80)
-#: One millimetre [m] and one degree [rad], as decimals (pi to 100 digits).
-_PI = Decimal("3.14159265358979323846264338327950288419716939937510"
-              "58209749445923078164062862089986280348253421170679")
-_MM = Decimal("0.001")
-_DEG = _CTX.divide(_PI, 180)
-_ONE = Decimal(1)
-
-
-def _si(d: Decimal, factor: Decimal) -> float:
-    """``d`` (in a unit) times ``factor`` (SI per unit), rounded once to the nearest float."""
-    return float(_CTX.multiply(d, factor))
-
-
-def _exact_text(x: float, factor: Decimal) -> str:
-    """The shortest decimal (in the unit of ``factor``) that :func:`_si` reads back to ``x`` exactly."""
-    exact = Decimal(x)
-    for digits in range(1, 41):
-        d = Context(prec=digits).divide(exact, factor)
-        if _si(d, factor) == x:
-            return _toml_decimal(d)
-    return _toml_decimal(_CTX.divide(exact, factor))  # pragma: no cover - 40 digits always suffice
-
-
-def _toml_decimal(d: Decimal) -> str:
-    """A decimal as a TOML float literal (a point or an exponent always present)."""
-    if d.is_zero():
-        return "-0.0" if d.is_signed() else "0.0"
-    d = d.normalize(_CTX)
-    sign, digits, _ = d.as_tuple()
-    adjusted = d.adjusted()
-    if -6 <= adjusted < 16:
-        text = format(d, "f")
-        return text if "." in text else text + ".0"
-    mantissa = "".join(map(str, digits))
-    head = mantissa[0] + "." + (mantissa[1:] or "0")
-    return f"{'-' if sign else ''}{head}e{adjusted}"
-
-
-def _toml_str(s: str) -> str:
-    """A TOML basic string."""
-    out = []
-    for ch in s:
-        if ch in '"\\':
-            out.append("\\" + ch)
-        elif ord(ch) < 0x20 or ord(ch) == 0x7F:
-            out.append(f"\\u{ord(ch):04x}")
-        else:
-            out.append(ch)
-    return '"' + "".join(out) + '"'
+#: One millimetre [m], one degree [rad] and one, as decimals (exact conversions: smarpod_pin.decimal_units).
+_MM, _DEG, _ONE = decimal_units.MM, decimal_units.DEG, decimal_units.ONE
+_si, _exact_text = decimal_units.to_si, decimal_units.exact_text
 
 
 def _list(values: Sequence[float], factor: Decimal) -> str:
@@ -978,7 +939,8 @@ def _list(values: Sequence[float], factor: Decimal) -> str:
 def _body_lines(b: SceneBody, folder: Path | None) -> list[str]:
     """The ``[[body]]`` table of one body."""
     s = b.shape
-    lines = [f"name = {_toml_str(b.name)}", f"frame = {_toml_str(b.frame)}", f"shape = {_toml_str(s.kind)}"]
+    text = toml_writer.string
+    lines = [f"name = {text(b.name)}", f"frame = {text(b.frame)}", f"shape = {text(s.kind)}"]
     if isinstance(s, Box):
         lines.append(f"size_mm = {_list(s.size, _MM)}")
     elif isinstance(s, Cylinder | Cone):
@@ -987,7 +949,7 @@ def _body_lines(b: SceneBody, folder: Path | None) -> list[str]:
         lines.append(f"radius_mm = {_exact_text(s.radius, _MM)}")
     elif isinstance(s, Mesh):
         scale = _exact_text(s.scale[0], _ONE) if len(set(s.scale)) == 1 else _list(s.scale, _ONE)
-        lines += [f"path = {_toml_str(_mesh_path_text(s.path, folder))}", f"scale = {scale}"]
+        lines += [f"path = {text(_mesh_path_text(s.path, folder), 'mesh path')}", f"scale = {scale}"]
     lines += [f"xyz_mm = {_list(b.xyz, _MM)}", f"rpy_deg = {_list(b.rpy, _DEG)}"]
     return lines
 

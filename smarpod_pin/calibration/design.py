@@ -34,9 +34,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .._validate import finite_array, flag, integer, positive
+from .._validate import finite_array, flag, integer, length_array, positive
 from ..exceptions import ArgumentTypeError, CalibrationError, ShapeError
-from ..pose import rigid_motions
+from ..pose import poses_in_range, rigid_motions
 from ..progress import tqdm
 from ..robot import SmarPod
 from ._checks import function, instance, strings
@@ -94,7 +94,7 @@ def _current(params: ParameterSet, robot: SmarPod | None) -> SmarPod:
 
 def _poses(poses: ArrayLike) -> NDArray:
     """Candidate poses (K, 6) [m, rad], K >= 1."""
-    P = finite_array("poses", poses, (None, 6), "(K, 6) [m, rad], K >= 1")
+    P = poses_in_range(poses, "poses")
     if not len(P):
         raise ShapeError("poses", "(K, 6) [m, rad], K >= 1", P.shape)
     return P
@@ -173,8 +173,8 @@ def distance_candidates(
     P = _poses(poses)
     sigma = positive("sigma", sigma, "m")
     sigma_actuator = positive("sigma_actuator", sigma_actuator, "m")
-    t = np.tile(finite_array("target", target, (3,), "(3,) [m]"), (len(P), 1))
-    b = np.tile(finite_array("base_point", base_point, (3,), "(3,) [m]"), (len(P), 1))
+    t = np.tile(length_array("target", target, (3,), "(3,) [m]"), (len(P), 1))
+    b = np.tile(length_array("base_point", base_point, (3,), "(3,) [m]"), (len(P), 1))
     m = simulate_distances(rob, P, t, b, sigma=sigma, sigma_actuator=sigma_actuator, noise=False)
     blocks = _blocks(rob, params, MeasurementSet(distances=m), len(P))
     return CandidateSet("distances", P, blocks, params, rob)
@@ -320,7 +320,7 @@ class PositionStd:
         instance("design", design, Design, "a Design")
         rob = design.candidates.robot
         params = design.candidates.parameters
-        P = finite_array("poses", poses, (None, 6), "(V, 6) [m, rad]")
+        P = poses_in_range(poses, "poses")
         R, p = rigid_motions(P, rob.home_position)
         f = Forward(R=R, E=p + R @ rob.home_position, p=p, passive=np.zeros((len(P), 3)))
         G = twist_parameter_jacobian(ModelState.of(rob, nominal_sensitivity(params.base, rob.urdf_path)), f)

@@ -128,6 +128,7 @@ from numpy.typing import NDArray
 from scipy.special import gammaincinv
 
 from .._validate import finite_array, flag, integer, option, path_arg, positive, real
+from ..assembly import urdf_files
 from ..atomic import write_text
 from ..blas import blas_threads as _blas_threads
 from ..exceptions import ArgumentTypeError, CalibrationError, CalibrationWarning, ShapeError
@@ -714,9 +715,23 @@ class CalibrationResult:
 
         Raises:
             ArgumentTypeError: ``path`` not a path (a ``str`` or ``os.PathLike``).
-            OutputFileError: ``path`` is a folder, its folder does not exist, or the write failed.
+            OutputFileError: ``path`` is a folder, its folder does not exist, the write failed, or it
+                is a file the fit read (the base geometry, the URDF and its meshes:
+                :meth:`input_files`).
+            InvalidInputError: the geometry cannot be written as a file that loads
+                (:meth:`Geometry.to_toml <smarpod_pin.geometry.Geometry.to_toml>`); nothing is written.
         """
-        return write_text(path_arg("path", path), self.geometry.to_toml())
+        from ..inputs import check_output
+
+        target = check_output(path_arg("path", path), "path", self)
+        return write_text(target, self.geometry.to_toml())
+
+    def input_files(self) -> tuple[Path, ...]:
+        """The files the fit read (:mod:`smarpod_pin.inputs`): the base geometry's file, the URDF
+        and its meshes (the measurement files are the caller's: ``MeasurementSet.input_files``)."""
+        from ..inputs import files_read
+
+        return files_read(self.parameters.base, self.geometry, urdf_files(self.urdf))
 
     def validate(self, measurements: MeasurementSet, robust: bool = False,
                  outlier_alpha: float | None = None) -> Validation:

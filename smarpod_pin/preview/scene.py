@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import html as html_lib
 import math
+import re
 from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
@@ -35,10 +36,11 @@ import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 from pinocchio.visualize import MeshcatVisualizer
 
-from .._validate import finite_array, flag, integer, positive, real
+from .._validate import finite_array, flag, integer, length_array, positive, real
 from ..assembly import Assembly
-from ..atomic import check_target, write_text
-from ..exceptions import InvalidInputError
+from ..atomic import write_text
+from ..exceptions import ArgumentTypeError, InvalidInputError
+from ..inputs import check_output, files_read
 from ..scene import Scene
 from . import bodies, server
 from . import overlays as ov
@@ -52,6 +54,30 @@ GRID_SCALE = 0.02
 """Scale of meshcat's 20 m grid (0.5 m cells): 0.4 m with 10 mm cells."""
 AXES_SCALE = 0.04
 """Scale of meshcat's 0.5 m axes of ``B`` at ``O``: 20 mm."""
+
+
+#: Characters a page title cannot carry: an HTML parser drops or replaces them (NUL, the other
+#: C0 and C1 controls but tab and line feed, a carriage return it turns into a line feed, lone
+#: surrogates, noncharacters).
+_NOT_IN_HTML = re.compile("[\x00-\x08\x0b-\x1f\x7f-\x9f\ud800-\udfff\ufdd0-\ufdef\ufffe\uffff]")
+
+
+def html_title(text: object) -> str:
+    """``text`` escaped for a page's ``<title>``: what a browser shows is ``text`` itself.
+
+    Raises:
+        ArgumentTypeError: ``text`` is not a string.
+        InvalidInputError: it holds a character an HTML page cannot carry (a control character
+            other than tab and line feed, a carriage return, a lone surrogate, a noncharacter).
+    """
+    if not isinstance(text, str):
+        raise ArgumentTypeError("title", text, "a string (or None: meshcat's title)")
+    bad = _NOT_IN_HTML.search(text)
+    if bad is not None:
+        raise InvalidInputError(
+            f"title holds U+{ord(bad.group()):04X} at character {bad.start()}, which an HTML page cannot "
+            "carry (a control character, a carriage return, a lone surrogate or a noncharacter)")
+    return html_lib.escape(text, quote=False)
 
 
 class Preview:
@@ -296,8 +322,8 @@ class Preview:
         self, target: ArrayLike, position: ArrayLike, fov: float = math.radians(45.0)
     ) -> Preview:
         """Fix the camera: look at ``target`` from ``position`` (3,) [m] in ``B``; ``fov`` [rad]."""
-        t = finite_array("target", target, (3,), "(3,) [m]")
-        p = finite_array("position", position, (3,), "(3,) [m]")
+        t = length_array("target", target, (3,), "(3,) [m]")
+        p = length_array("position", position, (3,), "(3,) [m]")
         d = float(np.linalg.norm(p - t))
         self._camera = Camera(t, p, fov, near=d / 100, far=100 * d)
         return self
@@ -477,7 +503,7 @@ class Preview:
             self.render(vis)
             page = vis.static_html()
         if self.title:
-            page = page.replace("<title>MeshCat</title>", f"<title>{html_lib.escape(self.title)}</title>", 1)
+            page = page.replace("<title>MeshCat</title>", f"<title>{html_title(self.title)}</title>", 1)
         return page
 
     def save_html(self, path: str | Path) -> Path:
@@ -488,11 +514,17 @@ class Preview:
         whole page, never part of it, and an existing file keeps its permissions.
 
         Raises:
-            OutputFileError: ``path`` is a folder, its folder does not exist, or the write failed.
+            OutputFileError: ``path`` is a folder, its folder does not exist, the write failed, or
+                it is a file the preview draws from (the URDF, its meshes, the scene's meshes, the
+                geometry file: :mod:`smarpod_pin.inputs`).
             PreviewError: the meshcat server could not render the scene.
         """
-        out = check_target(path)
+        out = check_output(path, "path", self)
         return write_text(out, self.html())
+
+    def input_files(self) -> tuple[Path, ...]:
+        """The files the preview draws from (:mod:`smarpod_pin.inputs`): its robot's and its scene's."""
+        return files_read(self.assembly, self._scene)
 
     def url(self) -> str:
         """Draw the scene in the running meshcat server and return its address on ``127.0.0.1``.
