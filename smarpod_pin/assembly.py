@@ -13,6 +13,15 @@ centre in ``L`` at :math:`q = 0` (read from the URDF),
 :math:`m_i = E_0 + e\, r_i - R_z(\varphi_i)\, \rho`, so that every rotule is at home
 on the platform's rotule point :math:`E_0 + e\, r_i`.
 
+Shapes and the passive travel come from the geometry file's ``[dimensions]``
+(:mod:`smarpod_pin.dimensions`), never from the URDF (which may not have ``<visual>`` or
+``<collision>`` elements, nor bounds on the passive joint): :func:`dressed_leg` gives the URDF's
+leg its passive limits and its parts, each placed on its joint from the layout frame ``K``
+(origin the rotule centre at home), so the URDF's joint origins place frames only; the base
+plate, the platform disc and the three sockets are added here. Each part is one geometry object
+in both the collision and the visual model (what is drawn is what is checked), and
+:attr:`Assembly.basis` records the dimensions (and their status) each part and each limit rests on.
+
 Geometric errors (:class:`~smarpod_pin.geometry.LegDeviation`, from the geometry file's
 ``[deviations.<leg>]``) are applied to the model itself: the mount shifts by the zero
 offset, each joint becomes a ``JointModelPrismaticUnaligned`` with its tilted axis
@@ -44,6 +53,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
+from . import dimensions as dims
 from ._validate import finite_array, path_arg
 from .atomic import write_text
 from .exceptions import GeometryFileError, OutOfRangeError
@@ -51,11 +61,14 @@ from .geometry import Geometry, LegDeviation, did_you_mean, utf8_reason
 from .rotations import rot_z
 
 JOINTS: tuple[str, ...] = ("radial", "tangential", "passive")
+PASSIVE_JOINT = "passive"
 ROTULE_FRAME = "rotule"
 LEG_ROOT_FRAME = "leg_mount"
 PLATFORM = "platform"
 BASE_PLATE = "base_plate"
 PLATFORM_DISC = "platform_disc"
+#: A leg's socket (on the platform): ``<leg>_socket_0``.
+SOCKET = "socket_0"
 _PRISMATIC = ("JointModelPX", "JointModelPY", "JointModelPZ", "JointModelPrismaticUnaligned")
 
 
@@ -88,8 +101,8 @@ class Assembly:
 
     Attributes:
         model: Kinematic tree (legs and free-flyer platform).
-        collision_model: Collision geometry (coal shapes).
-        visual_model: Visual geometry (the URDF's visuals, platform and base).
+        collision_model: Collision geometry (coal shapes, from the dimensions).
+        visual_model: Visual geometry (the same shapes, coloured).
         constraint_models: Three loop closures, rows A, B, C (``pin.ConstraintModel``).
         legs: Indices of each leg.
         platform_joint_id: The free-flyer joint of the platform.
@@ -114,6 +127,9 @@ class Assembly:
     #: What it was built from, ``(geometry, urdf path, urdf text)``: it pickles as that and
     #: is rebuilt on unpickling (Pinocchio's constraint models do not pickle).
     source: tuple[Geometry, str, str] | None = field(default=None, repr=False, compare=False)
+    #: What each shape and limit rests on: geometry object name (and the limits ``"passive"``,
+    #: ``"rotule_tilt"``) -> ``(dimension, status)`` pairs (:mod:`smarpod_pin.dimensions`).
+    basis: dict[str, tuple[tuple[str, str], ...]] = field(default_factory=dict, repr=False, compare=False)
 
     def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:
         if self.source is None:
@@ -302,6 +318,14 @@ def _check_urdf_xml(path: Path, raw: bytes) -> None:
             pending.append((child, clabel, depth + 1, opaque or tag in _URDF_OPAQUE))
         stack.extend(reversed(pending))  # depth first, in document order
     links = [str(link.get("name")) for link in root.findall("link")]
+    for link in root.findall("link"):
+        for tag in ("visual", "collision"):
+            if link.find(tag) is not None:
+                raise GeometryFileError(
+                    path, f"link {link.get('name')} {tag}", "a leg's shapes are derived from the geometry "
+                    "file's [dimensions] (smarpod_pin.dimensions); remove the URDF's <visual> and "
+                    "<collision> elements (one place for every size)"
+                )
     for joint in root.findall("joint"):
         label = f"joint {joint.get('name')}"
         kind = joint.get("type")
@@ -331,7 +355,12 @@ def _check_urdf_xml(path: Path, raw: bytes) -> None:
                     "effort and velocity"
                 )
             for a in ("lower", "upper"):
-                if a not in limit.attrib:
+                if joint.get("name") == PASSIVE_JOINT and a in limit.attrib:
+                    raise GeometryFileError(
+                        path, f"{label} limit @{a}", "the passive slide's travel is the geometry file's "
+                        "dimensions.passive_travel; remove lower and upper here (one place for it)"
+                    )
+                if joint.get("name") != PASSIVE_JOINT and a not in limit.attrib:
                     raise GeometryFileError(
                         path, f"{label} limit @{a}", f"missing; expected the {a} bound [{unit}] (urdfdom "
                         "would silently take 0)"
@@ -510,21 +539,81 @@ def _rebuild_assembly(geometry: Geometry, urdf_path: str, urdf_text: str) -> Ass
     return build_assembly(geometry, path)
 
 
-def _append_geometry_object(
-    collision: pin.GeometryModel,
-    visual: pin.GeometryModel,
-    name: str,
-    joint: int,
-    frame: int,
-    placement: pin.SE3,
-    make_shape: type,
-    dims: tuple[float, ...],
-    rgba: tuple[float, float, float, float],
-) -> None:
+#: Body of a part (:data:`smarpod_pin.dimensions.BODIES`) -> its joint in the leg model.
+_LEG_BODY_JOINT = {"mount": 0, "radial": 1, "tangential": 2, "passive": 3}
+
+
+def _coal_shape(part: dims.Part) -> coal.ShapeBase:
+    """The coal shape of a part (box: full sides; sphere: radius; cylinder: radius, length) [m]."""
+    if part.shape == "box":
+        return coal.Box(*part.size)
+    if part.shape == "sphere":
+        return coal.Sphere(part.size[0])
+    return coal.Cylinder(part.size[0], part.size[1])
+
+
+def _append_part(collision: pin.GeometryModel, visual: pin.GeometryModel, part: dims.Part, name: str,
+                 joint: int, frame: int, placement: pin.SE3) -> None:
+    """The part as a geometry object of both models (drawn and checked alike)."""
     for gm in (collision, visual):
-        go = pin.GeometryObject(name, joint, frame, placement, make_shape(*dims))
-        go.meshColor = np.array(rgba)
+        go = pin.GeometryObject(name, joint, frame, placement, _coal_shape(part))
+        go.meshColor = np.array(part.rgba)
         gm.addGeometryObject(go)
+
+
+def _leg_home(model: pin.Model) -> tuple[pin.Data, NDArray, NDArray]:
+    """The leg at ``q = 0``: its data, the rotule centre :math:`\rho` in ``L`` (3,) [m] and the unit
+    joint axes in ``L`` (3, 3), rows radial, tangential, passive."""
+    data = model.createData()
+    pin.framesForwardKinematics(model, data, pin.neutral(model))
+    rho = data.oMf[model.getFrameId(ROTULE_FRAME, pin.BODY)].translation.copy()
+    axes = np.array([data.oMi[j].rotation @ prismatic_axis(model.joints[j])
+                     for j in range(1, len(JOINTS) + 1)])
+    return data, rho, axes / np.linalg.norm(axes, axis=1)[:, None]
+
+
+def dressed_leg(
+    geometry: Geometry, leg: tuple[pin.Model, pin.GeometryModel, pin.GeometryModel]
+) -> tuple[pin.Model, pin.GeometryModel, pin.GeometryModel]:
+    """The URDF's leg (:func:`load_leg`) with its passive travel and shapes from the geometry's dimensions.
+
+    A copy of the model with the passive joint's limits ``dimensions.passive_travel``, and the
+    collision and visual models of the leg's parts (:func:`smarpod_pin.dimensions.leg_parts`,
+    the socket excepted: it is the platform's), each placed on its joint so that at ``q = 0`` it
+    is where the layout frame ``K`` (origin the rotule centre, axes of ``L``) puts it.
+    """
+    model = leg[0].copy()
+    d = geometry.dimensions
+    idx = model.joints[len(JOINTS)].idx_q
+    lower, upper = model.lowerPositionLimit.copy(), model.upperPositionLimit.copy()
+    lower[idx], upper[idx] = d["passive_travel"]
+    model.lowerPositionLimit, model.upperPositionLimit = lower, upper
+    data, rho, axes = _leg_home(model)
+    frames = {j: next(i for i, f in enumerate(model.frames) if f.parentJoint == j and f.type == pin.BODY)
+              for j in _LEG_BODY_JOINT.values()}
+    collision, visual = pin.GeometryModel(), pin.GeometryModel()
+    for part in dims.leg_parts(d, geometry.home_height, axes):
+        if part.body == "platform":
+            continue
+        j = _LEG_BODY_JOINT[part.body]
+        placement = data.oMi[j].actInv(pin.SE3(part.rotation, rho + part.centre))
+        _append_part(collision, visual, part, part.name, j, frames[j], placement)
+    return model, collision, visual
+
+
+def _basis(geometry: Geometry, collision: pin.GeometryModel) -> dict[str, tuple[tuple[str, str], ...]]:
+    """Geometry object name -> ``(dimension, status)`` of the dimensions that size it; the limits
+    ``"passive"`` and ``"rotule_tilt"`` -> theirs (:data:`smarpod_pin.dimensions.LIMIT_KEYS`)."""
+    keys = {p.name: p.keys for p in dims.leg_parts(geometry.dimensions, geometry.home_height, np.eye(3))}
+    keys.update({p.name: p.keys for p in dims.platform_parts(geometry.dimensions, (1.0, 1.0))})
+    out = {}
+    for go in collision.geometryObjects:
+        own = next((go.name[len(leg) + 1:] for leg in geometry.leg_names if go.name.startswith(f"{leg}_")
+                    and go.name[len(leg) + 1:] in keys), go.name)
+        if own in keys:
+            out[go.name] = geometry.basis(keys[own])
+    out.update({k: geometry.basis(v) for k, v in dims.LIMIT_KEYS.items()})
+    return out
 
 
 def build_assembly(
@@ -534,26 +623,23 @@ def build_assembly(
 ) -> Assembly:
     """Assemble the closed-chain SmarPod from a geometry and the one-leg URDF.
 
-    ``leg``: :func:`load_leg` of ``urdf`` when the caller has already parsed it (not modified).
+    ``leg``: :func:`dressed_leg` of the geometry and of :func:`load_leg` of ``urdf``, when the
+    caller already has it (not modified).
     """
-    leg_model, leg_collision, leg_visual = load_leg(urdf) if leg is None else leg
-    leg_data = leg_model.createData()
-    pin.framesForwardKinematics(leg_model, leg_data, pin.neutral(leg_model))
-    rho = leg_data.oMf[leg_model.getFrameId(ROTULE_FRAME, pin.BODY)].translation.copy()
+    leg_model, leg_collision, leg_visual = dressed_leg(geometry, load_leg(urdf)) if leg is None else leg
+    _, rho, axes = _leg_home(leg_model)
 
     E0 = geometry.home_position
     e = geometry.rotule_circumradius
     radial = geometry.radial_units()
+    d = geometry.dimensions
 
     model = pin.Model()
     model.name = "smarpod"
     collision = pin.GeometryModel()
     visual = pin.GeometryModel()
-    bx, by, bz = geometry.value("body.base_size")
-    _append_geometry_object(
-        collision, visual, BASE_PLATE, 0, 0, pin.SE3(np.eye(3), np.array([0.0, 0.0, -bz / 2])),
-        coal.Box, (bx, by, bz), (0.35, 0.36, 0.40, 1.0),
-    )
+    disc, base = dims.platform_parts(d, tuple(geometry.value("datasheet.footprint"))[:2])
+    _append_part(collision, visual, base, BASE_PLATE, 0, 0, pin.SE3(base.rotation, base.centre))
 
     for name, phi, r, dev in zip(geometry.leg_names, geometry.leg_azimuths, radial, geometry.deviations):
         Rz = rot_z(float(phi))
@@ -566,14 +652,8 @@ def build_assembly(
     home = pin.SE3(np.eye(3), E0.copy())
     jp = model.addJoint(0, pin.JointModelFreeFlyer(), home, PLATFORM)
     mass = float(geometry.value("datasheet.mass")) * 0.1  # platform: a tenth of the robot (assumed)
-    radius = float(geometry.value("body.platform_radius"))
-    thick = float(geometry.value("body.platform_thickness"))
-    clear = float(geometry.value("body.platform_clearance"))
-    centre = np.array([0.0, 0.0, clear + thick / 2])
-    model.appendBodyToJoint(
-        jp, pin.Inertia.FromCylinder(mass, radius, thick).se3Action(pin.SE3(np.eye(3), centre)),
-        pin.SE3.Identity(),
-    )
+    inertia = pin.Inertia.FromCylinder(mass, disc.size[0], disc.size[1])
+    model.appendBodyToJoint(jp, inertia.se3Action(pin.SE3(np.eye(3), disc.centre)), pin.SE3.Identity())
     fp = model.addBodyFrame(PLATFORM, jp, pin.SE3.Identity(), 0)
     point_frames = []
     for name, r, dev in zip(geometry.leg_names, radial, geometry.deviations):
@@ -583,10 +663,13 @@ def build_assembly(
                 pin.Frame(f"platform_rotule_{name}", jp, fp, pin.SE3(np.eye(3), point), pin.OP_FRAME), False
             )
         )
-    _append_geometry_object(
-        collision, visual, PLATFORM_DISC, jp, fp, pin.SE3(np.eye(3), centre),
-        coal.Cylinder, (radius, thick), (0.85, 0.70, 0.25, 1.0),
-    )
+    _append_part(collision, visual, disc, PLATFORM_DISC, jp, fp, pin.SE3(disc.rotation, disc.centre))
+    # the sockets, on the platform at the rotule points (without their deviations: micrometres)
+    sock = next(p for p in dims.leg_parts(d, geometry.home_height, axes) if p.name == SOCKET)
+    for name, phi, r in zip(geometry.leg_names, geometry.leg_azimuths, radial):
+        Rz = rot_z(float(phi))
+        _append_part(collision, visual, sock, f"{name}_{SOCKET}", jp, fp,
+                     pin.SE3(Rz @ sock.rotation, e * r + Rz @ sock.centre))
 
     legs = []
     constraints = []
@@ -624,4 +707,5 @@ def build_assembly(
         home_placement=home,
         name=geometry.name,
         source=(geometry, str(urdf), Path(urdf).read_text(encoding="utf-8")),
+        basis=_basis(geometry, collision),
     )

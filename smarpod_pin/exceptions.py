@@ -141,6 +141,45 @@ class GeometryFileError(SmarPodError):
         super().__init__(f"{self.path}{where}: {reason}")
 
 
+class GeometryRangeError(GeometryFileError):
+    """A value of a geometry file is finite but outside its key's plausible range.
+
+    Every length and angle of the file has one (:mod:`smarpod_pin.geometry`, the key's entry):
+    a value beyond it is a typo or a unit mistake, and would give a robot no solver can handle
+    (a rotule circumradius of 1e300 mm divides by zero in the DGM).
+
+    Attributes:
+        path: The file.
+        key: The key, e.g. ``"assembly.rotule_circumradius"`` (``"...[i]"`` for one element).
+        value: The value as written, in ``unit``.
+        low, high: The plausible range, in ``unit``.
+        unit: The unit the value was written in.
+        reason: The message.
+    """
+
+    def __init__(self, path: Any, key: str, value: float, low: float, high: float, unit: str) -> None:
+        self.value = float(value)
+        self.low = float(low)
+        self.high = float(high)
+        self.unit = unit
+        u = f" {unit}" if unit else ""
+        super().__init__(
+            path, key, f"value {self.value!r}{u} is outside its plausible range "
+            f"[{self.low:.6g}, {self.high:.6g}]{u}"
+        )
+
+
+def basis_note(basis: Sequence[tuple[str, str]]) -> str:
+    """``" (assumed: a, b; measured: c)"`` for ``(dimension, status)`` pairs; ``""`` when every one is a
+    datasheet value (or there is none)."""
+    groups: dict[str, list[str]] = {}
+    for key, status in basis:
+        if status != "datasheet" and key not in groups.setdefault(status, []):
+            groups[status].append(key)
+    text = "; ".join(f"{s}: {', '.join(keys)}" for s, keys in groups.items() if keys)
+    return f" ({text})" if text else ""
+
+
 @dataclass(frozen=True)
 class LimitViolation:
     """One violated limit.
@@ -152,6 +191,9 @@ class LimitViolation:
         limit: The limit it crosses, in ``unit``.
         side: ``"lower"`` or ``"upper"``.
         unit: Unit of ``value`` and ``limit`` (``"m"`` or ``"rad"``).
+        basis: The named dimensions the limit is, with their status (``(("passive_travel",
+            "assumed"),)``; :mod:`smarpod_pin.dimensions`); empty for the actuators' travels (the
+            URDF's, from the datasheet).
     """
 
     leg: str
@@ -160,12 +202,14 @@ class LimitViolation:
     limit: float
     side: str
     unit: str
+    basis: tuple[tuple[str, str], ...] = ()
 
     def __str__(self) -> str:
         who = f"leg {self.leg} {self.joint}" if self.leg else self.joint
         rel = "below" if self.side == "lower" else "above"
         u = self.unit
-        return f"{who} = {self.value:.9g} {u} is {rel} its {self.side} limit {self.limit:.9g} {u}"
+        return (f"{who} = {self.value:.9g} {u} is {rel} its {self.side} limit {self.limit:.9g} {u}"
+                f"{basis_note(self.basis)}")
 
 
 class LimitError(SmarPodError):

@@ -1,24 +1,47 @@
-"""Geometry file (TOML): how three legs of the URDF make a SmarPod.
+"""Geometry file (TOML): how three legs of the URDF make a SmarPod, and how big its parts are.
 
-The file holds the assembly (leg azimuths, rotule circumradius ``e``, home height
-``h_E`` of the platform centre ``E``), the limits the URDF cannot say (rotule
-tilt), the shapes of the platform and base, and the datasheet figures. Every
-quantity is a table ``{value, unit, source}``; values are converted to SI here
-(metres, radians, seconds, kilograms) and nowhere else.
+The file holds, in sections kept apart:
 
-The leg's own geometry (joint axes, hence the slide inclination ``alpha``, and the
-travels) is the URDF's: see :mod:`smarpod_pin.assembly`.
+- ``[assembly]``: the kinematics (leg names and azimuths, rotule circumradius ``e``, home
+  height ``h_E`` of the platform centre ``E``); with ``[deviations.<leg>]`` and
+  ``[sensors.<leg>]``, what a calibration identifies;
+- ``[dimensions]``: the **named dimensions** (:mod:`smarpod_pin.dimensions`), the sizes no
+  calibration sees: every drawn and collision shape (stages, rails, carriages, rotules and
+  their sockets, the platform disc, the base plate) and the two limits that are not the
+  actuators' (the passive slides' travel, the rotule tilt) are derived from them;
+- ``[datasheet]``: the vendor's figures.
+
+Every quantity is a table ``{value, unit, source}``; a dimension has a fourth field, ``status``:
+``"assumed"`` (a placeholder), ``"measured"`` (on the robot) or ``"datasheet"``. Values are
+converted to SI here (metres, radians, seconds, kilograms) and nowhere else. A measurement
+replaces a placeholder in one place::
+
+    [dimensions]
+    platform_clearance = { value = 4.62, unit = "mm", status = "measured", source = "caliper, 2025-03-14" }
+
+The leg's own kinematic chain (joint axes, hence the slide inclination ``alpha``, and the
+actuators' travels) is the URDF's: see :mod:`smarpod_pin.assembly`.
 
 The file is checked against its schema when it is read: it must be UTF-8; only the
-known top-level keys (``schema``, ``name``), sections (``[assembly]``, ``[limits]``,
-``[body]``, ``[datasheet]``, ``[deviations.<leg>]``, ``[sensors.<leg>]``), keys and entry fields
-(``value``, ``unit``, ``source``) may appear (an unknown one is rejected, with the
-nearest valid name suggested); values must be numbers (not booleans, not strings)
-of the right count, finite, in a unit of the key's dimension; nesting may not be
-deeper than the format's; and the assembly may not be degenerate (coincident leg
-azimuths, an actuator scale ``1 + k <= 0``, a sensor model that is not invertible).
+known top-level keys (``schema``, ``name``), sections (``[assembly]``, ``[dimensions]``,
+``[datasheet]``, ``[deviations.<leg>]``, ``[sensors.<leg>]``), keys and entry fields
+(``value``, ``unit``, ``source``, and ``status`` in ``[dimensions]``) may appear (an unknown
+one is rejected, with the nearest valid name suggested); values must be numbers (not booleans,
+not strings) of the right count, finite, in a unit of the key's dimension, and **within the
+key's plausible range** (:func:`plausible_ranges`: every length and angle of the file has one,
+:class:`~smarpod_pin.exceptions.GeometryRangeError` names the key, the value, the range and the
+unit); nesting may not be deeper than the format's; the dimensions must agree with each other
+(:func:`smarpod_pin.dimensions.problems`); and the assembly may not be degenerate (coincident
+leg azimuths, an actuator scale ``1 + k <= 0``, a sensor model that is not invertible).
 Every problem raises :class:`~smarpod_pin.exceptions.GeometryFileError` naming the file,
 the key and what was expected.
+
+Files of schema 1 (``[limits]`` and ``[body]`` instead of ``[dimensions]``) are read as schema 2:
+``limits.rotule_tilt_max`` and ``body.platform_*`` become the dimensions of the same names,
+``body.base_size`` gives ``base_thickness`` (its footprint must be the datasheet's), each with
+status ``"assumed"`` (the format could not say otherwise), and the dimensions schema 1 did not
+have take the packaged nominal values (status ``"assumed"``, the source saying so). Written
+files are schema 2.
 
 Sensor models (:mod:`smarpod_pin.sensors`, optional, per leg)::
 
@@ -40,7 +63,7 @@ Values are written in SI with ``repr`` (an exact round trip).
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from decimal import Decimal
 from functools import lru_cache
@@ -51,9 +74,10 @@ import numpy as np
 import tomllib
 from numpy.typing import NDArray
 
+from . import dimensions as dims
 from . import resources
 from ._validate import path_arg
-from .exceptions import GeometryFileError
+from .exceptions import GeometryFileError, GeometryRangeError
 from .sensors import ACTUATORS, ActuatorSensor, SensorModel, SensorModelError
 from .units import FACTORS
 
@@ -65,47 +89,41 @@ _LENGTH = ("m", "mm", "um", "nm")
 _ANGLE = ("rad", "deg", "urad")
 _SPEED = ("m/s", "mm/s")
 _MASS = ("kg", "g")
+_KIND_UNITS = {"length": _LENGTH, "angle": _ANGLE}
+_MM, _DEG = 1e-3, math.pi / 180.0
 
-# (section, key, allowed units, expected length or None for a scalar)
-_SCHEMA: tuple[tuple[str, str, tuple[str, ...], int | None], ...] = (
-    ("assembly", "leg_azimuths", _ANGLE, 3),
-    ("assembly", "rotule_circumradius", _LENGTH, None),
-    ("assembly", "home_height", _LENGTH, None),
-    ("limits", "rotule_tilt_max", _ANGLE, None),
-    ("body", "platform_radius", _LENGTH, None),
-    ("body", "platform_thickness", _LENGTH, None),
-    ("body", "platform_clearance", _LENGTH, None),
-    ("body", "base_size", _LENGTH, 3),
-    ("datasheet", "footprint", _LENGTH, 3),
-    ("datasheet", "mass", _MASS, None),
-    ("datasheet", "full_travel_translation", _LENGTH, 3),
-    ("datasheet", "full_travel_rotation", _ANGLE, 3),
-    ("datasheet", "resolution_translation", _LENGTH, None),
-    ("datasheet", "resolution_rotation", _ANGLE, None),
-    ("datasheet", "repeatability_translation", _LENGTH, None),
-    ("datasheet", "repeatability_rotation", _ANGLE, None),
-    ("datasheet", "actuator_step_width", _LENGTH, 2),
-    ("datasheet", "actuator_sensor_resolution", _LENGTH, None),
-    ("datasheet", "actuator_max_speed", _SPEED, None),
+# (section, key, allowed units, expected length or None for a scalar, plausible range (lo, hi) in SI
+# of each value). The ranges are wide (a SmarPod-like positioner from a millimetre to a metre):
+# they catch a typo or a unit mistake, not a design choice.
+_SCHEMA: tuple[tuple[str, str, tuple[str, ...], int | None, tuple[float, float]], ...] = (
+    ("assembly", "leg_azimuths", _ANGLE, 3, (-4.0 * math.pi, 4.0 * math.pi)),
+    ("assembly", "rotule_circumradius", _LENGTH, None, (1 * _MM, 100 * _MM)),
+    ("assembly", "home_height", _LENGTH, None, (1 * _MM, 100 * _MM)),
+    *(("dimensions", s.key, _KIND_UNITS[s.kind], s.count, s.plausible) for s in dims.SPECS),
+    ("datasheet", "footprint", _LENGTH, 3, (10 * _MM, 1000 * _MM)),
+    ("datasheet", "mass", _MASS, None, (1e-3, 100.0)),
+    ("datasheet", "full_travel_translation", _LENGTH, 3, (1e-6, 100 * _MM)),
+    ("datasheet", "full_travel_rotation", _ANGLE, 3, (1e-6, 360 * _DEG)),
+    ("datasheet", "resolution_translation", _LENGTH, None, (1e-12, 1 * _MM)),
+    ("datasheet", "resolution_rotation", _ANGLE, None, (1e-12, 1e-2)),
+    ("datasheet", "repeatability_translation", _LENGTH, None, (1e-12, 1 * _MM)),
+    ("datasheet", "repeatability_rotation", _ANGLE, None, (1e-12, 1e-2)),
+    ("datasheet", "actuator_step_width", _LENGTH, 2, (1e-12, 1 * _MM)),
+    ("datasheet", "actuator_sensor_resolution", _LENGTH, None, (1e-12, 1 * _MM)),
+    ("datasheet", "actuator_max_speed", _SPEED, None, (1e-9, 1.0)),
 )
 
-_POSITIVE = {
-    "rotule_circumradius",
-    "home_height",
-    "rotule_tilt_max",
-    "platform_radius",
-    "platform_thickness",
-    "base_size",
-}
-
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2
+#: Schema versions the loader reads (1 is upgraded on reading: module docstring).
+READABLE_SCHEMAS: tuple[int, ...] = (1, 2)
 
 #: Sections holding ``{value, unit, source}`` entries.
-_SECTIONS: tuple[str, ...] = ("assembly", "limits", "body", "datasheet")
+_SECTIONS: tuple[str, ...] = ("assembly", "dimensions", "datasheet")
 #: Every top-level key or section the file may have.
 _TOP_KEYS: tuple[str, ...] = ("schema", "name", *_SECTIONS, "deviations", "sensors")
-#: Fields of an entry table.
+#: Fields of an entry table (a dimension's has :data:`_DIMENSION_FIELDS`).
 _ENTRY_FIELDS: tuple[str, ...] = ("value", "unit", "source")
+_DIMENSION_FIELDS: tuple[str, ...] = (*_ENTRY_FIELDS, "status")
 #: Deepest nesting of tables and arrays the format has (the file itself counts 1):
 #: file > ``[deviations]`` (or ``[sensors]``) > ``[deviations.<leg>]`` > entry table > value array.
 MAX_DEPTH = 5
@@ -115,22 +133,47 @@ AZIMUTH_TOLERANCE = 1e-6
 
 @dataclass(frozen=True)
 class Quantity:
-    """A value of the geometry file, in SI, with its unit as written and its source."""
+    """A value of the geometry file, in SI, with its unit as written, its source and, for a
+    dimension, its status (``"assumed"``, ``"measured"``, ``"datasheet"``; ``""`` elsewhere)."""
 
     value: float | tuple[float, ...]
     unit: str
     source: str
+    status: str = ""
 
 
-#: Deviation keys of one leg: (key, allowed units, shape).
-_DEVIATION_SCHEMA: tuple[tuple[str, tuple[str, ...], tuple[int, ...]], ...] = (
-    ("zero_offset", _LENGTH, (3,)),
-    ("axis_tilt_radial", _ANGLE, (2,)),
-    ("axis_tilt_tangential", _ANGLE, (2,)),
-    ("axis_tilt_passive", _ANGLE, (2,)),
-    ("scale", ("",), (2,)),
-    ("platform_point", _LENGTH, (3,)),
+#: Deviation keys of one leg: (key, allowed units, shape, plausible range of each value in SI or
+#: ``None``). A calibration's deviations are micrometres and milliradians; the ranges allow a hundred
+#: times more than a badly assembled robot could have.
+_DEVIATION_SCHEMA: tuple[tuple[str, tuple[str, ...], tuple[int, ...], tuple[float, float] | None], ...] = (
+    ("zero_offset", _LENGTH, (3,), (-10 * _MM, 10 * _MM)),
+    ("axis_tilt_radial", _ANGLE, (2,), (-0.5, 0.5)),
+    ("axis_tilt_tangential", _ANGLE, (2,), (-0.5, 0.5)),
+    ("axis_tilt_passive", _ANGLE, (2,), (-0.5, 0.5)),
+    ("scale", ("",), (2,), None),
+    ("platform_point", _LENGTH, (3,), (-10 * _MM, 10 * _MM)),
 )
+#: Plausible ranges [m] of the sensor models' lengths, per key of ``[sensors.<leg>]``: a sensor's
+#: error is at most a millimetre, its polynomial's length and its periods within a metre.
+_SENSOR_RANGES: dict[str, tuple[float, float]] = {
+    "poly": (-1 * _MM, 1 * _MM), "poly_length": (1e-6, 1.0), "periods": (1e-9, 1.0),
+    "sin": (-1 * _MM, 1 * _MM), "cos": (-1 * _MM, 1 * _MM),
+}
+
+
+def plausible_ranges() -> dict[str, tuple[tuple[float, float], str]]:
+    """Every length and angle key of the file -> ``(plausible range (lo, hi) in SI, SI unit)``.
+
+    Keys as in error messages: ``section.key``, ``deviations.<leg>.key`` written
+    ``deviations.*.key``, ``sensors.*.<actuator>_key``. Checked for every value when a file is
+    read (:class:`~smarpod_pin.exceptions.GeometryRangeError`).
+    """
+    si = {_LENGTH: "m", _ANGLE: "rad", _SPEED: "m/s", _MASS: "kg"}
+    out = {f"{sec}.{key}": (rng, si[units]) for sec, key, units, _, rng in _SCHEMA}
+    out.update({f"deviations.*.{key}": (rng, si[units]) for key, units, _, rng in _DEVIATION_SCHEMA
+                if rng is not None})
+    out.update({f"sensors.*.{a}_{k}": (rng, "m") for a in ACTUATORS for k, rng in _SENSOR_RANGES.items()})
+    return out
 
 
 @dataclass(frozen=True)
@@ -232,14 +275,19 @@ class Geometry:
 
         Checked: nesting at most :data:`MAX_DEPTH` deep; no unknown top-level key, section,
         key or entry field (the nearest valid name is suggested); ``schema`` the integer
-        :data:`SCHEMA_VERSION`; ``name`` a string; ``assembly.leg_names`` three distinct
-        non-empty strings; every quantity of the schema present as ``{value, unit, source}``
-        with a unit of its dimension, a number (not a boolean or string) or a list of the
-        right count, finite, positive where it must be; the leg azimuths pairwise more than
+        :data:`SCHEMA_VERSION` (schema 1 is upgraded first: module docstring); ``name`` a string;
+        ``assembly.leg_names`` three distinct non-empty strings; every quantity of the schema
+        present as ``{value, unit, source}`` (and ``status``, one of
+        :data:`smarpod_pin.dimensions.STATUSES`, for a dimension) with a unit of its dimension,
+        a number (not a boolean or string) or a list of the right count, finite, within its
+        plausible range (:func:`plausible_ranges`); the dimensions consistent
+        (:func:`smarpod_pin.dimensions.problems`); the leg azimuths pairwise more than
         :data:`AZIMUTH_TOLERANCE` apart (modulo a turn); ``[deviations.<leg>]`` only for
         existing legs, each actuator scale with ``1 + k > 0``.
 
         Raises:
+            GeometryRangeError: a value outside its plausible range (naming the key, the value,
+                the range and the unit).
             GeometryFileError: naming ``path``, the key (e.g. ``deviations.A.scale``) and what
                 was expected.
         """
@@ -250,6 +298,14 @@ class Geometry:
             raise GeometryFileError(
                 path, deep, f"tables or arrays nested deeper than the format's {MAX_DEPTH} levels "
                 "(file > [deviations] > [deviations.<leg>] > entry table > value array)"
+            )
+        if type(data.get("schema")) is int and data["schema"] == 1:
+            data = _from_schema_1(data, path)
+        old = [k for k in ("limits", "body") if k in data]
+        if old:
+            raise GeometryFileError(
+                path, old[0], f"[{old[0]}] is a section of schema 1; in schema {SCHEMA_VERSION} its keys are "
+                "dimensions (section [dimensions], each with a status), or write schema = 1"
             )
         _reject_unknown(path, data, "", _TOP_KEYS, "top-level keys or sections")
         for section in _SECTIONS:
@@ -286,13 +342,49 @@ class Geometry:
                 path, "assembly.leg_names", f"must be 3 distinct non-empty strings, got {names!r}"
             )
         quantities: dict[str, Quantity] = {}
-        for section, key, units, length in _SCHEMA:
-            quantities[f"{section}.{key}"] = _quantity(data, path, section, key, units, length)
+        for section, key, units, length, rng in _SCHEMA:
+            quantities[f"{section}.{key}"] = _quantity(data, path, section, key, units, length, plausible=rng)
+        _check_dimensions(path, {k: quantities[f"dimensions.{k}"].value for k in dims.KEYS})
         _check_azimuths(path, names, quantities["assembly.leg_azimuths"])
         deviations = _deviations(data, path, names)
         sensors = _sensors(data, path, names)
         return cls(path=path, name=name, leg_names=tuple(names), quantities=quantities, deviations=deviations,
                    sensors=sensors)
+
+    def with_dimensions(
+        self, values: Mapping[str, Any], status: str = "assumed", source: str = "", name: str | None = None
+    ) -> Geometry:
+        """A copy with other values [m, rad] of some dimensions (:mod:`smarpod_pin.dimensions`).
+
+        Args:
+            values: Dimension key -> SI value (a number, or a sequence of the key's count).
+            status: Their status, one of :data:`smarpod_pin.dimensions.STATUSES`.
+            source: Their source (default: ``"with_dimensions"``).
+            name: The copy's name (default: this one's).
+
+        Raises:
+            UnknownOptionError: an unknown key or status.
+            ShapeError, NonFiniteInputError, ArgumentTypeError: not a finite value of the key's count.
+            GeometryRangeError: a value outside its plausible range.
+            GeometryFileError: the dimensions that result disagree (:func:`smarpod_pin.dimensions.problems`).
+        """
+        from ._validate import finite_array, option
+
+        option("status", status, dims.STATUSES)
+        quantities = dict(self.quantities)
+        for key, v in values.items():
+            option("dimension", key, dims.KEYS)
+            spec = dims.SPEC[key]
+            arr = finite_array(f"values[{key!r}]", v, () if spec.count is None else (spec.count,),
+                               "a number" if spec.count is None else f"({spec.count},)")
+            full = f"dimensions.{key}"
+            unit = "m" if spec.kind == "length" else "rad"
+            _check_range(self.path, full, np.atleast_1d(arr), spec.plausible, unit, 1.0,
+                         spec.count is not None)
+            value = float(arr) if spec.count is None else tuple(arr.tolist())
+            quantities[full] = Quantity(value, unit, source or "with_dimensions", status)
+        _check_dimensions(self.path, {k: quantities[f"dimensions.{k}"].value for k in dims.KEYS})
+        return replace(self, quantities=quantities, name=self.name if name is None else name)
 
     def with_deviations(self, deviations: tuple[LegDeviation, ...], name: str | None = None) -> Geometry:
         """A copy with other leg deviations (and optionally another name)."""
@@ -337,8 +429,22 @@ class Geometry:
 
     @property
     def rotule_tilt_max(self) -> float:
-        """Largest angle between the platform normal and ``z`` the rotules allow [rad]."""
-        return float(self.value("limits.rotule_tilt_max"))
+        """Largest angle between the platform normal and ``z`` the rotules' sockets allow [rad]
+        (the dimension ``rotule_tilt_max``)."""
+        return float(self.value("dimensions.rotule_tilt_max"))
+
+    @property
+    def dimensions(self) -> dict[str, Any]:
+        """Every named dimension (:mod:`smarpod_pin.dimensions`): key -> SI value (float or tuple)."""
+        return {k: self.quantities[f"dimensions.{k}"].value for k in dims.KEYS}
+
+    def status(self, key: str) -> str:
+        """Status of the dimension ``key`` (``"assumed"``, ``"measured"`` or ``"datasheet"``)."""
+        return self.quantities[f"dimensions.{key}"].status
+
+    def basis(self, keys: Sequence[str]) -> tuple[tuple[str, str], ...]:
+        """``(key, status)`` of the dimensions ``keys``: what a shape or a limit made of them rests on."""
+        return tuple((k, self.status(k)) for k in keys)
 
     def radial_units(self) -> NDArray:
         """Radial unit vectors ``r`` of the legs (3, 3), rows A, B, C, in ``B``."""
@@ -362,14 +468,15 @@ class Geometry:
             f'leg_names = {{ value = [{names}], unit = "", source = "" }}'
         )
         # Values are written in SI (repr of the float), so reading them back is exact.
-        for (section, k, units, _), q in zip(_SCHEMA, self.quantities.values()):
-            sections.setdefault(section, []).append(_toml_entry(k, q.value, units[0], q.source))
+        for section, k, units, _, _ in _SCHEMA:
+            q = self.quantities[f"{section}.{k}"]
+            sections.setdefault(section, []).append(_toml_entry(k, q.value, units[0], q.source, q.status))
         for leg, dev in zip(self.leg_names, self.deviations):
             if dev.is_zero:
                 continue
             entries = sections.setdefault(f"deviations.{leg}", [])
             values = (dev.zero_offset, *dev.axis_tilt, dev.scale, dev.platform_point)
-            for (k, units, _), v in zip(_DEVIATION_SCHEMA, values):
+            for (k, units, _, _), v in zip(_DEVIATION_SCHEMA, values):
                 entries.append(_toml_entry(k, v, units[0], "calibration"))
         for i, leg in enumerate(self.leg_names):
             for j, act in enumerate(ACTUATORS):
@@ -388,10 +495,11 @@ class Geometry:
         return "\n".join(lines) + "\n"
 
 
-def _toml_entry(key: str, value: object, unit: str, source: str) -> str:
+def _toml_entry(key: str, value: object, unit: str, source: str, status: str = "") -> str:
     v = np.asarray(value, dtype=float)
     val = repr(float(v)) if v.ndim == 0 else "[" + ", ".join(repr(float(x)) for x in v) + "]"
-    return f"{key} = {{ value = {val}, unit = {_toml_str(unit)}, source = {_toml_str(source)} }}"
+    extra = f", status = {_toml_str(status)}" if status else ""
+    return f"{key} = {{ value = {val}, unit = {_toml_str(unit)}{extra}, source = {_toml_str(source)} }}"
 
 
 def _deviations(data: dict[str, Any], path: str, names: list[str]) -> tuple[LegDeviation, ...]:
@@ -407,7 +515,7 @@ def _deviations(data: dict[str, Any], path: str, names: list[str]) -> tuple[LegD
             path, f"deviations.{unknown[0]}",
             f"unknown legs {unknown}{did_you_mean(unknown[0], names)}; legs are {names} (assembly.leg_names)",
         )
-    dev_keys = tuple(k for k, _, _ in _DEVIATION_SCHEMA)
+    dev_keys = tuple(k for k, _, _, _ in _DEVIATION_SCHEMA)
     out = []
     for leg in names:
         table = sec.get(leg, {})
@@ -417,9 +525,10 @@ def _deviations(data: dict[str, Any], path: str, names: list[str]) -> tuple[LegD
             )
         _reject_unknown(path, table, f"deviations.{leg}", dev_keys, "keys")
         vals = {}
-        for key, units, shape in _DEVIATION_SCHEMA:
+        for key, units, shape, rng in _DEVIATION_SCHEMA:
             if key in table:
-                q = _quantity(data["deviations"], path, leg, key, units, shape[0], prefix="deviations.")
+                q = _quantity(data["deviations"], path, leg, key, units, shape[0], prefix="deviations.",
+                              plausible=rng)
                 vals[key] = q.value
             else:
                 vals[key] = (0.0,) * shape[0]
@@ -482,7 +591,7 @@ def _sensors(data: dict[str, Any], path: str, names: list[str]) -> SensorModel:
                         path, f"sensors.{leg}.{key}",
                         f"value must be a non-empty list of numbers (unit {'/'.join(_LENGTH)}), "
                         f"got {_show(raw)}")
-                q = _quantity(sec, path, leg, key, _LENGTH, n, prefix="sensors.")
+                q = _quantity(sec, path, leg, key, _LENGTH, n, prefix="sensors.", plausible=_SENSOR_RANGES[k])
                 vals[k] = q.value
             where = f"sensors.{leg}.{act}"
             if ("poly" in vals) != ("poly_length" in vals):
@@ -508,7 +617,8 @@ def _toml_str(s: str) -> str:
 
 
 def _entry(data: dict[str, Any], path: str, section: str, key: str, prefix: str = "") -> dict[str, Any]:
-    """The entry table ``section.key``: present, a table with ``value``, no unknown field."""
+    """The entry table ``section.key``: present, a table with ``value``, no unknown field (a
+    dimension's fields are :data:`_DIMENSION_FIELDS`)."""
     sec = data.get(section)
     if sec is None:
         raise GeometryFileError(path, prefix + section, f"missing section [{prefix}{section}]")
@@ -524,7 +634,8 @@ def _entry(data: dict[str, Any], path: str, section: str, key: str, prefix: str 
         raise GeometryFileError(
             path, full, f"must be a table {{value, unit, source}}, got {_show(entry)} ({_kind(entry)})"
         )
-    _reject_unknown(path, entry, full, _ENTRY_FIELDS, "fields")
+    fields = _DIMENSION_FIELDS if not prefix and section == "dimensions" else _ENTRY_FIELDS
+    _reject_unknown(path, entry, full, fields, "fields")
     return entry
 
 
@@ -536,9 +647,11 @@ def _quantity(
     units: tuple[str, ...],
     length: int | None,
     prefix: str = "",
+    plausible: tuple[float, float] | None = None,
 ) -> Quantity:
     """Entry ``section.key`` in SI: a known unit of its dimension, numbers (no bool or string) of
-    the right count, finite, positive for the keys of ``_POSITIVE``."""
+    the right count, finite, within ``plausible`` (SI; :class:`GeometryRangeError` otherwise);
+    a dimension's ``status`` one of :data:`smarpod_pin.dimensions.STATUSES`."""
     full = f"{prefix}{section}.{key}"
     entry = _entry(data, path, section, key, prefix)
     unit_text = "dimensionless" if units == ("",) else "unit " + "/".join(units)
@@ -553,6 +666,19 @@ def _quantity(
     source = entry.get("source", "")
     if not isinstance(source, str):
         raise GeometryFileError(path, full, f"source must be a string, got {source!r} ({_kind(source)})")
+    status = ""
+    if not prefix and section == "dimensions":
+        if "status" not in entry:
+            raise GeometryFileError(
+                path, full, f"missing field 'status'; expected one of {_units_list(dims.STATUSES)} "
+                "(a placeholder, a measurement on the robot, a vendor document)"
+            )
+        status = entry["status"]
+        if not isinstance(status, str) or status not in dims.STATUSES:
+            hint = did_you_mean(status, dims.STATUSES) if isinstance(status, str) else ""
+            raise GeometryFileError(
+                path, full, f"status must be one of {_units_list(dims.STATUSES)}, got {_show(status)}{hint}"
+            )
     raw = entry["value"]
     if length is None and isinstance(raw, list):
         raise GeometryFileError(
@@ -572,16 +698,87 @@ def _quantity(
                 f"{at} must be numeric (an integer or a float, {unit_text}), got {_show(x)} ({_kind(x)})",
             )
     arr = np.array([_to_float(x) for x in items], dtype=float)
-    if length is None:
-        arr = arr.reshape(())
     if not np.isfinite(arr).all():
         raise GeometryFileError(path, full, f"value must be finite, got {_show(raw)} {unit}")
-    if not prefix and key in _POSITIVE and not (arr > 0).all():
-        raise GeometryFileError(path, full, f"value must be positive (> 0 {unit}), got {_show(raw)} {unit}")
+    if plausible is not None:
+        _check_range(path, full, arr, plausible, unit, UNITS[unit], length is not None)
+    if length is None:
+        arr = arr.reshape(())
     si = arr * UNITS[unit]
     return Quantity(
-        value=float(si) if si.ndim == 0 else tuple(si.tolist()), unit=unit, source=source
+        value=float(si) if si.ndim == 0 else tuple(si.tolist()), unit=unit, source=source, status=status
     )
+
+
+def _check_range(path: str, key: str, values: NDArray, plausible: tuple[float, float], unit: str,
+                 factor: float, listed: bool) -> None:
+    """Every value (in ``unit``, ``factor`` to SI) within ``plausible`` (SI), else :class:`GeometryRangeError`
+    naming ``key`` (``key[i]`` for element ``i`` of a list)."""
+    lo, hi = plausible
+    for i, v in enumerate(np.asarray(values, dtype=float).tolist()):
+        if not lo <= v * factor <= hi:
+            at = f"{key}[{i}]" if listed else key
+            raise GeometryRangeError(path, at, v, lo / factor, hi / factor, unit)
+
+
+def _check_dimensions(path: str, values: Mapping[str, Any]) -> None:
+    """The first of :func:`smarpod_pin.dimensions.problems` as a :class:`GeometryFileError`."""
+    found = dims.problems(values)
+    if found:
+        key, reason = found[0]
+        raise GeometryFileError(path, f"dimensions.{key}", reason)
+
+
+def _from_schema_1(data: dict[str, Any], path: str) -> dict[str, Any]:
+    """A schema-1 mapping rewritten as schema 2 (module docstring): ``[limits]`` and ``[body]`` into
+    ``[dimensions]``, the dimensions it lacks from the packaged nominal file."""
+    out = {k: v for k, v in data.items() if k not in ("limits", "body")}
+    out["schema"] = SCHEMA_VERSION
+    v1 = {"limits": ("rotule_tilt_max",),
+          "body": ("platform_radius", "platform_thickness", "platform_clearance", "base_size")}
+    moved: dict[str, Any] = {}
+    for section, keys in v1.items():
+        sec = data.get(section, {})
+        if not isinstance(sec, dict):
+            raise GeometryFileError(path, section, f"must be a section [{section}], got {_kind(sec)}")
+        _reject_unknown(path, sec, section, keys, "keys (schema 1)")
+        for key in keys:
+            if key in sec:
+                entry = sec[key]
+                if not isinstance(entry, dict) or "value" not in entry:
+                    raise GeometryFileError(path, f"{section}.{key}",
+                                            f"must be a table {{value, unit, source}}, got {_show(entry)}")
+                moved[key] = {**entry, "status": "assumed"}
+    if "base_size" in moved:
+        size = moved.pop("base_size")
+        sheet = data.get("datasheet")
+        foot = sheet.get("footprint") if isinstance(sheet, dict) else None
+        raw = size.get("value")
+        if not isinstance(raw, list) or len(raw) != 3 or not all(isinstance(x, int | float) for x in raw):
+            raise GeometryFileError(path, "body.base_size", f"must be a list of 3 numbers, got {_show(raw)}")
+        unit = size.get("unit", "")
+        if isinstance(foot, dict) and isinstance(foot.get("value"), list) and unit in UNITS and \
+                foot.get("unit") in UNITS and len(foot["value"]) == 3:
+            f1, f2 = UNITS[unit], UNITS[foot["unit"]]
+            if any(abs(a * f1 - b * f2) > 1e-12 for a, b in zip(raw[:2], foot["value"][:2])):
+                raise GeometryFileError(
+                    path, "body.base_size",
+                    f"footprint {raw[:2]} {unit} differs from datasheet.footprint {foot['value'][:2]} "
+                    f"{foot['unit']}: schema 2 draws the base plate with the datasheet's footprint")
+        moved["base_thickness"] = {**size, "value": raw[2]}
+    nominal = Geometry.nominal()
+    dimensions = {}
+    for key in dims.KEYS:
+        if key in moved:
+            dimensions[key] = moved[key]
+        else:
+            q = nominal.quantities[f"dimensions.{key}"]
+            unit = "m" if dims.SPEC[key].kind == "length" else "rad"
+            value = list(q.value) if isinstance(q.value, tuple) else q.value
+            source = f"not in this schema-1 file: the packaged nominal value ({q.source})"
+            dimensions[key] = {"value": value, "unit": unit, "status": "assumed", "source": source}
+    out["dimensions"] = dimensions
+    return out
 
 
 #: The two actuated joints, in the order of ``LegDeviation.scale``.
@@ -641,7 +838,7 @@ def _reject_unknown(path: str, table: dict[str, Any], where: str, valid: Sequenc
 
 def _section_keys(section: str) -> tuple[str, ...]:
     """The keys a section may hold."""
-    keys = tuple(k for s, k, _, _ in _SCHEMA if s == section)
+    keys = tuple(k for s, k, _, _, _ in _SCHEMA if s == section)
     return ("leg_names", *keys) if section == "assembly" else keys
 
 

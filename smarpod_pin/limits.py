@@ -4,7 +4,9 @@ r"""Joint and platform limits, and the checks that name every violated one.
   Pinocchio model (the URDF's ``<limit>``).
 - Rotule tilt: the angle between the platform normal :math:`R\,z` and the base
   axis :math:`z`, :math:`\theta = \arccos(R_{zz})`, at most ``rotule_tilt_max``
-  [rad] (geometry file). A rotation about ``z`` alone does not tilt the rotules.
+  [rad] (geometry file): where each socket's rim meets its ball's neck (the socket is
+  derived from it, :func:`smarpod_pin.dimensions.socket`). A rotation about ``z`` alone
+  does not tilt the rotules.
 
 Tolerance at the boundary
 -------------------------
@@ -61,6 +63,9 @@ class Limits:
         rotule_tilt_max: Largest rotule tilt [rad].
         leg_names: Row names.
         joint_names: Column names.
+        passive_basis: The named dimensions the passive travel is, with their status
+            (:attr:`Assembly.basis <smarpod_pin.assembly.Assembly.basis>`); the violations carry it.
+        tilt_basis: The same for the tilt limit.
     """
 
     lower: NDArray
@@ -68,16 +73,25 @@ class Limits:
     rotule_tilt_max: float
     leg_names: tuple[str, ...]
     joint_names: tuple[str, ...]
+    passive_basis: tuple[tuple[str, str], ...] = ()
+    tilt_basis: tuple[tuple[str, str], ...] = ()
 
     @classmethod
     def from_model(cls, assembly: Assembly, rotule_tilt_max: float) -> Limits:
-        """Joint travels read from the Pinocchio model's position limits, and the tilt limit [rad]."""
+        """Joint travels read from the Pinocchio model's position limits, and the tilt limit [rad];
+        what the passive travel and the tilt rest on from :attr:`Assembly.basis`."""
         lo = assembly.model.lowerPositionLimit
         hi = assembly.model.upperPositionLimit
         lower = np.array([[lo[i] for i in leg.idx_q] for leg in assembly.legs])
         upper = np.array([[hi[i] for i in leg.idx_q] for leg in assembly.legs])
         names = tuple(leg.name for leg in assembly.legs)
-        return cls(lower, upper, float(rotule_tilt_max), names, JOINTS)
+        return cls(lower, upper, float(rotule_tilt_max), names, JOINTS,
+                   assembly.basis.get("passive", ()), assembly.basis.get("rotule_tilt", ()))
+
+    def basis_of(self, joint: int) -> tuple[tuple[str, str], ...]:
+        """What the travel of joint column ``joint`` (0, 1, 2) rests on: the passive's dimensions, or
+        nothing for an actuator (its travel is the URDF's, from the datasheet)."""
+        return self.passive_basis if joint == 2 else ()
 
     @property
     def actuator_lower(self) -> NDArray:
@@ -117,9 +131,11 @@ class Limits:
                 v = float(q[leg, k])
                 who = (self.leg_names[leg], self.joint_names[col])
                 if v < alo[leg][col]:
-                    out.append(LimitViolation(*who, v, float(self.lower[leg, col]), "lower", "m"))
+                    out.append(LimitViolation(*who, v, float(self.lower[leg, col]), "lower", "m",
+                                              self.basis_of(col)))
                 elif v > ahi[leg][col]:
-                    out.append(LimitViolation(*who, v, float(self.upper[leg, col]), "upper", "m"))
+                    out.append(LimitViolation(*who, v, float(self.upper[leg, col]), "upper", "m",
+                                              self.basis_of(col)))
         return out
 
     def tilt_violations(self, rotation: NDArray) -> list[LimitViolation]:
@@ -130,7 +146,8 @@ class Limits:
         """
         tilt = rotule_tilt(rotation)
         if tilt > self.accept_tilt:
-            return [LimitViolation("", "rotule_tilt", tilt, self.rotule_tilt_max, "upper", "rad")]
+            return [LimitViolation("", "rotule_tilt", tilt, self.rotule_tilt_max, "upper", "rad",
+                                   self.tilt_basis)]
         return []
 
     def check(

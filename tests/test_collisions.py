@@ -42,6 +42,14 @@ def _box_top(robot, gd, name):
     return gd.oMg[k].translation[2] + _geom(robot, name).geometry.halfSide[2]
 
 
+def _box_bottom(robot, gd, name):
+    """Height [m] of the lowest point of a box, whatever its orientation: its centre less its half
+    extent along z, the sum of its half sides times the z components of its axes."""
+    k = robot.collision_model.getGeometryId(name)
+    M = gd.oMg[k]
+    return M.translation[2] - float(np.abs(M.rotation[2]) @ _geom(robot, name).geometry.halfSide)
+
+
 def _disc_underside(robot, gd):
     """Height [m] of the platform disc's underside while the platform is not tilted."""
     k = robot.collision_model.getGeometryId("platform_disc")
@@ -59,7 +67,7 @@ def test_every_pair_is_checked_or_excluded_once(robot):
     cats = {p.category: p for p in ch.pairs}
     assert "leg-leg" in cats and "leg-platform" in cats
     base = [(p.first, p.second) for p in ch.pairs if p.category == "platform-base"]
-    assert base == [("base_plate", "platform_disc")]
+    assert base == [("base_plate", "platform_disc"), *(("base_plate", f"{leg}_socket_0") for leg in "ABC")]
 
 
 def test_excluded_pairs_are_the_construction_ones(robot):
@@ -67,19 +75,24 @@ def test_excluded_pairs_are_the_construction_ones(robot):
     for p in ch.excluded:
         a, b = p.first, p.second
         fixed = all(x == "base_plate" or "leg_mount" in x for x in (a, b))
-        same_leg = a[:2] == b[:2] and a[1] == "_"
-        rotule_body = "platform_disc" in (a, b) and any(k in a + b for k in ("rotule", "slide_carriage"))
-        assert fixed or same_leg or rotule_body, (a, b, p.reason)
-    # A rotule ball is joined to the platform by its (unmodelled) socket. The disc covers
-    # the rotule (e = 15.96 mm < its radius 22 mm), so at home the ball's top is the
-    # clearance c minus the ball radius r_b below the underside: c - r_b (geometry file and
-    # URDF sphere; 5 - 1.5 = 3.5 mm nominal). GJK distance tolerance: _tolerance.
-    joined = [p for p in ch.excluded if "rotule" in p.first and p.second == "platform_disc"]
+        on_platform = all(x == "platform_disc" or x.endswith("_socket_0") for x in (a, b))
+        same_leg = a[:2] == b[:2] and a[1] == "_"  # a leg's socket included
+        ball_or_neck = any(x.endswith(("_rotule_0", "_rotule_neck_0")) for x in (a, b))
+        rotule = "platform_disc" in (a, b) and ball_or_neck
+        assert fixed or on_platform or same_leg or rotule, (a, b, p.reason)
+    # A rotule's ball is joined to the platform by its socket. The disc covers the rotule
+    # (e = 15.96 mm < its radius 22 mm), so at home the ball's top is the clearance c minus the
+    # ball radius r_b below the underside: c - r_b (5 - 1.5 = 3.5 mm nominal); the socket holds
+    # the ball (they overlap). GJK distance tolerance: _tolerance.
+    joined = [p for p in ch.excluded if p.first.endswith("_rotule_0") and p.second == "platform_disc"]
     assert len(joined) == 3
-    clearance = robot.geometry.value("body.platform_clearance")
+    clearance = robot.geometry.value("dimensions.platform_clearance")
     for p in joined:
         ball = _geom(robot, p.first).geometry.radius
         assert p.home_distance == pytest.approx(clearance - ball, abs=_tolerance(ch))
+    held = [p for p in ch.excluded if p.first.endswith("_rotule_0") and p.second.endswith("_socket_0")]
+    assert [p.first[0] for p in held] == [p.second[0] for p in held] == list("ABC")
+    assert all(p.home_distance < 0 and "tilt limit" in p.reason for p in held)
     # the rough shapes of a leg's stacked stages overlap at home: that is why a leg is not
     # checked against itself
     assert any(p.home_distance < 0 for p in ch.excluded if "same leg" in p.reason)
@@ -102,42 +115,50 @@ def test_robot_collision_model_untouched(robot):
 def test_platform_lowered_onto_the_tangential_carriages(robot):
     """Lowering the platform: its underside meets the three tangential carriages' tops.
 
-    At home the gap is the vertical one between the shapes' placements (by hand: the
-    carriage top is 4 + 8.5 + 4.5 = 17 mm above the leg mount frame and the rotule centre
-    4 + 8.5 + 1 + 3.2 = 16.7 mm, so the gap is c - 0.3 mm = 4.7 mm). That is more than the
-    z travel 6 mm / sqrt(3) = 3.46 mm (radial stroke sqrt(3) z, docs: conventions), so the
-    contact lies beyond travel; the checker does not judge travel, and z = -5.5 mm gives
-    the vertical overlap top - underside = 0.8 mm (a horizontal way out is longer: the disc
+    At home the gap is the vertical one between the shapes' placements (by hand: the two
+    stages stand on the base plate's top, so the carriage top is 2 x 8.5 = 17 mm above it, and
+    the rotule centre is h_E = 16.71 mm above it, so the gap is c - 0.29 mm = 4.71 mm). That is
+    more than the z travel 6 mm / sqrt(3) = 3.46 mm (radial stroke sqrt(3) z, docs: conventions),
+    so the contact lies beyond travel; the checker does not judge travel, and z = -5.5 mm gives
+    the vertical overlap top - underside = 0.79 mm (a horizontal way out is longer: the disc
     reaches 0.54 mm past the carriage's inner edge at home, and the carriage has moved in by
-    sqrt(3) 5.5 = 9.5 mm). Expected values from the shapes' own placements; coal: _tolerance.
+    sqrt(3) 5.5 = 9.5 mm). The rails, moving down with the rotules, reach into the base plate
+    there too, by their lowest point's depth (pushing a long thin rail sideways out of the plate
+    is longer). Expected values from the shapes' own placements; coal: _tolerance.
     """
     ch = robot.collision_checker
     gd0 = _placements(robot, robot.configuration(Pose()))
     carriages = [p for p in ch.pairs if "tangential_carriage" in p.first and p.second == "platform_disc"]
     assert len(carriages) == 3
     z_travel = -robot.limits.lower[0, 0] / math.sqrt(3)  # radial q = sqrt(3) z hits -6 mm
-    clearance = robot.geometry.value("body.platform_clearance")
+    clearance = robot.geometry.value("dimensions.platform_clearance")
     for p in carriages:
         gap = _disc_underside(robot, gd0) - _box_top(robot, gd0, p.first)
-        assert gap == pytest.approx(clearance - 0.3 * MM, abs=1e-15)  # placements vs hand: rounding
+        assert gap == pytest.approx(clearance - 0.29 * MM, abs=1e-15)  # placements vs hand: rounding
         assert p.home_distance == pytest.approx(gap, abs=_tolerance(ch))
         assert gap > z_travel
     q = robot.configuration(Pose.from_mm_deg(z=-5.5))
     hits = ch.collisions(q)
     assert {(c.first, c.second) for c in hits} == {
-        (f"{leg}_tangential_carriage_0", "platform_disc") for leg in "ABC"
+        *((f"{leg}_tangential_carriage_0", "platform_disc") for leg in "ABC"),
+        *(("base_plate", f"{leg}_slide_rail_0") for leg in "ABC"),
     }
     gd = _placements(robot, q)
     underside = _disc_underside(robot, gd)
     for c in hits:
-        top = _box_top(robot, gd, c.first)
-        assert c.penetration == pytest.approx(top - underside, abs=_tolerance(ch))
+        if c.first == "base_plate":
+            depth = _box_top(robot, gd, "base_plate") - _box_bottom(robot, gd, c.second)
+        else:
+            depth = _box_top(robot, gd, c.first) - underside
+        assert c.penetration == pytest.approx(depth, abs=_tolerance(ch))
         assert c.unit == "m" and "penetration" in str(c)
+        assert "(assumed: " in str(c)  # every shape here rests on assumed dimensions
 
 
 def test_legs_against_each_other(robot):
     """A hand-made configuration (outside travel, which the checker does not judge): legs
-    A and B driven 26 mm inward meet near the centre."""
+    A and B driven 26 mm inward meet near the centre, and C's slide there (its rail reaches to
+    4 mm of the centre)."""
     ch = robot.collision_checker
     q = pin.neutral(robot.model)
     for leg in robot.assembly.legs[:2]:
@@ -146,19 +167,21 @@ def test_legs_against_each_other(robot):
     q[k + 2] = 30 * MM  # lift the platform out of the way
     hits = {(c.first, c.second) for c in ch.collisions(q)}
     assert hits, "legs A and B must collide"
-    assert all(a[0] == "A" and b[0] == "B" for a, b in hits)
+    assert all(a[0] in "AB" and b[0] in "BC" and a[0] != b[0] for a, b in hits)
     assert ("A_radial_carriage_0", "B_radial_carriage_0") in hits
+    assert {b for _, b in hits if b[0] == "C"} <= {"C_slide_rail_0", "C_slide_block_0"}
 
 
 def test_platform_against_base(robot):
     """A hand-made configuration (platform alone moved): the platform's underside sunk 1 mm
     below the base plate's top. The penetration is that vertical overlap: pushing the disc
     (3 mm thick) down through the 3 mm plate, or sideways out of the 115 x 101.4 mm plate
-    (disc radius 22 mm), is longer. Expected value from the shapes' placements; coal: _tolerance."""
+    (disc radius 22 mm), is longer. Expected value from the shapes' placements; coal: _tolerance.
+    The sockets, hanging below the underside, are deeper in the plate."""
     ch = robot.collision_checker
     q = pin.neutral(robot.model)
     k = robot.assembly.platform_idx_q
-    clearance = robot.geometry.value("body.platform_clearance")
+    clearance = robot.geometry.value("dimensions.platform_clearance")
     q[k + 2] = -robot.home_position[2] - clearance - 1 * MM  # underside at z = -1 mm
     hits = {(c.first, c.second): c.penetration for c in ch.collisions(q)}
     assert ("base_plate", "platform_disc") in hits
@@ -170,13 +193,14 @@ def test_platform_against_base(robot):
 
 def test_batch_equals_single_and_mask(robot):
     ch = robot.collision_checker
-    # z = -5.5 mm and rx = -2, ry = 12.5 deg collide (tests above, test_reachability), home does not
+    # z = -5.5 mm (3 carriages, 3 rails) and rx = -2, ry = 12.5 deg collide (tests above,
+    # test_reachability), home does not
     poses = np.array([[0, 0, -5.5e-3, 0, 0, 0], [0, 0, 0, 0, 0, 0], [0, 0, 0, -2 * DEG, 12.5 * DEG, 0]])
     Q = robot.pose_evaluator.configurations(
         robot.igm_batch(poses), *__import__("smarpod_pin").pose.rigid_motions(poses, robot.home_position)
     )
     B = ch.penetrations_batch(Q)
-    assert (~np.isnan(B)).sum(axis=1).tolist() == [3, 0, 1]
+    assert (~np.isnan(B)).sum(axis=1).tolist() == [6, 0, 1]
     for n in range(3):
         np.testing.assert_array_equal(B[n], ch.penetrations(Q[n]))
     M = ch.penetrations_batch(Q, mask=np.array([False, True, True]))
@@ -216,7 +240,7 @@ def test_tilted_platform_penetration_grows(robot):
     The lowest point of the platform is its underside's rim at azimuth 0 (the point
     E0 + c R e_z + r R e_x), at z_low = h_E + c cos(ry) - r sin(ry) (c clearance, r disc
     radius). While z_low is above the carriages' tops, the horizontal plane through the
-    tops separates them: no collision (ry = 12 deg). Past the contact (about 12.05 deg,
+    tops separates them: no collision (ry = 12 deg). Past the contact (about 12.07 deg,
     within the ry travel of 13.68 deg) only A's carriage is hit and the penetration grows
     with the tilt (monotone on this segment). It is the smallest overlap over all
     directions, so at most the vertical one, top - z_low (here the rim crosses the
@@ -224,8 +248,8 @@ def test_tilted_platform_penetration_grows(robot):
     """
     ch = robot.collision_checker
     h_e = robot.home_position[2]
-    c = robot.geometry.value("body.platform_clearance")
-    r = robot.geometry.value("body.platform_radius")
+    c = robot.geometry.value("dimensions.platform_clearance")
+    r = robot.geometry.value("dimensions.platform_radius")
     pens = []
     for ry in (12.0, 12.5, 13.0, 13.5):
         q = robot.configuration(Pose.from_mm_deg(ry=ry))

@@ -91,12 +91,12 @@ def test_malformed_geometry_files(tmp_path):
         "not valid TOML": good + "\n[oops\n",
         "missing key": good.replace("home_height =", "# home_height ="),
         "unit must be one of": good.replace('value = 15.96, unit = "mm"', 'value = 15.96, unit = "furlong"'),
-        "must be positive": good.replace("value = 15.96", "value = -15.96"),
+        "outside its plausible range": good.replace("value = 15.96", "value = -15.96"),
         "list of 3 numbers": good.replace("[30.0, 150.0, 270.0]", "[30.0, 150.0]"),
         "must be numeric": good.replace("value = 16.71", 'value = "high"'),
         "must be a number": good.replace("value = 16.71", "value = [16.71, 1.0]"),
         "must be finite": good.replace("value = 16.71", "value = nan"),
-        "schema": good.replace("schema = 1", "schema = 7"),
+        "schema": good.replace("schema = 2", "schema = 7"),
         "3 distinct": good.replace('["A", "B", "C"]', '["A", "A", "C"]'),
     }
     for needle, text in cases.items():

@@ -26,22 +26,40 @@ def test_urdf_parses_with_an_independent_parser_and_agrees_with_pinocchio():
     for k, name in enumerate(("radial", "tangential", "passive"), start=1):
         j = joints[name]
         assert j.type == "prismatic"
-        assert model.lowerPositionLimit[k - 1] == j.limit.lower
-        assert model.upperPositionLimit[k - 1] == j.limit.upper
         np.testing.assert_allclose(model.jointPlacements[k].translation, j.origin[:3, 3], atol=0)
+        if name == "passive":  # its travel is the geometry file's: no bounds in the URDF
+            assert j.limit.lower is None and j.limit.upper is None
+            continue
+        assert model.lowerPositionLimit[k - 1] == j.limit.lower == -0.006
+        assert model.upperPositionLimit[k - 1] == j.limit.upper == 0.006
     assert {link.name for link in urdf.robot.links} >= {"leg_mount", "rotule"}
-    # stage bodies have the SLC-1720-S footprint 22 x 17 mm
-    boxes = [v.geometry.box.size for link in urdf.robot.links for v in link.visuals if v.geometry.box]
-    assert any(sorted(b[:2]) == pytest.approx([0.017, 0.022]) for b in boxes)
-    # every link has a visual and a collision primitive
-    assert all(link.visuals and link.collisions for link in urdf.robot.links)
+    # the shapes are the geometry file's dimensions: the URDF has none
+    assert not any(link.visuals or link.collisions for link in urdf.robot.links)
+
+
+def test_the_robots_shapes_and_passive_travel_come_from_the_dimensions():
+    robot = SmarPod.nominal()
+    d = robot.geometry.dimensions
+    np.testing.assert_array_equal(robot.limits.lower[:, 2], d["passive_travel"][0])
+    np.testing.assert_array_equal(robot.limits.upper[:, 2], d["passive_travel"][1])
+    gm = robot.collision_model
+    mount = gm.geometryObjects[gm.getGeometryId("A_leg_mount_0")].geometry
+    L, W, _ = d["stage_size"]  # the SLC-1720-S footprint 22 x 17 mm, its stator part of its height
+    np.testing.assert_allclose(2 * mount.halfSide, [L, W, d["stage_stator_height"]], rtol=1e-15)
+    # drawn and checked alike: the visual model holds the same shapes, in the same places
+    for go in gm.geometryObjects:
+        vo = robot.visual_model.geometryObjects[robot.visual_model.getGeometryId(go.name)]
+        assert vo.parentJoint == go.parentJoint and vo.placement == go.placement
+        assert type(vo.geometry) is type(go.geometry)
 
 
 def test_every_value_has_its_source():
     g = Geometry.nominal()
     assert all(q.source for q in g.quantities.values())
     assert "thesis" in g.source("assembly.rotule_circumradius")
-    assert "assumed" in g.source("limits.rotule_tilt_max")
+    assert g.status("rotule_tilt_max") == "assumed" and g.status("stage_size") == "datasheet"
+    assert all(q.status in ("assumed", "measured", "datasheet") for k, q in g.quantities.items()
+               if k.startswith("dimensions."))
 
 
 def test_geometry_round_trips_through_toml(tmp_path):

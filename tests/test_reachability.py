@@ -76,10 +76,10 @@ def test_collision_reasons_by_hand(robot):
     the tilt theta = acos(n_z). The platform's lowest point is on its underside's rim
     (clearance c above E, radius r): z_low = h_E + c cos(theta) - r sin(theta), at
     c sin(theta) + r cos(theta) from the z axis towards n's horizontal part. The carriage
-    top is at h_E + 0.3 mm (URDF: 4 + 8.5 + 4.5 = 17 mm above the leg mount frame, the
-    rotule centre 4 + 8.5 + 1 + 3.2 = 16.7 mm). The lowest point lies over the inside of
+    top is at h_E + 0.29 mm (the dimensions: two 8.5 mm stages on the base plate's top, 17 mm,
+    and the rotule centre at h_E = 16.71 mm). The lowest point lies over the inside of
     that top face (checked on the carriage's placement, over 1 mm from its edges), so the
-    penetration is the vertical overlap top - z_low = 0.2418 mm: tilting the direction of
+    penetration is the vertical overlap top - z_low = 0.2318 mm: tilting the direction of
     separation off z adds the face's extent beyond that point, and a sideways way out is
     millimetres long.
     """
@@ -88,14 +88,14 @@ def test_collision_reasons_by_hand(robot):
     assert not r.ok and r.limit_violations == ()
     assert [(c.first, c.second) for c in r.collisions] == [("A_tangential_carriage_0", "platform_disc")]
     h_e = robot.home_position[2]
-    c = robot.geometry.value("body.platform_clearance")
-    rad = robot.geometry.value("body.platform_radius")
+    c = robot.geometry.value("dimensions.platform_clearance")
+    rad = robot.geometry.value("dimensions.platform_radius")
     rx, ry = pose.rx, pose.ry
     n = np.array([math.sin(ry), -math.sin(rx) * math.cos(ry), math.cos(rx) * math.cos(ry)])
     theta = math.acos(n[2])
     low = np.append(n[:2] / np.linalg.norm(n[:2]) * (c * math.sin(theta) + rad * math.cos(theta)),
                     h_e + c * math.cos(theta) - rad * math.sin(theta))
-    top = h_e + 0.3 * MM
+    top = h_e + 0.29 * MM
     gm = robot.collision_model
     gd = pin.GeometryData(gm)
     pin.updateGeometryPlacements(robot.model, robot.model.createData(), gm, gd, robot.configuration(pose))
@@ -160,16 +160,17 @@ def test_counts_and_labels(robot):
 
 def test_feasible_mode_checks_only_feasible(robot):
     """Pose 0, z = -5.5 mm, is beyond the radial and passive travels of every leg
-    (sqrt(3) z = -9.53 mm, 2 z = -11 mm) and its platform sinks 0.8 mm into the three
-    tangential carriages (test_collisions); pose 1 is within every limit and collides with
-    A's carriage (test_collision_reasons_by_hand). "feasible" checks pose 1 only."""
+    (sqrt(3) z = -9.53 mm, 2 z = -11 mm), its platform sinks 0.79 mm into the three
+    tangential carriages and its rails into the base plate (test_collisions); pose 1 is within
+    every limit and collides with A's carriage (test_collision_reasons_by_hand). "feasible"
+    checks pose 1 only."""
     P = np.array([[0, 0, -5.5e-3, 0, 0, 0], TILT_ONTO_A])
     res = robot.reachable_batch(P, collisions="feasible")
     assert res.collision_checked.tolist() == [False, True]
     assert res.limit_violated.sum(axis=1).tolist() == [6, 0]
     assert np.isnan(res.penetration[0]).all() and res.colliding[1].sum() == 1
     full = robot.reachable_batch(P, collisions="all")
-    assert full.collision_checked.all() and full.colliding.sum(axis=1).tolist() == [3, 1]
+    assert full.collision_checked.all() and full.colliding.sum(axis=1).tolist() == [6, 1]
     np.testing.assert_array_equal(res.ok, full.ok)  # same verdict: only reasons may be fewer
     np.testing.assert_array_equal(res.penetration[1], full.penetration[1])
 
@@ -242,7 +243,7 @@ def test_datasheet_travels_against_the_model(robot, ranges):
     """Datasheet single-axis full travels (thesis Table 2.2), +- half about home.
 
     Every one lies within the model's travel and rotule-tilt limits, and is collision-free
-    with the geometry file's [body] shapes (platform underside 5 mm above the rotule
+    with the shapes of the geometry file's [dimensions] (platform underside 5 mm above the rotule
     centres: the value the file documents as chosen for that; with 1.5 mm the platform hit
     the tangential carriages at z = -1.2 mm and tilts of 3-4 deg). The model's own ranges
     are reported beside them; each end is set by a named limit or collision.

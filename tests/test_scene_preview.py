@@ -247,11 +247,11 @@ def test_highlight_draws_the_bodies_red_where_they_are_in_that_frame(sem, scene)
 
 def test_highlight_defaults_and_refusals(sem, scene):
     preview = still(sem, Pose()).highlight()
-    assert preview.highlights[0].names == ("platform_disc", "stub", "sample")
+    sockets = tuple(f"{leg}_socket_0" for leg in "ABC")
+    assert preview.highlights[0].names == ("platform_disc", *sockets, "stub", "sample")
     objects = by_path(commands(preview.html()), "set_object")
     assert {p for p in objects if "highlight" in p} == {
-        "/meshcat/highlight/frame_0/platform_disc", "/meshcat/highlight/frame_0/stub",
-        "/meshcat/highlight/frame_0/sample"}
+        f"/meshcat/highlight/frame_0/{n}" for n in ("platform_disc", *sockets, "stub", "sample")}
     with pytest.raises(InvalidInputError, match="pole_pice"):
         preview.highlight(0, ["pole_pice"])  # a typo: the nearest name is suggested
     with pytest.raises(OutOfRangeError):
@@ -276,9 +276,11 @@ def test_names_of_reasons(sem, scene):
         "something else",
     ]
     assert names_of_reasons(asm, reasons, scene) == (
-        "sample", "pole_piece", "A_radial_carriage_0", "B_slide_carriage_0", "B_rotule_0")
+        "sample", "pole_piece", "A_radial_carriage_0", "A_tangential_stator_0", "B_slide_rail_0",
+        "B_rotule_neck_0", "B_rotule_0")
     tilt = LimitViolation("", "rotule_tilt", 0.7, 0.6, "upper", "rad")  # a platform limit: every rotule
-    assert names_of_reasons(asm, [tilt]) == ("A_rotule_0", "B_rotule_0", "C_rotule_0")
+    assert names_of_reasons(asm, [tilt]) == tuple(
+        f"{leg}_{part}" for leg in "ABC" for part in ("rotule_neck_0", "rotule_0", "socket_0"))
     assert names_of_reasons(asm, [Collision("sample", "pole_piece", 1e-4)]) == ()  # no scene: unknown names
 
 

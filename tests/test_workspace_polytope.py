@@ -223,7 +223,7 @@ def test_tilt_and_collisions_on_top(robot):
     # The polytope is the travel limits only; collisions are checked on top. Tilted by
     # rx = -2, ry = 12.5 deg (about E) the platform's lowest point, on its underside's rim,
     # is at z_low = h_E + c cos(theta) - r sin(theta), theta = acos(cos rx cos ry), over A's
-    # tangential carriage whose top is at h_E + 0.3 mm (test_reachability: by hand, 0.24 mm
+    # tangential carriage whose top is at h_E + 0.29 mm (test_reachability: by hand, 0.23 mm
     # below it). Both translations are within travel; at t = 0 the platform hits A's
     # carriage, lifted by 0.5 mm its lowest point is above every carriage top, so the
     # horizontal plane through the tops separates it from them.
@@ -232,9 +232,9 @@ def test_tilt_and_collisions_on_top(robot):
     t = np.array([[0, 0, 0], [0, 0, 0.5 * MM]])
     assert wst.contains(t).all()
     theta = math.acos(math.cos(rx) * math.cos(ry))
-    c, r = robot.geometry.value("body.platform_clearance"), robot.geometry.value("body.platform_radius")
+    c, r = (robot.geometry.value(f"dimensions.platform_{k}") for k in ("clearance", "radius"))
     z_low = robot.home_position[2] + c * math.cos(theta) - r * math.sin(theta)
-    top = robot.home_position[2] + 0.3 * MM
+    top = robot.home_position[2] + 0.29 * MM
     assert z_low < top < z_low + t[1, 2]
     res = wst.check(t)
     assert res.ok.tolist() == [False, True] and res.within_limits.all()

@@ -126,7 +126,7 @@ def low_tilt_robot():
     from smarpod_pin import Geometry, SmarPod, resources
 
     d = tomllib.loads(resources.nominal_geometry_path().read_text())
-    d["limits"]["rotule_tilt_max"]["value"] = 5.0
+    d["dimensions"]["rotule_tilt_max"]["value"] = 5.0
     return SmarPod(Geometry.from_dict(d))
 
 

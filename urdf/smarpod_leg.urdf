@@ -10,26 +10,24 @@
     u = (-cos(alpha), 0, sin(alpha))    passive slide axis, alpha = 30 deg
   so every joint value is a displacement from home along r, t, u (q = 0 at home).
 
-  This file owns the leg's own geometry: the joint axes (alpha), the travels and
-  the stage shapes. The assembly (leg azimuths, rotule circumradius e, home
-  height h_E of the platform centre) lives in the geometry TOML; the loader
-  places this leg so that its `rotule` frame at q = 0 lands on the platform's
-  rotule point, so nothing geometric is written twice.
+  This file owns the leg's kinematic chain: the joint axes (so alpha) and the
+  actuators' travels. The assembly (leg azimuths, rotule circumradius e, home
+  height h_E of the platform centre) and every size (the shapes drawn and checked
+  for collisions, the passive slide's travel, the rotule tilt limit) live in the
+  geometry TOML (its [assembly] and [dimensions]); the loader places this leg so
+  that its `rotule` frame at q = 0 lands on the platform's rotule point, and the
+  shapes from that point, so nothing geometric is written twice: the joint origins
+  below only place the frames (other values give the same robot). A link may not
+  have <visual> or <collision> elements, the passive joint no lower/upper.
 
   Sources:
     alpha = 30 deg ........ thesis SA-IGM (chapter 3): cot(alpha) = sqrt(3), 1/sin(alpha) = 2
     radial, tangential .... SLC-1720-S datasheet (thesis Table 2.3): 12 mm travel, home at
-                            mid-travel, so +-6 mm; 22 x 17 x 8.5 mm stage body
-    passive travel ........ +-10 mm, assumed (placeholder until calibration)
-    stage stacking, rail and rotule offsets: plausible sizes, not measured
+                            mid-travel, so +-6 mm
+    masses, inertias ...... plausible values, nothing kinematic
   Units: metres, radians, kilograms (URDF).
 -->
 <robot name="smarpod_leg">
-
-  <material name="stage_steel"><color rgba="0.62 0.64 0.68 1.0"/></material>
-  <material name="carriage_alu"><color rgba="0.80 0.80 0.83 1.0"/></material>
-  <material name="slide_blue"><color rgba="0.20 0.40 0.75 1.0"/></material>
-  <material name="rotule_ruby"><color rgba="0.75 0.15 0.20 1.0"/></material>
 
   <!-- Radial stage stator, fixed to the base. -->
   <link name="leg_mount">
@@ -38,15 +36,6 @@
       <mass value="0.012"/>
       <inertia ixx="3.0e-7" ixy="0" ixz="0" iyy="5.0e-7" iyz="0" izz="7.5e-7"/>
     </inertial>
-    <visual>
-      <origin xyz="0 0 0.002" rpy="0 0 0"/>
-      <geometry><box size="0.022 0.017 0.004"/></geometry>
-      <material name="stage_steel"/>
-    </visual>
-    <collision>
-      <origin xyz="0 0 0.002" rpy="0 0 0"/>
-      <geometry><box size="0.022 0.017 0.004"/></geometry>
-    </collision>
   </link>
 
   <!-- Radial actuator: axis r, travel +-6 mm (SLC-1720-S). -->
@@ -58,27 +47,13 @@
     <limit lower="-0.006" upper="0.006" effort="3.0" velocity="0.013"/>
   </joint>
 
-  <!-- Radial carriage carrying the tangential stage's stator, turned 90 deg. -->
+  <!-- Radial slider carrying the tangential stage's stator, turned 90 deg. -->
   <link name="radial_carriage">
     <inertial>
       <origin xyz="0 0 0.00425" rpy="0 0 0"/>
       <mass value="0.018"/>
       <inertia ixx="9.0e-7" ixy="0" ixz="0" iyy="9.0e-7" iyz="0" izz="1.2e-6"/>
     </inertial>
-    <visual>
-      <origin xyz="0 0 0.00225" rpy="0 0 0"/>
-      <geometry><box size="0.022 0.017 0.0045"/></geometry>
-      <material name="carriage_alu"/>
-    </visual>
-    <visual>
-      <origin xyz="0 0 0.0065" rpy="0 0 0"/>
-      <geometry><box size="0.017 0.022 0.004"/></geometry>
-      <material name="stage_steel"/>
-    </visual>
-    <collision>
-      <origin xyz="0 0 0.00425" rpy="0 0 0"/>
-      <geometry><box size="0.020 0.020 0.0085"/></geometry>
-    </collision>
   </link>
 
   <!-- Tangential actuator: axis t = -y_L, travel +-6 mm (SLC-1720-S). -->
@@ -90,55 +65,32 @@
     <limit lower="-0.006" upper="0.006" effort="3.0" velocity="0.013"/>
   </joint>
 
-  <!-- Tangential carriage carrying the inclined rail of the passive slide. -->
+  <!-- Tangential slider carrying the inclined rail of the passive slide. -->
   <link name="tangential_carriage">
     <inertial>
       <origin xyz="-0.002 0 0.003" rpy="0 0 0"/>
       <mass value="0.010"/>
       <inertia ixx="4.0e-7" ixy="0" ixz="0" iyy="3.0e-7" iyz="0" izz="6.0e-7"/>
     </inertial>
-    <visual>
-      <origin xyz="0 0 0.00225" rpy="0 0 0"/>
-      <geometry><box size="0.017 0.022 0.0045"/></geometry>
-      <material name="carriage_alu"/>
-    </visual>
-    <visual>
-      <!-- rail along u through the passive joint origin; a box along -u is a box along u -->
-      <origin xyz="-0.0085 0 0.001" rpy="0 0.5235987755982988 0"/>
-      <geometry><box size="0.016 0.004 0.0015"/></geometry>
-      <material name="slide_blue"/>
-    </visual>
-    <collision>
-      <origin xyz="0 0 0.00225" rpy="0 0 0"/>
-      <geometry><box size="0.017 0.022 0.0045"/></geometry>
-    </collision>
   </link>
 
-  <!-- Passive slide: axis u = (-cos 30 deg, 0, sin 30 deg), travel +-10 mm (assumed). -->
+  <!-- Passive slide: axis u = (-cos 30 deg, 0, sin 30 deg); its travel is the geometry file's
+       dimensions.passive_travel (no lower/upper here: one place for it). -->
   <joint name="passive" type="prismatic">
     <parent link="tangential_carriage"/>
     <child link="slide_carriage"/>
     <origin xyz="-0.0085 0 0.001" rpy="0 0 0"/>
     <axis xyz="-0.8660254037844386 0 0.5"/>
-    <limit lower="-0.010" upper="0.010" effort="0.0" velocity="1.0"/>
+    <limit effort="0.0" velocity="1.0"/>
   </joint>
 
-  <!-- Slide carriage holding the rotule's socket at its inner, upper end. -->
+  <!-- Slide carriage, carrying the rotule's ball on its neck. -->
   <link name="slide_carriage">
     <inertial>
       <origin xyz="-0.00275 0 0.0016" rpy="0 0 0"/>
       <mass value="0.002"/>
       <inertia ixx="1.0e-8" ixy="0" ixz="0" iyy="1.0e-8" iyz="0" izz="1.0e-8"/>
     </inertial>
-    <visual>
-      <origin xyz="-0.00275 0 0.0016" rpy="0 0.5235987755982988 0"/>
-      <geometry><box size="0.007 0.005 0.003"/></geometry>
-      <material name="slide_blue"/>
-    </visual>
-    <collision>
-      <origin xyz="-0.00275 0 0.0016" rpy="0 0.5235987755982988 0"/>
-      <geometry><box size="0.007 0.005 0.003"/></geometry>
-    </collision>
   </link>
 
   <!-- Rotule centre: a frame (Pinocchio turns the fixed joint into frames). -->
@@ -154,15 +106,6 @@
       <mass value="0.0005"/>
       <inertia ixx="5.0e-10" ixy="0" ixz="0" iyy="5.0e-10" iyz="0" izz="5.0e-10"/>
     </inertial>
-    <visual>
-      <origin xyz="0 0 0" rpy="0 0 0"/>
-      <geometry><sphere radius="0.0015"/></geometry>
-      <material name="rotule_ruby"/>
-    </visual>
-    <collision>
-      <origin xyz="0 0 0" rpy="0 0 0"/>
-      <geometry><sphere radius="0.0015"/></geometry>
-    </collision>
   </link>
 
 </robot>

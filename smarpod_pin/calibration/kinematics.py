@@ -55,6 +55,7 @@ from ..assembly import (
     ROTULE_FRAME,
     Assembly,
     build_assembly,
+    dressed_leg,
     load_leg,
     prismatic_axis,
     tilt_basis,
@@ -177,7 +178,7 @@ class KinematicsEvaluator:
         self.base = base
         self._urdf = urdf
         self.urdf_path = path_arg("urdf", urdf) if urdf is not None else resources.leg_urdf_path()
-        leg = load_leg(self.urdf_path)  # the one parse
+        leg = dressed_leg(base, load_leg(self.urdf_path))  # the one parse; the shapes of base's dimensions
         self.template: Assembly = build_assembly(base, self.urdf_path, leg)
         self._urdf_text = self.template.source[2] if self.template.source else ""
         self.limits = Limits.from_model(self.template, base.rotule_tilt_max)

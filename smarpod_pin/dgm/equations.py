@@ -117,6 +117,8 @@ class DGMEquations:
         self.actuator_lower = np.array(limits.lower[:, :2])
         self.actuator_upper = np.array(limits.upper[:, :2])
         self.tilt_max = float(limits.rotule_tilt_max)
+        #: What the passive travel and the tilt limit rest on (the violations say it).
+        self.limit_basis = (limits.passive_basis, limits.tilt_basis)
         self.base_top = 0.0
         cmod = asm.collision_model
         if cmod.existGeometryName(BASE_PLATE):
@@ -178,6 +180,8 @@ class DGMEquations:
             cos_tilt=self._cos_tilt,
             tilt_max=self.tilt_max,
             base_top=self.base_top,
+            passive_basis=self.limit_basis[0],
+            tilt_basis=self.limit_basis[1],
         )
 
     # -- inputs ---------------------------------------------------------------------------

@@ -40,6 +40,9 @@ class ResultFrame:
             :data:`~smarpod_pin.limits.TILT_TOL`).
         tilt_max: Rotule tilt limit [rad] (the true limit).
         base_top: Height of the base plate's top face in ``B`` [m].
+        passive_basis, tilt_basis: What the passive travel and the tilt limit rest on
+            (:attr:`Limits.passive_basis <smarpod_pin.limits.Limits.passive_basis>`): their
+            violations carry it.
     """
 
     home_rotation: tuple[float, ...]
@@ -54,6 +57,8 @@ class ResultFrame:
     cos_tilt: float
     tilt_max: float
     base_top: float
+    passive_basis: tuple[tuple[str, str], ...] = ()
+    tilt_basis: tuple[tuple[str, str], ...] = ()
 
     def __getstate__(self) -> dict[str, object]:
         # The fields only: the cached properties below depend on which calls ran before,
@@ -119,15 +124,16 @@ class ResultFrame:
             for i in range(3)
         ]
         viol: list[LimitViolation] = []
-        names, plo, phi = self.leg_names, self.passive_lower, self.passive_upper
+        names, plo, phi, basis = self.leg_names, self.passive_lower, self.passive_upper, self.passive_basis
         for i in range(3):
             if s[i] < plo[i] - LIMIT_TOL:
-                viol.append(LimitViolation(names[i], "passive", s[i], plo[i], "lower", "m"))
+                viol.append(LimitViolation(names[i], "passive", s[i], plo[i], "lower", "m", basis))
             elif s[i] > phi[i] + LIMIT_TOL:
-                viol.append(LimitViolation(names[i], "passive", s[i], phi[i], "upper", "m"))
+                viol.append(LimitViolation(names[i], "passive", s[i], phi[i], "upper", "m", basis))
         if Rzz < self.cos_tilt:
             tilt = math.acos(max(-1.0, min(1.0, Rzz)))
-            viol.append(LimitViolation("", "rotule_tilt", tilt, self.tilt_max, "upper", "rad"))
+            viol.append(LimitViolation("", "rotule_tilt", tilt, self.tilt_max, "upper", "rad",
+                                       self.tilt_basis))
         for i in range(3):
             if z[i] <= self.base_top:
                 viol.append(LimitViolation(names[i], "rotule_height", z[i], self.base_top, "lower", "m"))

@@ -47,7 +47,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
-from ..assembly import Assembly
+from ..assembly import SOCKET, Assembly
 from ..exceptions import ArgumentTypeError, InvalidInputError
 from ..scene import Box, Cone, Cylinder, Mesh, Scene, SceneBody, Shape, Sphere
 
@@ -297,9 +297,10 @@ def names_of_reasons(
       and ``second``): both bodies;
     - a joint limit (a :class:`~smarpod_pin.exceptions.LimitViolation`: ``leg``, ``joint``):
       the collision shapes moved by that joint (joint ``<leg>_<joint>``); the rotule tilt
-      (``joint = "rotule_tilt"``, a platform limit without a leg): the rotules (the shapes
-      named ``*rotule*`` on the passive joint of the leg, or of every leg); another limit
-      without a leg: the platform's shapes.
+      (``joint = "rotule_tilt"``, a platform limit without a leg): the rotules and their
+      sockets, whose contact it is (the shapes named ``*rotule*`` on the passive joint of the
+      leg, or of every leg, then its socket ``<leg>_socket_0``); another limit without a leg:
+      the platform's shapes.
 
     Names that are neither the robot's nor the scene's are skipped; order kept, no duplicate.
     """
@@ -317,9 +318,10 @@ def names_of_reasons(
         elif hasattr(r, "leg") and hasattr(r, "joint"):
             leg, joint = str(r.leg), str(r.joint)
             if joint.startswith("rotule"):
-                for name in (f"{L.name}_passive" for L in assembly.legs if not leg or L.name == leg):
-                    on = [go.name for go in gm.geometryObjects if go.parentJoint == _joint_id(model, name)]
-                    add([n for n in on if "rotule" in n] or on)
+                for L in (L for L in assembly.legs if not leg or L.name == leg):
+                    jid = _joint_id(model, f"{L.name}_passive")
+                    on = [go.name for go in gm.geometryObjects if go.parentJoint == jid]
+                    add([*([n for n in on if "rotule" in n] or on), f"{L.name}_{SOCKET}"])
                 continue
             jid = assembly.platform_joint_id if not leg else _joint_id(model, f"{leg}_{joint}")
             add(go.name for go in gm.geometryObjects if go.parentJoint == jid)

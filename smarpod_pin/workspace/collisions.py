@@ -12,16 +12,22 @@ meet in use:
 Pairs that are joined by construction, or can never move relative to each other, are
 excluded and listed with the reason (:attr:`CollisionChecker.excluded`):
 
-- both fixed to the base (the base plate and the three leg mounts): their relative
-  placement never changes;
-- two bodies of the same leg: the stages are stacked on each other's guides (their
-  rough shapes overlap at home) and a leg cannot reach itself within its travels;
-- the rotule and the slide carriage of leg ``L`` against the platform: they are the
-  rigid body joined to the platform by the rotule ``L`` (spherical joint), so they
-  never separate. The rough shapes do not model the joint's socket: the rotule ball
-  (URDF sphere, radius :math:`r_b`) sits :math:`c - r_b` below the platform's
-  underside at home, with :math:`c` the geometry file's ``platform_clearance``. Their
-  contact is what the rotule tilt limit (:mod:`smarpod_pin.limits`) stands for.
+- both fixed to the base (the base plate and the three leg mounts), or both on the platform
+  (the disc and the sockets): their relative placement never changes;
+- two parts of the same leg (the socket of its rotule included): they ride on each other
+  (stage on stage, rail on block, ball in socket), and contacts within one leg are not
+  modelled: the assumed layout (:mod:`smarpod_pin.dimensions`, the limits page of the
+  documentation) runs the slide's rail through its own stages' outline;
+- the rotule of leg ``L`` (its ball and neck) against the platform: joined to it by the
+  rotule (spherical joint), they never separate; the socket's contact with the neck is the
+  rotule tilt limit (:mod:`smarpod_pin.limits`), which the socket's opening is derived from
+  (:func:`smarpod_pin.dimensions.socket`). The slide's rail, on the same body, is checked
+  against the platform like a stage.
+
+Each checked pair knows what it rests on (:attr:`CollisionChecker.pair_basis`): the named
+dimensions that size its two shapes, with their status (:attr:`Assembly.basis
+<smarpod_pin.assembly.Assembly.basis>`); a :class:`Collision` carries them and says which were
+assumed or measured.
 
 A pair collides when coal's collision test (through Pinocchio) says so, with the GJK
 tolerance :data:`GJK_TOLERANCE` (1e-10 m): coal then reports a collision when the shapes
@@ -69,9 +75,10 @@ import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
 from .._validate import finite_array
-from ..assembly import BASE_PLATE, Assembly
+from ..assembly import BASE_PLATE, SOCKET, Assembly
 from ..compiled import load, loaded
-from ..exceptions import ArgumentTypeError
+from ..dimensions import ROTULE_PARTS
+from ..exceptions import ArgumentTypeError, basis_note
 from ..scene import SCENE_CATEGORIES, Scene, robot_object_kinds, scene_pairs
 from . import collision_shapes as shapes
 from .collision_shapes import COLLIDES, FREE, GJK_TOLERANCE, UNDECIDED, CollisionTables, collision_tables
@@ -112,9 +119,12 @@ class Collision:
     second: str
     penetration: float
     unit: str = "m"
+    #: The named dimensions of both shapes with their status (``(("platform_radius", "assumed"), ...)``).
+    basis: tuple[tuple[str, str], ...] = ()
 
     def __str__(self) -> str:
-        return f"{self.first} collides with {self.second}: penetration {self.penetration:.6g} {self.unit}"
+        return (f"{self.first} collides with {self.second}: penetration {self.penetration:.6g} {self.unit}"
+                f"{basis_note(self.basis)}")
 
 
 @dataclass(frozen=True)
@@ -181,7 +191,8 @@ class CollisionPairInfo:
 
 
 def _owners(asm: Assembly, gm: pin.GeometryModel) -> list[tuple[str, str]]:
-    """``(kind, leg)`` of each geometry object: kind in base, mount, stage, rotule_body, platform."""
+    """``(kind, leg)`` of each geometry object: kind in base, mount, stage, rotule_body, platform, socket
+    (a leg's socket, on the platform)."""
     joint_leg: dict[int, tuple[str, bool]] = {}
     for leg in asm.legs:
         for k, j in enumerate(leg.joint_ids):
@@ -190,10 +201,12 @@ def _owners(asm: Assembly, gm: pin.GeometryModel) -> list[tuple[str, str]]:
     for go in gm.geometryObjects:
         j = go.parentJoint
         if j == asm.platform_joint_id:
-            out.append(("platform", ""))
+            leg = next((lg.name for lg in asm.legs if go.name == f"{lg.name}_{SOCKET}"), "")
+            out.append(("socket", leg) if leg else ("platform", ""))
         elif j in joint_leg:
             name, on_passive = joint_leg[j]
-            out.append(("rotule_body" if on_passive else "stage", name))
+            rotule = on_passive and go.name[len(name) + 1:] in ROTULE_PARTS
+            out.append(("rotule_body" if rotule else "stage", name))
         elif j == 0 and go.name.startswith(BASE_PLATE):
             out.append(("base", ""))
         elif j == 0:
@@ -210,23 +223,32 @@ def classify_pair(a: tuple[str, str], b: tuple[str, str]) -> tuple[str, str]:
     fixed = {"base", "mount"}
     if ka in fixed and kb in fixed:
         return "excluded", "both fixed to the base: their relative placement never changes"
-    if la and la == lb:
-        return "excluded", (
-            f"same leg {la}: its stages are stacked on each other's guides (the rough shapes "
-            "overlap at home) and a leg cannot reach itself within its travels"
-        )
+    on_platform = {"platform", "socket"}
+    if ka in on_platform and kb in on_platform:
+        return "excluded", "both on the platform: their relative placement never changes"
     kinds = {ka, kb}
+    if la and la == lb:
+        if kinds == {"socket", "rotule_body"}:
+            return "excluded", (
+                f"the socket of rotule {la} holds its ball: its contact with the neck is the rotule tilt "
+                "limit (the socket's opening is derived from it)"
+            )
+        return "excluded", (
+            f"same leg {la}: its parts ride on each other (stage on stage, rail on block, ball in "
+            "socket); contacts within a leg are not modelled (the assumed layout runs the slide's "
+            "rail through its stages' outline)"
+        )
     if "platform" in kinds and "rotule_body" in kinds:
         leg = la or lb
         return "excluded", (
             f"the rigid body of rotule {leg} is joined to the platform by the rotule (spherical "
-            "joint, its socket not modelled): they never separate; their contact is the rotule "
-            "tilt limit"
+            "joint, the ball held by its socket): they never separate; the socket's contact with "
+            "the neck is the rotule tilt limit"
         )
-    if "platform" in kinds and "base" in kinds:
+    if kinds & on_platform and "base" in kinds:
         return "platform-base", "the platform against the base plate"
-    if "platform" in kinds:
-        return "leg-platform", f"leg {la or lb} against the platform"
+    if kinds & on_platform:
+        return "leg-platform", f"leg {la if ka not in on_platform else lb} against the platform"
     if "base" in kinds:
         return "leg-base", f"leg {la or lb} against the base plate"
     return "leg-leg", f"leg {la} against leg {lb}"
@@ -339,6 +361,12 @@ class CollisionChecker:
         # cylinders, cones and meshes go to coal (broad phase first).
         coal_only = {g for g in self.scene_geometries if not _box_or_sphere(gm.geometryObjects[g].geometry)}
         self.tables: CollisionTables | None = collision_tables(self.model, gm, coal_only)
+        basis = assembly.basis
+        #: What each checked pair rests on: the named dimensions of its two shapes and their status
+        #: (:attr:`Assembly.basis <smarpod_pin.assembly.Assembly.basis>`; a scene body's are none).
+        self.pair_basis: tuple[tuple[tuple[str, str], ...], ...] = tuple(
+            tuple(dict.fromkeys((*basis.get(p.first, ()), *basis.get(p.second, ())))) for p in self.pairs
+        )
         #: Indices (in :attr:`pairs`) of the pairs with a scene body (the clearance's pairs).
         self.scene_pairs: tuple[int, ...] = tuple(
             k for k, p in enumerate(self.pairs) if p.category in SCENE_CATEGORIES
@@ -425,7 +453,7 @@ class CollisionChecker:
         """Every colliding checked pair in configuration ``q_pin`` (nq,), with its penetration [m]."""
         pen = self.penetrations(q_pin)
         return [
-            Collision(self.pairs[k].first, self.pairs[k].second, float(pen[k]))
+            Collision(self.pairs[k].first, self.pairs[k].second, float(pen[k]), basis=self.pair_basis[k])
             for k in np.flatnonzero(~np.isnan(pen))
         ]
 

@@ -112,6 +112,18 @@ class Reachability:
         """The colliding pairs."""
         return tuple(r for r in self.reasons if isinstance(r, Collision))
 
+    @property
+    def basis(self) -> tuple[tuple[str, str], ...]:
+        """The named dimensions (with their status) the refusal rests on: those of every violated
+        passive travel or tilt limit and of every colliding pair's shapes, in order, each once
+        (empty when reachable, or refused by the actuators' travels or the scene alone)."""
+        return tuple(dict.fromkeys(b for r in self.reasons for b in getattr(r, "basis", ())))
+
+    @property
+    def assumed(self) -> tuple[str, ...]:
+        """The assumed dimensions the refusal rests on (:attr:`basis` with status ``"assumed"``)."""
+        return tuple(k for k, s in self.basis if s == "assumed")
+
     def __str__(self) -> str:
         if self.ok:
             return "reachable" + ("" if self.collisions_checked else " (collisions not checked)")
@@ -142,6 +154,8 @@ class BatchReachability:
         collision_checked: (N,) bool: where collisions were checked.
         limits: The robot's limits.
         pair_names: ``(first, second)`` of each checked pair (P).
+        pair_basis: What each pair rests on (:attr:`CollisionChecker.pair_basis
+            <smarpod_pin.workspace.collisions.CollisionChecker.pair_basis>`; empty: not known).
         clearance: (N,) [m] the scene's clearance where it was asked for (``min_clearance``
             > 0 and collisions checked), ``nan`` elsewhere.
         clearance_pair: (N,) index into ``pair_names`` of the closest scene pair (``-1``: none).
@@ -158,6 +172,7 @@ class BatchReachability:
     clearance: NDArray | None = field(default=None, repr=False)
     clearance_pair: NDArray | None = field(default=None, repr=False)
     min_clearance: float = 0.0
+    pair_basis: tuple[tuple[tuple[str, str], ...], ...] = field(default=(), repr=False)
 
     def __post_init__(self) -> None:
         n = self.q.shape[0]
@@ -227,16 +242,19 @@ class BatchReachability:
         for i, leg in enumerate(lim.leg_names):
             for j, joint in enumerate(lim.joint_names):
                 v = float(self.q[k, i, j])
+                basis = lim.basis_of(j)
                 if flags[6 * i + 2 * j]:
-                    out.append(LimitViolation(leg, joint, v, float(lim.lower[i, j]), "lower", "m"))
+                    out.append(LimitViolation(leg, joint, v, float(lim.lower[i, j]), "lower", "m", basis))
                 if flags[6 * i + 2 * j + 1]:
-                    out.append(LimitViolation(leg, joint, v, float(lim.upper[i, j]), "upper", "m"))
+                    out.append(LimitViolation(leg, joint, v, float(lim.upper[i, j]), "upper", "m", basis))
         if flags[18]:
             tilt = float(self.tilt[k])
-            out.append(LimitViolation("", "rotule_tilt", tilt, lim.rotule_tilt_max, "upper", "rad"))
+            out.append(LimitViolation("", "rotule_tilt", tilt, lim.rotule_tilt_max, "upper", "rad",
+                                      lim.tilt_basis))
         for p in np.flatnonzero(self.colliding[k]):
             a, b = self.pair_names[p]
-            out.append(Collision(a, b, float(self.penetration[k, p])))
+            out.append(Collision(a, b, float(self.penetration[k, p]),
+                                 basis=self.pair_basis[p] if self.pair_basis else ()))
         c = int(self.clearance_pair[k])
         if self.too_close[k] and not self.colliding[k, c]:
             a, b = self.pair_names[c]
@@ -268,6 +286,7 @@ class BatchReachability:
             clearance=np.concatenate([p.clearance for p in parts]),
             clearance_pair=np.concatenate([p.clearance_pair for p in parts]),
             min_clearance=first.min_clearance,
+            pair_basis=first.pair_basis,
         )
 
 
@@ -385,6 +404,7 @@ class PoseEvaluator:
             clearance=clear,
             clearance_pair=pair,
             min_clearance=float(min_clearance),
+            pair_basis=self.checker.pair_basis,
         )
 
     def evaluate(
