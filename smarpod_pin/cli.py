@@ -168,8 +168,14 @@ def cmd_demo(args: argparse.Namespace) -> int:
         return 0
     print(f"smarpod-pin {__version__} - {robot.geometry.name}")
     print("Thesis protocol (section 4.2): two -1 mm z translations, then three 1 deg rotations about z.")
+    lim = robot.limits
+
+    def travel(j: int) -> str:
+        lo, hi = lim.lower[0, j] / MM, lim.upper[0, j] / MM
+        return f"+-{hi:g} mm" if lo == -hi else f"{lo:+g} .. {hi:+g} mm"
+
     print("Joint values from the closed-form IGM, displacements from home; travel used in % of the")
-    print("one-sided travel (actuators +-6 mm, passive slides +-10 mm).\n")
+    print(f"one-sided travel (actuators {travel(0)}, passive slides {travel(2)}).\n")
     for k, s in enumerate(steps):
         x, y, z, rx, ry, rz = s["pose_mm_deg"]
         print(f"step {k}: {s['step']:<10} pose x={x:g} y={y:g} z={z:g} mm, rx={rx:g} ry={ry:g} rz={rz:g} deg")
@@ -624,6 +630,10 @@ def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
         add_calibrate(sub, parents=[common], epilog=EPILOG)
     else:
         sub.add_parser("calibrate", help=CALIBRATE_HELP, parents=[common], epilog=EPILOG)
+
+    from .dimensions_cli import add_commands as add_dimension_commands
+
+    add_dimension_commands(add)
 
     p = add("preview", "standalone meshcat HTML of the robot at a pose or actuator values (1: unreachable)")
     _add_pose_flags(p)
