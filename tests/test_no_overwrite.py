@@ -3,11 +3,12 @@
 Every writer of the package (the command line's ``preview --out``, ``workspace --plot``,
 ``calibrate --output-toml``; the library's ``Preview.save_html``, ``Scene.to_toml``,
 ``save_measurements``, ``IdentificationResult.save``) is pointed at every kind of file its
-work reads -- the geometry file, the URDF, a mesh the URDF names, the scene file, a mesh the
-scene names, a measurement file -- spelt four ways: the same path, another spelling of it
-(``folder/../folder/name``), a symbolic link to it, a hard link to it. Each time the write is
-refused with :class:`~smarpod_pin.exceptions.OutputFileError` (exit status 2 on the command
-line) naming the output and the input, and the input is left byte for byte as it was.
+work reads -- the geometry file, the URDF (which names no file: the shapes come from the
+geometry's dimensions), the scene file, a mesh the scene names, a measurement file -- spelt
+four ways: the same path, another spelling of it (``folder/../folder/name``), a symbolic link
+to it, a hard link to it. Each time the write is refused with
+:class:`~smarpod_pin.exceptions.OutputFileError` (exit status 2 on the command line) naming the
+output and the input, and the input is left byte for byte as it was.
 """
 
 from __future__ import annotations
@@ -37,19 +38,16 @@ TETRAHEDRON = "solid t\n" + "".join(
 
 @pytest.fixture(scope="module")
 def world(tmp_path_factory) -> dict[str, Path]:
-    """Input files of every kind, in one folder: geometry, URDF naming a mesh, scene naming a mesh,
+    """Input files of every kind, in one folder: geometry, URDF, scene naming a mesh,
     measurements."""
     d = tmp_path_factory.mktemp("inputs")
     files = {
-        "geometry": d / "geometry.toml", "urdf": d / "leg.urdf", "urdf mesh": d / "leg_part.stl",
+        "geometry": d / "geometry.toml", "urdf": d / "leg.urdf",
         "scene": d / "scene.toml", "scene mesh": d / "holder.stl", "measurements": d / "poses.json",
     }
     shutil.copy(resources.nominal_geometry_path(), files["geometry"])
-    files["urdf mesh"].write_text(TETRAHEDRON)
     urdf = resources.leg_urdf_path().read_text()
-    at = urdf.index("<visual>", urdf.index('<link name="leg_mount">'))
-    files["urdf"].write_text(urdf[:at] + f'<visual><geometry><mesh filename="{files["urdf mesh"]}"/>'
-                             "</geometry></visual>\n    " + urdf[at:])
+    files["urdf"].write_text(urdf)
     files["scene mesh"].write_text(TETRAHEDRON)
     files["scene"].write_text('schema = 1\n\n[[body]]\nname = "holder"\nframe = "platform"\nshape = "mesh"\n'
                               'path = "holder.stl"\nxyz_mm = [0.0, 0.0, 30.0]\n')
@@ -92,14 +90,14 @@ def _globals(world):
 #: command line writers: (name, argv builder, the input kinds its work reads)
 CLI_WRITERS = {
     "preview --out": (lambda w, out: [*_globals(w), "--scene", str(w["scene"]), "preview", "--out", str(out)],
-                      ("geometry", "urdf", "urdf mesh", "scene", "scene mesh")),
+                      ("geometry", "urdf", "scene", "scene mesh")),
     "workspace --plot": (lambda w, out: [*_globals(w), "--scene", str(w["scene"]), "workspace", "--plot",
                                          str(out)],
-                         ("geometry", "urdf", "urdf mesh", "scene", "scene mesh")),
+                         ("geometry", "urdf", "scene", "scene mesh")),
     "calibrate --output-toml": (lambda w, out: [*_globals(w), "calibrate", str(w["measurements"]),
                                                 "--output-toml", str(out), "--no-progress",
                                                 "--max-iter", "3"],
-                                ("geometry", "urdf", "urdf mesh", "measurements")),
+                                ("geometry", "urdf", "measurements")),
 }
 
 
@@ -128,10 +126,10 @@ def _library_writers(world):
         result = identify(mset, Geometry.from_file(world["geometry"]), urdf=world["urdf"], progress=False,
                           max_iter=3, estimate=("A.zero_offset.*",))
     return {
-        "Preview.save_html": (robot.preview().save_html, ("geometry", "urdf", "urdf mesh", "scene mesh")),
+        "Preview.save_html": (robot.preview().save_html, ("geometry", "urdf", "scene mesh")),
         "Scene.to_toml": (robot.scene.to_toml, ("scene mesh",)),
         "save_measurements": (lambda p: save_measurements(p, mset), ("measurements",)),
-        "IdentificationResult.save": (result.save, ("geometry", "urdf", "urdf mesh")),
+        "IdentificationResult.save": (result.save, ("geometry", "urdf")),
     }
 
 
@@ -156,7 +154,7 @@ def test_files_read_gathers_what_each_object_read(world):
     robot = SmarPod(Geometry.from_file(world["geometry"]), world["urdf"],
                     scene=Scene.from_file(world["scene"]))
     got = {os.path.realpath(p) for p in files_read(robot)}
-    want = {os.path.realpath(world[k]) for k in ("geometry", "urdf", "urdf mesh", "scene mesh")}
+    want = {os.path.realpath(world[k]) for k in ("geometry", "urdf", "scene mesh")}
     assert got == want
     assert files_read(None, "<dict>", [world["scene"], (world["scene"],)]) == (world["scene"],)
     mset = load_measurements(world["measurements"])

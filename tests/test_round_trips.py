@@ -11,6 +11,7 @@ scene files) -- or the writer refuses before writing, with a typed error.
 
 from __future__ import annotations
 
+import dataclasses
 import html.parser
 import json
 import os
@@ -25,6 +26,7 @@ from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 from smarpod_pin import Geometry, InvalidInputError, SmarPodError
+from smarpod_pin.dimensions import STATUSES
 from smarpod_pin.geometry import LegDeviation
 from smarpod_pin.scene import MAX_LENGTH, Box, Cone, Cylinder, Mesh, Scene, SceneBody, Sphere
 from smarpod_pin.sensors import ActuatorSensor, SensorModel
@@ -65,7 +67,8 @@ def geometries(draw) -> Geometry:
     quantities = dict(nominal.quantities)
     for k in draw(st.lists(st.sampled_from(sorted(quantities)), max_size=4)):
         q = quantities[k]
-        quantities[k] = type(q)(q.value, q.unit, draw(TEXT))  # any source text
+        status = draw(st.sampled_from(STATUSES)) if q.status else ""  # a dimension's, any
+        quantities[k] = dataclasses.replace(q, source=draw(TEXT), status=status)  # any source text
     sensors = []
     for _ in range(6):
         if draw(st.booleans()):
@@ -83,7 +86,7 @@ def _same_geometry(a: Geometry, b: Geometry) -> None:
     assert list(b.quantities) == list(a.quantities)
     for k, qa in a.quantities.items():
         qb = b.quantities[k]
-        assert (qb.value, qb.source) == (qa.value, qa.source), k  # SI values: bit for bit
+        assert (qb.value, qb.source, qb.status) == (qa.value, qa.source, qa.status), k  # SI: bit for bit
 
 
 @SETTINGS
