@@ -22,7 +22,7 @@ import numpy as np
 from _timing import best_of, fmt_time
 
 from smarpod_pin import Pose, SmarPod
-from smarpod_pin.compiled import batch_kernel
+from smarpod_pin.compiled import pose_kernels
 from smarpod_pin.igm import closed_form_batch
 
 
@@ -70,7 +70,7 @@ def results(n: int = 1_000_000) -> list[dict[str, object]]:
     t_np = min(best_of(lambda f=f: f(robot, P), repeat=3) for f in (numpy_igm, numpy_igm_one_product))
     t_b = best_of(lambda: robot.igm_batch(P), repeat=5)
     t_w = best_of(lambda: robot.igm_batch(P, workers=2), repeat=5)
-    path = "compiled (numba)" if batch_kernel() is not None else "numpy (numba missing)"
+    path = "compiled (C)" if pose_kernels() is not None else "numpy (no C compiler)"
     t_npp = best_of(lambda: closed_form_batch(robot.maps, P, robot.home_position, compiled=False), repeat=3)
     pose = Pose.from_mm_deg(x=0.5, y=-0.2, z=-1.0, rx=2.0, ry=-1.0, rz=3.0)
     t_1 = best_of(lambda: robot.igm(pose), repeat=7, number=20000)
@@ -80,7 +80,7 @@ def results(n: int = 1_000_000) -> list[dict[str, object]]:
          "target": ">= 3x", "ok": t_np / t_b >= 3},
         {"what": "`igm_batch`, N = 1e6, `workers=2`", "figure": fmt_time(t_w),
          "baseline": f"one thread {fmt_time(t_b)}", "ratio": f"{t_b / t_w:.2f}x", "target": "", "ok": True},
-        {"what": "`igm_batch`, N = 1e6, numpy path (no numba)", "figure": fmt_time(t_npp),
+        {"what": "`igm_batch`, N = 1e6, numpy path", "figure": fmt_time(t_npp),
          "baseline": f"hand-vectorised numpy IGM {fmt_time(t_np)}", "ratio": f"{t_np / t_npp:.1f}x faster",
          "target": "", "ok": True},
         {"what": "`igm` (one pose)", "figure": fmt_time(t_1), "baseline": "", "ratio": "",

@@ -1,96 +1,208 @@
-"""The compiled batch loops (:mod:`smarpod_pin.batch_kernel`) and how a batch chooses them.
+"""The package's C kernels (:mod:`smarpod_pin.cbuild`) and how a call chooses them.
 
-A batch API runs its compiled loop when numba imports (the ``fast`` extra) and its
-vectorised numpy form otherwise; both give the same floats (each module says how).
-``compiled=None`` (the default everywhere) means that choice; ``True`` requires the
-compiled loop (``ImportError`` without numba), ``False`` forces numpy. numba is
-imported on the first compiled batch only (about 0.3 s once per process, then the
-machine code comes from numba's on-disk cache): ``import smarpod_pin`` and the single
-calls never pay it.
+Three libraries, each built on its first use (or ahead: ``python -m smarpod_pin.cbuild``)
+and loaded in about a millisecond afterwards: :data:`POSE` (the IGM, the Jacobians, the
+rotule offsets, the singularity measures; ``csrc/pose.c``), :data:`DGM` (Newton, the
+placement and the pose of the DGM; ``csrc/dgm.c``) and :data:`COLLISION` (the exact
+collision tests; ``csrc/collision.c``). Each has a numpy (batch) and a Python (single
+call) twin that gives the same floats.
+
+``compiled=None`` (the default everywhere) runs the C kernel when it builds or is in the
+cache, the twin otherwise; ``True`` requires it (``ImportError`` without a C compiler),
+``False`` forces the twin. Single calls and batches take the same kernels, so the first
+call of a process pays only their loading.
+
+Batches read their input a chunk of :data:`CHUNK_ROWS` rows at a time
+(:func:`map_rows`): a read-only, memory-mapped, strided or big-endian array is
+converted (copied) one chunk at a time, never whole.
 """
 
 from __future__ import annotations
 
-import functools
 from collections.abc import Callable
-from types import ModuleType
-from typing import TYPE_CHECKING
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import NDArray
 
-from .pose import PoseOptions, poses_array
+from .cbuild import CLibrary, register
+from .cbuild import load as load_library
+from .pose import PoseOptions
 from .workers import in_chunks
 
 if TYPE_CHECKING:
     from .leg_maps import LegAffineMaps
 
-#: A compiled pose loop: ``loop(C, P, conv, fixed, c0, c1, c2, out)`` over the rows of ``P``.
-PoseLoop = Callable[..., None]
+_CSRC = Path(__file__).resolve().parent / "csrc"
 
-#: Convention codes of the compiled loops.
+#: Convention codes of the kernels.
 CONVENTION_CODES: dict[str, int] = {"thesis": 0, "smaract": 1}
+#: Rows a batch converts and hands to a kernel at once (a few MB of input and output).
+CHUNK_ROWS = 16384
+
+_POSE_ARGS = "const double *C, const double *P, long n, int conv, int fixed, double c0, double c1, double c2"
+_ONE_ARGS = ("const double *C, double x, double y, double z, double rx, double ry, double rz, int conv, "
+             "int fixed, double c0, double c1, double c2")
+
+#: The pose kernels (``csrc/pose.c``).
+POSE = register(CLibrary(
+    "pose",
+    f"""
+    void igm_batch({_POSE_ARGS}, double *out);
+    void igm_one({_ONE_ARGS}, double *out);
+    void offsets_batch({_POSE_ARGS}, double *out);
+    void jacobian_batch({_POSE_ARGS}, double *out);
+    void jacobian_one({_ONE_ARGS}, double *J, double *Jp);
+    void measures_batch(const double *C, const double *NR, const double *P, long n, int conv, int fixed,
+                        double c0, double c1, double c2, double inv_length, double *out);
+    """,
+    (_CSRC / "pose.c",),
+))
 
 
-#: The compiled modules imported so far in this process, by name.
-_LOADED: dict[str, ModuleType] = {}
+class Kernels:
+    """A loaded C library: its ``ffi`` and ``lib`` (cffi), and pointers to arrays.
+
+    Not pickled (a pointer means nothing in another process): the objects that hold
+    one drop it when they pickle and look it up again.
+    """
+
+    __slots__ = ("ffi", "lib", "name")
+
+    def __init__(self, name: str, ffi: Any, lib: Any) -> None:
+        self.name, self.ffi, self.lib = name, ffi, lib
+
+    def ptr(self, arr: NDArray, ctype: str = "double[]") -> Any:
+        """A C pointer to ``arr``'s buffer (C-contiguous, native byte order; kept alive by the caller)."""
+        return self.ffi.from_buffer(ctype, arr)
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        return _kernels_named, (self.name,)
 
 
-@functools.cache
-def load(name: str) -> ModuleType | None:
-    """The compiled module ``name`` (imported on the first call), or ``None`` when numba is missing."""
-    import importlib
-
-    try:
-        module = importlib.import_module(name)
-    except ImportError:
-        return None
-    _LOADED[name] = module
-    return module
+_LIBRARIES: dict[str, CLibrary] = {"pose": POSE}
+_KERNELS: dict[str, Kernels | None] = {}
 
 
-def loaded(name: str) -> ModuleType | None:
-    """The compiled module ``name`` if :func:`load` imported it already, else ``None`` (imports nothing)."""
-    return _LOADED.get(name)
+def _kernels_named(name: str) -> Kernels | None:
+    return kernels(_LIBRARIES[name])
 
 
-def batch_kernel(compiled: bool | None = None) -> ModuleType | None:
-    """The compiled batch module for the choice ``compiled`` (``None``: numpy's form)."""
+def kernels(library: CLibrary, compiled: bool | None = None) -> Kernels | None:
+    """The loaded ``library`` for the choice ``compiled`` (``None``: the twin runs).
+
+    Raises:
+        ImportError: ``compiled=True`` and the library cannot be built (no C compiler).
+    """
     if compiled is False:
         return None
-    kern = load("smarpod_pin.batch_kernel")
+    name = library.name
+    if name not in _KERNELS:
+        _LIBRARIES.setdefault(name, library)
+        got = load_library(library)
+        _KERNELS[name] = None if got is None else Kernels(name, *got)
+    kern = _KERNELS[name]
     if compiled and kern is None:
-        raise ImportError("compiled batch loops need numba (pip install 'smarpod-pin[fast]')")
+        raise ImportError(
+            f"the compiled '{name}' kernels need a C compiler (cc, gcc or clang; see `python -m "
+            "smarpod_pin.cbuild --status`)"
+        )
     return kern
 
 
-def pose_codes(options: PoseOptions, e_home: NDArray) -> tuple[int, bool, float, float, float]:
+def load_all() -> dict[str, bool]:
+    """Load (building first if needed) every library of the package: ``{name: loaded}``."""
+    return {name: kernels(lib) is not None for name, lib in _LIBRARIES.items()}
+
+
+def pose_kernels(compiled: bool | None = None) -> Kernels | None:
+    """:data:`POSE`, loaded (see :func:`kernels`)."""
+    k = _KERNELS.get("pose", False)
+    if k is not False and compiled is None:
+        return k  # type: ignore[return-value]
+    return kernels(POSE, compiled)
+
+
+def pose_codes(options: PoseOptions, e_home: NDArray) -> tuple[int, int, float, float, float]:
     """``(convention code, fixed pivot, c0, c1, c2)`` of ``options``: the pivot ``c`` at home [m]."""
-    c = options.pivot_point(np.asarray(e_home, dtype=float))
-    fixed = options.pivot_mode == "fixed"
-    return CONVENTION_CODES[options.convention], fixed, float(c[0]), float(c[1]), float(c[2])
+    if options.pivot is None:
+        c0, c1, c2 = (float(v) for v in e_home)
+    else:
+        c0, c1, c2 = options.pivot
+    return CONVENTION_CODES[options.convention], int(options.pivot_mode == "fixed"), c0, c1, c2
+
+
+def native_rows(a: NDArray) -> NDArray:
+    """``a`` as a C-contiguous float64 array in the machine's byte order (a copy only if it is not)."""
+    return np.ascontiguousarray(a, dtype=np.float64)
+
+
+def map_rows(
+    inputs: NDArray,
+    row_shape: tuple[int, ...],
+    workers: int | None,
+    chunk: Callable[[NDArray, NDArray], None],
+    dtype: Any = np.float64,
+) -> NDArray:
+    """Output (N, *row_shape) of ``chunk(rows, out_rows)`` over the rows of ``inputs`` (N, ...).
+
+    ``rows`` is a chunk of at most :data:`CHUNK_ROWS` rows, C-contiguous float64 in the
+    machine's byte order (:func:`native_rows`: a strided, big-endian or memory-mapped
+    input is converted one chunk at a time); ``out_rows`` the matching rows of the output.
+    ``workers`` threads over row ranges (:func:`smarpod_pin.workers.in_chunks`).
+    """
+    n = inputs.shape[0]
+    out = np.empty((n, *row_shape), dtype=dtype)
+
+    def run(a: int, b: int) -> None:
+        for s in range(a, b, CHUNK_ROWS):
+            e = min(s + CHUNK_ROWS, b)
+            chunk(native_rows(inputs[s:e]), out[s:e])
+
+    in_chunks(n, workers, run)
+    return out
 
 
 def run_pose_loop(
-    loop: PoseLoop,
+    kern: Kernels,
+    name: str,
     maps: LegAffineMaps,
-    poses: ArrayLike,
+    poses: NDArray,
     e_home: NDArray,
     options: PoseOptions,
     workers: int | None,
     row_shape: tuple[int, ...],
 ) -> NDArray:
-    """Output (N, *row_shape) of a compiled pose ``loop`` over ``poses`` (N, 6) [m, rad] read in
+    """Output (N, *row_shape) of the pose kernel ``name`` over ``poses`` (N, 6) [m, rad] read in
     ``options``: the robot's constants (:attr:`LegAffineMaps.kernel_constants`), the pose codes
-    (:func:`pose_codes`), ``workers`` threads over row ranges (:func:`smarpod_pin.workers.in_chunks`)."""
-    P = np.ascontiguousarray(poses_array(poses))
-    n = P.shape[0]
-    out = np.empty((n, *row_shape))
-    C = maps.kernel_constants
-    codes = pose_codes(options, np.asarray(e_home, dtype=float))
+    (:func:`pose_codes`), chunks of rows (:func:`map_rows`) on ``workers`` threads."""
+    fn = getattr(kern.lib, name)
+    C = kern.ptr(maps.kernel_array)
+    codes = pose_codes(options, e_home)
 
-    def run(a: int, b: int) -> None:
-        loop(C, P[a:b], *codes, out[a:b])
+    def chunk(P: NDArray, out: NDArray) -> None:
+        fn(C, kern.ptr(P), P.shape[0], *codes, kern.ptr(out))
 
-    in_chunks(n, workers, run)
-    return out
+    return map_rows(poses, row_shape, workers, chunk)
+
+
+# -- numba modules not yet in C (the DGM and collision kernels) ----------------------------
+_NUMBA: dict[str, Any] = {}
+
+
+def load(name: str) -> Any:
+    """The numba module ``name`` (imported on the first call), or ``None`` when numba is missing."""
+    if name not in _NUMBA:
+        import importlib
+
+        try:
+            _NUMBA[name] = importlib.import_module(name)
+        except ImportError:
+            _NUMBA[name] = None
+    return _NUMBA[name]
+
+
+def loaded(name: str) -> Any:
+    """The numba module ``name`` if :func:`load` imported it already, else ``None``."""
+    return _NUMBA.get(name)

@@ -9,8 +9,9 @@ Each leg's rotule centre is affine in its three joint values
 
 for the rigid motion :math:`v \mapsto R v + p` of the pose (:mod:`smarpod_pin.pose`),
 valid for any geometry the model holds (calibrated axes included):
-:func:`closed_form` for one pose, :func:`closed_form_batch` for N (one fused compiled
-loop with numba, elementwise numpy otherwise; the same floats as the single call).
+:func:`closed_form` for one pose, :func:`closed_form_batch` for N (one fused C loop,
+:mod:`smarpod_pin.compiled`; elementwise numpy and plain Python floats without a C compiler;
+the same floats on every path).
 
 Projection
 ----------
@@ -31,19 +32,35 @@ from numpy.typing import ArrayLike, NDArray
 
 from .assembly import Assembly
 from .closure import ClosureEquations, ClosureWorkspace
-from .compiled import batch_kernel, run_pose_loop
+from .compiled import map_rows, pose_kernels, run_pose_loop
 from .exceptions import ConvergenceError
 from .leg_maps import LegAffineMaps
 from .pose import DEFAULT_POSE_OPTIONS, Pose, PoseOptions, rigid_motions
 
 
-def closed_form(maps: LegAffineMaps, pose: Pose, e_home: NDArray) -> tuple[NDArray, NDArray]:
-    """Joint values (3, 3) [m] at ``pose`` and its rotation (3, 3).
+def closed_form(
+    maps: LegAffineMaps, pose: Pose, e_home: NDArray, compiled: bool | None = None
+) -> tuple[NDArray, NDArray]:
+    """Joint values (3, 3) [m] at ``pose`` and its rotation (3, 3) (the pose's own, not a copy).
 
     ``e_home``: ``E`` at home in ``B`` [m], a finite (3,) array (the robot's, checked once).
+    One C call (``igm_one``) when the pose kernels load, else plain floats
+    (:meth:`Pose._motion`, :meth:`LegAffineMaps.joints`): the same operations.
     """
-    R, p = pose._motion(e_home)
-    return maps.joints(R, p), R
+    kern = pose_kernels(compiled)
+    if kern is None:
+        R, p = pose._motion(e_home)
+        return maps.joints(R, p), R
+    if pose.pivot is None:
+        c0, c1, c2 = e_home.tolist()
+    else:
+        c0, c1, c2 = pose.pivot
+    out = np.empty((3, 3))
+    kern.lib.igm_one(
+        maps.kernel_pointer(kern), pose.x, pose.y, pose.z, pose.rx, pose.ry, pose.rz,
+        0 if pose.convention == "thesis" else 1, pose.pivot_mode == "fixed", c0, c1, c2, kern.ptr(out),
+    )
+    return out, pose._R
 
 
 def closed_form_batch(
@@ -56,17 +73,23 @@ def closed_form_batch(
 ) -> NDArray:
     """Joint values (N, 3, 3) [m] at ``poses`` (N, 6) [m, rad] read in ``options``.
 
-    One fused compiled loop (:func:`smarpod_pin.batch_kernel.igm_batch`) when numba
-    imports, else :func:`~smarpod_pin.pose.rigid_motions` and
+    One fused C loop (``igm_batch``, :mod:`smarpod_pin.compiled`) when the pose kernels
+    load, else :func:`~smarpod_pin.pose.rigid_motions` and
     :meth:`~smarpod_pin.leg_maps.LegAffineMaps.joints_batch` vectorised: the same
     floats, those of :func:`closed_form` per pose (``compiled``: :mod:`smarpod_pin.compiled`).
+    Both read ``poses`` a chunk of rows at a time (:func:`smarpod_pin.compiled.map_rows`).
     ``workers``: threads over row ranges (:mod:`smarpod_pin.workers`).
     """
-    kern = batch_kernel(compiled)
-    if kern is None:
-        R, p = rigid_motions(poses, e_home, options)
-        return maps.joints_batch(R, p)
-    return run_pose_loop(kern.igm_batch, maps, poses, e_home, options, workers, (9,)).reshape(-1, 3, 3)
+    P = np.asarray(poses)
+    kern = pose_kernels(compiled)
+    if kern is not None:
+        return run_pose_loop(kern, "igm_batch", maps, P, e_home, options, workers, (9,)).reshape(-1, 3, 3)
+
+    def chunk(rows: NDArray, out: NDArray) -> None:
+        R, p = rigid_motions(rows, e_home, options)
+        out[:] = maps.joints_batch(R, p)
+
+    return map_rows(P, (3, 3), workers, chunk)
 
 
 @dataclass(frozen=True)

@@ -20,13 +20,14 @@ coordinate, :math:`w = ((R_{j0} v_0 + R_{j1} v_1) + R_{j2} v_2 + p_j) - p_{0,j}`
 :math:`q_a = (M^{-1}_{a0} w_0 + M^{-1}_{a1} w_1) + M^{-1}_{a2} w_2`, left to right:
 :meth:`LegAffineMaps.joints` in plain floats, :meth:`LegAffineMaps.joints_batch`
 elementwise over the poses (numpy's ``+ - *`` are correctly rounded and never fused),
-and the compiled batch IGM (:mod:`smarpod_pin.batch_kernel`) in a loop. No matrix
+and the compiled batch IGM (``csrc/pose.c``, :mod:`smarpod_pin.compiled`) in a loop. No matrix
 product (BLAS sums in an order of its own, which may change with N) is involved.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -65,6 +66,16 @@ class LegAffineMaps:
         object.__setattr__(self, "_vf", np.asarray(self.v, dtype=float).ravel().tolist())
         object.__setattr__(self, "_p0f", np.asarray(self.p0, dtype=float).ravel().tolist())
         object.__setattr__(self, "_mf", np.asarray(self.axes_inv, dtype=float).ravel().tolist())
+        kc = np.array(self._vf + self._p0f + self._mf)
+        kc.flags.writeable = False
+        object.__setattr__(self, "_kc", kc)
+
+    def __getstate__(self) -> dict[str, object]:
+        # Without the C pointer a single call caches (it means nothing in another process).
+        return {k: v for k, v in self.__dict__.items() if k != "_kptr"}
+
+    def __setstate__(self, state: dict[str, object]) -> None:
+        self.__dict__.update(state)
 
     @classmethod
     def from_assembly(cls, asm: Assembly) -> LegAffineMaps:
@@ -140,8 +151,22 @@ class LegAffineMaps:
 
     @property
     def kernel_constants(self) -> NDArray:
-        """``[v (9), p0 (9), axes_inv (27)]`` row-major, float64: what the compiled IGM reads."""
-        return np.array(self._vf + self._p0f + self._mf)
+        """``[v (9), p0 (9), axes_inv (27)]`` row-major, float64: what the compiled IGM reads (a copy)."""
+        return self._kc.copy()
+
+    @property
+    def kernel_array(self) -> NDArray:
+        """:attr:`kernel_constants` itself (read-only): the buffer the C kernels read."""
+        return self._kc
+
+    def kernel_pointer(self, kern: Any) -> Any:
+        """A C pointer to :attr:`kernel_array` for ``kern`` (a :class:`smarpod_pin.compiled.Kernels`;
+        made once, not pickled)."""
+        ptr = self.__dict__.get("_kptr")
+        if ptr is None:
+            ptr = kern.ptr(self._kc)
+            object.__setattr__(self, "_kptr", ptr)
+        return ptr
 
     def rotule_points(self, q: NDArray) -> NDArray:
         """Rotule centres in ``B`` (3, 3) [m] for joint values ``q`` (3, 3): the legs' forward maps."""

@@ -169,6 +169,9 @@ class SmarPod:
         self.maps = LegAffineMaps.from_assembly(self.assembly)
         self._E0 = np.array(self.assembly.home_placement.translation)
         self._E0.flags.writeable = False
+        # Decided once (the geometry is immutable): ideal sensors make the readings the joints,
+        # so the hot single calls skip the sensor maps (which would return their input).
+        self._ideal_sensors = geometry.sensors.is_identity
 
     # -- construction ------------------------------------------------------------------
     @classmethod
@@ -356,11 +359,14 @@ class SmarPod:
                 violated limit (travel, rotule tilt) instead of returning.
         """
         pose = _pose_arg(pose)
-        strict = flag("strict", strict)
+        if strict is not False:
+            strict = flag("strict", strict)
         q, R = closed_form(self.maps, pose, self._E0)
         if strict:
             self.limits.check(q, R, strict=True, context=f"IGM of {pose}")
-        return readings_from_joints(self.geometry.sensors, q)  # the sensors' readings; q itself if ideal
+        if self._ideal_sensors:
+            return q
+        return readings_from_joints(self.geometry.sensors, q)  # the sensors' readings
 
     def igm_batch(
         self,
@@ -580,7 +586,7 @@ class SmarPod:
         where it is now, :meth:`twist_reference_point`; default the platform centre ``E``),
         then the angular velocity [rad/s], both in the base frame ``B``.
         """
-        return velocity.closed_form(self.maps, _pose_arg(pose), self._E0)[0]
+        return velocity.closed_form(self.maps, _pose_arg(pose), self._E0, passive=False)[0]
 
     def jacobian_batch(
         self,

@@ -65,14 +65,13 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ._validate import finite_array, flag, integer, positive, real
-from .compiled import batch_kernel, run_pose_loop
+from .compiled import map_rows, pose_codes, pose_kernels
 from .exceptions import InvalidInputError
 from .leg_maps import LegAffineMaps
 from .limits import Limits, rotule_tilt
 from .pose import DEFAULT_POSE_OPTIONS, PoseOptions, poses_array
 from .rotations import check_convention, matrices
 from .velocity import joint_rate_matrices, length_scaled, offsets_batch
-from .workers import in_chunks
 
 #: Singularity kinds returned by :attr:`SingularityClass.kind`.
 KINDS: tuple[str, ...] = ("regular", "type I", "type II", "type I and II")
@@ -186,7 +185,7 @@ def measures_batch(
 ) -> SingularityMeasure:
     """Vectorised measures over ``poses`` (N, 6) [m, rad] in ``options``; twists about each pose's pivot.
 
-    One fused compiled loop when numba imports (:func:`smarpod_pin.batch_kernel.measures_batch`:
+    One fused C loop when the pose kernels load (``measures_batch`` of ``csrc/pose.c``:
     rotule offsets, :math:`A_L`, :math:`J_L` and their singular values by one-sided
     Jacobi, 3x faster than LAPACK on 6 x 6 matrices), else the same matrices vectorised
     with numpy (:func:`gosselin_angeles`, :func:`~smarpod_pin.velocity.joint_rate_matrices`,
@@ -197,29 +196,28 @@ def measures_batch(
     paths differ (``compiled``: :mod:`smarpod_pin.compiled`; ``workers``: threads).
     """
     L = _length(length)
-    kern = batch_kernel(compiled)
+    kern = pose_kernels(compiled)
     P = poses_array(poses)
     n = P.shape[0]
+    E0 = np.asarray(e_home, dtype=float)
     if kern is None:
-        out = np.empty((n, 3))  # sigma_min(A_L), sigma_max(J_L), sigma_min(J_L)
-        rho = offsets_batch(maps, P, e_home, options, compiled=False)
 
-        def run(a: int, b: int) -> None:
-            A, _ = gosselin_angeles(maps, rho[a:b])
+        def chunk(rows: NDArray, o: NDArray) -> None:  # sigma_min(A_L), sigma_max(J_L), sigma_min(J_L)
+            rho = offsets_batch(maps, rows, E0, options, compiled=False)
+            A, _ = gosselin_angeles(maps, rho)
             sA = np.linalg.svd(length_scaled(A, L), compute_uv=False)
-            G = joint_rate_matrices(maps, rho[a:b])
+            G = joint_rate_matrices(maps, rho)
             sJ = np.linalg.svd(length_scaled(G[:, :, :2, :].reshape(-1, 6, 6), L), compute_uv=False)
-            out[a:b, 0], out[a:b, 1], out[a:b, 2] = sA.min(axis=1), sJ.max(axis=1), sJ.min(axis=1)
+            o[:, 0], o[:, 1], o[:, 2] = sA.min(axis=1), sJ.max(axis=1), sJ.min(axis=1)
 
-        in_chunks(n, workers, run)
     else:
-        NR, inv_length = slide_normals(maps).ravel(), 1.0 / L
+        NR = kern.ptr(np.ascontiguousarray(slide_normals(maps).ravel()))
+        C, codes, inv_length = kern.ptr(maps.kernel_array), pose_codes(options, E0), 1.0 / L
 
-        def loop(C: NDArray, Pr: NDArray, *codes_out: object) -> None:
-            *codes, o = codes_out
-            kern.measures_batch(C, NR, Pr, *codes, inv_length, o)
+        def chunk(rows: NDArray, o: NDArray) -> None:
+            kern.lib.measures_batch(C, NR, kern.ptr(rows), rows.shape[0], *codes, inv_length, kern.ptr(o))
 
-        out = run_pose_loop(loop, maps, P, np.asarray(e_home), options, workers, (3,))
+    out = map_rows(P, (3,), workers, chunk)
     with np.errstate(divide="ignore"):
         cond = np.where(out[:, 2] > 0, out[:, 1] / out[:, 2], np.inf)
     serial = np.broadcast_to(serial_measure(maps), (n, 3)).copy()

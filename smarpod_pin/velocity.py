@@ -58,7 +58,7 @@ from numpy.typing import ArrayLike, NDArray
 from ._validate import finite_array
 from .assembly import Assembly
 from .closure import ClosureEquations
-from .compiled import batch_kernel, run_pose_loop
+from .compiled import map_rows, pose_kernels, run_pose_loop
 from .exceptions import SingularPoseError
 from .leg_maps import LegAffineMaps
 from .pose import DEFAULT_POSE_OPTIONS, Pose, PoseOptions, poses_array, rigid_motions
@@ -196,7 +196,7 @@ def rotule_offsets(maps: LegAffineMaps, R: NDArray, p: NDArray, c: NDArray) -> N
 
     ``R`` (N, 3, 3), ``p`` (N, 3): the rigid motions ``v -> R v + p`` of the poses.
     Elementwise, :math:`\\rho_{ij} = ((R_{j0} v_{i0} + R_{j1} v_{i1}) + R_{j2} v_{i2} + p_j) - c_j`,
-    the operations of the compiled loop (:func:`smarpod_pin.batch_kernel.rotule_offsets_batch`).
+    the operations of the C loop (``offsets_batch`` of ``csrc/pose.c``).
     """
     n = R.shape[0]
     r = R.reshape(n, 9).T
@@ -220,16 +220,21 @@ def offsets_batch(
 ) -> NDArray:
     """Rotule offsets ``rho`` (N, 3, 3) [m] from each pose's reference point (its pivot where it is now).
 
-    The compiled loop (:func:`smarpod_pin.batch_kernel.rotule_offsets_batch`) when numba
-    imports, else :func:`rigid_motions`, :func:`reference_points` and :func:`rotule_offsets`:
-    the same floats (``compiled``: :mod:`smarpod_pin.compiled`).
+    The C loop (``offsets_batch`` of ``csrc/pose.c``) when the pose kernels load, else
+    :func:`rigid_motions`, :func:`reference_points` and :func:`rotule_offsets`: the same
+    floats (``compiled``: :mod:`smarpod_pin.compiled`), a chunk of rows at a time.
     """
-    kern = batch_kernel(compiled)
-    if kern is None:
-        R, p = rigid_motions(poses, e_home, options)
-        return rotule_offsets(maps, R, p, reference_points(poses, e_home, options))
-    loop = kern.rotule_offsets_batch
-    return run_pose_loop(loop, maps, poses, np.asarray(e_home), options, workers, (9,)).reshape(-1, 3, 3)
+    P = np.asarray(poses)
+    E0 = np.asarray(e_home, dtype=float)
+    kern = pose_kernels(compiled)
+    if kern is not None:
+        return run_pose_loop(kern, "offsets_batch", maps, P, E0, options, workers, (9,)).reshape(-1, 3, 3)
+
+    def chunk(rows: NDArray, out: NDArray) -> None:
+        R, p = rigid_motions(rows, E0, options)
+        out[:] = rotule_offsets(maps, R, p, reference_points(rows, E0, options))
+
+    return map_rows(P, (3, 3), workers, chunk)
 
 
 def closed_form_batch(
@@ -242,23 +247,47 @@ def closed_form_batch(
 ) -> tuple[NDArray, NDArray]:
     """Inverse (N, 6, 6) and passive (N, 3, 6) Jacobians over ``poses`` (N, 6) [m, rad].
 
-    One fused compiled loop (:func:`smarpod_pin.batch_kernel.jacobian_batch`) when numba
-    imports, else :func:`offsets_batch` and :func:`joint_rate_matrices` vectorised: the
-    same floats (``compiled``: :mod:`smarpod_pin.compiled`; ``workers``: threads).
+    One fused C loop (``jacobian_batch`` of ``csrc/pose.c``) when the pose kernels load,
+    else :func:`offsets_batch` and :func:`joint_rate_matrices` vectorised: the same floats
+    (``compiled``: :mod:`smarpod_pin.compiled`; ``workers``: threads), a chunk of rows at a time.
     """
-    kern = batch_kernel(compiled)
+    P = np.asarray(poses)
+    E0 = np.asarray(e_home, dtype=float)
+    kern = pose_kernels(compiled)
     if kern is None:
-        G = joint_rate_matrices(maps, offsets_batch(maps, poses, e_home, options, compiled=False))
+
+        def chunk(rows: NDArray, out: NDArray) -> None:
+            out[:] = joint_rate_matrices(maps, offsets_batch(maps, rows, E0, options, compiled=False))
+
+        G = map_rows(P, (3, 3, 6), workers, chunk)
     else:
-        G = run_pose_loop(kern.jacobian_batch, maps, poses, np.asarray(e_home), options, workers, (3, 3, 6))
+        G = run_pose_loop(kern, "jacobian_batch", maps, P, E0, options, workers, (3, 3, 6))
     return G[:, :, :2, :].reshape(-1, 6, 6), G[:, :, 2, :]
 
 
-def closed_form(maps: LegAffineMaps, pose: Pose, e_home: ArrayLike) -> tuple[NDArray, NDArray]:
+def closed_form(
+    maps: LegAffineMaps, pose: Pose, e_home: ArrayLike, passive: bool = True, compiled: bool | None = None
+) -> tuple[NDArray, NDArray | None]:
     """Inverse (6, 6) and passive (3, 6) Jacobians at one ``pose`` (the hot single-pose path).
 
-    The operations of :func:`closed_form_batch` for one pose, in plain floats.
+    The operations of :func:`closed_form_batch` for one pose: one C call (``jacobian_one``)
+    when the pose kernels load, else in plain floats. ``passive=False`` skips the passive
+    Jacobian (``None`` then).
     """
+    kern = pose_kernels(compiled)
+    if kern is not None:
+        if pose.pivot is None:
+            c0, c1, c2 = np.asarray(e_home, dtype=float).tolist()
+        else:
+            c0, c1, c2 = pose.pivot
+        J = np.empty((6, 6))
+        Jp = np.empty((3, 6)) if passive else None
+        kern.lib.jacobian_one(
+            maps.kernel_pointer(kern), pose.x, pose.y, pose.z, pose.rx, pose.ry, pose.rz,
+            0 if pose.convention == "thesis" else 1, pose.pivot_mode == "fixed", c0, c1, c2, kern.ptr(J),
+            kern.ptr(Jp) if passive else kern.ffi.NULL,
+        )
+        return J, Jp
     R, p = pose.rigid_motion(e_home)
     r = R.ravel().tolist()
     p0, p1, p2 = p.tolist()

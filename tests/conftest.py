@@ -8,6 +8,14 @@ import pytest
 from smarpod_pin import SmarPod
 
 
+def pytest_configure(config: pytest.Config) -> None:
+    # The C kernels loaded (built on a fresh machine) before the first test, so that their
+    # one-line build message on stderr lands in no test's captured output.
+    from smarpod_pin.compiled import load_all
+
+    load_all()
+
+
 @pytest.fixture(scope="session")
 def robot() -> SmarPod:
     return SmarPod.nominal()

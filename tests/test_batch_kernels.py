@@ -1,4 +1,4 @@
-"""The compiled batch loops (IGM, Jacobians, rotule offsets) against their numpy forms and the single calls.
+"""The C loops (IGM, Jacobians, rotule offsets) against their numpy forms and the single calls (C and Python).
 
 Both paths do each pose's IEEE operations in the same order (no BLAS products, no FMA),
 so they are compared bitwise. The one input they do not share is the trigonometry of
@@ -18,10 +18,11 @@ from conftest import random_poses_within_travel
 from test_deviations import perturbed_geometry
 
 from smarpod_pin import Pose, SmarPod
-from smarpod_pin.compiled import batch_kernel
-from smarpod_pin.igm import closed_form_batch
+from smarpod_pin.compiled import pose_kernels
+from smarpod_pin.igm import closed_form, closed_form_batch
 from smarpod_pin.pose import PoseOptions
 from smarpod_pin.singularity import measures_batch
+from smarpod_pin.velocity import closed_form as jacobian_one
 from smarpod_pin.velocity import closed_form_batch as jacobians_batch
 from smarpod_pin.velocity import offsets_batch
 
@@ -62,9 +63,9 @@ def poses(bot):
 
 
 @pytest.fixture(scope="module", autouse=True)
-def _needs_numba():
-    if batch_kernel() is None:
-        pytest.skip("numba does not import: only the numpy path runs")
+def _needs_compiler():
+    if pose_kernels() is None:
+        pytest.skip("no C compiler: only the numpy and Python paths run")
 
 
 @pytest.mark.parametrize("options", OPTIONS, ids=lambda o: f"{o.convention}-{o.pivot_mode}-{o.pivot is None}")
@@ -73,8 +74,11 @@ def test_igm_compiled_numpy_and_single_agree(bot, poses, options):
     b = closed_form_batch(bot.maps, poses, bot.home_position, options, compiled=False)
     _assert_equal(a, b, 0.02)
     o = options
-    single = np.array([bot.igm(Pose(*p, o.convention, o.pivot, o.pivot_mode)) for p in poses[:300].tolist()])
+    some = [Pose(*p, o.convention, o.pivot, o.pivot_mode) for p in poses[:300].tolist()]
+    single = np.array([bot.igm(p) for p in some])
     np.testing.assert_array_equal(single, a[:300])  # both the C library's trigonometry
+    python = np.array([closed_form(bot.maps, p, bot.home_position, compiled=False)[0] for p in some])
+    np.testing.assert_array_equal(python, a[:300])  # Python's math is the C library's too
     facade = bot.igm_batch(poses, o.convention, o.pivot, o.pivot_mode)
     np.testing.assert_array_equal(facade, a)
 
@@ -87,7 +91,14 @@ def test_jacobians_and_offsets_compiled_and_numpy_agree(bot, poses, options):
     _assert_equal(Jp1, Jp2, 0.1)
     o = options
     for n, p in enumerate(poses[:200].tolist()):
-        np.testing.assert_array_equal(bot.jacobian(Pose(*p, o.convention, o.pivot, o.pivot_mode)), J1[n])
+        pose = Pose(*p, o.convention, o.pivot, o.pivot_mode)
+        np.testing.assert_array_equal(bot.jacobian(pose), J1[n])
+        J, Jp = jacobian_one(bot.maps, pose, bot.home_position)
+        Jpy, Jppy = jacobian_one(bot.maps, pose, bot.home_position, compiled=False)
+        np.testing.assert_array_equal(J, J1[n])
+        np.testing.assert_array_equal(Jp, Jp1[n])
+        np.testing.assert_array_equal(Jpy, J1[n])
+        np.testing.assert_array_equal(Jppy, Jp1[n])
     r1 = offsets_batch(bot.maps, poses, bot.home_position, options, compiled=True)
     r2 = offsets_batch(bot.maps, poses, bot.home_position, options, compiled=False)
     _assert_equal(r1, r2, 0.02)

@@ -1,0 +1,312 @@
+r"""C sources compiled once into a per-version cache, loaded with cffi: a generic build step.
+
+A :class:`CLibrary` is a C source and the declarations Python calls (cffi's ``cdef``).
+:func:`load` returns its ``(ffi, lib)``: from the cache when it was built before (about
+1 ms), else built now by the system's C compiler (well under a second for a few hundred
+lines; one line on stderr says so) and then loaded; ``None`` when it cannot be built (no
+compiler, a failed compilation, or compiled code disabled): the caller then runs its
+Python or numpy path, which gives the same results.
+
+How it is built
+---------------
+- **Where**: :func:`cache_dir`: ``$SMARPOD_PIN_CACHE_DIR`` if set, else
+  ``$XDG_CACHE_HOME/smarpod-pin`` (``~/.cache/smarpod-pin`` without it), then one folder
+  per package version and platform (``0.1.0/linux-x86_64-cp311``). A library's files are
+  named by a hash of its source, declarations, flags and compiler, so an edited source
+  builds anew and never loads stale code.
+- **How**: cffi's API mode when the Python headers are installed (a CPython extension
+  module: the lowest call overhead, about 0.3 us), else its ABI mode (a plain shared
+  library opened with ``ffi.dlopen``). The compiler is ``$CC``, else ``cc``, ``gcc`` or
+  ``clang``, called with :data:`CFLAGS`: ``-O2`` without fast-math and without
+  contraction of products into fused multiply-adds (``-ffp-contract=off``), so every
+  ``+ - * /`` and ``sqrt`` is the IEEE operation written, in the written order, as in
+  the numpy and Python paths; the trigonometry is the C library's, as Python's ``math``.
+- **Safely**: each build runs in a fresh temporary folder inside the cache and its result
+  is renamed into place (:func:`os.replace`, atomic), so concurrent processes never load
+  a half-written file; a failed build leaves a ``.failed`` note with the compiler's
+  message, and later processes do not retry it (``python -m smarpod_pin.cbuild`` does).
+- **Ahead of time**: ``python -m smarpod_pin.cbuild`` builds every registered library
+  now and prints where (``--status`` only reports); ``SMARPOD_PIN_COMPILED=0`` disables
+  compiled code altogether (the Python and numpy paths run).
+
+Calls through cffi release the GIL, so threads over disjoint row ranges run in parallel.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import hashlib
+import io
+import os
+import shutil
+import subprocess
+import sys
+import sysconfig
+import tempfile
+import threading
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+#: Folder of the cache (overrides the default under ``XDG_CACHE_HOME``).
+CACHE_ENV = "SMARPOD_PIN_CACHE_DIR"
+#: ``0`` (or ``no``, ``false``, ``off``): never build nor load compiled code.
+ENABLE_ENV = "SMARPOD_PIN_COMPILED"
+#: Compiler flags: IEEE arithmetic as written (no fast-math, no FMA contraction).
+CFLAGS: tuple[str, ...] = ("-O2", "-fPIC", "-fno-fast-math", "-ffp-contract=off", "-std=c99")
+
+_VERSION = "0.1.0"  # the package version (smarpod_pin.__version__; not imported: no cycle)
+
+
+@dataclass(frozen=True)
+class CLibrary:
+    """One C library: its name, the declarations Python calls, and its source files.
+
+    Attributes:
+        name: Short name (``"pose"``): the cache's file names start with it.
+        cdef: The C declarations of the functions Python calls (cffi's ``cdef`` syntax).
+        sources: Paths of the C files, compiled as one translation unit (in this order).
+    """
+
+    name: str
+    cdef: str
+    sources: tuple[Path, ...]
+
+    def source(self) -> str:
+        """The C source: the files, concatenated."""
+        return "\n".join(p.read_text() for p in self.sources)
+
+
+#: Libraries :func:`main` builds ahead (registered by the modules that declare them).
+REGISTRY: dict[str, CLibrary] = {}
+#: Modules :func:`main` imports first: they register their libraries.
+PROVIDERS: tuple[str, ...] = ("smarpod_pin.compiled",)
+_LOADED: dict[str, tuple[Any, Any] | None] = {}
+_LOCK = threading.Lock()
+
+
+def register(library: CLibrary) -> CLibrary:
+    """Add ``library`` to :data:`REGISTRY` (what ``python -m smarpod_pin.cbuild`` builds)."""
+    REGISTRY[library.name] = library
+    return library
+
+
+def enabled() -> bool:
+    """``False`` when ``SMARPOD_PIN_COMPILED`` is ``0``, ``no``, ``false`` or ``off``."""
+    return os.environ.get(ENABLE_ENV, "1").strip().lower() not in ("0", "no", "false", "off")
+
+
+def cache_dir() -> Path:
+    """The folder of this version's and platform's builds (see the module docstring)."""
+    root = os.environ.get(CACHE_ENV)
+    if root:
+        base = Path(root).expanduser()
+    else:
+        xdg = os.environ.get("XDG_CACHE_HOME")
+        base = (Path(xdg).expanduser() if xdg else Path.home() / ".cache") / "smarpod-pin"
+    tag = f"{sysconfig.get_platform()}-{sys.implementation.cache_tag}"
+    return base / _VERSION / tag
+
+
+def compiler() -> str | None:
+    """The C compiler: ``$CC``, else ``cc``, ``gcc`` or ``clang`` on the ``PATH`` (``None``: none)."""
+    cc = os.environ.get("CC", "").split()
+    if cc and shutil.which(cc[0]):
+        return shutil.which(cc[0])
+    for name in ("cc", "gcc", "clang"):
+        found = shutil.which(name)
+        if found:
+            return found
+    return None
+
+
+def _api_mode() -> bool:
+    """Whether the Python headers are installed (cffi's API mode), else the ABI mode."""
+    return (Path(sysconfig.get_paths()["include"]) / "Python.h").is_file()
+
+
+def _key(lib: CLibrary, cc: str, api: bool) -> str:
+    h = hashlib.sha256()
+    for part in (lib.name, lib.cdef, lib.source(), " ".join(CFLAGS), cc, "api" if api else "abi"):
+        h.update(part.encode())
+        h.update(b"\0")
+    return h.hexdigest()[:16]
+
+
+def _paths(lib: CLibrary, cc: str, api: bool) -> tuple[str, Path]:
+    """``(module name, file)`` of ``lib``'s build in the cache."""
+    module = f"_smarpod_{lib.name}_{_key(lib, cc, api)}"
+    if api:
+        suffix = sysconfig.get_config_var("EXT_SUFFIX")
+    else:
+        suffix = ".dylib" if sys.platform == "darwin" else ".so"
+    return module, cache_dir() / f"{module}{suffix}"
+
+
+def _link_flags() -> list[str]:
+    if sys.platform == "darwin":
+        return ["-bundle", "-undefined", "dynamic_lookup"]
+    return ["-shared"]
+
+
+def _compile(lib: CLibrary, cc: str, api: bool, module: str, target: Path) -> None:
+    """Build ``lib`` into ``target`` (through a temporary folder, renamed into place)."""
+    import cffi  # build time only: loading a built API-mode module needs no cffi import
+
+    target.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{module}-", dir=target.parent))
+    try:
+        if api:
+            ffi = cffi.FFI()
+            ffi.cdef(lib.cdef)
+            ffi.set_source(module, lib.source())
+            c_file = tmp / f"{module}.c"
+            with contextlib.redirect_stdout(io.StringIO()):  # cffi says "generating ..." on stdout
+                ffi.emit_c_code(str(c_file))
+            includes = ["-I", sysconfig.get_paths()["include"]]
+        else:
+            c_file = tmp / f"{module}.c"
+            c_file.write_text(lib.source())
+            includes = []
+        out = tmp / target.name
+        cmd = [cc, *CFLAGS, *includes, str(c_file), "-o", str(out), *_link_flags(), "-lm"]
+        run = subprocess.run(cmd, capture_output=True, text=True, check=False)
+        if run.returncode != 0:
+            raise BuildError(f"{' '.join(cmd)}\n{run.stderr.strip()}")
+        os.replace(out, target)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+
+
+class BuildError(RuntimeError):
+    """The compiler failed (its command and message)."""
+
+
+def _open(lib: CLibrary, api: bool, module: str, path: Path) -> tuple[Any, Any]:
+    if api:
+        import importlib.util
+
+        spec = importlib.util.spec_from_file_location(module, path)
+        if spec is None or spec.loader is None:  # pragma: no cover - a file we built
+            raise ImportError(f"cannot load {path}")
+        mod = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(mod)
+        return mod.ffi, mod.lib
+    import cffi
+
+    ffi = cffi.FFI()
+    ffi.cdef(lib.cdef)
+    return ffi, ffi.dlopen(str(path))
+
+
+def build(lib: CLibrary, quiet: bool = False) -> Path:
+    """Build ``lib`` into the cache now (again, if it was there) and return its file.
+
+    Raises:
+        BuildError: no C compiler, or the compiler failed (its message).
+    """
+    cc = compiler()
+    if cc is None:
+        raise BuildError("no C compiler found ($CC, cc, gcc or clang)")
+    api = _api_mode()
+    module, path = _paths(lib, cc, api)
+    failed = path.with_name(path.name + ".failed")
+    t0 = time.perf_counter()
+    if not quiet:
+        print(f"smarpod-pin: compiling its C kernels '{lib.name}' once into {path.parent} ...",
+              file=sys.stderr, flush=True)
+    try:
+        _compile(lib, cc, api, module, path)
+    except (BuildError, OSError) as exc:
+        failed.parent.mkdir(parents=True, exist_ok=True)
+        failed.write_text(str(exc))
+        raise BuildError(str(exc)) from exc
+    failed.unlink(missing_ok=True)
+    if not quiet:
+        print(f"smarpod-pin: '{lib.name}' compiled in {time.perf_counter() - t0:.2f} s", file=sys.stderr)
+    return path
+
+
+def load(lib: CLibrary) -> tuple[Any, Any] | None:
+    """``(ffi, lib)`` of ``lib``: loaded from the cache, built first if it is not there.
+
+    ``None`` (and the callers' Python or numpy paths) when compiled code is disabled
+    (:data:`ENABLE_ENV`), there is no compiler, or its build failed (in this process or
+    before: the ``.failed`` note). Loaded once per process.
+    """
+    if lib.name in _LOADED:
+        return _LOADED[lib.name]
+    with _LOCK:
+        if lib.name not in _LOADED:
+            _LOADED[lib.name] = _load(lib)
+    return _LOADED[lib.name]
+
+
+def _load(lib: CLibrary) -> tuple[Any, Any] | None:
+    if not enabled():
+        return None
+    cc = compiler()
+    if cc is None:
+        return None
+    api = _api_mode()
+    module, path = _paths(lib, cc, api)
+    if not path.is_file():
+        if path.with_name(path.name + ".failed").is_file():
+            return None
+        try:
+            build(lib)
+        except BuildError as exc:
+            first = str(exc).splitlines()[-1] if str(exc) else "unknown error"
+            print(f"smarpod-pin: the C kernels '{lib.name}' did not compile ({first}); the numpy paths "
+                  f"run instead (same results). `python -m smarpod_pin.cbuild` retries.", file=sys.stderr)
+            return None
+    try:
+        return _open(lib, api, module, path)
+    except (ImportError, OSError):
+        return None
+
+
+def status(lib: CLibrary) -> str:
+    """One line: where ``lib`` is built, or why it is not."""
+    if not enabled():
+        return f"{lib.name}: disabled ({ENABLE_ENV}={os.environ.get(ENABLE_ENV)})"
+    cc = compiler()
+    if cc is None:
+        return f"{lib.name}: no C compiler"
+    _, path = _paths(lib, cc, _api_mode())
+    if path.is_file():
+        return f"{lib.name}: built, {path}"
+    failed = path.with_name(path.name + ".failed")
+    if failed.is_file():
+        return f"{lib.name}: failed to compile ({failed})"
+    return f"{lib.name}: not built yet ({path})"
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m smarpod_pin.cbuild [--status]``: build every registered library now."""
+    import argparse
+    import importlib
+
+    for name in PROVIDERS:  # the modules that register libraries
+        importlib.import_module(name)
+
+    parser = argparse.ArgumentParser(prog="python -m smarpod_pin.cbuild", description=main.__doc__)
+    parser.add_argument("--status", action="store_true", help="only say what is built and where")
+    args = parser.parse_args(argv)
+    code = 0
+    for lib in REGISTRY.values():
+        if not args.status:
+            try:
+                build(lib)
+            except BuildError as exc:
+                print(f"{lib.name}: {exc}", file=sys.stderr)
+                code = 1
+        print(status(lib))
+    return code
+
+
+if __name__ == "__main__":  # the package's module, not this __main__ copy, holds the registry
+    from smarpod_pin.cbuild import main as _main
+
+    raise SystemExit(_main())
