@@ -67,15 +67,17 @@ class CLibrary:
         name: Short name (``"pose"``): the cache's file names start with it.
         cdef: The C declarations of the functions Python calls (cffi's ``cdef`` syntax).
         sources: Paths of the C files, compiled as one translation unit (in this order).
+        prelude: C text put before them (``#define`` lines of constants the Python side owns).
     """
 
     name: str
     cdef: str
     sources: tuple[Path, ...]
+    prelude: str = ""
 
     def source(self) -> str:
-        """The C source: the files, concatenated."""
-        return "\n".join(p.read_text() for p in self.sources)
+        """The C source: the prelude, then the files, concatenated."""
+        return "\n".join([self.prelude, *(p.read_text() for p in self.sources)])
 
 
 #: Libraries :func:`main` builds ahead (registered by the modules that declare them).

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from pathlib import Path
+from types import ModuleType
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -28,6 +29,7 @@ from numpy.typing import NDArray
 
 from .cbuild import CLibrary, register
 from .cbuild import load as load_library
+from .dgm import kernel_layout
 from .pose import PoseOptions
 from .workers import in_chunks
 
@@ -61,6 +63,34 @@ POSE = register(CLibrary(
 ))
 
 
+def _defines(module: ModuleType) -> str:
+    """``#define`` lines of the upper-case int and float constants of ``module`` (its layouts)."""
+    items = vars(module).items()
+    return "\n".join(f"#define {k} {v!r}" for k, v in items if k.isupper() and type(v) in (int, float))
+
+
+_TRACK_ARGS = ("double tol, long max_iter, int conv, int fixed, double k0, double k1, double k2, "
+               "double *out")
+
+#: The DGM kernels (``csrc/dgm.c``; layouts from :mod:`smarpod_pin.dgm.kernel_layout`).
+DGM = register(CLibrary(
+    "dgm",
+    f"""
+    int track(const double *K, const double *qa, double x, double y, double z, double tol, long max_iter,
+              int check_travel, int conv, int fixed, double k0, double k1, double k2, double *out);
+    int newton(const double *K, const double *b, double x, double y, double z, double tol, long max_iter,
+               double *out);
+    void result(const double *K, const double *b, double sA, double sB, double sC, double *out);
+    void track_batch(const double *K, const double *Q, const double *S0, long n, {_TRACK_ARGS},
+                     int64_t *status);
+    void result_batch(const double *K, const double *Q, const double *S, long n, int conv, int fixed,
+                      double k0, double k1, double k2, double *out);
+    """,
+    (_CSRC / "dgm.c",),
+    _defines(kernel_layout),
+))
+
+
 class Kernels:
     """A loaded C library: its ``ffi`` and ``lib`` (cffi), and pointers to arrays.
 
@@ -81,7 +111,7 @@ class Kernels:
         return _kernels_named, (self.name,)
 
 
-_LIBRARIES: dict[str, CLibrary] = {"pose": POSE}
+_LIBRARIES: dict[str, CLibrary] = {"pose": POSE, "dgm": DGM}
 _KERNELS: dict[str, Kernels | None] = {}
 
 

@@ -90,7 +90,14 @@ TOL_MAX: float = 1e-6
 
 
 def _tol(value: Any, name: str = "tol") -> float:
+    if type(value) is float and 0.0 < value <= TOL_MAX:  # the common case, checked in full (NaN fails)
+        return value
     return positive(name, value, "m", hi=TOL_MAX)
+
+
+def _flag(name: str, value: Any) -> bool:
+    """:func:`~smarpod_pin._validate.flag` with the common case (a bool) first."""
+    return value if value is True or value is False else flag(name, value)
 
 
 def _options_from(kwargs: dict[str, Any]) -> dict[str, Any]:
@@ -359,8 +366,7 @@ class SmarPod:
                 violated limit (travel, rotule tilt) instead of returning.
         """
         pose = _pose_arg(pose)
-        if strict is not False:
-            strict = flag("strict", strict)
+        strict = _flag("strict", strict)
         q, R = closed_form(self.maps, pose, self._E0)
         if strict:
             self.limits.check(q, R, strict=True, context=f"IGM of {pose}")
@@ -469,8 +475,9 @@ class SmarPod:
             :class:`~smarpod_pin.dgm.DGMResult` (pose, q, residual, iterations, feasible, mode).
         """
         options = PoseOptions.make(convention, pivot, pivot_mode)
-        ct = flag("check_travel", check_travel)
-        q_active = joints_from_readings(self.geometry.sensors, q_active)  # readings -> the model's joints
+        ct = _flag("check_travel", check_travel)
+        if not self._ideal_sensors:
+            q_active = joints_from_readings(self.geometry.sensors, q_active)  # readings -> the model's joints
         return _selection.solve(self._dgm, self._dgm_modes, q_active, guess, select, options, _tol(tol), ct)
 
     def dgm_projection(

@@ -396,12 +396,12 @@ def test_fast_constructors_equal_the_checked_ones(robot):
         new_pose(math.nan, 0.0, 0.0, 0.0, 0.0, 0.0, DEFAULT_POSE_OPTIONS, np.eye(3))
 
 
-# -- the compiled kernel (numba) against the Python path ------------------------------------
-# Both paths do the same IEEE double operations in the same order (numba without fastmath
-# fuses nothing into FMAs; the 3x3 products of turned platform or home frames are written
-# out in plain floats in both), and both call the C library's trigonometry. So they agree
+# -- the compiled kernel (C) against the Python path -----------------------------------------
+# Both paths do the same IEEE double operations in the same order (C compiled without
+# fast-math or FMA contraction: smarpod_pin.cbuild.CFLAGS; the 3x3 products of turned
+# platform or home frames are written out in plain floats in both), and both call the C library's trigonometry. So they agree
 # bitwise, on the nominal robot and on calibrated ones with turned frames: the solver may
-# switch from one to the other in a process (the kernel once loaded) unseen.
+# be either one unseen.
 KERNEL_AGREE = 0.0
 
 
@@ -413,11 +413,11 @@ def solver_of(bot: SmarPod, kernel: bool | None = None) -> DGMSolver:
 @pytest.fixture(scope="module")
 def solvers(robot):
     if not HAS_KERNEL:
-        pytest.skip("numba does not import: only the Python path runs")
+        pytest.skip("no C compiler: only the Python path runs")
     return solver_of(robot, kernel=True), solver_of(robot, kernel=False)
 
 
-def test_robot_uses_the_kernel_when_numba_imports(robot):
+def test_robot_uses_the_kernel_when_it_builds(robot):
     assert solver_of(robot).uses_kernel is HAS_KERNEL
     assert not solver_of(robot, kernel=False).uses_kernel
     if not HAS_KERNEL:
@@ -426,12 +426,14 @@ def test_robot_uses_the_kernel_when_numba_imports(robot):
 
 
 def test_kernel_output_layout_is_the_one_read(solvers):
-    from smarpod_pin.dgm import kernel as kern
+    from smarpod_pin.dgm import kernel_layout as kern
+    from smarpod_pin.dgm.equations import kernel_constants
 
     # DGMSolver.track and .result read these indices of the kernel's output.
     assert (kern.OUT_JOINTS, kern.OUT_PLATFORM, kern.OUT_RESIDUAL, kern.OUT_ITER) == (0, 9, 21, 22)
     assert (kern.OUT_FEASIBLE, kern.OUT_MODE, kern.OUT_POSE, kern.OUT_POSE_R) == (23, 24, 25, 31)
-    assert kern.OUT_CERT == 41 and kern.OUT_SIZE == 42 and kern.constants(solvers[0]).shape == (kern.K_SIZE,)
+    assert kern.OUT_CERT == 41 and kern.OUT_SIZE == 42
+    assert kernel_constants(solvers[0]).shape == (kern.K_SIZE,)
 
 
 def _everything(r: DGMResult) -> np.ndarray:

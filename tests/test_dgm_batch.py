@@ -31,7 +31,7 @@ FIELDS = ("q", "residual", "iterations", "feasible", "mode", "rotation", "transl
 
 def _solvers(bot: SmarPod) -> tuple[DGMSolver, DGMSolver]:
     if not HAS_KERNEL:
-        pytest.skip("numba does not import: only the numpy path runs")
+        pytest.skip("no C compiler: only the numpy path runs")
     return (
         DGMSolver(bot.assembly, bot.maps, bot.limits, kernel=True),
         DGMSolver(bot.assembly, bot.maps, bot.limits, kernel=False),

@@ -12,7 +12,8 @@ passive values, up to 8 solutions (the *assembly modes*). The package:
   and mode label from the three rotules;
 - :mod:`~smarpod_pin.dgm.result`: :class:`DGMResult`, :class:`DGMBatchResult` (values only:
   they pickle);
-- :mod:`~smarpod_pin.dgm.kernel`: the same arithmetic compiled with numba (optional);
+- ``csrc/dgm.c`` (:data:`smarpod_pin.compiled.DGM`): the same arithmetic in C, built by the
+  system's compiler (the Python path without one);
 - :mod:`~smarpod_pin.dgm.solver`: :class:`DGMSolver`, the equations with the compiled or
   Python solves;
 - :mod:`~smarpod_pin.dgm.modes`: every assembly mode (eigenvalue method), the census;

@@ -1,6 +1,6 @@
 r"""The layouts the DGM kernel reads and writes, and its constants vector (no numba needed).
 
-The compiled kernel (:mod:`smarpod_pin.dgm.kernel`) and its numpy twin
+The compiled kernel (``csrc/dgm.c``) and its numpy twin
 (:mod:`smarpod_pin.dgm.rows`) share these: the constants of a robot packed in one
 vector ``K`` (:func:`constants`, layout ``K_*``), the per-row output layout ``OUT_*``,
 the status codes and the convention codes. The constants vector itself is packed by

@@ -7,7 +7,7 @@ about 500 times the rounding floor :math:`\epsilon\,\lVert v\rVert^2 / (2d) \app
 10^{-18}` m of the nominal robot) or when the step is below the rounding level
 :math:`8 \epsilon \ell` (``ell`` the mean :math:`d_{ij}`); a backtracking halving keeps
 the merit :math:`\sum e^2` decreasing from far guesses. The compiled kernel
-(:mod:`smarpod_pin.dgm.kernel`) runs the same operations in the same order.
+(``csrc/dgm.c``) runs the same operations in the same order.
 """
 
 from __future__ import annotations

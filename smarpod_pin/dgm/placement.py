@@ -135,7 +135,7 @@ def finish(
     # Platform frame P in B: oMP = oMj * jMP.
     if eq._jP_identity:
         RP, tP = RJ, tJ
-    else:  # in plain floats, the kernel's order (smarpod_pin.dgm.kernel._result)
+    else:  # in plain floats, the kernel's order (``_result`` of csrc/dgm.c)
         jR, jt = eq._jRPf, eq._jtPf
         RP = [
             RJ[3 * i] * jR[j] + RJ[3 * i + 1] * jR[3 + j] + RJ[3 * i + 2] * jR[6 + j]

@@ -78,7 +78,7 @@ class ResultFrame:
         # Rigid motion of the platform from home: R = R_P R_h^T, p = t_P - R t_h.
         if self.home_identity:
             R = RP
-        else:  # R_P R_h^T in plain floats, the kernel's order (smarpod_pin.dgm.kernel._pose)
+        else:  # R_P R_h^T in plain floats, the kernel's order (``_pose`` of csrc/dgm.c)
             h = self.home_rotation
             R = [
                 RP[3 * i] * h[3 * j] + RP[3 * i + 1] * h[3 * j + 1] + RP[3 * i + 2] * h[3 * j + 2]

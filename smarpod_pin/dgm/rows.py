@@ -1,8 +1,8 @@
 r"""The DGM kernel's arithmetic over N rows in numpy: the batch path without numba.
 
-:func:`track_rows` and :func:`result_rows` are :func:`smarpod_pin.dgm.kernel.track_batch`
-and :func:`smarpod_pin.dgm.kernel.result_batch` written with numpy arrays of N rows: the
-same constants vector ``K`` (:func:`smarpod_pin.dgm.kernel.constants`), the same
+:func:`track_rows` and :func:`result_rows` are ``track_batch`` of ``csrc/dgm.c``
+and ``result_batch`` of ``csrc/dgm.c`` written with numpy arrays of N rows: the
+same constants vector ``K`` (``constants`` of ``csrc/dgm.c``), the same
 output layout (``OUT_*``), and every expression the kernel's, term for term and in the
 same order, so each IEEE operation of a row is the kernel's (numpy's elementwise
 ``+ - * /`` and ``sqrt`` are correctly rounded, numba compiles without fast-math, neither
@@ -355,7 +355,7 @@ def track_rows(
     K: NDArray, Q: NDArray, S0: NDArray, tol: float, max_iter: int, conv: int, fixed: bool,
     k0: float, k1: float, k2: float, out: NDArray, status: NDArray,
 ) -> None:
-    """:func:`smarpod_pin.dgm.kernel.track_batch` in numpy (same arguments, same outputs)."""
+    """``track_batch`` of ``csrc/dgm.c`` in numpy (same arguments, same outputs)."""
     b = _lines(K, Q)
     c = _coefficients(K, b)
     x0, y0, z0 = S0[:, 0], S0[:, 1], S0[:, 2]
@@ -382,7 +382,7 @@ def track_rows(
 def result_rows(
     K: NDArray, Q: NDArray, S: NDArray, conv: int, fixed: bool, k0: float, k1: float, k2: float, out: NDArray
 ) -> None:
-    """:func:`smarpod_pin.dgm.kernel.result_batch` in numpy (same arguments, same outputs)."""
+    """``result_batch`` of ``csrc/dgm.c`` in numpy (same arguments, same outputs)."""
     b = _lines(K, Q)
     x, y, z = S[:, 0], S[:, 1], S[:, 2]
     _joints(Q, x, y, z, out)

@@ -2,7 +2,7 @@ r"""The DGM solver of one robot: its equations, Newton, the placement, and the c
 
 :class:`DGMSolver` is :class:`~smarpod_pin.dgm.equations.DGMEquations` (the constants,
 immutable) plus the solves: :meth:`DGMSolver.newton` and :meth:`DGMSolver.result` run the
-compiled kernel (:mod:`smarpod_pin.dgm.kernel`) when numba imports, else the plain-float
+compiled kernel (``csrc/dgm.c``) when it loads (a C compiler), else the plain-float
 Python path (:func:`smarpod_pin.dgm.newton.newton`, :func:`smarpod_pin.dgm.placement.result`);
 :meth:`DGMSolver.track` is the whole warm DGM in one kernel call. Both paths give the same
 results (tested to 1e-15 m; bitwise equal on the nominal robot; ``kernel=False`` forces
@@ -24,14 +24,14 @@ global, not an attribute).
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from types import ModuleType
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
 from ..assembly import Assembly
-from ..compiled import load, loaded
+from ..compiled import DGM, Kernels, kernels
 from ..exceptions import ConvergenceError, InvalidInputError
 from ..leg_maps import LegAffineMaps
 from ..limits import Limits
@@ -41,27 +41,39 @@ from . import newton as _newton
 from . import placement, rows
 from .equations import MAX_ITER, TOL, DGMEquations
 from .equations import kernel_constants as constants
-from .kernel_layout import CONVENTIONS, OUT_CERT, OUT_SIZE
+from .kernel_layout import (
+    CONVENTIONS,
+    LINE_SEARCH,
+    NON_FINITE,
+    OK,
+    OUT_CERT,
+    OUT_OF_TRAVEL,
+    OUT_SIZE,
+    SINGULAR,
+)
+from .kernel_layout import MAX_ITER as MAX_ITER_CODE
 from .result import DGMBatchResult, DGMResult, batch_result, new_pose, new_result
 
-_KERNEL = "smarpod_pin.dgm.kernel"
 
-
-def kernel_module() -> ModuleType | None:
-    """The compiled kernel module, or ``None`` when numba is missing (imports it on the first call)."""
-    return load(_KERNEL)
+def kernel_module() -> Kernels | None:
+    """The compiled DGM kernels (:data:`smarpod_pin.compiled.DGM`), or ``None`` without a C compiler."""
+    return kernels(DGM)
 
 
 def __getattr__(name: str) -> object:
-    # HAS_KERNEL (``True`` when numba imports and the compiled kernel is available) is read
-    # on demand: importing this module does not import numba (start-up); the first solver does.
+    # HAS_KERNEL (``True`` when the compiled DGM kernels load) is read on demand: importing
+    # this module loads no library (start-up); the first solve does.
     if name == "HAS_KERNEL":
         return kernel_module() is not None
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 #: ConvergenceError names of the kernel's Newton failure codes.
-_KERNEL_FAILURES = {3: "DGM Newton", 4: "DGM Newton (singular Jacobian)", 5: "DGM Newton (line search)"}
+_KERNEL_FAILURES = {
+    MAX_ITER_CODE: "DGM Newton", SINGULAR: "DGM Newton (singular Jacobian)",
+    LINE_SEARCH: "DGM Newton (line search)",
+}
+_F8 = np.dtype(np.float64)  # native float64 (a big-endian array is converted first)
 
 
 class DGMSolver(DGMEquations):
@@ -69,16 +81,14 @@ class DGMSolver(DGMEquations):
 
     Args:
         assembly, maps, limits: The robot's parts (as :class:`DGMEquations`).
-        kernel: Use the compiled kernel (numba): ``None`` (default) when numba imports,
-            ``True`` always (``ImportError`` without numba, loaded now), ``False`` never.
+        kernel: Use the compiled C kernels (:data:`smarpod_pin.compiled.DGM`): ``None``
+            (default) when they build or are in the cache, ``True`` always (``ImportError``
+            without a C compiler), ``False`` never (the Python and numpy paths).
 
-    With ``kernel=None`` the batches (:meth:`track_batch`, :meth:`result_batch`) load
-    the compiled kernel on their first call (numba's import and the cached machine
-    code, about 0.5 s once per process); the single calls (:meth:`track`,
-    :meth:`newton`, :meth:`result`) use it once it is loaded and the Python path
-    before, so the first DGM of a process has no set-up. The two paths do the same
-    IEEE operations in the same order (bitwise equal, tested on nominal and
-    calibrated robots): which one ran cannot be seen in the results.
+    Single calls and batches use the same kernels, loaded on the first call (about a
+    millisecond from the cache). The compiled and Python paths do the same IEEE
+    operations in the same order (bitwise equal, tested on nominal and calibrated
+    robots): which one ran cannot be seen in the results.
 
     Attributes:
         uses_kernel: ``True`` when the compiled kernel is (or will be) used.
@@ -88,26 +98,38 @@ class DGMSolver(DGMEquations):
         self, assembly: Assembly, maps: LegAffineMaps, limits: Limits, kernel: bool | None = None
     ) -> None:
         super().__init__(assembly, maps, limits)
-        if kernel is True and kernel_module() is None:
-            raise ImportError("the compiled DGM kernel needs numba (pip install 'smarpod-pin[fast]')")
+        if kernel is True:
+            kernels(DGM, True)  # ImportError without a C compiler
         self._kernel_choice = kernel
         # The constants packed for the kernel and its numpy twin (smarpod_pin.dgm.rows).
         self._K = constants(self)
+        self._K.flags.writeable = False
+        self._default_codes = self._pose_codes(DEFAULT_POSE_OPTIONS)
+
+    def __getstate__(self) -> dict[str, Any]:
+        # Without the C pointer of the constants (it means nothing in another process).
+        return {k: v for k, v in self.__dict__.items() if k != "_Kp"}
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
 
     @property
     def uses_kernel(self) -> bool:
-        """``True`` when the compiled kernel is used (``kernel=None``: whenever numba imports)."""
+        """``True`` when the compiled kernels are used (``kernel=None``: whenever they load)."""
         return self._kernel_choice is not False and kernel_module() is not None
 
-    def _single_kernel(self) -> ModuleType | None:
-        """The kernel for a single call: loaded already (or ``kernel=True``), else ``None``."""
-        if self._kernel_choice is None:
-            return loaded(_KERNEL)
-        return kernel_module() if self._kernel_choice else None
-
-    def _batch_kernel(self) -> ModuleType | None:
-        """The kernel for a batch (loads it with ``kernel=None``), ``None`` for the numpy rows."""
-        return None if self._kernel_choice is False else kernel_module()
+    def _kernels(self) -> tuple[Kernels, Any] | None:
+        """The kernels and the pointer to the constants, or ``None`` for the Python and numpy paths."""
+        got = self.__dict__.get("_Kp")
+        if got is not None:
+            return got
+        if self._kernel_choice is False:
+            return None
+        kern = kernels(DGM, self._kernel_choice)
+        if kern is None:
+            return None
+        got = self.__dict__["_Kp"] = (kern, kern.ptr(self._K))
+        return got
 
     # -- Newton and the result, compiled or in Python --------------------------------------
     def newton(
@@ -130,19 +152,18 @@ class DGMSolver(DGMEquations):
             ConvergenceError: ``tol`` not reached (nor the rounding floor) in ``max_iter``
                 iterations, or a singular Jacobian.
         """
-        kern = self._single_kernel()
-        if kern is not None:
-            knewton = kern.newton
-            try:  # numba converts ints and numpy scalars itself
-                x, y, z, it, err, status = knewton(self._K, *b, s[0], s[1], s[2], tol, max_iter)
-            except TypeError:  # anything else float() takes (0-d arrays, ...)
-                x, y, z, it, err, status = knewton(
-                    self._K, *[float(v) for v in b], float(s[0]), float(s[1]), float(s[2]), float(tol),
-                    int(max_iter),
-                )
+        got = self._kernels()
+        if got is not None:
+            kern, Kp = got
+            out = kern.ffi.new("double[5]")
+            status = kern.lib.newton(
+                Kp, kern.ffi.new("double[9]", [float(v) for v in b]), float(s[0]), float(s[1]), float(s[2]),
+                float(tol), int(max_iter), out,
+            )
+            x, y, z, it, err = out
             if status:
-                raise ConvergenceError(_KERNEL_FAILURES[status], err, tol, it)
-            return x, y, z, it, err
+                raise ConvergenceError(_KERNEL_FAILURES[status], err, tol, int(it))
+            return x, y, z, int(it), err
         return _newton.newton(self, b, s, tol, max_iter, cf)
 
     def newton_batch(
@@ -160,11 +181,13 @@ class DGMSolver(DGMEquations):
         options: PoseOptions = DEFAULT_POSE_OPTIONS,
     ) -> DGMResult:
         """DGM result at passive values ``s``: pose from the three rotules, feasibility, mode."""
-        _kernel = self._single_kernel()
-        if _kernel is not None:
+        got = self._kernels()
+        if got is not None:
+            kern, Kp = got
             sA, sB, sC = s
             out = np.empty(OUT_SIZE)
-            _kernel.result(self._K, *b, float(sA), float(sB), float(sC), out)
+            b9 = kern.ffi.new("double[9]", [float(v) for v in b])
+            kern.lib.result(Kp, b9, float(sA), float(sB), float(sC), kern.ptr(out))
             o = out.tolist()
             return new_result(
                 o[21], iterations, o[23] != 0.0, int(o[24]),
@@ -190,11 +213,12 @@ class DGMSolver(DGMEquations):
         """:meth:`result` over N rows into the kernel's layout: (N, ``OUT_SIZE``).
 
         Actuators ``Qa`` (N, 3, 2) [m] (checked), passive values ``s_pass`` (N, 3) [m];
-        the compiled kernel (:func:`smarpod_pin.dgm.kernel.result_batch`) or its numpy
+        the compiled kernel (``result_batch`` of ``csrc/dgm.c``) or its numpy
         twin (:func:`smarpod_pin.dgm.rows.result_rows`).
         """
         S = np.array(s_pass, dtype=float, order="C").reshape(-1, 3)  # a copy: writable and contiguous
-        fn = rows.result_rows if (kern := self._batch_kernel()) is None else kern.result_batch
+        got = self._kernels()
+        fn = rows.result_rows if got is None else _c_rows(got, "result_batch")
         return self._run_rows(fn, Qa, S, (), options, workers)[0]
 
     def result_batch(
@@ -232,13 +256,14 @@ class DGMSolver(DGMEquations):
             (:mod:`smarpod_pin.dgm.kernel_layout`: joints, placement, residual,
             iterations, feasibility, mode, pose, certificate) and ``status`` (N,) (``OK``
             or a Newton failure code). The compiled kernel
-            (:func:`smarpod_pin.dgm.kernel.track_batch`) or its numpy twin
+            (``track_batch`` of ``csrc/dgm.c``) or its numpy twin
             (:func:`smarpod_pin.dgm.rows.track_rows`), bitwise equal but for the pose
             angles' trigonometry (:mod:`smarpod_pin.dgm.rows`).
         """
-        S = np.empty((Qa.shape[0], 3))  # writable and contiguous, as the compiled signature wants
+        S = np.empty((Qa.shape[0], 3))  # contiguous, native
         S[:] = S0
-        fn = rows.track_rows if (kern := self._batch_kernel()) is None else kern.track_batch
+        got = self._kernels()
+        fn = rows.track_rows if got is None else _c_rows(got, "track_batch")
         out, status = self._run_rows(fn, Qa, S, (float(tol), int(max_iter)), options, workers, status=True)
         return out, status
 
@@ -255,7 +280,7 @@ class DGMSolver(DGMEquations):
         """Run a row loop ``fn(K, Q, S, *before, conv, fixed, k0, k1, k2, out[, status])`` over
         ``workers`` row ranges; returns ``(out, status)`` (``status`` ``None`` unless asked)."""
         n = Qa.shape[0]
-        Q = np.array(Qa, dtype=float, order="C").reshape(n, 6)  # a copy: writable and contiguous
+        Q = np.ascontiguousarray(Qa, dtype=np.float64).reshape(n, 6)  # contiguous, native (checked already)
         out = np.zeros((n, OUT_SIZE))
         st = np.zeros(n, dtype=np.int64) if status else None
         conv, fixed, k = self._pose_codes(options)
@@ -270,6 +295,8 @@ class DGMSolver(DGMEquations):
 
     def _pose_codes(self, options: PoseOptions) -> tuple[int, bool, tuple[float, float, float]]:
         """The kernel's convention code, fixed-pivot flag and pivot [m] for ``options``."""
+        if options is DEFAULT_POSE_OPTIONS and "_default_codes" in self.__dict__:
+            return self._default_codes
         k = self._e0f if options.pivot is None else options.pivot
         pivot = (float(k[0]), float(k[1]), float(k[2]))
         return CONVENTIONS[options.convention], options.pivot_mode == "fixed", pivot
@@ -301,7 +328,7 @@ class DGMSolver(DGMEquations):
     ) -> DGMResult | None:
         """The warm DGM: :meth:`solve` with its pose built, ``None`` when Newton fails.
 
-        One call of the compiled kernel (:func:`smarpod_pin.dgm.kernel.track`) once
+        One call of the compiled kernel (``track`` of ``csrc/dgm.c``) once
         loaded, else :meth:`actuators`, :meth:`lines`, :meth:`newton`, :meth:`result`
         and :meth:`pose_of` in Python. ``require_certificate``: also ``None`` unless the
         root is certified the nearest real root to ``s0`` (:func:`.newton.certified`).
@@ -310,8 +337,8 @@ class DGMSolver(DGMEquations):
             ShapeError, NonFiniteInputError, ActuatorLimitError: bad actuator values
                 (as :meth:`actuators`).
         """
-        kern = self._single_kernel()
-        if kern is None:
+        got = self._kernels()
+        if got is None:
             qa = self.actuators(q_active, check_travel)
             b = self.lines(qa)
             cf = self.coefficients(b)
@@ -325,22 +352,28 @@ class DGMSolver(DGMEquations):
             # One result the caller will read: build its pose now (cached_property slot).
             res.__dict__["pose"] = self.frame.pose_of(res.platform[:9], res.platform[9:], options)
             return res
-        try:
-            raw = np.asarray(q_active)
-        except (TypeError, ValueError):  # ragged
-            raw = None
-        if raw is None or raw.dtype.kind not in "iuf" or (raw.shape != (3, 2) and raw.shape != (6,)):
-            # Raises the typed error; an object array of real numbers is accepted, as floats.
-            raw = np.asarray(self.actuators(q_active, check_travel))
-        arr = raw.astype(float)
+        kern, Kp = got
+        arr = q_active
+        if not (
+            type(arr) is np.ndarray and arr.dtype is _F8 and (arr.shape == (3, 2) or arr.shape == (6,))
+            and arr.flags.c_contiguous
+        ):  # anything but a native float array (3, 2) or (6,): converted, or refused with a typed error
+            try:
+                raw = np.asarray(q_active)
+            except (TypeError, ValueError):  # ragged
+                raw = None
+            if raw is None or raw.dtype.kind not in "iuf" or (raw.shape != (3, 2) and raw.shape != (6,)):
+                # Raises the typed error; an object array of real numbers is accepted, as floats.
+                raw = np.asarray(self.actuators(q_active, check_travel))
+            arr = np.ascontiguousarray(raw, dtype=np.float64)
         conv, fixed, k = self._pose_codes(options)
         out = np.empty(OUT_SIZE)  # per call (thread safety); indices below: OUT_*
-        status = kern.track(
-            self._K, arr.reshape(6), float(s0[0]), float(s0[1]), float(s0[2]), tol, max_iter, check_travel,
-            conv, fixed, k[0], k[1], k[2], out,
+        status = kern.lib.track(
+            Kp, kern.ptr(arr), float(s0[0]), float(s0[1]), float(s0[2]), tol, max_iter, check_travel, conv,
+            fixed, k[0], k[1], k[2], kern.ptr(out),
         )
-        if status != kern.OK:
-            if status == kern.NON_FINITE or status == kern.OUT_OF_TRAVEL:
+        if status != OK:
+            if status in (NON_FINITE, OUT_OF_TRAVEL):
                 # The same checks as actuators(), which raises the typed error with the values.
                 self.actuators(q_active, check_travel)
                 raise InvalidInputError(f"DGM kernel rejected q_active (status {status})")  # unreachable
@@ -355,3 +388,20 @@ class DGMSolver(DGMEquations):
         R = out[31:40].reshape(3, 3)
         res.__dict__["pose"] = new_pose(o[25], o[26], o[27], o[28], o[29], o[30], options, R)
         return res
+
+
+def _c_rows(got: tuple[Kernels, Any], name: str) -> Callable[..., None]:
+    """The C row loop ``name`` (``track_batch`` or ``result_batch``) with the numpy rows' signature
+    ``fn(K, Q, S, *before, conv, fixed, k0, k1, k2, out[, status])`` (contiguous float64 arrays)."""
+    kern, Kp = got
+    fn, ptr = getattr(kern.lib, name), kern.ptr
+
+    def run(K: NDArray, Q: NDArray, S: NDArray, *args: Any) -> None:
+        if name == "track_batch":
+            *codes, out, status = args
+            fn(Kp, ptr(Q), ptr(S), Q.shape[0], *codes, ptr(out), ptr(status, "int64_t[]"))
+        else:
+            *codes, out = args
+            fn(Kp, ptr(Q), ptr(S), Q.shape[0], *codes, ptr(out))
+
+    return run
