@@ -399,9 +399,9 @@ def test_fast_constructors_equal_the_checked_ones(robot):
 # -- the compiled kernel (C) against the Python path -----------------------------------------
 # Both paths do the same IEEE double operations in the same order (C compiled without
 # fast-math or FMA contraction: smarpod_pin.cbuild.CFLAGS; the 3x3 products of turned
-# platform or home frames are written out in plain floats in both), and both call the C library's trigonometry. So they agree
-# bitwise, on the nominal robot and on calibrated ones with turned frames: the solver may
-# be either one unseen.
+# platform or home frames are written out in plain floats in both), and both call the C
+# library's trigonometry. So they agree bitwise, on the nominal robot and on calibrated ones
+# with turned frames: the solver may be either one unseen.
 KERNEL_AGREE = 0.0
 
 
