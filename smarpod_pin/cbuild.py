@@ -45,6 +45,7 @@ import sysconfig
 import tempfile
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -67,17 +68,19 @@ class CLibrary:
         name: Short name (``"pose"``): the cache's file names start with it.
         cdef: The C declarations of the functions Python calls (cffi's ``cdef`` syntax).
         sources: Paths of the C files, compiled as one translation unit (in this order).
-        prelude: C text put before them (``#define`` lines of constants the Python side owns).
+        prelude: C text put before them (``#define`` lines of constants the Python side owns),
+            or a function returning it (called when the source is needed).
     """
 
     name: str
     cdef: str
     sources: tuple[Path, ...]
-    prelude: str = ""
+    prelude: str | Callable[[], str] = ""
 
     def source(self) -> str:
         """The C source: the prelude, then the files, concatenated."""
-        return "\n".join([self.prelude, *(p.read_text() for p in self.sources)])
+        prelude = self.prelude() if callable(self.prelude) else self.prelude
+        return "\n".join([prelude, *(p.read_text() for p in self.sources)])
 
 
 #: Libraries :func:`main` builds ahead (registered by the modules that declare them).

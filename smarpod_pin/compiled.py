@@ -91,6 +91,32 @@ DGM = register(CLibrary(
 ))
 
 
+def _collision_codes() -> str:
+    from .workspace import collision_shapes  # start-up: imported when the collision kernels are
+
+    return _defines(collision_shapes)
+
+
+#: The exact collision tests (``csrc/collision.c``; codes from
+#: :mod:`smarpod_pin.workspace.collision_shapes`).
+COLLISION = register(CLibrary(
+    "collision",
+    """
+    int pair_states(const double *Q, long N, long nq, const uint8_t *mask, int stop_at_first,
+                    double ill_conditioned, const double *edge_start, const double *edge_end,
+                    const int64_t *face_edges, long J, const int64_t *joint_parent, const int64_t *joint_type,
+                    const double *joint_axis, const int64_t *joint_idx_q, const double *joint_rotation,
+                    const double *joint_translation, long G, const int64_t *geom_joint,
+                    const double *geom_rotation, const double *geom_translation, const int64_t *geom_kind,
+                    const double *geom_size, const double *geom_radius, const double *geom_centre, long P,
+                    const int64_t *pair_first, const int64_t *pair_second, const int64_t *pair_kind,
+                    const double *pair_band, int8_t *out);
+    """,
+    (_CSRC / "collision.c",),
+    _collision_codes,
+))
+
+
 class Kernels:
     """A loaded C library: its ``ffi`` and ``lib`` (cffi), and pointers to arrays.
 
@@ -111,7 +137,7 @@ class Kernels:
         return _kernels_named, (self.name,)
 
 
-_LIBRARIES: dict[str, CLibrary] = {"pose": POSE, "dgm": DGM}
+_LIBRARIES: dict[str, CLibrary] = {"pose": POSE, "dgm": DGM, "collision": COLLISION}
 _KERNELS: dict[str, Kernels | None] = {}
 
 
@@ -216,23 +242,3 @@ def run_pose_loop(
 
     return map_rows(poses, row_shape, workers, chunk)
 
-
-# -- numba modules not yet in C (the DGM and collision kernels) ----------------------------
-_NUMBA: dict[str, Any] = {}
-
-
-def load(name: str) -> Any:
-    """The numba module ``name`` (imported on the first call), or ``None`` when numba is missing."""
-    if name not in _NUMBA:
-        import importlib
-
-        try:
-            _NUMBA[name] = importlib.import_module(name)
-        except ImportError:
-            _NUMBA[name] = None
-    return _NUMBA[name]
-
-
-def loaded(name: str) -> Any:
-    """The numba module ``name`` if :func:`load` imported it already, else ``None``."""
-    return _NUMBA.get(name)

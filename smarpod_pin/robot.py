@@ -386,8 +386,8 @@ class SmarPod:
         """Vectorised closed-form IGM over ``poses`` (N, 6) [m, rad]; returns (N, 3, 3) [m].
 
         ``convention``, ``pivot``, ``pivot_mode`` apply to every pose (see :class:`Pose`).
-        One fused compiled loop with numba (the ``fast`` extra), vectorised numpy
-        otherwise: the same floats, those of :meth:`igm` per pose. ``workers``: threads
+        One fused C loop (:mod:`smarpod_pin.compiled`), vectorised numpy
+        without a C compiler: the same floats, those of :meth:`igm` per pose. ``workers``: threads
         over row ranges (the compiled loop releases the GIL); results do not depend on it.
         """
         poses = poses_in_range(poses)
@@ -535,8 +535,8 @@ class SmarPod:
         """Vectorised DGM over ``Q`` (N, 3, 2) or (N, 6) [m] (:func:`smarpod_pin.dgm.solve_batch`).
 
         Each sample gets what :meth:`dgm` gives it with the same ``guess`` and ``select``,
-        from one fused loop (compiled with numba, the ``fast`` extra; vectorised numpy
-        otherwise). ``warm_start=True`` follows a trajectory: each sample takes the mode
+        from one fused loop (in C, :mod:`smarpod_pin.compiled`; vectorised numpy
+        without a C compiler). ``warm_start=True`` follows a trajectory: each sample takes the mode
         nearest its predecessor's. ``workers``: threads over row ranges (the compiled
         loop releases the GIL); results do not depend on it. Returns a
         :class:`~smarpod_pin.dgm.DGMBatchResult`.
@@ -606,7 +606,7 @@ class SmarPod:
     ) -> NDArray:
         """Vectorised :meth:`jacobian` over ``poses`` (N, 6) [m, rad]; returns (N, 6, 6).
 
-        One fused compiled loop with numba, vectorised numpy otherwise (the same floats);
+        One fused C loop, vectorised numpy without a C compiler (the same floats);
         ``workers`` as in :meth:`igm_batch`.
         """
         poses = poses_in_range(poses)

@@ -1,6 +1,6 @@
 """Row ranges of a batch run on threads: the ``workers=`` of the batch APIs.
 
-The compiled loops (numba, ``nogil=True``) release the GIL, so threads over disjoint
+The compiled loops (C, called through cffi) release the GIL, so threads over disjoint
 row ranges run in parallel; numpy's elementwise loops release it too. Every row is
 computed by the same operations whatever the split, so results do not depend on
 ``workers``.

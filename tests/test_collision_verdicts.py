@@ -6,7 +6,7 @@ geometry's outside coal's precision (collisions.py). The batches must give exact
 verdicts, pair by pair, on 1e5 configurations: random poses over a box far wider than the
 travels (checked with every collision, as ``collisions="all"`` does), plus poses bisected
 onto contact boundaries down to distances of 1e-16 .. 1e-5 m, across the bands where the
-exact tests hand over to coal. Both batch paths (numba kernel, numpy) are compared.
+exact tests hand over to coal. Both batch paths (C kernel, numpy) are compared.
 """
 
 from __future__ import annotations
@@ -104,10 +104,10 @@ def test_the_sweep_is_hard(robot, sweep):
     assert undecided[:N_RANDOM].any(axis=1).mean() < 0.1
 
 
-@pytest.mark.parametrize("kernel", [True, False], ids=["numba", "numpy"])
+@pytest.mark.parametrize("kernel", [True, False], ids=["C", "numpy"])
 def test_verdicts_equal_coal_on_1e5_poses(robot, sweep, kernel):
     if kernel and kernel_module() is None:
-        pytest.skip("numba does not import: only the numpy path runs")
+        pytest.skip("no C compiler: only the numpy path runs")
     Q, ref = sweep
     ch = CollisionChecker(robot.assembly, kernel=kernel)
     assert ch.uses_kernel is kernel
@@ -122,7 +122,7 @@ def test_both_paths_give_the_same_states(robot, sweep):
     rounding (about 1e-18 m) of a band's edge, a chance of about 1e-16 per pair (and the
     verdict would not: coal agrees there); the boundary poses included."""
     if kernel_module() is None:
-        pytest.skip("numba does not import: only the numpy path runs")
+        pytest.skip("no C compiler: only the numpy path runs")
     Q, _ = sweep
     ch = robot.collision_checker
     some = np.vstack([Q[:16_000], Q[N_RANDOM:]])

@@ -1,4 +1,4 @@
-r"""The layouts the DGM kernel reads and writes, and its constants vector (no numba needed).
+r"""The layouts the DGM kernel reads and writes, and its constants vector (plain Python).
 
 The compiled kernel (``csrc/dgm.c``) and its numpy twin
 (:mod:`smarpod_pin.dgm.rows`) share these: the constants of a robot packed in one

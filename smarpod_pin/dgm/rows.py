@@ -1,11 +1,11 @@
-r"""The DGM kernel's arithmetic over N rows in numpy: the batch path without numba.
+r"""The DGM kernel's arithmetic over N rows in numpy: the batch path without a C compiler.
 
 :func:`track_rows` and :func:`result_rows` are ``track_batch`` of ``csrc/dgm.c``
 and ``result_batch`` of ``csrc/dgm.c`` written with numpy arrays of N rows: the
 same constants vector ``K`` (``constants`` of ``csrc/dgm.c``), the same
 output layout (``OUT_*``), and every expression the kernel's, term for term and in the
 same order, so each IEEE operation of a row is the kernel's (numpy's elementwise
-``+ - * /`` and ``sqrt`` are correctly rounded, numba compiles without fast-math, neither
+``+ - * /`` and ``sqrt`` are correctly rounded, the C kernels are compiled without fast-math, neither
 contracts products into FMAs). Newton's iterations, line search and stopping rule run
 per row on the rows still active, so a row's iterates do not depend on the others.
 

@@ -137,7 +137,7 @@ def solve_batch(
 
     - ``warm_start=False``: each sample as :func:`solve` with the same ``guess`` and
       ``select``, in one fused loop over the batch (the compiled kernel, or its numpy
-      twin without numba; ``workers`` threads over row ranges): Newton from the guess;
+      twin without a C compiler; ``workers`` threads over row ranges): Newton from the guess;
       ``"track"`` keeps its root (fallback to the nearest mode where it fails);
       ``"nearest"`` and ``"feasible"`` keep it where it is certified the nearest real
       root to the guess (Kantorovich, :func:`smarpod_pin.dgm.newton.certified`; and

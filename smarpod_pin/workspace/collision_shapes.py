@@ -1,8 +1,8 @@
 r"""Exact pair tests of the collision checker, vectorised with numpy, and the tables they read.
 
 The batch verdicts of :class:`~smarpod_pin.workspace.collisions.CollisionChecker` are
-decided here, or by the same tests compiled with numba
-(:mod:`smarpod_pin.workspace.collision_kernel`); only the pairs these tests leave
+decided here, or by the same tests in C (``csrc/collision.c``,
+:data:`smarpod_pin.compiled.COLLISION`); only the pairs these tests leave
 undecided (within a band of contact, :data:`BAND` or :func:`curved_band`) go to coal.
 
 **Placements.** The Pinocchio tree is evaluated as Pinocchio does it, in the base frame
@@ -179,8 +179,8 @@ class CollisionTables:
         return int(self.pair_kind.shape[0])
 
     def kernel_arguments(self) -> tuple[NDArray, ...]:
-        """The box's edge tables and these arrays, in the order of
-        :func:`smarpod_pin.workspace.collision_kernel.pair_states`."""
+        """The box's edge tables and these arrays, in the order of the C ``pair_states``
+        (``csrc/collision.c``)."""
         return (
             EDGE_START, EDGE_END, FACE_EDGES, self.joint_parent, self.joint_type, self.joint_axis,
             self.joint_idx_q, self.joint_rotation, self.joint_translation, self.geom_joint,

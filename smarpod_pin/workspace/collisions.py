@@ -39,8 +39,8 @@ depth [m] is :math:`-d` with :math:`d` the signed distance of
 each pair first by exact tests (:mod:`smarpod_pin.workspace.collision_shapes`: a broad
 phase of bounding spheres and axis-aligned boxes, then separating axes for two boxes,
 closest points for a box and a sphere, distances of spheres, the axis gap of a box and a
-cylinder), compiled with numba (:mod:`smarpod_pin.workspace.collision_kernel`, the
-``fast`` extra) or vectorised with numpy; a pair within its band of contact goes to
+cylinder), in C (``csrc/collision.c``, :data:`smarpod_pin.compiled.COLLISION`) or
+vectorised with numpy without a C compiler; a pair within its band of contact goes to
 coal (1e-9 m for boxes and spheres, 1.8e-6 m with the platform disc: coal's own precision,
 :mod:`~smarpod_pin.workspace.collision_shapes`). Outside the bands the exact tests and coal
 agree, so the verdicts are coal's: the single-pose methods
@@ -60,7 +60,6 @@ import threading
 import warnings
 from dataclasses import dataclass
 from functools import cached_property
-from types import ModuleType
 from typing import Any
 
 import coal
@@ -70,7 +69,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from .._validate import finite_array
 from ..assembly import BASE_PLATE, Assembly
-from ..compiled import load, loaded
+from ..compiled import COLLISION, Kernels, kernels
 from ..exceptions import ArgumentTypeError
 from ..scene import SCENE_CATEGORIES, Scene, robot_object_kinds, scene_pairs
 from . import collision_shapes as shapes
@@ -83,18 +82,15 @@ CLEARANCE_TOLERANCE: float = 1e-9
 ROBOT_CATEGORIES: tuple[str, ...] = ("leg-leg", "leg-platform", "platform-base", "leg-base")
 #: Categories of every checked pair: the robot's, then the scene's (:mod:`smarpod_pin.scene`).
 ACTIVE_CATEGORIES: tuple[str, ...] = (*ROBOT_CATEGORIES, *SCENE_CATEGORIES)
-#: Batches of fewer poses go through coal pose by pose unless the compiled kernel is loaded
-#: (or asked for): numba's first import (about 0.5 s) and the numpy path's fixed cost (about
-#: 1 ms) are not worth it for them; the verdicts are the same.
+#: Without the compiled kernels, batches of fewer poses go through coal pose by pose: the
+#: numpy path's fixed cost (about 1 ms) is not worth it for them; the verdicts are the same.
 SMALL_BATCH = 128
 
-_NO_NUMBA = "the compiled collision kernel needs numba (pip install 'smarpod-pin[fast]')"
-_KERNEL = "smarpod_pin.workspace.collision_kernel"
 
-
-def kernel_module() -> ModuleType | None:
-    """The compiled collision kernel, or ``None`` when numba is missing (imports it on the first call)."""
-    return load(_KERNEL)
+def kernel_module() -> Kernels | None:
+    """The compiled collision kernels (:data:`smarpod_pin.compiled.COLLISION`), or ``None`` without a
+    C compiler (loaded on the first call)."""
+    return kernels(COLLISION)
 
 
 @dataclass(frozen=True)
@@ -268,13 +264,10 @@ class CollisionChecker:
     Args:
         assembly: The robot's :class:`~smarpod_pin.assembly.Assembly`. Its collision
             model is copied; the robot's own is not modified.
-        kernel: Batches through the compiled kernel (numba): ``None`` (default) when numba
-            imports, ``True`` always (``ImportError`` without numba, loaded now), ``False``
-            never (the numpy path). Same verdicts either way (module docstring).
-
-    With ``kernel=None`` a batch of :data:`SMALL_BATCH` poses or more loads the kernel
-    (numba's import and its cached machine code, about 0.5 s once per process); smaller
-    batches use it once it is loaded and coal pose by pose before.
+        kernel: Batches through the compiled C kernel: ``None`` (default) when it builds or is
+            in the cache, ``True`` always (``ImportError`` without a C compiler), ``False``
+            never (the numpy path; coal pose by pose below :data:`SMALL_BATCH` poses). Same
+            verdicts either way (module docstring).
 
     Attributes:
         model: The Pinocchio model (shared with the robot).
@@ -287,8 +280,8 @@ class CollisionChecker:
     """
 
     def __init__(self, assembly: Assembly, kernel: bool | None = None, scene: Scene | None = None) -> None:
-        if kernel is True and kernel_module() is None:
-            raise ImportError(_NO_NUMBA)
+        if kernel is True:
+            kernels(COLLISION, True)  # ImportError without a C compiler
         if scene is not None and not isinstance(scene, Scene):
             raise ArgumentTypeError("scene", scene, "a smarpod_pin.Scene")
         self._kernel_choice = kernel
@@ -358,6 +351,7 @@ class CollisionChecker:
     def __getstate__(self) -> dict[str, Any]:
         state = self.__dict__.copy()
         del state["_local"]
+        state.pop("_ctables", None)  # C pointers: rebuilt where the checker lands
         return state
 
     def __setstate__(self, state: dict[str, Any]) -> None:
@@ -488,21 +482,36 @@ class CollisionChecker:
     # -- batches: the exact tests first, coal within the band -------------------------------
     @property
     def uses_kernel(self) -> bool:
-        """``True`` when large batches use the compiled kernel (``kernel=None``: whenever numba imports)."""
+        """``True`` when batches use the compiled kernel (``kernel=None``: whenever it loads)."""
         return self.tables is not None and self._kernel_choice is not False and kernel_module() is not None
 
-    def _path(self, n: int) -> tuple[str, ModuleType | None]:
-        """How ``n`` poses are judged: ``("kernel", module)``, ``("numpy", None)`` or ``("coal", None)``."""
+    def _path(self, n: int) -> tuple[str, Kernels | None]:
+        """How ``n`` poses are judged: ``("kernel", kernels)``, ``("numpy", None)`` or ``("coal", None)``."""
         if self.tables is None:
             return "coal", None
-        choice = self._kernel_choice
-        if choice is True or (choice is None and n >= SMALL_BATCH):
-            kern = kernel_module()
-        else:
-            kern = loaded(_KERNEL) if choice is None else None
+        kern = None if self._kernel_choice is False else kernels(COLLISION, self._kernel_choice)
         if kern is not None:
             return "kernel", kern
         return ("numpy" if n >= SMALL_BATCH else "coal"), None
+
+    def _c_tables(self, kern: Kernels) -> tuple[Any, ...]:
+        """The tables' arguments of the C ``pair_states`` (pointers and sizes; made once, not pickled)."""
+        got = self.__dict__.get("_ctables")
+        if got is None:
+            tb = self.tables
+            assert tb is not None  # the callers check
+            p = kern.ptr
+            i64 = "int64_t[]"
+            got = (
+                p(shapes.EDGE_START), p(shapes.EDGE_END), p(shapes.FACE_EDGES, i64), tb.joint_parent.shape[0],
+                p(tb.joint_parent, i64), p(tb.joint_type, i64), p(tb.joint_axis), p(tb.joint_idx_q, i64),
+                p(tb.joint_rotation), p(tb.joint_translation), tb.geom_joint.shape[0], p(tb.geom_joint, i64),
+                p(tb.geom_rotation), p(tb.geom_translation), p(tb.geom_kind, i64), p(tb.geom_size),
+                p(tb.geom_radius), p(tb.geom_centre), tb.n_pairs, p(tb.pair_first, i64),
+                p(tb.pair_second, i64), p(tb.pair_kind, i64), p(tb.pair_band),
+            )
+            self.__dict__["_ctables"] = got
+        return got
 
     def _batch(self, q_pins: ArrayLike, mask: ArrayLike | None) -> tuple[NDArray, NDArray]:
         """Checked configurations (N, nq) and the mask (N,) bool of those to judge."""
@@ -535,20 +544,25 @@ class CollisionChecker:
         if kernel is None:
             kern = self._path(int(m.sum()))[1]  # a small batch: the numpy path (same states)
         elif kernel:
-            kern = kernel_module()
-            if kern is None:
-                raise ImportError(_NO_NUMBA)
+            kern = kernels(COLLISION, True)
         else:
             kern = None
         return self._states(Q, m, stop_at_first, kern)
 
-    def _states(self, Q: NDArray, mask: NDArray, stop_at_first: bool, kern: ModuleType | None) -> NDArray:
+    def _states(self, Q: NDArray, mask: NDArray, stop_at_first: bool, kern: Kernels | None) -> NDArray:
         tables = self.tables
         if tables is None:  # pragma: no cover - the callers check
             raise NotImplementedError("this model has a joint type the exact tests do not cover")
         if kern is not None:
-            out = np.empty((Q.shape[0], self.n_pairs), dtype=np.int8)
-            kern.pair_states(Q, mask, stop_at_first, shapes.ILL_CONDITIONED, *tables.kernel_arguments(), out)
+            n, nq = Q.shape
+            out = np.empty((n, self.n_pairs), dtype=np.int8)
+            Qc = np.ascontiguousarray(Q, dtype=np.float64)
+            m = np.ascontiguousarray(mask, dtype=np.bool_)
+            if kern.lib.pair_states(
+                kern.ptr(Qc), n, nq, kern.ptr(m, "uint8_t[]"), bool(stop_at_first), shapes.ILL_CONDITIONED,
+                *self._c_tables(kern), kern.ptr(out, "int8_t[]"),
+            ):
+                raise MemoryError("the collision kernel's scratch (a few KB) could not be allocated")
             return out
         out = np.zeros((Q.shape[0], self.n_pairs), dtype=np.int8)
         out[mask] = shapes.pair_states(Q[mask], tables)

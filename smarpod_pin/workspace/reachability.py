@@ -19,8 +19,8 @@ limit, side, unit) and every colliding pair
 returned.
 
 Batches are vectorised over ``N`` for the limits (one matrix product for the IGM) and
-for the collision verdicts (the checker's exact tests, compiled with numba when it
-imports: :meth:`CollisionChecker.penetrations_batch
+for the collision verdicts (the checker's exact tests, in C when a compiler is there:
+:meth:`CollisionChecker.penetrations_batch
 <smarpod_pin.workspace.collisions.CollisionChecker.penetrations_batch>`); coal runs only
 for the poses found colliding (their penetration depths) and for the pairs within their
 band of contact (1e-9 m for boxes and spheres, 1.8e-6 m with the platform disc), so the
