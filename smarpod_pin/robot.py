@@ -809,9 +809,14 @@ class SmarPod:
         a pose whose :meth:`clearance` to the scene is below it, naming the pair
         (:class:`~smarpod_pin.workspace.reachability.ClearanceViolation`).
         """
-        R, p = _pose_arg(pose).rigid_motion(self._E0)
-        margin = _margin(min_clearance)
-        return self.pose_evaluator.evaluate_one(R, p, collisions, margin)
+        pose = _pose_arg(pose)
+        if type(min_clearance) is float and 0.0 <= min_clearance <= 1.0:  # the common case, in full
+            margin = min_clearance
+        else:
+            margin = _margin(min_clearance)
+        q, R = closed_form(self.maps, pose, self._E0)  # the exact IGM (its floats: maps.joints(R, p))
+        p = None if collisions == "none" else pose._motion(self._E0)[1]
+        return self.pose_evaluator.judge_one(q, R, p, collisions, margin)
 
     def reachable_batch(
         self,

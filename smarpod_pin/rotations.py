@@ -278,6 +278,34 @@ def quaternions(R: NDArray) -> NDArray:
             q[sel] = np.stack([(a01 + a10) / s, s / 4.0, (a12 + a21) / s, (a02 - a20) / s], axis=1)
         else:  # z
             q[sel] = np.stack([(a02 + a20) / s, (a12 + a21) / s, s / 4.0, (a10 - a01) / s], axis=1)
-    q /= np.linalg.norm(q, axis=1, keepdims=True)
+    x, y, z, w = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
+    q /= np.sqrt(((x * x + y * y) + z * z) + w * w)[:, None]  # elementwise: quaternion_entries' floats
     q[q[:, 3] < 0.0] *= -1.0
     return q
+
+
+def quaternion_entries(m: Sequence[float]) -> tuple[float, float, float, float]:
+    """:func:`quaternions` of one rotation given as 9 row-major floats, in plain floats (the same
+    operations: bitwise the batch's row)."""
+    m00, m01, m02, m10, m11, m12, m20, m21, m22 = m
+    tr = m00 + m11 + m22
+    bigs = (1.0 + tr, 1.0 + 2.0 * m00 - tr, 1.0 + 2.0 * m11 - tr, 1.0 + 2.0 * m22 - tr)
+    case = 0
+    for c, v in enumerate((m00, m11, m22), start=1):  # np.argmax: the first of the largest
+        if v > (tr, m00, m11, m22)[case]:
+            case = c
+    s = 2.0 * math.sqrt(bigs[case])
+    if case == 0:
+        q = ((m21 - m12) / s, (m02 - m20) / s, (m10 - m01) / s, s / 4.0)
+    elif case == 1:
+        q = (s / 4.0, (m01 + m10) / s, (m02 + m20) / s, (m21 - m12) / s)
+    elif case == 2:
+        q = ((m01 + m10) / s, s / 4.0, (m12 + m21) / s, (m02 - m20) / s)
+    else:
+        q = ((m02 + m20) / s, (m12 + m21) / s, s / 4.0, (m10 - m01) / s)
+    x, y, z, w = q
+    norm = math.sqrt(((x * x + y * y) + z * z) + w * w)
+    x, y, z, w = x / norm, y / norm, z / norm, w / norm
+    if w < 0.0:
+        return -x, -y, -z, -w
+    return x, y, z, w

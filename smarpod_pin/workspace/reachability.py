@@ -32,8 +32,10 @@ The result's columns (:attr:`BatchReachability.labels`) are the 18 travel limits
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -44,7 +46,8 @@ from ..exceptions import LimitViolation
 from ..leg_maps import LegAffineMaps
 from ..limits import Limits
 from ..pose import DEFAULT_POSE_OPTIONS, PoseOptions, rigid_motions
-from ..rotations import quaternions
+from ..rotations import quaternion_entries, quaternions
+from .collision_shapes import FREE
 from .collisions import Collision, CollisionChecker
 
 #: How collisions are checked in a batch: every pose, only those within every
@@ -329,15 +332,40 @@ class PoseEvaluator:
 
         The platform free-flyer is the placement of ``P`` relative to its home placement
         :math:`H`: :math:`H^{-1} (R, R E_0 + p)`.
+        Elementwise, each entry summed left to right (no BLAS), so :meth:`configuration_one`
+        gives a pose's row bit for bit.
         """
         n = Q.shape[0]
         q_pin = np.zeros((n, self.nq))
         q_pin[:, self.leg_idx_q.ravel()] = Q.reshape(n, 9)
         k = self.platform_idx_q
-        Rrel = np.einsum("ji,njk->nik", self.H, R)  # H^T R
-        t = np.einsum("nij,j->ni", R, self.E0) + p - self.E0
-        q_pin[:, k : k + 3] = t @ self.H
+        r = R.reshape(n, 9)
+        h = self.H.ravel().tolist()
+        e = self.E0.tolist()
+        t = [((r[:, 3 * i] * e[0] + r[:, 3 * i + 1] * e[1]) + r[:, 3 * i + 2] * e[2]) + p[:, i] - e[i]
+             for i in range(3)]  # R E0 + p - E0
+        for j in range(3):  # t H
+            q_pin[:, k + j] = (t[0] * h[j] + t[1] * h[3 + j]) + t[2] * h[6 + j]
+        Rrel = np.empty((n, 3, 3))  # H^T R
+        for i in range(3):
+            for c in range(3):
+                Rrel[:, i, c] = (h[i] * r[:, c] + h[3 + i] * r[:, 3 + c]) + h[6 + i] * r[:, 6 + c]
         q_pin[:, k + 3 : k + 7] = quaternions(Rrel)  # (x, y, z, w) as Pinocchio
+        return q_pin
+
+    def configuration_one(self, q: NDArray, R: NDArray, p: NDArray) -> NDArray:
+        """:meth:`configurations` of one pose (joints ``q`` (3, 3), motion ``R``, ``p``), in plain floats."""
+        q_pin = np.zeros(self.nq)
+        q_pin[self.leg_idx_q.ravel()] = q.ravel()
+        k = self.platform_idx_q
+        r = R.ravel().tolist()
+        pf = p.tolist()
+        h = self.H.ravel().tolist()
+        e = self.E0.tolist()
+        t = [((r[3 * i] * e[0] + r[3 * i + 1] * e[1]) + r[3 * i + 2] * e[2]) + pf[i] - e[i] for i in range(3)]
+        q_pin[k : k + 3] = [(t[0] * h[j] + t[1] * h[3 + j]) + t[2] * h[6 + j] for j in range(3)]
+        m = [(h[i] * r[c] + h[3 + i] * r[3 + c]) + h[6 + i] * r[6 + c] for i in range(3) for c in range(3)]
+        q_pin[k + 3 : k + 7] = quaternion_entries(m)
         return q_pin
 
     def evaluate_rigid(
@@ -408,4 +436,52 @@ class PoseEvaluator:
         """The :class:`Reachability` of one rigid motion ``R`` (3, 3), ``p`` (3,) [m]."""
         R = finite_array("R", R, (3, 3), "(3, 3)")
         p = finite_array("p", p, (3,), "(3,) [m]")
-        return self.evaluate_rigid(R[None], p[None], collisions, min_clearance).reasons(0)
+        return self.judge_one(self.maps.joints(R, p), R, p, collisions, min_clearance)
+
+    @cached_property
+    def _accept(self) -> tuple[list[float], list[float], list[str], list[str]]:
+        """The bounds the limit checks compare with, in plain floats, and the legs' and joints' names."""
+        lim = self.limits
+        legs = [leg for leg in lim.leg_names for _ in lim.joint_names]
+        joints = [j for _ in lim.leg_names for j in lim.joint_names]
+        return lim.accept_lower.ravel().tolist(), lim.accept_upper.ravel().tolist(), legs, joints
+
+    def judge_one(
+        self, q: NDArray, R: NDArray, p: NDArray | None, collisions: str = "all", min_clearance: float = 0.0
+    ) -> Reachability:
+        """:meth:`evaluate_one` of joints ``q`` (3, 3) [m] (the exact IGM of ``R``, ``p``), checked
+        values: the single-pose path, in plain floats for the limits and with one call of the
+        collision kernel (coal only for pairs it leaves undecided or finds colliding); the
+        batch path (:meth:`evaluate_rigid`) without the kernel or with a clearance asked for.
+        The same verdicts and values as the batch path. ``p`` may be ``None`` with
+        ``collisions="none"``.
+        """
+        option("collisions", collisions, COLLISION_MODES)
+        lim = self.limits
+        alo, ahi, legs, joints = self._accept
+        qf = q.ravel().tolist()
+        reasons: list[Reason] = []
+        for k, v in enumerate(qf):
+            if v < alo[k]:
+                reasons.append(LimitViolation(legs[k], joints[k], v, float(lim.lower.flat[k]), "lower", "m"))
+            elif v > ahi[k]:
+                reasons.append(LimitViolation(legs[k], joints[k], v, float(lim.upper.flat[k]), "upper", "m"))
+        tilt = math.acos(max(-1.0, min(1.0, float(R[2, 2]))))  # the batch's arccos(clip(R_zz)), in floats
+        if tilt > lim.accept_tilt:
+            reasons.append(LimitViolation("", "rotule_tilt", tilt, lim.rotule_tilt_max, "upper", "rad"))
+        checked = collisions == "all" or (collisions == "feasible" and not reasons)
+        if checked:
+            ch = self.checker
+            kern = ch._path(1)[1]
+            if p is None or kern is None or min_clearance > 0.0:
+                if p is None:
+                    raise ValueError("judge_one needs p to check collisions")  # pragma: no cover
+                return self.evaluate_rigid(R[None], p[None], collisions, min_clearance).reasons(0)
+            qp = self.configuration_one(q, R, p)[None]
+            states = ch._states(qp, np.ones(1, dtype=bool), False, kern)
+            if (states != FREE).any():  # coal: the undecided pairs' verdicts, the colliding ones' depths
+                pen = ch.penetrations_batch(qp)[0]
+                for k in np.flatnonzero(~np.isnan(pen)).tolist():
+                    a, b = ch.pair_names[k]
+                    reasons.append(Collision(a, b, float(pen[k])))
+        return Reachability(ok=not reasons, reasons=tuple(reasons), q=q, tilt=tilt, collisions_checked=checked)
