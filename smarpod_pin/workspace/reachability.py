@@ -484,4 +484,5 @@ class PoseEvaluator:
                 for k in np.flatnonzero(~np.isnan(pen)).tolist():
                     a, b = ch.pair_names[k]
                     reasons.append(Collision(a, b, float(pen[k])))
-        return Reachability(ok=not reasons, reasons=tuple(reasons), q=q, tilt=tilt, collisions_checked=checked)
+        ok = not reasons
+        return Reachability(ok=ok, reasons=tuple(reasons), q=q, tilt=tilt, collisions_checked=checked)
