@@ -71,8 +71,10 @@ def real_array(name: str, value: ArrayLike, expected: str) -> NDArray:
     except (TypeError, ValueError) as exc:  # ragged
         raise ShapeError(name, expected, _safe_shape(value)) from exc
     kind = raw.dtype.kind
+    if kind == "f" and raw.dtype.itemsize == 8:
+        return raw  # float64 of either byte order, as it is: the batches convert a chunk at a time
     if kind in "iuf" or (kind == "O" and all(_is_real(v) for v in raw.ravel().tolist())):
-        return np.asarray(raw, dtype=float)  # no copy of a float64 array (as numpy's asarray)
+        return np.asarray(raw, dtype=float)
     what = {"c": "real numbers (not complex)", "b": "numbers (not booleans)"}.get(kind, "real numbers")
     raise ArgumentTypeError(name, value, f"an array of {what} of shape {expected}")
 

@@ -37,7 +37,7 @@ rotations about the pivot with the last three columns.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -320,6 +320,24 @@ def velocity_limits(inverse: NDArray, vmax: float) -> VelocityLimits:
         linear_isotropic=v / lin,
         angular_isotropic=v / ang,
     )
+
+
+def velocity_limits_batch(
+    n: int, chunks: Callable[[Callable[[NDArray, int, int], None]], None], vmax: float
+) -> VelocityLimits:
+    """:func:`velocity_limits` of N inverse Jacobians handed over a chunk at a time:
+    ``chunks(fn)`` calls ``fn(J, a, b)`` for the Jacobians of rows ``a:b``
+    (:func:`smarpod_pin.velocity.each_chunk`); only the limits (N rows) are kept."""
+    v = _vmax(vmax)
+    out = VelocityLimits(v, np.empty((n, 6)), np.empty((n, 6), dtype=np.int64), np.empty(n), np.empty(n))
+
+    def put(J: NDArray, a: int, b: int) -> None:
+        r = velocity_limits(J, v)
+        out.axes[a:b], out.limiting[a:b] = r.axes, r.limiting
+        out.linear_isotropic[a:b], out.angular_isotropic[a:b] = r.linear_isotropic, r.angular_isotropic
+
+    chunks(put)
+    return out
 
 
 def _vmax(vmax: float) -> float:

@@ -19,7 +19,7 @@ converted (copied) one chunk at a time, never whole.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from types import ModuleType
 from typing import TYPE_CHECKING, Any
@@ -56,6 +56,7 @@ POSE = register(CLibrary(
     void offsets_batch({_POSE_ARGS}, double *out);
     void jacobian_batch({_POSE_ARGS}, double *out);
     void jacobian_one({_ONE_ARGS}, double *J, double *Jp);
+    void inverse_jacobian_batch({_POSE_ARGS}, double *out);
     void measures_batch(const double *C, const double *NR, const double *P, long n, int conv, int fixed,
                         double c0, double c1, double c2, double inv_length, double *out);
     """,
@@ -189,6 +190,13 @@ def pose_codes(options: PoseOptions, e_home: NDArray) -> tuple[int, int, float, 
     return CONVENTION_CODES[options.convention], int(options.pivot_mode == "fixed"), c0, c1, c2
 
 
+def chunk_ranges(a: int, b: int) -> Iterator[tuple[int, int]]:
+    """``(start, stop)`` of the chunks of at most :data:`CHUNK_ROWS` rows of ``[a, b)``."""
+    step = CHUNK_ROWS
+    for s in range(a, b, step):
+        yield s, min(s + step, b)
+
+
 def native_rows(a: NDArray) -> NDArray:
     """``a`` as a C-contiguous float64 array in the machine's byte order (a copy only if it is not)."""
     return np.ascontiguousarray(a, dtype=np.float64)
@@ -198,23 +206,27 @@ def map_rows(
     inputs: NDArray,
     row_shape: tuple[int, ...],
     workers: int | None,
-    chunk: Callable[[NDArray, NDArray], None],
+    chunk: Callable[..., None],
     dtype: Any = np.float64,
+    with_start: bool = False,
 ) -> NDArray:
     """Output (N, *row_shape) of ``chunk(rows, out_rows)`` over the rows of ``inputs`` (N, ...).
 
     ``rows`` is a chunk of at most :data:`CHUNK_ROWS` rows, C-contiguous float64 in the
     machine's byte order (:func:`native_rows`: a strided, big-endian or memory-mapped
-    input is converted one chunk at a time); ``out_rows`` the matching rows of the output.
+    input is converted one chunk at a time); ``out_rows`` the matching rows of the output
+    (``with_start``: ``chunk(rows, out_rows, start)``, ``start`` the chunk's first row).
     ``workers`` threads over row ranges (:func:`smarpod_pin.workers.in_chunks`).
     """
     n = inputs.shape[0]
     out = np.empty((n, *row_shape), dtype=dtype)
 
     def run(a: int, b: int) -> None:
-        for s in range(a, b, CHUNK_ROWS):
-            e = min(s + CHUNK_ROWS, b)
-            chunk(native_rows(inputs[s:e]), out[s:e])
+        for s, e in chunk_ranges(a, b):
+            if with_start:
+                chunk(native_rows(inputs[s:e]), out[s:e], s)
+            else:
+                chunk(native_rows(inputs[s:e]), out[s:e])
 
     in_chunks(n, workers, run)
     return out

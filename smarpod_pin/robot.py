@@ -611,7 +611,7 @@ class SmarPod:
         """
         poses = poses_in_range(poses)
         options = PoseOptions.make(convention, pivot, pivot_mode)
-        return velocity.closed_form_batch(self.maps, poses, self._E0, options, check_workers(workers))[0]
+        return velocity.inverse_batch(self.maps, poses, self._E0, options, check_workers(workers))
 
     def direct_jacobian(self, pose: Pose) -> NDArray:
         r"""Direct kinematic Jacobian (6, 6): :math:`\nu = J^{-1} \dot q_a` (twist as :meth:`jacobian`).
@@ -627,11 +627,18 @@ class SmarPod:
         convention: str = "thesis",
         pivot: ArrayLike | None = None,
         pivot_mode: str = "relative",
+        *,
+        workers: int | None = None,
     ) -> NDArray:
-        """Vectorised :meth:`direct_jacobian` over ``poses`` (N, 6) [m, rad]; returns (N, 6, 6)."""
+        """Vectorised :meth:`direct_jacobian` over ``poses`` (N, 6) [m, rad]; returns (N, 6, 6).
+
+        A chunk of poses at a time (:func:`smarpod_pin.velocity.direct_batch`); ``workers`` as in
+        :meth:`igm_batch`.
+        """
         poses = poses_in_range(poses)
-        J = self.jacobian_batch(poses, convention, pivot, pivot_mode)
-        return velocity.invert(J, self.characteristic_length)
+        options = PoseOptions.make(convention, pivot, pivot_mode)
+        L = self.characteristic_length
+        return velocity.direct_batch(self.maps, poses, self._E0, L, options, check_workers(workers))
 
     def passive_jacobian(self, pose: Pose) -> NDArray:
         """Passive-slide rates per twist component (3, 6) [m/s], rows legs A, B, C."""
@@ -749,11 +756,20 @@ class SmarPod:
         convention: str = "thesis",
         pivot: ArrayLike | None = None,
         pivot_mode: str = "relative",
+        *,
+        workers: int | None = None,
     ) -> _accuracy.VelocityLimits:
-        """Vectorised :meth:`velocity_limits` over ``poses`` (N, 6) [m, rad]."""
+        """Vectorised :meth:`velocity_limits` over ``poses`` (N, 6) [m, rad] (a chunk of poses at a
+        time); ``workers`` as in :meth:`igm_batch`."""
         poses = poses_in_range(poses)
         v = self.actuator_max_speed if vmax is None else vmax  # checked by the accuracy module
-        return _accuracy.velocity_limits(self.jacobian_batch(poses, convention, pivot, pivot_mode), v)
+        options = PoseOptions.make(convention, pivot, pivot_mode)
+        w = check_workers(workers)
+
+        def chunks(fn: Any) -> None:
+            velocity.each_chunk(self.maps, poses, self._E0, options, w, fn)
+
+        return _accuracy.velocity_limits_batch(poses.shape[0], chunks, v)
 
     def max_speeds(self, pose: Pose, directions: ArrayLike, vmax: float | None = None) -> NDArray:
         """Largest ``s`` per twist direction (M, 6) with every actuator rate within ``vmax`` [m/s]."""
@@ -826,15 +842,20 @@ class SmarPod:
         pivot_mode: str = "relative",
         collisions: str = "all",
         min_clearance: float = 0.0,
+        *,
+        workers: int | None = None,
     ) -> BatchReachability:
         """Vectorised :meth:`reachable` over ``poses`` (N, 6) [m, rad]: ``.ok`` (N,), reasons per pose.
 
         ``collisions``: ``"all"``, ``"feasible"`` (only poses within every limit) or ``"none"``;
-        ``min_clearance`` [m] as in :meth:`reachable`.
+        ``min_clearance`` [m] as in :meth:`reachable`; ``workers`` as in :meth:`igm_batch`. The
+        result holds what was asked for: the colliding pairs as entries, the clearance only
+        with ``min_clearance``.
         """
         poses = poses_in_range(poses)
         options = PoseOptions.make(convention, pivot, pivot_mode)
-        return self.pose_evaluator.evaluate(poses, options, collisions, _margin(min_clearance))
+        ev = self.pose_evaluator
+        return ev.evaluate(poses, options, collisions, _margin(min_clearance), check_workers(workers))
 
     def clearance(self, pose: Pose) -> Clearance:
         """Clearance of ``pose`` to the scene: the smallest signed distance over the scene's pairs.
@@ -854,17 +875,17 @@ class SmarPod:
         convention: str = "thesis",
         pivot: ArrayLike | None = None,
         pivot_mode: str = "relative",
+        *,
+        workers: int | None = None,
     ) -> NDArray:
         """Clearances (N,) [m] of ``poses`` (N, 6) [m, rad] to the scene (:meth:`clearance`'s distance).
 
-        Exact minima (a bounding-sphere bound orders and prunes the pairs; coal decides).
+        Exact minima (a bounding-sphere bound orders and prunes the pairs; coal decides);
+        ``workers`` as in :meth:`igm_batch`.
         """
         poses = poses_in_range(poses)
         options = PoseOptions.make(convention, pivot, pivot_mode)
-        R, p = rigid_motions(poses, self._E0, options)
-        ev = self.pose_evaluator
-        q_pins = ev.configurations(self.maps.joints_batch(R, p), R, p)
-        return self.collision_checker.clearance_batch(q_pins)[0]
+        return self.pose_evaluator.clearances(poses, options, check_workers(workers))
 
     def orientation_workspace(self, position: ArrayLike = (0.0, 0.0, 0.0), **kwargs: Any) -> WorkspaceSample:
         """Sampled orientation workspace at pose translation ``position`` (3,) [m], volume [rad^3].

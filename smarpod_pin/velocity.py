@@ -49,6 +49,7 @@ type I singularity) and :math:`[K_p\ \ K_f T]\,(\dot q_p, \nu) = -K_a \dot q_a`
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -58,11 +59,12 @@ from numpy.typing import ArrayLike, NDArray
 from ._validate import finite_array
 from .assembly import Assembly
 from .closure import ClosureEquations
-from .compiled import map_rows, pose_kernels, run_pose_loop
+from .compiled import chunk_ranges, map_rows, native_rows, pose_codes, pose_kernels, run_pose_loop
 from .exceptions import SingularPoseError
 from .leg_maps import LegAffineMaps
 from .pose import DEFAULT_POSE_OPTIONS, Pose, PoseOptions, poses_array, rigid_motions
 from .rotations import check_convention, matrices
+from .workers import in_chunks
 
 #: Order of the twist components (columns of the Jacobian).
 TWIST_COMPONENTS: tuple[str, ...] = ("vx", "vy", "vz", "wx", "wy", "wz")
@@ -263,6 +265,85 @@ def closed_form_batch(
     else:
         G = run_pose_loop(kern, "jacobian_batch", maps, P, E0, options, workers, (3, 3, 6))
     return G[:, :, :2, :].reshape(-1, 6, 6), G[:, :, 2, :]
+
+
+def each_chunk(
+    maps: LegAffineMaps,
+    poses: ArrayLike,
+    e_home: ArrayLike,
+    options: PoseOptions,
+    workers: int | None,
+    fn: Callable[[NDArray, int, int], None],
+    compiled: bool | None = None,
+) -> None:
+    """``fn(J, a, b)`` for the inverse Jacobians ``J`` (b - a, 6, 6) of the rows ``a:b`` of ``poses``.
+
+    A chunk of :data:`~smarpod_pin.compiled.CHUNK_ROWS` rows at a time (read and converted
+    one chunk at a time), on ``workers`` threads over row ranges, in order within a range:
+    a quantity derived from the Jacobians (the direct Jacobians, speed limits) never holds
+    all N of them. The floats of :func:`closed_form_batch`.
+    """
+    P = np.asarray(poses)
+    E0 = np.asarray(e_home, dtype=float)
+    kern = pose_kernels(compiled)
+
+    def run(a: int, b: int) -> None:
+        for s, e in chunk_ranges(a, b):
+            rows = native_rows(P[s:e])
+            if kern is None:
+                G = joint_rate_matrices(maps, offsets_batch(maps, rows, E0, options, compiled=False))
+                J = G[:, :, :2, :].reshape(-1, 6, 6)
+            else:
+                J = np.empty((e - s, 6, 6))
+                kern.lib.inverse_jacobian_batch(
+                    kern.ptr(maps.kernel_array), kern.ptr(rows), e - s, *pose_codes(options, E0), kern.ptr(J)
+                )
+            fn(J, s, e)
+
+    in_chunks(P.shape[0], workers, run)
+
+
+def inverse_batch(
+    maps: LegAffineMaps,
+    poses: ArrayLike,
+    e_home: ArrayLike,
+    options: PoseOptions = DEFAULT_POSE_OPTIONS,
+    workers: int | None = None,
+    compiled: bool | None = None,
+) -> NDArray:
+    """The inverse Jacobians (N, 6, 6) alone (:func:`closed_form_batch`'s first; no passive rows)."""
+    out = np.empty((np.shape(poses)[0], 6, 6))
+
+    def put(J: NDArray, a: int, b: int) -> None:
+        out[a:b] = J
+
+    each_chunk(maps, poses, e_home, options, workers, put, compiled)
+    return out
+
+
+def direct_batch(
+    maps: LegAffineMaps,
+    poses: ArrayLike,
+    e_home: ArrayLike,
+    length: float,
+    options: PoseOptions = DEFAULT_POSE_OPTIONS,
+    workers: int | None = None,
+) -> NDArray:
+    """Direct Jacobians (N, 6, 6) (:func:`invert` of each inverse one), a chunk of rows at a time.
+
+    Raises:
+        SingularPoseError: the first numerically singular pose (its index in ``poses``).
+    """
+    out = np.empty((np.shape(poses)[0], 6, 6))
+
+    def put(J: NDArray, a: int, b: int) -> None:
+        try:
+            out[a:b] = invert(J, length)
+        except SingularPoseError as exc:
+            raise SingularPoseError(exc.matrix, exc.rcond, exc.limit, exc.index + a) from None
+
+    each_chunk(maps, poses, e_home, options, workers, put)
+    return out
 
 
 def closed_form(

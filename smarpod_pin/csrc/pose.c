@@ -141,11 +141,11 @@ void jacobian_batch(const double *C, const double *P, long n, int conv, int fixe
         jacobian_row(C, P + 6 * k, conv, fixed, c0, c1, c2, out + 54 * k);
 }
 
-/* The inverse Jacobian J (6, 6) and, if Jp is not NULL, the passive one (3, 6) of one pose. */
-void jacobian_one(const double *C, double x, double y, double z, double rx, double ry, double rz,
-                  int conv, int fixed, double c0, double c1, double c2, double *J, double *Jp)
+/* The inverse Jacobian J (6, 6) and, if Jp is not NULL, the passive one (3, 6) of one pose row. */
+static void split_row(const double *C, const double *P, int conv, int fixed, double c0, double c1, double c2,
+                      double *J, double *Jp)
 {
-    double P[6] = {x, y, z, rx, ry, rz}, g[54];
+    double g[54];
     jacobian_row(C, P, conv, fixed, c0, c1, c2, g);
     for (int i = 0; i < 3; i++)
         for (int c = 0; c < 6; c++) {
@@ -154,6 +154,21 @@ void jacobian_one(const double *C, double x, double y, double z, double rx, doub
             if (Jp)
                 Jp[6 * i + c] = g[18 * i + 12 + c];
         }
+}
+
+void jacobian_one(const double *C, double x, double y, double z, double rx, double ry, double rz,
+                  int conv, int fixed, double c0, double c1, double c2, double *J, double *Jp)
+{
+    double P[6] = {x, y, z, rx, ry, rz};
+    split_row(C, P, conv, fixed, c0, c1, c2, J, Jp);
+}
+
+/* The inverse Jacobians out (N, 6, 6) of N pose rows (the actuated rows of jacobian_batch). */
+void inverse_jacobian_batch(const double *C, const double *P, long n, int conv, int fixed, double c0,
+                            double c1, double c2, double *out)
+{
+    for (long k = 0; k < n; k++)
+        split_row(C, P + 6 * k, conv, fixed, c0, c1, c2, out + 36 * k, 0);
 }
 
 /* Singular values of one 6 x 6 A (rotated in place) into sv, by one-sided Jacobi (Hestenes). */

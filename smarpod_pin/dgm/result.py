@@ -276,18 +276,32 @@ def batch_result(out: NDArray, iterations: NDArray, options: PoseOptions) -> DGM
 
     ``iterations`` (N,) int: Newton's, as the caller counts them.
     """
-    n = out.shape[0]
+    res = empty_batch_result(out.shape[0], options)
+    write_rows(res, slice(None), out, iterations)
+    return res
+
+
+def empty_batch_result(n: int, options: PoseOptions) -> DGMBatchResult:
+    """A :class:`DGMBatchResult` of ``n`` rows to fill (:func:`write_rows`): its arrays, uninitialised."""
     return DGMBatchResult(
-        poses=out[:, OUT_POSE : OUT_POSE + 6].copy(),
-        q=out[:, OUT_JOINTS : OUT_JOINTS + 9].reshape(n, 3, 3).copy(),
-        residual=out[:, OUT_RESIDUAL].copy(),
-        iterations=iterations,
-        feasible=out[:, OUT_FEASIBLE] != 0.0,
-        mode=out[:, OUT_MODE].astype(int),
-        rotation=out[:, OUT_PLATFORM : OUT_PLATFORM + 9].reshape(n, 3, 3).copy(),
-        translation=out[:, OUT_PLATFORM + 9 : OUT_PLATFORM + 12].copy(),
-        options=options,
+        poses=np.empty((n, 6)), q=np.empty((n, 3, 3)), residual=np.empty(n),
+        iterations=np.empty(n, dtype=int), feasible=np.empty(n, dtype=bool), mode=np.empty(n, dtype=int),
+        rotation=np.empty((n, 3, 3)), translation=np.empty((n, 3)), options=options,
     )
+
+
+def write_rows(res: DGMBatchResult, rows: slice | NDArray, out: NDArray, iterations: NDArray) -> None:
+    """Write the kernel's output ``out`` (M, ``OUT_SIZE``) and ``iterations`` (M,) into ``rows``
+    of ``res``."""
+    m = out.shape[0]
+    res.poses[rows] = out[:, OUT_POSE : OUT_POSE + 6]
+    res.q[rows] = out[:, OUT_JOINTS : OUT_JOINTS + 9].reshape(m, 3, 3)
+    res.residual[rows] = out[:, OUT_RESIDUAL]
+    res.iterations[rows] = iterations
+    res.feasible[rows] = out[:, OUT_FEASIBLE] != 0.0
+    res.mode[rows] = out[:, OUT_MODE]
+    res.rotation[rows] = out[:, OUT_PLATFORM : OUT_PLATFORM + 9].reshape(m, 3, 3)
+    res.translation[rows] = out[:, OUT_PLATFORM + 9 : OUT_PLATFORM + 12]
 
 
 # -- trusted constructors of the hot path ------------------------------------------------

@@ -25,7 +25,7 @@ from ..pose import DEFAULT_POSE_OPTIONS, PoseOptions
 from .equations import MAX_ITER, TOL
 from .kernel_layout import OK, OUT_CERT, OUT_FEASIBLE, OUT_ITER
 from .modes import ModeSolver
-from .result import DGMBatchResult, DGMResult, batch_result
+from .result import DGMBatchResult, DGMResult, empty_batch_result, write_rows
 from .solver import DGMSolver
 
 #: Selection rules of :func:`select` (among all modes).
@@ -189,21 +189,27 @@ def solve_batch(
     # Every rule: one fused Newton from s0 over the batch. "track" keeps each converged
     # root; "nearest" and "feasible" keep the roots certified the nearest real root to s0
     # (and feasible); the other rows enumerate their modes (batched eigenvalue method).
-    out, status = dgm.track_batch(Qa, s0, tol, MAX_ITER, options, workers)
-    keep = status == OK
-    if rule != "track":
-        keep &= out[:, OUT_CERT] != 0.0
-        if rule == "feasible":
-            keep &= out[:, OUT_FEASIBLE] != 0.0
-    it = out[:, OUT_ITER].astype(int)
+    # Chunk by chunk into the result's arrays: the kernel's (N, OUT_SIZE) rows are never all held.
+    res = empty_batch_result(n, options)
+    keep = np.empty(n, dtype=bool)
+
+    def sink(out: NDArray, status: NDArray, a: int, b: int) -> None:
+        k = status == OK
+        if rule != "track":
+            k &= out[:, OUT_CERT] != 0.0
+            if rule == "feasible":
+                k &= out[:, OUT_FEASIBLE] != 0.0
+        keep[a:b] = k
+        write_rows(res, slice(a, b), out, out[:, OUT_ITER].astype(int))
+
+    dgm.track_chunks(Qa, s0, sink, tol, MAX_ITER, options, workers)
     bad = np.flatnonzero(~keep)
     if bad.size:
         Qb = Qa[bad]
         fallback = "nearest" if rule == "track" else rule
         Sb, itb = _select_batch(dgm, modes, Qb, dgm.lines_batch(Qb), fallback, s0, tol, bad)
-        out[bad] = dgm.result_rows(Qb, Sb, options, workers)
-        it[bad] = itb
-    return batch_result(out, it, options)
+        write_rows(res, bad, dgm.result_rows(Qb, Sb, options, workers), itb)
+    return res
 
 
 def _require_real(valid: NDArray, Qa: NDArray, index: NDArray | None = None) -> None:

@@ -31,7 +31,7 @@ import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
 from ..assembly import Assembly
-from ..compiled import DGM, Kernels, kernels
+from ..compiled import DGM, Kernels, chunk_ranges, kernels, native_rows
 from ..exceptions import ConvergenceError, InvalidInputError
 from ..leg_maps import LegAffineMaps
 from ..limits import Limits
@@ -260,12 +260,28 @@ class DGMSolver(DGMEquations):
             (:func:`smarpod_pin.dgm.rows.track_rows`), bitwise equal but for the pose
             angles' trigonometry (:mod:`smarpod_pin.dgm.rows`).
         """
-        S = np.empty((Qa.shape[0], 3))  # contiguous, native
-        S[:] = S0
         got = self._kernels()
         fn = rows.track_rows if got is None else _c_rows(got, "track_batch")
+        S = np.asarray(S0, dtype=float)
         out, status = self._run_rows(fn, Qa, S, (float(tol), int(max_iter)), options, workers, status=True)
-        return out, status
+        return out, status  # type: ignore[return-value]
+
+    def track_chunks(
+        self,
+        Qa: NDArray,
+        S0: NDArray,
+        sink: Callable[[NDArray, NDArray, int, int], None],
+        tol: float = TOL,
+        max_iter: int = MAX_ITER,
+        options: PoseOptions = DEFAULT_POSE_OPTIONS,
+        workers: int | None = None,
+    ) -> None:
+        """:meth:`track_batch` handing each chunk's ``(out, status)`` of rows ``a:b`` to
+        ``sink(out, status, a, b)`` (the rows are not kept: the caller keeps what it needs)."""
+        got = self._kernels()
+        fn = rows.track_rows if got is None else _c_rows(got, "track_batch")
+        S = np.asarray(S0, dtype=float)
+        self._run_rows(fn, Qa, S, (float(tol), int(max_iter)), options, workers, True, sink)  # type: ignore[arg-type]
 
     def _run_rows(
         self,
@@ -276,19 +292,32 @@ class DGMSolver(DGMEquations):
         options: PoseOptions,
         workers: int | None,
         status: bool = False,
-    ) -> tuple[NDArray, NDArray | None]:
+        sink: Callable[[NDArray, NDArray | None, int, int], None] | None = None,
+    ) -> tuple[NDArray | None, NDArray | None]:
         """Run a row loop ``fn(K, Q, S, *before, conv, fixed, k0, k1, k2, out[, status])`` over
-        ``workers`` row ranges; returns ``(out, status)`` (``status`` ``None`` unless asked)."""
+        ``workers`` row ranges, a chunk of :data:`~smarpod_pin.compiled.CHUNK_ROWS` rows at a time
+        (each converted to contiguous native floats on its own); returns ``(out, status)``
+        (``status`` ``None`` unless asked). With ``sink``, each chunk's ``(out, status, a, b)``
+        goes to ``sink(out, status, a, b)`` instead, and ``(None, None)`` is returned: the
+        (N, ``OUT_SIZE``) rows are never held at once. ``S``: (N, 3), or (3,) for every row."""
         n = Qa.shape[0]
-        Q = np.ascontiguousarray(Qa, dtype=np.float64).reshape(n, 6)  # contiguous, native (checked already)
-        out = np.zeros((n, OUT_SIZE))
-        st = np.zeros(n, dtype=np.int64) if status else None
+        Q = Qa.reshape(n, 6)  # a view of the checked actuators (converted chunk by chunk)
+        keep = sink is None
+        out = np.zeros((n, OUT_SIZE)) if keep else None
+        st = np.zeros(n, dtype=np.int64) if status and keep else None
         conv, fixed, k = self._pose_codes(options)
         K = self._K
+        S_all = np.broadcast_to(S, (n, 3))
 
         def run(a: int, b: int) -> None:
-            tail = (out[a:b],) if st is None else (out[a:b], st[a:b])
-            fn(K, Q[a:b], S[a:b], *before, conv, fixed, k[0], k[1], k[2], *tail)
+            for c, e in chunk_ranges(a, b):
+                oc = out[c:e] if out is not None else np.zeros((e - c, OUT_SIZE))
+                sc = (st[c:e] if st is not None else np.zeros(e - c, dtype=np.int64)) if status else None
+                tail = (oc,) if sc is None else (oc, sc)
+                Qc, Sc = native_rows(Q[c:e]), native_rows(S_all[c:e])
+                fn(K, Qc, Sc, *before, conv, fixed, k[0], k[1], k[2], *tail)
+                if sink is not None:
+                    sink(oc, sc, c, e)
 
         in_chunks(n, workers, run)
         return out, st

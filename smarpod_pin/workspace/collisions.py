@@ -628,17 +628,39 @@ class CollisionChecker:
         """
         Q, m = self._batch(q_pins, mask)
         out = np.full((Q.shape[0], self.n_pairs), np.nan)
+        rows, pairs, depths = self.penetration_entries(Q, m)
+        out[rows, pairs] = depths
+        return out
+
+    def penetration_entries(self, q_pins: ArrayLike, mask: ArrayLike | None = None) -> tuple[NDArray, ...]:
+        """The colliding pairs of configurations ``q_pins`` (N, nq): ``(rows, pairs, depths)``.
+
+        :meth:`penetrations_batch` without its (N, P) array: each colliding pair's pose
+        index (N,), pair index and penetration depth [m], sorted by pose then pair (the
+        memory follows the answer: a few entries where poses collide, nothing else).
+        """
+        Q, m = self._batch(q_pins, mask)
+        rows_out: list[int] = []
+        pairs_out: list[int] = []
+        depths: list[float] = []
         states = self._judge(Q, m, False)
         if states is None:
-            for n in np.flatnonzero(m):
-                out[n] = self._penetrations(Q[n])
-            return out
-        rows, cols = np.nonzero(states != FREE)  # row by row
-        certain = (states[rows, cols] == COLLIDES).tolist()
-        placed = -1
-        for n, k, sure in zip(rows.tolist(), cols.tolist(), certain):
-            if n != placed:
-                gdata, placed = self._placed(Q[n]), n
-            if sure or pin.computeCollision(self.geometry_model, gdata, k):
-                out[n, k] = self._depth(gdata, k)
-        return out
+            for n in np.flatnonzero(m).tolist():
+                pen = self._penetrations(Q[n])
+                for k in np.flatnonzero(~np.isnan(pen)).tolist():
+                    rows_out.append(n)
+                    pairs_out.append(k)
+                    depths.append(float(pen[k]))
+        else:
+            rows, cols = np.nonzero(states != FREE)  # row by row
+            certain = (states[rows, cols] == COLLIDES).tolist()
+            placed = -1
+            for n, k, sure in zip(rows.tolist(), cols.tolist(), certain):
+                if n != placed:
+                    gdata, placed = self._placed(Q[n]), n
+                if sure or pin.computeCollision(self.geometry_model, gdata, k):
+                    rows_out.append(n)
+                    pairs_out.append(k)
+                    depths.append(self._depth(gdata, k))
+        return (np.array(rows_out, dtype=np.int64), np.array(pairs_out, dtype=np.int64),
+                np.array(depths, dtype=float))

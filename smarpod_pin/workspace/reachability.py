@@ -33,20 +33,23 @@ The result's columns (:attr:`BatchReachability.labels`) are the 18 travel limits
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .._validate import finite_array, option
 from ..assembly import Assembly
+from ..compiled import chunk_ranges, native_rows
 from ..exceptions import LimitViolation
 from ..leg_maps import LegAffineMaps
 from ..limits import Limits
-from ..pose import DEFAULT_POSE_OPTIONS, PoseOptions, rigid_motions
+from ..pose import DEFAULT_POSE_OPTIONS, PoseOptions, poses_array, rigid_motions
 from ..rotations import quaternion_entries, quaternions
+from ..workers import in_chunks
 from .collision_shapes import FREE
 from .collisions import Collision, CollisionChecker
 
@@ -134,48 +137,60 @@ def limit_labels(limits: Limits) -> tuple[str, ...]:
 
 @dataclass(frozen=True, eq=False)
 class BatchReachability:
-    """Reachability of ``N`` poses, with every reason as a boolean matrix.
+    """Reachability of ``N`` poses, with every reason.
+
+    The memory follows the answer: the colliding pairs are kept as a list of entries
+    (pose, pair, depth), a few where poses collide and none elsewhere, and the clearance
+    only where it was asked for; :attr:`penetration`, :attr:`colliding` and
+    :attr:`violated` build their (N, P) arrays when read.
 
     Attributes:
         q: Joint values (N, 3, 3) [m].
         tilt: Rotule tilts (N,) [rad].
         limit_violated: (N, 19) bool: columns the 18 travel limits then the tilt.
-        penetration: (N, P) [m] penetration of each checked pair; ``nan`` where it
-            does not collide or was not checked.
         collision_checked: (N,) bool: where collisions were checked.
         limits: The robot's limits.
         pair_names: ``(first, second)`` of each checked pair (P).
+        collision_rows: (K,) pose index of each colliding pair, in increasing order.
+        collision_pairs: (K,) its pair index (into ``pair_names``), increasing within a pose.
+        collision_depths: (K,) its penetration depth [m] (coal's).
         clearance: (N,) [m] the scene's clearance where it was asked for (``min_clearance``
-            > 0 and collisions checked), ``nan`` elsewhere.
-        clearance_pair: (N,) index into ``pair_names`` of the closest scene pair (``-1``: none).
+            > 0 and collisions checked), ``nan`` elsewhere; ``None`` when not asked for.
+        clearance_pair: (N,) index into ``pair_names`` of the closest scene pair (``-1``:
+            none); ``None`` when not asked for.
         min_clearance: The clearance asked for [m] (0: none).
     """
 
     q: NDArray
     tilt: NDArray
     limit_violated: NDArray
-    penetration: NDArray
     collision_checked: NDArray
     limits: Limits = field(repr=False)
     pair_names: tuple[tuple[str, str], ...] = field(repr=False)
+    collision_rows: NDArray = field(default_factory=lambda: np.zeros(0, dtype=np.int64), repr=False)
+    collision_pairs: NDArray = field(default_factory=lambda: np.zeros(0, dtype=np.int64), repr=False)
+    collision_depths: NDArray = field(default_factory=lambda: np.zeros(0), repr=False)
     clearance: NDArray | None = field(default=None, repr=False)
     clearance_pair: NDArray | None = field(default=None, repr=False)
     min_clearance: float = 0.0
-
-    def __post_init__(self) -> None:
-        n = self.q.shape[0]
-        if self.clearance is None:
-            object.__setattr__(self, "clearance", np.full(n, np.nan))
-        if self.clearance_pair is None:
-            object.__setattr__(self, "clearance_pair", np.full(n, -1, dtype=np.int64))
 
     def __len__(self) -> int:
         return int(self.q.shape[0])
 
     @property
+    def penetration(self) -> NDArray:
+        """(N, P) [m] penetration of each checked pair; ``nan`` where it does not collide or was
+        not checked (built when read: N x P floats)."""
+        out = np.full((len(self), len(self.pair_names)), np.nan)
+        out[self.collision_rows, self.collision_pairs] = self.collision_depths
+        return out
+
+    @property
     def colliding(self) -> NDArray:
-        """(N, P) bool: the pairs found colliding."""
-        return ~np.isnan(self.penetration)
+        """(N, P) bool: the pairs found colliding (built when read)."""
+        out = np.zeros((len(self), len(self.pair_names)), dtype=bool)
+        out[self.collision_rows, self.collision_pairs] = True
+        return out
 
     @property
     def within_limits(self) -> NDArray:
@@ -185,18 +200,25 @@ class BatchReachability:
     @property
     def collision_free(self) -> NDArray:
         """(N,) bool: no checked pair collides (``True`` where not checked)."""
-        return ~self.colliding.any(axis=1)
+        out = np.ones(len(self), dtype=bool)
+        out[self.collision_rows] = False
+        return out
 
     @property
     def too_close(self) -> NDArray:
         """(N,) bool: the scene's clearance is below ``min_clearance`` (``False`` where not asked)."""
+        if self.clearance is None:
+            return np.zeros(len(self), dtype=bool)
         with np.errstate(invalid="ignore"):
             return self.clearance < self.min_clearance
 
     @property
     def ok(self) -> NDArray:
         """(N,) bool: reachable (within every limit, collision-free where checked, with the clearance)."""
-        return self.within_limits & self.collision_free & ~self.too_close
+        out = self.within_limits & self.collision_free
+        if self.clearance is not None:
+            out &= ~self.too_close
+        return out
 
     @property
     def labels(self) -> tuple[str, ...]:
@@ -206,7 +228,7 @@ class BatchReachability:
 
     @property
     def violated(self) -> NDArray:
-        """(N, 19 + P [+ 1]) bool: every reason of exclusion, columns :attr:`labels`."""
+        """(N, 19 + P [+ 1]) bool: every reason of exclusion, columns :attr:`labels` (built when read)."""
         cols = [self.limit_violated, self.colliding]
         if self.min_clearance > 0:
             cols.append(self.too_close[:, None])
@@ -214,7 +236,10 @@ class BatchReachability:
 
     def counts(self) -> dict[str, int]:
         """Number of poses excluded by each reason (a pose may count under several)."""
-        c = self.violated.sum(axis=0)
+        c = [*self.limit_violated.sum(axis=0).tolist(),
+             *np.bincount(self.collision_pairs, minlength=len(self.pair_names)).tolist()]
+        if self.min_clearance > 0:
+            c.append(int(self.too_close.sum()))
         return {lab: int(n) for lab, n in zip(self.labels, c) if n}
 
     def reasons(self, k: int) -> Reachability:
@@ -224,6 +249,7 @@ class BatchReachability:
             from ..exceptions import InvalidInputError
 
             raise InvalidInputError(f"pose index {k} out of range for {n} poses")
+        k = k % n
         lim = self.limits
         out: list[Reason] = []
         flags = self.limit_violated[k]
@@ -237,15 +263,23 @@ class BatchReachability:
         if flags[18]:
             tilt = float(self.tilt[k])
             out.append(LimitViolation("", "rotule_tilt", tilt, lim.rotule_tilt_max, "upper", "rad"))
-        for p in np.flatnonzero(self.colliding[k]):
+        lo, hi = np.searchsorted(self.collision_rows, [k, k + 1]).tolist()
+        hit = set()
+        for e in range(lo, hi):
+            p = int(self.collision_pairs[e])
+            hit.add(p)
             a, b = self.pair_names[p]
-            out.append(Collision(a, b, float(self.penetration[k, p])))
-        c = int(self.clearance_pair[k])
-        if self.too_close[k] and not self.colliding[k, c]:
-            a, b = self.pair_names[c]
-            out.append(ClearanceViolation(a, b, float(self.clearance[k]), self.min_clearance))
+            out.append(Collision(a, b, float(self.collision_depths[e])))
+        ok = not out
+        if self.clearance is not None:
+            c = int(self.clearance_pair[k])
+            close = bool(self.clearance[k] < self.min_clearance)
+            ok = ok and not close
+            if close and c not in hit:
+                a, b = self.pair_names[c]
+                out.append(ClearanceViolation(a, b, float(self.clearance[k]), self.min_clearance))
         return Reachability(
-            ok=bool(self.ok[k]),
+            ok=ok,
             reasons=tuple(out),
             q=self.q[k].copy(),
             tilt=float(self.tilt[k]),
@@ -260,16 +294,26 @@ class BatchReachability:
 
             raise InvalidInputError("cannot concatenate an empty list of batches")
         first = parts[0]
+        offsets = np.cumsum([0, *(len(p) for p in parts[:-1])])
+        asked = [p.clearance is not None for p in parts]
+
+        def clear(p: BatchReachability, name: str, fill: float) -> NDArray:
+            v = getattr(p, name)
+            return np.full(len(p), fill, dtype=np.int64 if fill == -1 else float) if v is None else v
+
         return cls(
             q=np.concatenate([p.q for p in parts]),
             tilt=np.concatenate([p.tilt for p in parts]),
             limit_violated=np.concatenate([p.limit_violated for p in parts]),
-            penetration=np.concatenate([p.penetration for p in parts]),
             collision_checked=np.concatenate([p.collision_checked for p in parts]),
             limits=first.limits,
             pair_names=first.pair_names,
-            clearance=np.concatenate([p.clearance for p in parts]),
-            clearance_pair=np.concatenate([p.clearance_pair for p in parts]),
+            collision_rows=np.concatenate([p.collision_rows + o for p, o in zip(parts, offsets.tolist())]),
+            collision_pairs=np.concatenate([p.collision_pairs for p in parts]),
+            collision_depths=np.concatenate([p.collision_depths for p in parts]),
+            clearance=np.concatenate([clear(p, "clearance", np.nan) for p in parts]) if any(asked) else None,
+            clearance_pair=(np.concatenate([clear(p, "clearance_pair", -1) for p in parts])
+                            if any(asked) else None),
             min_clearance=first.min_clearance,
         )
 
@@ -369,51 +413,19 @@ class PoseEvaluator:
         return q_pin
 
     def evaluate_rigid(
-        self, R: NDArray, p: NDArray, collisions: str = "all", min_clearance: float = 0.0
+        self, R: NDArray, p: NDArray, collisions: str = "all", min_clearance: float = 0.0,
+        workers: int | None = None,
     ) -> BatchReachability:
         """Judge the rigid motions ``v -> R v + p``: ``R`` (N, 3, 3), ``p`` (N, 3) [m].
 
         A limit is violated beyond its tolerance (:data:`~smarpod_pin.limits.LIMIT_TOL`,
         :data:`~smarpod_pin.limits.TILT_TOL`); :meth:`BatchReachability.reasons` reports
-        the true value and limit.
+        the true value and limit. A chunk of rows at a time (:data:`~smarpod_pin.compiled.CHUNK_ROWS`)
+        on ``workers`` threads; the results do not depend on either.
         """
-        option("collisions", collisions, COLLISION_MODES)
-        qj = self.maps.joints_batch(R, p)  # (N, 3, 3)
-        lim = self.limits
-        n = qj.shape[0]
-        viol = np.empty((n, 19), dtype=bool)
-        # Within the shared tolerance: violated beyond lower - LIMIT_TOL, upper + LIMIT_TOL [m].
-        viol[:, :18] = np.stack([qj < lim.accept_lower, qj > lim.accept_upper], axis=-1).reshape(n, 18)
-        tilt = np.arccos(np.clip(R[:, 2, 2], -1.0, 1.0))
-        viol[:, 18] = tilt > lim.accept_tilt  # rotule_tilt_max + TILT_TOL [rad]
-        if collisions == "none":
-            checked = np.zeros(n, dtype=bool)
-        elif collisions == "feasible":
-            checked = ~viol.any(axis=1)
-        else:
-            checked = np.ones(n, dtype=bool)
-        # the batch verdicts first, coal's depths for the colliding poses only
-        pen = np.full((n, self.checker.n_pairs), np.nan)
-        clear = np.full(n, np.nan)
-        pair = np.full(n, -1, dtype=np.int64)
-        if checked.any():
-            rows = np.flatnonzero(checked)
-            qp = self.configurations(qj[rows], R[rows], p[rows])
-            pen[rows] = self.checker.penetrations_batch(qp)
-            if min_clearance > 0.0 and self.checker.scene_pairs:
-                clear[rows], pair[rows] = self.checker.clearance_batch(qp)
-        return BatchReachability(
-            q=qj,
-            tilt=tilt,
-            limit_violated=viol,
-            penetration=pen,
-            collision_checked=checked,
-            limits=lim,
-            pair_names=self.checker.pair_names,
-            clearance=clear,
-            clearance_pair=pair,
-            min_clearance=float(min_clearance),
-        )
+        R, p = np.asarray(R), np.asarray(p)
+        return self._judge(R.shape[0], lambda a, b: (native_rows(R[a:b]), native_rows(p[a:b])), collisions,
+                           min_clearance, workers)
 
     def evaluate(
         self,
@@ -421,14 +433,96 @@ class PoseEvaluator:
         options: PoseOptions = DEFAULT_POSE_OPTIONS,
         collisions: str = "all",
         min_clearance: float = 0.0,
+        workers: int | None = None,
     ) -> BatchReachability:
         """Judge poses (N, 6) [m, rad] read in ``options`` (convention and pivot, as in ``Pose``).
 
         ``min_clearance`` [m]: a pose whose scene clearance is below it is refused
-        (:class:`ClearanceViolation`); 0: only contacts count (as collisions).
+        (:class:`ClearanceViolation`); 0: only contacts count (as collisions). The poses are
+        read a chunk of rows at a time (a memory-mapped or strided array is never copied
+        whole); ``workers``: threads over row ranges.
         """
-        R, p = rigid_motions(poses, self.E0, options)
-        return self.evaluate_rigid(R, p, collisions, min_clearance)
+        P = poses_array(poses)
+        return self._judge(P.shape[0], lambda a, b: rigid_motions(native_rows(P[a:b]), self.E0, options),
+                           collisions, min_clearance, workers)
+
+    def _judge(
+        self, n: int, motions: Callable[[int, int], tuple[NDArray, NDArray]], collisions: str,
+        min_clearance: float, workers: int | None,
+    ) -> BatchReachability:
+        """:meth:`evaluate_rigid` of the motions ``motions(a, b)`` of rows ``a:b``, chunk by chunk."""
+        option("collisions", collisions, COLLISION_MODES)
+        lim = self.limits
+        ch = self.checker
+        q = np.empty((n, 3, 3))
+        tilt = np.empty(n)
+        viol = np.empty((n, 19), dtype=bool)
+        checked = np.empty(n, dtype=bool)
+        asked = min_clearance > 0.0
+        clear = np.full(n, np.nan) if asked else None
+        pair = np.full(n, -1, dtype=np.int64) if asked else None
+        entries: dict[int, tuple[NDArray, ...]] = {}
+
+        def run(a: int, b: int) -> None:
+            for s, e in chunk_ranges(a, b):
+                R, p = motions(s, e)
+                m = e - s
+                qj = q[s:e]
+                qj[:] = self.maps.joints_batch(R, p)
+                # Within the shared tolerance: violated beyond lower - LIMIT_TOL, upper + LIMIT_TOL [m].
+                v = viol[s:e]
+                v[:, :18] = np.stack([qj < lim.accept_lower, qj > lim.accept_upper], axis=-1).reshape(m, 18)
+                tilt[s:e] = np.arccos(np.clip(R[:, 2, 2], -1.0, 1.0))
+                v[:, 18] = tilt[s:e] > lim.accept_tilt  # rotule_tilt_max + TILT_TOL [rad]
+                c = checked[s:e]
+                c[:] = ~v.any(axis=1) if collisions == "feasible" else collisions == "all"
+                if not c.any():
+                    continue
+                rows = np.flatnonzero(c)
+                # the batch verdicts first, coal's depths for the colliding poses only
+                qp = self.configurations(qj[rows], R[rows], p[rows])
+                r, k, d = ch.penetration_entries(qp)
+                entries[s] = (rows[r] + s, k, d)
+                if asked and ch.scene_pairs:
+                    clear[s + rows], pair[s + rows] = ch.clearance_batch(qp)  # type: ignore[index]
+
+        in_chunks(n, workers, run)
+        parts = [entries[k] for k in sorted(entries)]
+
+        def cat(i: int, dtype: Any) -> NDArray:
+            return np.concatenate([x[i] for x in parts]) if parts else np.zeros(0, dtype=dtype)
+
+        return BatchReachability(
+            q=q,
+            tilt=tilt,
+            limit_violated=viol,
+            collision_checked=checked,
+            limits=lim,
+            pair_names=ch.pair_names,
+            collision_rows=cat(0, np.int64),
+            collision_pairs=cat(1, np.int64),
+            collision_depths=cat(2, float),
+            clearance=clear,
+            clearance_pair=pair,
+            min_clearance=float(min_clearance),
+        )
+
+    def clearances(
+        self, poses: ArrayLike, options: PoseOptions = DEFAULT_POSE_OPTIONS, workers: int | None = None
+    ) -> NDArray:
+        """Clearances (N,) [m] of poses (N, 6) [m, rad] to the scene
+        (:meth:`CollisionChecker.clearance_batch`), a chunk of rows at a time on ``workers`` threads."""
+        P = poses_array(poses)
+        out = np.empty(P.shape[0])
+
+        def run(a: int, b: int) -> None:
+            for s, e in chunk_ranges(a, b):
+                R, p = rigid_motions(native_rows(P[s:e]), self.E0, options)
+                qp = self.configurations(self.maps.joints_batch(R, p), R, p)
+                out[s:e] = self.checker.clearance_batch(qp)[0]
+
+        in_chunks(P.shape[0], workers, run)
+        return out
 
     def evaluate_one(
         self, R: NDArray, p: NDArray, collisions: str = "all", min_clearance: float = 0.0
