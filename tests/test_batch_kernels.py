@@ -122,3 +122,46 @@ def test_workers_give_the_same_floats(robot):
     a, b = robot.singularity_measures(P, workers=2), robot.singularity_measures(P)
     np.testing.assert_array_equal(a.parallel, b.parallel)
     np.testing.assert_array_equal(a.condition, b.condition)
+
+
+def test_workers_give_the_same_results_on_every_batch(robot):
+    """workers= on the other batch methods (threads over row ranges): the same results."""
+    import pinocchio as pin
+
+    from smarpod_pin import Box, Cylinder, Scene
+
+    P = random_poses_within_travel(robot, 9000, seed=9)
+    P[:3000, 3:] *= 6.0  # some out of limits and colliding
+    a, b = robot.reachable_batch(P, workers=2), robot.reachable_batch(P)
+    assert a.colliding.any()
+    for name in ("q", "tilt", "limit_violated", "collision_checked", "collision_rows", "collision_pairs",
+                 "collision_depths"):
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
+    within = P[3000:]
+    np.testing.assert_array_equal(robot.direct_jacobian_batch(within, workers=2),
+                                  robot.direct_jacobian_batch(within))
+    va, vb = robot.velocity_limits_batch(within, workers=2), robot.velocity_limits_batch(within)
+    for name in ("axes", "limiting", "linear_isotropic", "angular_isotropic"):
+        np.testing.assert_array_equal(getattr(va, name), getattr(vb, name))
+    top, z = robot.platform_top, robot.home_position[2]
+    at = [pin.SE3(np.eye(3), np.array([0.0, 0.0, h])) for h in (top + 1e-3, z + top + 7e-3)]
+    scene = Scene().add_sample("holder", Box((10e-3, 10e-3, 2e-3)), at[0])
+    scene = scene.add_obstacle("pole", Cylinder(5e-3, 4e-3), at[1])
+    sem = robot.with_scene(scene)
+    Q = within[:8200]
+    np.testing.assert_array_equal(sem.clearance_batch(Q, workers=2), sem.clearance_batch(Q))
+
+
+def test_results_hold_what_was_asked_for(robot):
+    """No (N, pairs) array in a reachability result: the colliding pairs are entries, the
+    clearance is absent unless asked for; the dense views are built when read."""
+    P = random_poses_within_travel(robot, 2000, seed=10)
+    P[:500, 3:] *= 6.0
+    for collisions in ("none", "all"):
+        res = robot.reachable_batch(P, collisions=collisions)
+        arrays = [v for v in vars(res).values() if isinstance(v, np.ndarray)]
+        assert max(a.size for a in arrays) <= 19 * len(P)  # limit_violated (N, 19) is the largest
+        assert res.clearance is None and res.clearance_pair is None
+        assert res.penetration.shape == (len(P), robot.collision_checker.n_pairs)
+        assert (np.isnan(res.penetration).all() if collisions == "none"
+                else np.array_equal(~np.isnan(res.penetration), res.colliding))
