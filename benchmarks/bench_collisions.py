@@ -5,8 +5,8 @@ Poses: the 6-D sweep box of ``bench_workspace.py`` (+-6, +-6, +-3.5 mm, +-10, +-
 +-15 deg), every pose checked (``collisions="all"``). Printed per pose, with the baseline
 measured in the same run:
 
-- the batch verdict ``CollisionChecker.in_collision_batch`` (compiled kernel when numba
-  imports, and the numpy path) against a plain loop of ``pin.computeCollisions`` over the
+- the batch verdict ``CollisionChecker.in_collision_batch`` (the C kernel when a compiler is
+  there, and the numpy path) against a plain loop of ``pin.computeCollisions`` over the
   same pairs (stop at the first collision; the checker's geometry model, coal's default
   requests). Target: >= 3x faster per pose;
 - ``reachable_batch`` with collisions against the same sweep judged as before the batch
@@ -63,9 +63,9 @@ def results(n: int = 2**15, n_loop: int = 4096) -> list[dict[str, object]]:
     robot = SmarPod.nominal()
     checker = robot.collision_checker
     P, Q = sweep(robot, n)
-    checker.in_collision_batch(Q[:SMALL_BATCH])  # loads the compiled kernel (once per process)
+    checker.in_collision_batch(Q[:SMALL_BATCH])  # warm: the kernels loaded (bench_fresh times the first call)
     numpy_checker = CollisionChecker(robot.assembly, kernel=False)
-    path = "compiled (numba)" if checker.uses_kernel else "numpy (numba missing)"
+    path = "compiled (C)" if checker.uses_kernel else "numpy (no C compiler)"
     t_batch = best_of(lambda: checker.in_collision_batch(Q), repeat=5) / n
     t_numpy = best_of(lambda: numpy_checker.in_collision_batch(Q), repeat=3) / n
     t_loop = best_of(lambda: coal_loop(robot, checker, Q[:n_loop]), repeat=3) / n_loop
@@ -77,7 +77,7 @@ def results(n: int = 2**15, n_loop: int = 4096) -> list[dict[str, object]]:
         {"what": f"collision verdict `in_collision_batch`, {path}, per pose", "figure": fmt_time(t_batch),
          "baseline": loop, "ratio": f"{t_loop / t_batch:.1f}x faster", "target": ">= 3x",
          "ok": t_loop / t_batch >= 3},
-        {"what": "collision verdict `in_collision_batch`, numpy path (no numba), per pose",
+        {"what": "collision verdict `in_collision_batch`, numpy path, per pose",
          "figure": fmt_time(t_numpy), "baseline": loop, "ratio": f"{t_loop / t_numpy:.1f}x faster",
          "target": "", "ok": True},
         {"what": "`reachable_batch` with collisions (6-D sweep), per pose", "figure": fmt_time(t_reach),

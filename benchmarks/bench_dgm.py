@@ -7,7 +7,7 @@ Targets: warm ``dgm`` <= 30 us, ``dgm_all`` <= 100 us, >= 20x faster than
 ``scipy.optimize.fsolve`` on the same equations.
 
 The single-call figures are given for both paths of :class:`smarpod_pin.dgm.DGMSolver`:
-the compiled kernel (numba, the default when it imports) and the Python path
+the compiled kernel (C, the default when it builds) and the Python path
 (``kernel=False``). The fsolve comparison is like for like: the same three distance
 equations and their analytic Jacobian, the same warm start, both solvers run to the
 rounding level (fsolve ``xtol=1e-14``, Newton ``tol=1e-15`` m; the final residuals are
@@ -225,7 +225,7 @@ def results(n: int = 100_000) -> list[dict[str, object]]:
     robot = SmarPod.nominal()
     P = random_poses_within_travel(robot, n, seed=3)
     Q = robot.igm_batch(P)[:, :, :2].copy()
-    robot.dgm_batch(Q[:10])  # loads the compiled kernel (once per process)
+    robot.dgm_batch(Q[:10])  # warm (bench_fresh times the calls of a fresh process)
     prev = robot.dgm(Q[0])
     t_warm = best_of(lambda: robot.dgm(Q[1], guess=prev).pose, repeat=7, number=20000)
     t_cold = best_of(lambda: robot.dgm(Q[1]).pose, repeat=7, number=20000)
@@ -242,9 +242,12 @@ def results(n: int = 100_000) -> list[dict[str, object]]:
     fun, jac = lean_callbacks(dgm, b)
     t_fs = best_of(lambda: fsolve(fun, s0, fprime=jac, xtol=1e-14), repeat=7, number=500)
     t_core = best_of(lambda: dgm.newton(b, tuple(s0.tolist())), repeat=7, number=20000)
+    path = "compiled (C)" if dgm.uses_kernel else "Python (no C compiler)"
+    start = robot.dgm(Q[1])  # fsolve's start too: the same equations from the same passive values
+    t_call = best_of(lambda: robot.dgm(nxt, guess=start), repeat=7, number=20000)
     rows = [
-        {"what": "`dgm`, warm (guess = previous result)", "figure": fmt_time(t_warm), "baseline": "",
-         "ratio": "", "target": "<= 30 us", "ok": t_warm <= 30e-6},
+        {"what": f"`dgm`, warm (guess = previous result, `.pose` read), {path}", "figure": fmt_time(t_warm),
+         "baseline": "", "ratio": "", "target": "<= 10 us", "ok": t_warm <= 10e-6},
         {"what": "`dgm`, no guess (the feasible mode nearest home)", "figure": fmt_time(t_cold),
          "baseline": "", "ratio": "", "target": "", "ok": True},
         {"what": f"`dgm_batch`, N = {n:.0e} within travel, default selection, per pose",
@@ -253,9 +256,13 @@ def results(n: int = 100_000) -> list[dict[str, object]]:
          "ok": t_b <= t_warm / 3},
         {"what": "`dgm_batch`, `workers=2`, per pose", "figure": fmt_time(t_w), "baseline": f"one thread "
          f"{fmt_time(t_b)}", "ratio": f"{t_b / t_w:.2f}x", "target": "", "ok": True},
-        {"what": "`dgm_batch`, numpy path (no numba), per pose", "figure": fmt_time(t_np), "baseline": "",
+        {"what": "`dgm_batch`, numpy path, per pose", "figure": fmt_time(t_np), "baseline": "",
          "ratio": "", "target": "", "ok": True},
-        {"what": "DGM Newton on the 3 distance equations", "figure": fmt_time(t_core),
+        {"what": f"`robot.dgm(q, guess=previous)` itself (checks, Newton, placement, limits, pose), {path}",
+         "figure": fmt_time(t_call),
+         "baseline": f"`scipy.optimize.fsolve` on the 3 equations {fmt_time(t_fs)}",
+         "ratio": f"{t_fs / t_call:.1f}x faster", "target": ">= 20x", "ok": t_fs / t_call >= 20},
+        {"what": "DGM Newton alone on the 3 distance equations", "figure": fmt_time(t_core),
          "baseline": f"`scipy.optimize.fsolve`, analytic Jacobian {fmt_time(t_fs)}",
          "ratio": f"{t_fs / t_core:.0f}x faster", "target": ">= 20x", "ok": t_fs / t_core >= 20},
     ]
@@ -275,11 +282,9 @@ def main() -> None:
     python_path = DGMSolver(robot.assembly, robot.maps, robot.limits, kernel=False)
     solvers["Python path"] = dgm if not dgm.uses_kernel else python_path
     if dgm.uses_kernel:
-        import numba
-
-        print(f"numba {numba.__version__}: the compiled kernel is the default; the Python path for reference")
+        print("the compiled C kernel is the default; the Python path for reference")
     else:
-        print("numba does not import: Python path only")
+        print("no C compiler: Python path only")
 
     # -- single calls, both paths -----------------------------------------------------------
     _, Q = trajectory(robot, 2000)

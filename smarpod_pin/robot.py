@@ -45,6 +45,7 @@ if TYPE_CHECKING:
     from .dgm.solver import DGMSolver
     from .preview.scene import Preview
     from .scene import Scene
+    from .workspace import reachability as _reach
     from .workspace.collisions import Clearance, CollisionChecker
     from .workspace.paths import MoveChecks, PathCheck, PathChecker
     from .workspace.polytope import ConstantOrientationWorkspace
@@ -55,6 +56,7 @@ if TYPE_CHECKING:
 else:  # start-up: loaded on first attribute access (the IGM needs none of them)
     _accuracy = lazy_module("smarpod_pin.accuracy")
     _selection = lazy_module("smarpod_pin.dgm.selection")
+    _reach = lazy_module("smarpod_pin.workspace.reachability")
     singularity = lazy_module("smarpod_pin.singularity")
     velocity = lazy_module("smarpod_pin.velocity")
 
@@ -478,7 +480,11 @@ class SmarPod:
         ct = _flag("check_travel", check_travel)
         if not self._ideal_sensors:
             q_active = joints_from_readings(self.geometry.sensors, q_active)  # readings -> the model's joints
-        return _selection.solve(self._dgm, self._dgm_modes, q_active, guess, select, options, _tol(tol), ct)
+        return _selection.solve(self._dgm, self._modes, q_active, guess, select, options, _tol(tol), ct)
+
+    def _modes(self) -> ModeSolver:
+        """The mode solver, built when a DGM call needs the modes (most calls do not)."""
+        return self._dgm_modes
 
     def dgm_projection(
         self,
@@ -831,8 +837,13 @@ class SmarPod:
         else:
             margin = _margin(min_clearance)
         q, R = closed_form(self.maps, pose, self._E0)  # the exact IGM (its floats: maps.joints(R, p))
-        p = None if collisions == "none" else pose._motion(self._E0)[1]
-        return self.pose_evaluator.judge_one(q, R, p, collisions, margin)
+        if collisions == "none" and margin == 0.0:  # the limits only: no collision checker to build
+            return _reach.limits_only(self.limits, self._limit_bounds, q, R)
+        return self.pose_evaluator.judge_one(q, R, pose._motion(self._E0)[1], collisions, margin)
+
+    @cached_property
+    def _limit_bounds(self) -> Any:
+        return _reach.limit_bounds(self.limits)
 
     def reachable_batch(
         self,

@@ -14,7 +14,7 @@ Within the actuator travel the mode inside the limits is unique whenever it exis
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -73,7 +73,7 @@ def _rule(select: str | None, guess: object) -> str:
 
 def solve(
     dgm: DGMSolver,
-    modes: ModeSolver,
+    modes: ModeSolver | Callable[[], ModeSolver],
     q_active: ArrayLike,
     guess: object = None,
     select: str | None = None,
@@ -92,6 +92,9 @@ def solve(
       one nearest the guess in passive values (2-norm), home without a guess.
     - ``"feasible"``: every real mode, the nearest to the guess (or home) among those
       inside the limits.
+
+    ``modes``: the mode solver, or a function returning it (called only when the modes are
+    enumerated: a certified or tracked root needs none).
 
     Raises:
         NoAssemblyError: no real mode. NoFeasibleAssemblyError: ``"feasible"`` and no
@@ -117,6 +120,8 @@ def solve(
         res = dgm.track(qa, s0, tol, MAX_ITER, options, False, require_certificate=True)
         if res is not None and (rule == "nearest" or res.feasible):
             return res
+    if not isinstance(modes, ModeSolver):
+        modes = modes()  # built when first needed
     found = modes.solve(qa, options, tol, check_travel=False)
     return _pick(found, rule, s0)
 

@@ -318,6 +318,40 @@ class BatchReachability:
         )
 
 
+#: The limits' comparison bounds in plain floats and the names of the nine joints (:func:`limit_bounds`).
+LimitBounds = tuple[list[float], list[float], list[str], list[str]]
+
+
+def limit_bounds(limits: Limits) -> LimitBounds:
+    """The bounds the limit checks compare with (:attr:`Limits.accept_lower`, ``accept_upper``),
+    row-major plain floats, and the leg and joint names of the nine joints."""
+    legs = [leg for leg in limits.leg_names for _ in limits.joint_names]
+    joints = [j for _ in limits.leg_names for j in limits.joint_names]
+    return limits.accept_lower.ravel().tolist(), limits.accept_upper.ravel().tolist(), legs, joints
+
+
+def judge_limits(limits: Limits, bounds: LimitBounds, q: NDArray, R: NDArray) -> tuple[list[Reason], float]:
+    """The violated limits of one pose (joints ``q`` (3, 3) [m], rotation ``R``) and its tilt [rad], in
+    plain floats: the batch's comparisons (:meth:`PoseEvaluator.evaluate_rigid`), the same floats."""
+    alo, ahi, legs, joints = bounds
+    reasons: list[Reason] = []
+    for k, v in enumerate(q.ravel().tolist()):
+        if v < alo[k]:
+            reasons.append(LimitViolation(legs[k], joints[k], v, float(limits.lower.flat[k]), "lower", "m"))
+        elif v > ahi[k]:
+            reasons.append(LimitViolation(legs[k], joints[k], v, float(limits.upper.flat[k]), "upper", "m"))
+    tilt = math.acos(max(-1.0, min(1.0, float(R[2, 2]))))  # the batch's arccos(clip(R_zz)), in floats
+    if tilt > limits.accept_tilt:
+        reasons.append(LimitViolation("", "rotule_tilt", tilt, limits.rotule_tilt_max, "upper", "rad"))
+    return reasons, tilt
+
+
+def limits_only(limits: Limits, bounds: LimitBounds, q: NDArray, R: NDArray) -> Reachability:
+    """The :class:`Reachability` of one pose judged on its limits only (``collisions="none"``)."""
+    reasons, tilt = judge_limits(limits, bounds, q, R)
+    return Reachability(ok=not reasons, reasons=tuple(reasons), q=q, tilt=tilt, collisions_checked=False)
+
+
 class PoseEvaluator:
     """Everything needed to judge poses, without the robot object (so it pickles for Dask).
 
@@ -533,36 +567,21 @@ class PoseEvaluator:
         return self.judge_one(self.maps.joints(R, p), R, p, collisions, min_clearance)
 
     @cached_property
-    def _accept(self) -> tuple[list[float], list[float], list[str], list[str]]:
-        """The bounds the limit checks compare with, in plain floats, and the legs' and joints' names."""
-        lim = self.limits
-        legs = [leg for leg in lim.leg_names for _ in lim.joint_names]
-        joints = [j for _ in lim.leg_names for j in lim.joint_names]
-        return lim.accept_lower.ravel().tolist(), lim.accept_upper.ravel().tolist(), legs, joints
+    def _accept(self) -> LimitBounds:
+        return limit_bounds(self.limits)
 
     def judge_one(
         self, q: NDArray, R: NDArray, p: NDArray | None, collisions: str = "all", min_clearance: float = 0.0
     ) -> Reachability:
         """:meth:`evaluate_one` of joints ``q`` (3, 3) [m] (the exact IGM of ``R``, ``p``), checked
-        values: the single-pose path, in plain floats for the limits and with one call of the
-        collision kernel (coal only for pairs it leaves undecided or finds colliding); the
-        batch path (:meth:`evaluate_rigid`) without the kernel or with a clearance asked for.
-        The same verdicts and values as the batch path. ``p`` may be ``None`` with
-        ``collisions="none"``.
+        values: the single-pose path, in plain floats for the limits (:func:`judge_limits`) and
+        with one call of the collision kernel (coal only for pairs it leaves undecided or finds
+        colliding); the batch path (:meth:`evaluate_rigid`) without the kernel or with a
+        clearance asked for. The same verdicts and values as the batch path. ``p`` may be
+        ``None`` with ``collisions="none"``.
         """
         option("collisions", collisions, COLLISION_MODES)
-        lim = self.limits
-        alo, ahi, legs, joints = self._accept
-        qf = q.ravel().tolist()
-        reasons: list[Reason] = []
-        for k, v in enumerate(qf):
-            if v < alo[k]:
-                reasons.append(LimitViolation(legs[k], joints[k], v, float(lim.lower.flat[k]), "lower", "m"))
-            elif v > ahi[k]:
-                reasons.append(LimitViolation(legs[k], joints[k], v, float(lim.upper.flat[k]), "upper", "m"))
-        tilt = math.acos(max(-1.0, min(1.0, float(R[2, 2]))))  # the batch's arccos(clip(R_zz)), in floats
-        if tilt > lim.accept_tilt:
-            reasons.append(LimitViolation("", "rotule_tilt", tilt, lim.rotule_tilt_max, "upper", "rad"))
+        reasons, tilt = judge_limits(self.limits, self._accept, q, R)
         checked = collisions == "all" or (collisions == "feasible" and not reasons)
         if checked:
             ch = self.checker
