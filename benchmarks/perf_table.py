@@ -5,7 +5,12 @@ Run: ``.venv/bin/python benchmarks/perf_table.py`` prints the table (Markdown);
 (``<!-- performance-table -->`` and ``<!-- /performance-table -->``). Every row comes from
 a benchmark's ``results()``, with its baseline measured in the same run on this machine;
 the benchmarks pin numpy's BLAS to one thread, as the library does for its small dense
-algebra. Takes about two minutes on 2 cores.
+algebra. Each path is measured as a user gets it: single calls and first calls in fresh
+processes, with a cold and a warm kernel cache (``bench_fresh``), every command line
+(``bench_startup``), ``robot.dgm`` itself against ``fsolve`` (``bench_dgm``), the Dask
+speed-up (``bench_dask``) and the peak memory of each batch path at 1e6 poses
+(``bench_memory``); every row names the path that ran (compiled C, or numpy / Python).
+Takes about ten minutes on 2 cores.
 """
 
 from __future__ import annotations
@@ -26,7 +31,8 @@ sys.path.insert(0, str(HERE.parent / "tests"))  # the tests' pose generators
 
 START, END = "<!-- performance-table -->", "<!-- /performance-table -->"
 BENCHMARKS = (
-    "bench_igm", "bench_dgm", "bench_collisions", "bench_scene", "bench_calibration", "bench_startup"
+    "bench_fresh", "bench_igm", "bench_dgm", "bench_collisions", "bench_scene", "bench_calibration",
+    "bench_startup", "bench_memory", "bench_dask",
 )
 
 

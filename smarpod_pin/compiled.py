@@ -190,9 +190,9 @@ def pose_codes(options: PoseOptions, e_home: NDArray) -> tuple[int, int, float, 
     return CONVENTION_CODES[options.convention], int(options.pivot_mode == "fixed"), c0, c1, c2
 
 
-def chunk_ranges(a: int, b: int) -> Iterator[tuple[int, int]]:
-    """``(start, stop)`` of the chunks of at most :data:`CHUNK_ROWS` rows of ``[a, b)``."""
-    step = CHUNK_ROWS
+def chunk_ranges(a: int, b: int, rows: int | None = None) -> Iterator[tuple[int, int]]:
+    """``(start, stop)`` of the chunks of at most ``rows`` (default :data:`CHUNK_ROWS`) rows of ``[a, b)``."""
+    step = CHUNK_ROWS if rows is None else min(rows, CHUNK_ROWS)
     for s in range(a, b, step):
         yield s, min(s + step, b)
 

@@ -318,6 +318,9 @@ class BatchReachability:
         )
 
 
+#: Poses per chunk of :meth:`PoseEvaluator.clearances` (its temporaries a few MB).
+CLEARANCE_CHUNK = 256
+
 #: The limits' comparison bounds in plain floats and the names of the nine joints (:func:`limit_bounds`).
 LimitBounds = tuple[list[float], list[float], list[str], list[str]]
 
@@ -550,7 +553,9 @@ class PoseEvaluator:
         out = np.empty(P.shape[0])
 
         def run(a: int, b: int) -> None:
-            for s, e in chunk_ranges(a, b):
+            # Small chunks: the pairs' bounds of a chunk are (rows, scene pairs) arrays, its answer
+            # one float per pose, and coal's loop over the poses sets the pace anyway.
+            for s, e in chunk_ranges(a, b, CLEARANCE_CHUNK):
                 R, p = rigid_motions(native_rows(P[s:e]), self.E0, options)
                 qp = self.configurations(self.maps.joints_batch(R, p), R, p)
                 out[s:e] = self.checker.clearance_batch(qp)[0]
