@@ -733,11 +733,15 @@ class SmarPod:
         convention: str = "thesis",
         pivot: ArrayLike | None = None,
         pivot_mode: str = "relative",
+        *,
+        workers: int | None = None,
     ) -> _accuracy.AccuracyReport:
-        """Vectorised :meth:`accuracy` over ``poses`` (N, 6) [m, rad]: arrays with a leading axis N."""
+        """Vectorised :meth:`accuracy` over ``poses`` (N, 6) [m, rad]: arrays with a leading axis N
+        (``workers`` as in :meth:`igm_batch`)."""
         poses = poses_in_range(poses)
         src = self.error_sources(encoder_accuracy) if sources is None else sources
-        return _accuracy.accuracy(self.direct_jacobian_batch(poses, convention, pivot, pivot_mode), src)
+        direct = self.direct_jacobian_batch(poses, convention, pivot, pivot_mode, workers=workers)
+        return _accuracy.accuracy(direct, src)
 
     def compare_with_datasheet(
         self, report: _accuracy.AccuracyReport
