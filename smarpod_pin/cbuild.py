@@ -25,9 +25,10 @@ How it is built
   is renamed into place (:func:`os.replace`, atomic), so concurrent processes never load
   a half-written file; a failed build leaves a ``.failed`` note with the compiler's
   message, and later processes do not retry it (``python -m smarpod_pin.cbuild`` does).
-- **Ahead of time**: ``python -m smarpod_pin.cbuild`` builds every registered library
-  now and prints where (``--status`` only reports); ``SMARPOD_PIN_COMPILED=0`` disables
-  compiled code altogether (the Python and numpy paths run).
+- **Ahead of time**: ``python -m smarpod_pin.cbuild`` builds every registered library not
+  built yet (a failed one again; ``--force``: all) and prints where (``--status`` only
+  reports); ``SMARPOD_PIN_COMPILED=0`` disables compiled code altogether (the Python and
+  numpy paths run).
 
 Calls through cffi release the GIL, so threads over disjoint row ranges run in parallel.
 """
@@ -289,7 +290,8 @@ def status(lib: CLibrary) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m smarpod_pin.cbuild [--status]``: build every registered library now."""
+    """``python -m smarpod_pin.cbuild [--status] [--force]``: build every registered library not
+    built yet (``--force``: all of them again) and say where each one is."""
     import argparse
     import importlib
 
@@ -298,10 +300,11 @@ def main(argv: list[str] | None = None) -> int:
 
     parser = argparse.ArgumentParser(prog="python -m smarpod_pin.cbuild", description=main.__doc__)
     parser.add_argument("--status", action="store_true", help="only say what is built and where")
+    parser.add_argument("--force", action="store_true", help="build again what is built already")
     args = parser.parse_args(argv)
     code = 0
     for lib in REGISTRY.values():
-        if not args.status:
+        if not args.status and (args.force or not status(lib).startswith(f"{lib.name}: built")):
             try:
                 build(lib)
             except BuildError as exc:

@@ -303,6 +303,18 @@ static void lines(const double *K, const double *qa, double *b)
     }
 }
 
+/* The joints, placement, residual, feasibility, mode and pose at passive values s into out. */
+static void finish(const double *K, const double *qa, const double *b, double sA, double sB, double sC,
+                   int conv, int fixed, double k0, double k1, double k2, double *out)
+{
+    double *j = out + OUT_JOINTS;
+    j[0] = qa[0]; j[1] = qa[1]; j[2] = sA;
+    j[3] = qa[2]; j[4] = qa[3]; j[5] = sB;
+    j[6] = qa[4]; j[7] = qa[5]; j[8] = sC;
+    place(K, b, sA, sB, sC, out);
+    pose(K, out, conv, fixed, k0, k1, k2);
+}
+
 /* The whole warm DGM of actuators qa (6) [m] from passive values (x, y, z) [m] into out (OUT_SIZE). */
 int track(const double *K, const double *qa, double x, double y, double z, double tol, long max_iter,
           int check_travel, int conv, int fixed, double k0, double k1, double k2, double *out)
@@ -325,12 +337,7 @@ int track(const double *K, const double *qa, double x, double y, double z, doubl
         return status;
     double sA = s[0], sB = s[1], sC = s[2];
     out[OUT_CERT] = certified(&g, K[K_LIP], x, y, z, sA, sB, sC) ? 1.0 : 0.0;
-    double *j = out + OUT_JOINTS;
-    j[0] = qa[0]; j[1] = qa[1]; j[2] = sA;
-    j[3] = qa[2]; j[4] = qa[3]; j[5] = sB;
-    j[6] = qa[4]; j[7] = qa[5]; j[8] = sC;
-    place(K, b, sA, sB, sC, out);
-    pose(K, out, conv, fixed, k0, k1, k2);
+    finish(K, qa, b, sA, sB, sC, conv, fixed, k0, k1, k2, out);
     return OK;
 }
 
@@ -367,12 +374,6 @@ void result_batch(const double *K, const double *Q, const double *S, long n, int
         const double *qa = Q + 6 * r;
         double *o = out + OUT_SIZE * r;
         lines(K, qa, b);
-        double sA = S[3 * r], sB = S[3 * r + 1], sC = S[3 * r + 2];
-        double *j = o + OUT_JOINTS;
-        j[0] = qa[0]; j[1] = qa[1]; j[2] = sA;
-        j[3] = qa[2]; j[4] = qa[3]; j[5] = sB;
-        j[6] = qa[4]; j[7] = qa[5]; j[8] = sC;
-        place(K, b, sA, sB, sC, o);
-        pose(K, o, conv, fixed, k0, k1, k2);
+        finish(K, qa, b, S[3 * r], S[3 * r + 1], S[3 * r + 2], conv, fixed, k0, k1, k2, o);
     }
 }
