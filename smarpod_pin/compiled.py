@@ -210,7 +210,7 @@ def map_rows(
     dtype: Any = np.float64,
     with_start: bool = False,
 ) -> NDArray:
-    """Output (N, *row_shape) of ``chunk(rows, out_rows)`` over the rows of ``inputs`` (N, ...).
+    """Output ``(N, *row_shape)`` of ``chunk(rows, out_rows)`` over the rows of ``inputs`` (N, ...).
 
     ``rows`` is a chunk of at most :data:`CHUNK_ROWS` rows, C-contiguous float64 in the
     machine's byte order (:func:`native_rows`: a strided, big-endian or memory-mapped
@@ -242,7 +242,7 @@ def run_pose_loop(
     workers: int | None,
     row_shape: tuple[int, ...],
 ) -> NDArray:
-    """Output (N, *row_shape) of the pose kernel ``name`` over ``poses`` (N, 6) [m, rad] read in
+    """Output ``(N, *row_shape)`` of the pose kernel ``name`` over ``poses`` (N, 6) [m, rad] read in
     ``options``: the robot's constants (:attr:`LegAffineMaps.kernel_constants`), the pose codes
     (:func:`pose_codes`), chunks of rows (:func:`map_rows`) on ``workers`` threads."""
     fn = getattr(kern.lib, name)
