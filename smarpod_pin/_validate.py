@@ -52,11 +52,22 @@ def finite_array(name: str, value: ArrayLike, shape: Sequence[int | None], expec
     arr = real_array(name, value, expected)
     if arr.ndim != len(shape) or any(s is not None and s != a for s, a in zip(shape, arr.shape)):
         raise ShapeError(name, expected, arr.shape)
-    if not np.isfinite(arr).all():
+    if not all_finite(arr):
         bad = np.argwhere(~np.isfinite(arr))[0]
         where = "" if arr.ndim == 0 else f"[{', '.join(map(str, bad))}]"
         raise NonFiniteInputError(f"{name}{where}", arr[tuple(bad)].item() if arr.ndim else arr.item())
     return arr
+
+
+#: Rows per block of the checks of a large array (their temporaries stay a few MB).
+CHECK_ROWS = 65536
+
+
+def all_finite(arr: NDArray) -> bool:
+    """Whether every entry of ``arr`` is finite, checked a block of rows at a time."""
+    if arr.ndim == 0 or arr.shape[0] <= CHECK_ROWS:
+        return bool(np.isfinite(arr).all())
+    return all(bool(np.isfinite(arr[s : s + CHECK_ROWS]).all()) for s in range(0, arr.shape[0], CHECK_ROWS))
 
 
 def real_array(name: str, value: ArrayLike, expected: str) -> NDArray:

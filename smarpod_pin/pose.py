@@ -28,7 +28,7 @@ import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
 from . import rotations
-from ._validate import finite_array, option, real
+from ._validate import CHECK_ROWS, finite_array, option, real
 from .exceptions import OutOfRangeError
 from .units import DEG, MM
 
@@ -272,12 +272,13 @@ def poses_in_range(poses: ArrayLike, name: str = "poses") -> NDArray:
     functions below the facade are unit-agnostic and only need :func:`poses_array`.
     """
     P = poses_array(poses, name)
-    if P.size:
+    for s in range(0, P.shape[0], CHECK_ROWS):  # a block of rows at a time: small temporaries
+        block = P[s : s + CHECK_ROWS]
         for cols, lim, unit in ((slice(0, 3), MAX_TRANSLATION, "m"), (slice(3, 6), MAX_ANGLE, "rad")):
-            big = np.abs(P[:, cols]) > lim
+            big = np.abs(block[:, cols]) > lim
             if big.any():
                 n, j = np.argwhere(big)[0]
-                k = int(j) + cols.start
+                n, k = int(n) + s, int(j) + cols.start
                 raise OutOfRangeError(f"{name}[{n}, {k}]", float(P[n, k]), f"[{-lim:g}, {lim:g}] {unit}")
     return P
 
