@@ -225,10 +225,12 @@ def build(lib: CLibrary, quiet: bool = False) -> Path:
     try:
         _compile(lib, cc, api, module, path)
     except (BuildError, OSError) as exc:
-        failed.parent.mkdir(parents=True, exist_ok=True)
-        failed.write_text(str(exc))
+        with contextlib.suppress(OSError):  # a cache folder we cannot write: no note either
+            failed.parent.mkdir(parents=True, exist_ok=True)
+            failed.write_text(str(exc))
         raise BuildError(str(exc)) from exc
-    failed.unlink(missing_ok=True)
+    with contextlib.suppress(OSError):
+        failed.unlink(missing_ok=True)
     if not quiet:
         print(f"smarpod-pin: '{lib.name}' compiled in {time.perf_counter() - t0:.2f} s", file=sys.stderr)
     return path

@@ -75,6 +75,15 @@ def test_no_compiler_or_disabled_gives_none(cache, monkeypatch):
     assert not cbuild.enabled() and cbuild._load(lib) is None
 
 
+def test_a_cache_folder_that_cannot_be_written_falls_back(tmp_path, monkeypatch, capsys, needs_compiler):
+    blocked = tmp_path / "file"
+    blocked.write_text("not a folder")  # the cache folder would be below a file: no mkdir there
+    monkeypatch.setenv(cbuild.CACHE_ENV, str(blocked))
+    lib = _library(tmp_path, GOOD, "nowhere")
+    assert cbuild._load(lib) is None
+    assert "did not compile" in capsys.readouterr().err
+
+
 def test_concurrent_builds_load_a_complete_library(cache, needs_compiler):
     src = cache / "race.c"
     src.write_text(GOOD)
