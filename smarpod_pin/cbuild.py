@@ -36,16 +36,11 @@ Calls through cffi release the GIL, so threads over disjoint row ranges run in p
 from __future__ import annotations
 
 import contextlib
-import hashlib
-import io
 import os
-import shutil
-import subprocess
 import sys
 import sysconfig
-import tempfile
 import threading
-import time
+import zlib
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -115,13 +110,22 @@ def cache_dir() -> Path:
     return base / _VERSION / tag
 
 
+def _which(name: str) -> str | None:
+    """``shutil.which`` for a plain name or a path (start-up: without importing shutil)."""
+    if os.path.dirname(name):
+        return name if os.access(name, os.X_OK) and os.path.isfile(name) else None
+    for folder in os.environ.get("PATH", os.defpath).split(os.pathsep):
+        path = os.path.join(folder, name)
+        if os.path.isfile(path) and os.access(path, os.X_OK):
+            return path
+    return None
+
+
 def compiler() -> str | None:
     """The C compiler: ``$CC``, else ``cc``, ``gcc`` or ``clang`` on the ``PATH`` (``None``: none)."""
     cc = os.environ.get("CC", "").split()
-    if cc and shutil.which(cc[0]):
-        return shutil.which(cc[0])
-    for name in ("cc", "gcc", "clang"):
-        found = shutil.which(name)
+    for name in (cc[:1] or []) + ["cc", "gcc", "clang"]:
+        found = _which(name)
         if found:
             return found
     return None
@@ -133,11 +137,11 @@ def _api_mode() -> bool:
 
 
 def _key(lib: CLibrary, cc: str, api: bool) -> str:
-    h = hashlib.sha256()
-    for part in (lib.name, lib.cdef, lib.source(), " ".join(CFLAGS), cc, "api" if api else "abi"):
-        h.update(part.encode())
-        h.update(b"\0")
-    return h.hexdigest()[:16]
+    """64 bits (CRC-32 and Adler-32) of everything the build depends on: a changed source, flag or
+    compiler gives another file name (start-up: zlib, not hashlib)."""
+    parts = (lib.name, lib.cdef, lib.source(), " ".join(CFLAGS), cc, "api" if api else "abi")
+    data = "\0".join(parts).encode()
+    return f"{zlib.crc32(data):08x}{zlib.adler32(data):08x}"
 
 
 def _paths(lib: CLibrary, cc: str, api: bool) -> tuple[str, Path]:
@@ -158,6 +162,11 @@ def _link_flags() -> list[str]:
 
 def _compile(lib: CLibrary, cc: str, api: bool, module: str, target: Path) -> None:
     """Build ``lib`` into ``target`` (through a temporary folder, renamed into place)."""
+    import io
+    import shutil
+    import subprocess
+    import tempfile
+
     import cffi  # build time only: loading a built API-mode module needs no cffi import
 
     target.parent.mkdir(parents=True, exist_ok=True)
@@ -218,6 +227,8 @@ def build(lib: CLibrary, quiet: bool = False) -> Path:
     api = _api_mode()
     module, path = _paths(lib, cc, api)
     failed = path.with_name(path.name + ".failed")
+    import time
+
     t0 = time.perf_counter()
     if not quiet:
         print(f"smarpod-pin: compiling its C kernels '{lib.name}' once into {path.parent} ...",
