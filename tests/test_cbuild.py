@@ -54,6 +54,14 @@ def test_built_once_then_loaded_from_the_cache(cache, capsys, needs_compiler):
     assert cbuild._load(edited)[1].twice(1.0) == 3.0  # an edited source builds anew
 
 
+def test_without_python_headers_a_plain_library_is_opened(cache, monkeypatch, needs_compiler):
+    monkeypatch.setattr(cbuild, "_api_mode", lambda: False)  # no Python.h: cffi's ABI mode
+    lib = _library(cache, GOOD, "plain")
+    _, clib = cbuild._load(lib)
+    assert clib.twice(0.5) == 1.0
+    assert cbuild.status(lib).endswith((".so", ".dylib"))
+
+
 def test_a_failed_build_falls_back_and_is_not_retried(cache, capsys, needs_compiler):
     lib = _library(cache, "double twice(double x) { return x +; }\n", "broken")
     assert cbuild._load(lib) is None
