@@ -6,6 +6,7 @@ Example:
     >>> q = robot.igm(Pose.from_mm_deg(z=-2.0))   # (3, 3) [m]: legs A, B, C x radial, tangential, passive
 """
 
+from ._version import __version__
 from .exceptions import (
     ActuatorLimitError,
     ArgumentTypeError,
@@ -62,7 +63,6 @@ def __dir__() -> list[str]:
     return sorted(set(globals()) | set(_SCENE_NAMES))
 
 
-__version__ = "0.1.0"
 
 __all__ = [
     "ActuatorLimitError",

@@ -58,11 +58,22 @@ def finite_array(name: str, value: ArrayLike, shape: Sequence[int | None], expec
     arr = real_array(name, value, expected)
     if arr.ndim != len(shape) or any(s is not None and s != a for s, a in zip(shape, arr.shape)):
         raise ShapeError(name, expected, arr.shape)
-    if not np.isfinite(arr).all():
+    if not all_finite(arr):
         bad = np.argwhere(~np.isfinite(arr))[0]
         where = "" if arr.ndim == 0 else f"[{', '.join(map(str, bad))}]"
         raise NonFiniteInputError(f"{name}{where}", arr[tuple(bad)].item() if arr.ndim else arr.item())
     return arr
+
+
+#: Rows per block of the checks of a large array (their temporaries stay a few MB).
+CHECK_ROWS = 65536
+
+
+def all_finite(arr: NDArray) -> bool:
+    """Whether every entry of ``arr`` is finite, checked a block of rows at a time."""
+    if arr.ndim == 0 or arr.shape[0] <= CHECK_ROWS:
+        return bool(np.isfinite(arr).all())
+    return all(bool(np.isfinite(arr[s : s + CHECK_ROWS]).all()) for s in range(0, arr.shape[0], CHECK_ROWS))
 
 
 def real_array(name: str, value: ArrayLike, expected: str) -> NDArray:
@@ -77,8 +88,10 @@ def real_array(name: str, value: ArrayLike, expected: str) -> NDArray:
     except (TypeError, ValueError) as exc:  # ragged
         raise ShapeError(name, expected, _safe_shape(value)) from exc
     kind = raw.dtype.kind
+    if kind == "f" and raw.dtype.itemsize == 8:
+        return raw  # float64 of either byte order, as it is: the batches convert a chunk at a time
     if kind in "iuf" or (kind == "O" and all(_is_real(v) for v in raw.ravel().tolist())):
-        return np.asarray(raw, dtype=float)  # no copy of a float64 array (as numpy's asarray)
+        return np.asarray(raw, dtype=float)
     what = {"c": "real numbers (not complex)", "b": "numbers (not booleans)"}.get(kind, "real numbers")
     raise ArgumentTypeError(name, value, f"an array of {what} of shape {expected}")
 

@@ -27,7 +27,7 @@ import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
 from . import rotations
-from ._validate import finite_array, length_array, option, real, within
+from ._validate import CHECK_ROWS, finite_array, length_array, option, real, within
 from .bounds import MAX_ANGLE, MAX_LENGTH
 from .exceptions import OutOfRangeError
 from .units import DEG, MM
@@ -276,12 +276,13 @@ def poses_in_range(poses: ArrayLike, name: str = "poses", rows: int | None = Non
     functions below the facade are unit-agnostic and only need :func:`poses_array`.
     """
     P = poses_array(poses, name, rows)
-    if P.size:
+    for s in range(0, P.shape[0], CHECK_ROWS):  # a block of rows at a time: small temporaries
+        block = P[s : s + CHECK_ROWS]
         for cols, lim, unit in ((slice(0, 3), MAX_TRANSLATION, "m"), (slice(3, 6), MAX_ANGLE, "rad")):
-            big = np.abs(P[:, cols]) > lim
+            big = np.abs(block[:, cols]) > lim
             if big.any():
                 n, j = np.argwhere(big)[0]
-                k = int(j) + cols.start
+                n, k = int(n) + s, int(j) + cols.start
                 raise OutOfRangeError(f"{name}[{n}, {k}]", float(P[n, k]), f"[{-lim:g}, {lim:g}] {unit}")
     return P
 

@@ -46,6 +46,7 @@ if TYPE_CHECKING:
     from .dgm.solver import DGMSolver
     from .preview.scene import Preview
     from .scene import Scene
+    from .workspace import reachability as _reach
     from .workspace.collisions import Clearance, CollisionChecker
     from .workspace.paths import MoveChecks, PathCheck, PathChecker
     from .workspace.polytope import ConstantOrientationWorkspace
@@ -56,6 +57,7 @@ if TYPE_CHECKING:
 else:  # start-up: loaded on first attribute access (the IGM needs none of them)
     _accuracy = lazy_module("smarpod_pin.accuracy")
     _selection = lazy_module("smarpod_pin.dgm.selection")
+    _reach = lazy_module("smarpod_pin.workspace.reachability")
     singularity = lazy_module("smarpod_pin.singularity")
     velocity = lazy_module("smarpod_pin.velocity")
 
@@ -91,7 +93,14 @@ TOL_MAX: float = 1e-6
 
 
 def _tol(value: Any, name: str = "tol") -> float:
+    if type(value) is float and 0.0 < value <= TOL_MAX:  # the common case, checked in full (NaN fails)
+        return value
     return positive(name, value, "m", hi=TOL_MAX)
+
+
+def _flag(name: str, value: Any) -> bool:
+    """:func:`~smarpod_pin._validate.flag` with the common case (a bool) first."""
+    return value if value is True or value is False else flag(name, value)
 
 
 def _options_from(kwargs: dict[str, Any]) -> dict[str, Any]:
@@ -170,6 +179,9 @@ class SmarPod:
         self.maps = LegAffineMaps.from_assembly(self.assembly)
         self._E0 = np.array(self.assembly.home_placement.translation)
         self._E0.flags.writeable = False
+        # Decided once (the geometry is immutable): ideal sensors make the readings the joints,
+        # so the hot single calls skip the sensor maps (which would return their input).
+        self._ideal_sensors = geometry.sensors.is_identity
 
     # -- construction ------------------------------------------------------------------
     @classmethod
@@ -364,11 +376,13 @@ class SmarPod:
                 violated limit (travel, rotule tilt) instead of returning.
         """
         pose = _pose_arg(pose)
-        strict = flag("strict", strict)
+        strict = _flag("strict", strict)
         q, R = closed_form(self.maps, pose, self._E0)
         if strict:
             self.limits.check(q, R, strict=True, context=f"IGM of {pose}")
-        return readings_from_joints(self.geometry.sensors, q)  # the sensors' readings; q itself if ideal
+        if self._ideal_sensors:
+            return q
+        return readings_from_joints(self.geometry.sensors, q)  # the sensors' readings
 
     def igm_batch(
         self,
@@ -382,8 +396,8 @@ class SmarPod:
         """Vectorised closed-form IGM over ``poses`` (N, 6) [m, rad]; returns (N, 3, 3) [m].
 
         ``convention``, ``pivot``, ``pivot_mode`` apply to every pose (see :class:`Pose`).
-        One fused compiled loop with numba (the ``fast`` extra), vectorised numpy
-        otherwise: the same floats, those of :meth:`igm` per pose. ``workers``: threads
+        One fused C loop (:mod:`smarpod_pin.compiled`), vectorised numpy
+        without a C compiler: the same floats, those of :meth:`igm` per pose. ``workers``: threads
         over row ranges (the compiled loop releases the GIL); results do not depend on it.
         """
         poses = poses_in_range(poses)
@@ -471,9 +485,14 @@ class SmarPod:
             :class:`~smarpod_pin.dgm.DGMResult` (pose, q, residual, iterations, feasible, mode).
         """
         options = PoseOptions.make(convention, pivot, pivot_mode)
-        ct = flag("check_travel", check_travel)
-        q_active = joints_from_readings(self.geometry.sensors, q_active)  # readings -> the model's joints
-        return _selection.solve(self._dgm, self._dgm_modes, q_active, guess, select, options, _tol(tol), ct)
+        ct = _flag("check_travel", check_travel)
+        if not self._ideal_sensors:
+            q_active = joints_from_readings(self.geometry.sensors, q_active)  # readings -> the model's joints
+        return _selection.solve(self._dgm, self._modes, q_active, guess, select, options, _tol(tol), ct)
+
+    def _modes(self) -> ModeSolver:
+        """The mode solver, built when a DGM call needs the modes (most calls do not)."""
+        return self._dgm_modes
 
     def dgm_projection(
         self,
@@ -530,8 +549,8 @@ class SmarPod:
         """Vectorised DGM over ``Q`` (N, 3, 2) or (N, 6) [m] (:func:`smarpod_pin.dgm.solve_batch`).
 
         Each sample gets what :meth:`dgm` gives it with the same ``guess`` and ``select``,
-        from one fused loop (compiled with numba, the ``fast`` extra; vectorised numpy
-        otherwise). ``warm_start=True`` follows a trajectory: each sample takes the mode
+        from one fused loop (in C, :mod:`smarpod_pin.compiled`; vectorised numpy
+        without a C compiler). ``warm_start=True`` follows a trajectory: each sample takes the mode
         nearest its predecessor's. ``workers``: threads over row ranges (the compiled
         loop releases the GIL); results do not depend on it. Returns a
         :class:`~smarpod_pin.dgm.DGMBatchResult`.
@@ -588,7 +607,7 @@ class SmarPod:
         where it is now, :meth:`twist_reference_point`; default the platform centre ``E``),
         then the angular velocity [rad/s], both in the base frame ``B``.
         """
-        return velocity.closed_form(self.maps, _pose_arg(pose), self._E0)[0]
+        return velocity.closed_form(self.maps, _pose_arg(pose), self._E0, passive=False)[0]
 
     def jacobian_batch(
         self,
@@ -601,12 +620,12 @@ class SmarPod:
     ) -> NDArray:
         """Vectorised :meth:`jacobian` over ``poses`` (N, 6) [m, rad]; returns (N, 6, 6).
 
-        One fused compiled loop with numba, vectorised numpy otherwise (the same floats);
+        One fused C loop, vectorised numpy without a C compiler (the same floats);
         ``workers`` as in :meth:`igm_batch`.
         """
         poses = poses_in_range(poses)
         options = PoseOptions.make(convention, pivot, pivot_mode)
-        return velocity.closed_form_batch(self.maps, poses, self._E0, options, check_workers(workers))[0]
+        return velocity.inverse_batch(self.maps, poses, self._E0, options, check_workers(workers))
 
     def direct_jacobian(self, pose: Pose) -> NDArray:
         r"""Direct kinematic Jacobian (6, 6): :math:`\nu = J^{-1} \dot q_a` (twist as :meth:`jacobian`).
@@ -622,11 +641,18 @@ class SmarPod:
         convention: str = "thesis",
         pivot: ArrayLike | None = None,
         pivot_mode: str = "relative",
+        *,
+        workers: int | None = None,
     ) -> NDArray:
-        """Vectorised :meth:`direct_jacobian` over ``poses`` (N, 6) [m, rad]; returns (N, 6, 6)."""
+        """Vectorised :meth:`direct_jacobian` over ``poses`` (N, 6) [m, rad]; returns (N, 6, 6).
+
+        A chunk of poses at a time (:func:`smarpod_pin.velocity.direct_batch`); ``workers`` as in
+        :meth:`igm_batch`.
+        """
         poses = poses_in_range(poses)
-        J = self.jacobian_batch(poses, convention, pivot, pivot_mode)
-        return velocity.invert(J, self.characteristic_length)
+        options = PoseOptions.make(convention, pivot, pivot_mode)
+        L = self.characteristic_length
+        return velocity.direct_batch(self.maps, poses, self._E0, L, options, check_workers(workers))
 
     def passive_jacobian(self, pose: Pose) -> NDArray:
         """Passive-slide rates per twist component (3, 6) [m/s], rows legs A, B, C."""
@@ -717,11 +743,15 @@ class SmarPod:
         convention: str = "thesis",
         pivot: ArrayLike | None = None,
         pivot_mode: str = "relative",
+        *,
+        workers: int | None = None,
     ) -> _accuracy.AccuracyReport:
-        """Vectorised :meth:`accuracy` over ``poses`` (N, 6) [m, rad]: arrays with a leading axis N."""
+        """Vectorised :meth:`accuracy` over ``poses`` (N, 6) [m, rad]: arrays with a leading axis N
+        (``workers`` as in :meth:`igm_batch`)."""
         poses = poses_in_range(poses)
         src = self.error_sources(encoder_accuracy) if sources is None else sources
-        return _accuracy.accuracy(self.direct_jacobian_batch(poses, convention, pivot, pivot_mode), src)
+        direct = self.direct_jacobian_batch(poses, convention, pivot, pivot_mode, workers=workers)
+        return _accuracy.accuracy(direct, src)
 
     def compare_with_datasheet(
         self, report: _accuracy.AccuracyReport
@@ -746,11 +776,20 @@ class SmarPod:
         convention: str = "thesis",
         pivot: ArrayLike | None = None,
         pivot_mode: str = "relative",
+        *,
+        workers: int | None = None,
     ) -> _accuracy.VelocityLimits:
-        """Vectorised :meth:`velocity_limits` over ``poses`` (N, 6) [m, rad]."""
+        """Vectorised :meth:`velocity_limits` over ``poses`` (N, 6) [m, rad] (a chunk of poses at a
+        time); ``workers`` as in :meth:`igm_batch`."""
         poses = poses_in_range(poses)
         v = self.actuator_max_speed if vmax is None else vmax  # checked by the accuracy module
-        return _accuracy.velocity_limits(self.jacobian_batch(poses, convention, pivot, pivot_mode), v)
+        options = PoseOptions.make(convention, pivot, pivot_mode)
+        w = check_workers(workers)
+
+        def chunks(fn: Any) -> None:
+            velocity.each_chunk(self.maps, poses, self._E0, options, w, fn)
+
+        return _accuracy.velocity_limits_batch(poses.shape[0], chunks, v)
 
     def max_speeds(self, pose: Pose, directions: ArrayLike, vmax: float | None = None) -> NDArray:
         """Largest ``s`` per twist direction (M, 6) with every actuator rate within ``vmax`` [m/s]."""
@@ -806,9 +845,19 @@ class SmarPod:
         a pose whose :meth:`clearance` to the scene is below it, naming the pair
         (:class:`~smarpod_pin.workspace.reachability.ClearanceViolation`).
         """
-        R, p = _pose_arg(pose).rigid_motion(self._E0)
-        margin = _margin(min_clearance)
-        return self.pose_evaluator.evaluate_one(R, p, collisions, margin)
+        pose = _pose_arg(pose)
+        if type(min_clearance) is float and 0.0 <= min_clearance <= 1.0:  # the common case, in full
+            margin = min_clearance
+        else:
+            margin = _margin(min_clearance)
+        q, R = closed_form(self.maps, pose, self._E0)  # the exact IGM (its floats: maps.joints(R, p))
+        if collisions == "none" and margin == 0.0:  # the limits only: no collision checker to build
+            return _reach.limits_only(self.limits, self._limit_bounds, q, R)
+        return self.pose_evaluator.judge_one(q, R, pose._motion(self._E0)[1], collisions, margin)
+
+    @cached_property
+    def _limit_bounds(self) -> Any:
+        return _reach.limit_bounds(self.limits)
 
     def reachable_batch(
         self,
@@ -818,15 +867,20 @@ class SmarPod:
         pivot_mode: str = "relative",
         collisions: str = "all",
         min_clearance: float = 0.0,
+        *,
+        workers: int | None = None,
     ) -> BatchReachability:
         """Vectorised :meth:`reachable` over ``poses`` (N, 6) [m, rad]: ``.ok`` (N,), reasons per pose.
 
         ``collisions``: ``"all"``, ``"feasible"`` (only poses within every limit) or ``"none"``;
-        ``min_clearance`` [m] as in :meth:`reachable`.
+        ``min_clearance`` [m] as in :meth:`reachable`; ``workers`` as in :meth:`igm_batch`. The
+        result holds what was asked for: the colliding pairs as entries, the clearance only
+        with ``min_clearance``.
         """
         poses = poses_in_range(poses)
         options = PoseOptions.make(convention, pivot, pivot_mode)
-        return self.pose_evaluator.evaluate(poses, options, collisions, _margin(min_clearance))
+        ev = self.pose_evaluator
+        return ev.evaluate(poses, options, collisions, _margin(min_clearance), check_workers(workers))
 
     def clearance(self, pose: Pose) -> Clearance:
         """Clearance of ``pose`` to the scene: the smallest signed distance over the scene's pairs.
@@ -846,17 +900,17 @@ class SmarPod:
         convention: str = "thesis",
         pivot: ArrayLike | None = None,
         pivot_mode: str = "relative",
+        *,
+        workers: int | None = None,
     ) -> NDArray:
         """Clearances (N,) [m] of ``poses`` (N, 6) [m, rad] to the scene (:meth:`clearance`'s distance).
 
-        Exact minima (a bounding-sphere bound orders and prunes the pairs; coal decides).
+        Exact minima (a bounding-sphere bound orders and prunes the pairs; coal decides);
+        ``workers`` as in :meth:`igm_batch`.
         """
         poses = poses_in_range(poses)
         options = PoseOptions.make(convention, pivot, pivot_mode)
-        R, p = rigid_motions(poses, self._E0, options)
-        ev = self.pose_evaluator
-        q_pins = ev.configurations(self.maps.joints_batch(R, p), R, p)
-        return self.collision_checker.clearance_batch(q_pins)[0]
+        return self.pose_evaluator.clearances(poses, options, check_workers(workers))
 
     def orientation_workspace(self, position: ArrayLike = (0.0, 0.0, 0.0), **kwargs: Any) -> WorkspaceSample:
         """Sampled orientation workspace at pose translation ``position`` (3,) [m], volume [rad^3].

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import os
+import shutil
+import tempfile
 
 import numpy as np
 import pytest
@@ -13,14 +15,25 @@ from smarpod_pin import SmarPod
 os.environ.pop("SMARPOD_PIN_CONFIG", None)
 
 
-@pytest.fixture(scope="session", autouse=True)
-def _library_cache(tmp_path_factory):
-    """One cache of ``libsmarpod.so.1`` for the session (``SMARPOD_PIN_CACHE``): the tests and the
-    docs that load the library into this process load one and the same build."""
-    mp = pytest.MonkeyPatch()
-    mp.setenv("SMARPOD_PIN_CACHE", str(tmp_path_factory.mktemp("libsmarpod-cache")))
-    yield
-    mp.undo()
+_CACHE: str | None = None
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    # One cache for the session (SMARPOD_PIN_CACHE, inherited by the subprocesses the tests start):
+    # the C kernels built from this checkout's sources, before the first test, so that their
+    # one-line build message on stderr lands in no test's captured output; libsmarpod.so.1 built
+    # there once, so the tests and the docs that load it into this process load the same build.
+    global _CACHE
+    _CACHE = tempfile.mkdtemp(prefix="smarpod-pin-test-cache-")
+    os.environ["SMARPOD_PIN_CACHE"] = _CACHE
+    from smarpod_pin.compiled import load_all
+
+    load_all()
+
+
+def pytest_unconfigure(config: pytest.Config) -> None:
+    if _CACHE is not None:
+        shutil.rmtree(_CACHE, ignore_errors=True)
 
 
 @pytest.fixture(scope="session")

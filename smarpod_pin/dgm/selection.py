@@ -14,7 +14,7 @@ Within the actuator travel the mode inside the limits is unique whenever it exis
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -25,7 +25,7 @@ from ..pose import DEFAULT_POSE_OPTIONS, PoseOptions
 from .equations import MAX_ITER, TOL
 from .kernel_layout import OK, OUT_CERT, OUT_FEASIBLE, OUT_ITER
 from .modes import ModeSolver
-from .result import DGMBatchResult, DGMResult, batch_result
+from .result import DGMBatchResult, DGMResult, empty_batch_result, write_rows
 from .solver import DGMSolver
 
 #: Selection rules of :func:`select` (among all modes).
@@ -73,7 +73,7 @@ def _rule(select: str | None, guess: object) -> str:
 
 def solve(
     dgm: DGMSolver,
-    modes: ModeSolver,
+    modes: ModeSolver | Callable[[], ModeSolver],
     q_active: ArrayLike,
     guess: object = None,
     select: str | None = None,
@@ -92,6 +92,9 @@ def solve(
       one nearest the guess in passive values (2-norm), home without a guess.
     - ``"feasible"``: every real mode, the nearest to the guess (or home) among those
       inside the limits.
+
+    ``modes``: the mode solver, or a function returning it (called only when the modes are
+    enumerated: a certified or tracked root needs none).
 
     Raises:
         NoAssemblyError: no real mode. NoFeasibleAssemblyError: ``"feasible"`` and no
@@ -117,6 +120,8 @@ def solve(
         res = dgm.track(qa, s0, tol, MAX_ITER, options, False, require_certificate=True)
         if res is not None and (rule == "nearest" or res.feasible):
             return res
+    if not isinstance(modes, ModeSolver):
+        modes = modes()  # built when first needed
     found = modes.solve(qa, options, tol, check_travel=False)
     return _pick(found, rule, s0)
 
@@ -137,7 +142,7 @@ def solve_batch(
 
     - ``warm_start=False``: each sample as :func:`solve` with the same ``guess`` and
       ``select``, in one fused loop over the batch (the compiled kernel, or its numpy
-      twin without numba; ``workers`` threads over row ranges): Newton from the guess;
+      twin without a C compiler; ``workers`` threads over row ranges): Newton from the guess;
       ``"track"`` keeps its root (fallback to the nearest mode where it fails);
       ``"nearest"`` and ``"feasible"`` keep it where it is certified the nearest real
       root to the guess (Kantorovich, :func:`smarpod_pin.dgm.newton.certified`; and
@@ -189,21 +194,27 @@ def solve_batch(
     # Every rule: one fused Newton from s0 over the batch. "track" keeps each converged
     # root; "nearest" and "feasible" keep the roots certified the nearest real root to s0
     # (and feasible); the other rows enumerate their modes (batched eigenvalue method).
-    out, status = dgm.track_batch(Qa, s0, tol, MAX_ITER, options, workers)
-    keep = status == OK
-    if rule != "track":
-        keep &= out[:, OUT_CERT] != 0.0
-        if rule == "feasible":
-            keep &= out[:, OUT_FEASIBLE] != 0.0
-    it = out[:, OUT_ITER].astype(int)
+    # Chunk by chunk into the result's arrays: the kernel's (N, OUT_SIZE) rows are never all held.
+    res = empty_batch_result(n, options)
+    keep = np.empty(n, dtype=bool)
+
+    def sink(out: NDArray, status: NDArray, a: int, b: int) -> None:
+        k = status == OK
+        if rule != "track":
+            k &= out[:, OUT_CERT] != 0.0
+            if rule == "feasible":
+                k &= out[:, OUT_FEASIBLE] != 0.0
+        keep[a:b] = k
+        write_rows(res, slice(a, b), out, out[:, OUT_ITER].astype(int))
+
+    dgm.track_chunks(Qa, s0, sink, tol, MAX_ITER, options, workers)
     bad = np.flatnonzero(~keep)
     if bad.size:
         Qb = Qa[bad]
         fallback = "nearest" if rule == "track" else rule
         Sb, itb = _select_batch(dgm, modes, Qb, dgm.lines_batch(Qb), fallback, s0, tol, bad)
-        out[bad] = dgm.result_rows(Qb, Sb, options, workers)
-        it[bad] = itb
-    return batch_result(out, it, options)
+        write_rows(res, bad, dgm.result_rows(Qb, Sb, options, workers), itb)
+    return res
 
 
 def _require_real(valid: NDArray, Qa: NDArray, index: NDArray | None = None) -> None:

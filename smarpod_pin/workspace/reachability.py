@@ -19,8 +19,8 @@ limit, side, unit) and every colliding pair
 returned.
 
 Batches are vectorised over ``N`` for the limits (one matrix product for the IGM) and
-for the collision verdicts (the checker's exact tests, compiled with numba when it
-imports: :meth:`CollisionChecker.penetrations_batch
+for the collision verdicts (the checker's exact tests, in C when a compiler is there:
+:meth:`CollisionChecker.penetrations_batch
 <smarpod_pin.workspace.collisions.CollisionChecker.penetrations_batch>`); coal runs only
 for the poses found colliding (their penetration depths) and for the pairs within their
 band of contact (1e-9 m for boxes and spheres, 1.8e-6 m with the platform disc), so the
@@ -32,19 +32,25 @@ The result's columns (:attr:`BatchReachability.labels`) are the 18 travel limits
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import math
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from functools import cached_property
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .._validate import finite_array, option
 from ..assembly import Assembly
+from ..compiled import chunk_ranges, native_rows
 from ..exceptions import LimitViolation
 from ..leg_maps import LegAffineMaps
 from ..limits import Limits
-from ..pose import DEFAULT_POSE_OPTIONS, PoseOptions, rigid_motions
-from ..rotations import quaternions
+from ..pose import DEFAULT_POSE_OPTIONS, PoseOptions, poses_array, rigid_motions
+from ..rotations import quaternion_entries, quaternions
+from ..workers import in_chunks
+from .collision_shapes import FREE
 from .collisions import Collision, CollisionChecker
 
 #: How collisions are checked in a batch: every pose, only those within every
@@ -143,51 +149,63 @@ def limit_labels(limits: Limits) -> tuple[str, ...]:
 
 @dataclass(frozen=True, eq=False)
 class BatchReachability:
-    """Reachability of ``N`` poses, with every reason as a boolean matrix.
+    """Reachability of ``N`` poses, with every reason.
+
+    The memory follows the answer: the colliding pairs are kept as a list of entries
+    (pose, pair, depth), a few where poses collide and none elsewhere, and the clearance
+    only where it was asked for; :attr:`penetration`, :attr:`colliding` and
+    :attr:`violated` build their (N, P) arrays when read.
 
     Attributes:
         q: Joint values (N, 3, 3) [m].
         tilt: Rotule tilts (N,) [rad].
         limit_violated: (N, 19) bool: columns the 18 travel limits then the tilt.
-        penetration: (N, P) [m] penetration of each checked pair; ``nan`` where it
-            does not collide or was not checked.
         collision_checked: (N,) bool: where collisions were checked.
         limits: The robot's limits.
         pair_names: ``(first, second)`` of each checked pair (P).
+        collision_rows: (K,) pose index of each colliding pair, in increasing order.
+        collision_pairs: (K,) its pair index (into ``pair_names``), increasing within a pose.
+        collision_depths: (K,) its penetration depth [m] (coal's).
         pair_basis: What each pair rests on (:attr:`CollisionChecker.pair_basis
             <smarpod_pin.workspace.collisions.CollisionChecker.pair_basis>`; empty: not known).
         clearance: (N,) [m] the scene's clearance where it was asked for (``min_clearance``
-            > 0 and collisions checked), ``nan`` elsewhere.
-        clearance_pair: (N,) index into ``pair_names`` of the closest scene pair (``-1``: none).
+            > 0 and collisions checked), ``nan`` elsewhere; ``None`` when not asked for.
+        clearance_pair: (N,) index into ``pair_names`` of the closest scene pair (``-1``:
+            none); ``None`` when not asked for.
         min_clearance: The clearance asked for [m] (0: none).
     """
 
     q: NDArray
     tilt: NDArray
     limit_violated: NDArray
-    penetration: NDArray
     collision_checked: NDArray
     limits: Limits = field(repr=False)
     pair_names: tuple[tuple[str, str], ...] = field(repr=False)
+    collision_rows: NDArray = field(default_factory=lambda: np.zeros(0, dtype=np.int64), repr=False)
+    collision_pairs: NDArray = field(default_factory=lambda: np.zeros(0, dtype=np.int64), repr=False)
+    collision_depths: NDArray = field(default_factory=lambda: np.zeros(0), repr=False)
     clearance: NDArray | None = field(default=None, repr=False)
     clearance_pair: NDArray | None = field(default=None, repr=False)
     min_clearance: float = 0.0
     pair_basis: tuple[tuple[tuple[str, str], ...], ...] = field(default=(), repr=False)
 
-    def __post_init__(self) -> None:
-        n = self.q.shape[0]
-        if self.clearance is None:
-            object.__setattr__(self, "clearance", np.full(n, np.nan))
-        if self.clearance_pair is None:
-            object.__setattr__(self, "clearance_pair", np.full(n, -1, dtype=np.int64))
-
     def __len__(self) -> int:
         return int(self.q.shape[0])
 
     @property
+    def penetration(self) -> NDArray:
+        """(N, P) [m] penetration of each checked pair; ``nan`` where it does not collide or was
+        not checked (built when read: N x P floats)."""
+        out = np.full((len(self), len(self.pair_names)), np.nan)
+        out[self.collision_rows, self.collision_pairs] = self.collision_depths
+        return out
+
+    @property
     def colliding(self) -> NDArray:
-        """(N, P) bool: the pairs found colliding."""
-        return ~np.isnan(self.penetration)
+        """(N, P) bool: the pairs found colliding (built when read)."""
+        out = np.zeros((len(self), len(self.pair_names)), dtype=bool)
+        out[self.collision_rows, self.collision_pairs] = True
+        return out
 
     @property
     def within_limits(self) -> NDArray:
@@ -197,18 +215,25 @@ class BatchReachability:
     @property
     def collision_free(self) -> NDArray:
         """(N,) bool: no checked pair collides (``True`` where not checked)."""
-        return ~self.colliding.any(axis=1)
+        out = np.ones(len(self), dtype=bool)
+        out[self.collision_rows] = False
+        return out
 
     @property
     def too_close(self) -> NDArray:
         """(N,) bool: the scene's clearance is below ``min_clearance`` (``False`` where not asked)."""
+        if self.clearance is None:
+            return np.zeros(len(self), dtype=bool)
         with np.errstate(invalid="ignore"):
             return self.clearance < self.min_clearance
 
     @property
     def ok(self) -> NDArray:
         """(N,) bool: reachable (within every limit, collision-free where checked, with the clearance)."""
-        return self.within_limits & self.collision_free & ~self.too_close
+        out = self.within_limits & self.collision_free
+        if self.clearance is not None:
+            out &= ~self.too_close
+        return out
 
     @property
     def labels(self) -> tuple[str, ...]:
@@ -218,7 +243,7 @@ class BatchReachability:
 
     @property
     def violated(self) -> NDArray:
-        """(N, 19 + P [+ 1]) bool: every reason of exclusion, columns :attr:`labels`."""
+        """(N, 19 + P [+ 1]) bool: every reason of exclusion, columns :attr:`labels` (built when read)."""
         cols = [self.limit_violated, self.colliding]
         if self.min_clearance > 0:
             cols.append(self.too_close[:, None])
@@ -226,7 +251,10 @@ class BatchReachability:
 
     def counts(self) -> dict[str, int]:
         """Number of poses excluded by each reason (a pose may count under several)."""
-        c = self.violated.sum(axis=0)
+        c = [*self.limit_violated.sum(axis=0).tolist(),
+             *np.bincount(self.collision_pairs, minlength=len(self.pair_names)).tolist()]
+        if self.min_clearance > 0:
+            c.append(int(self.too_close.sum()))
         return {lab: int(n) for lab, n in zip(self.labels, c) if n}
 
     def reasons(self, k: int) -> Reachability:
@@ -236,6 +264,7 @@ class BatchReachability:
             from ..exceptions import InvalidInputError
 
             raise InvalidInputError(f"pose index {k} out of range for {n} poses")
+        k = k % n
         lim = self.limits
         out: list[Reason] = []
         flags = self.limit_violated[k]
@@ -251,16 +280,24 @@ class BatchReachability:
             tilt = float(self.tilt[k])
             out.append(LimitViolation("", "rotule_tilt", tilt, lim.rotule_tilt_max, "upper", "rad",
                                       lim.tilt_basis))
-        for p in np.flatnonzero(self.colliding[k]):
+        lo, hi = np.searchsorted(self.collision_rows, [k, k + 1]).tolist()
+        hit = set()
+        for e in range(lo, hi):
+            p = int(self.collision_pairs[e])
+            hit.add(p)
             a, b = self.pair_names[p]
-            out.append(Collision(a, b, float(self.penetration[k, p]),
+            out.append(Collision(a, b, float(self.collision_depths[e]),
                                  basis=self.pair_basis[p] if self.pair_basis else ()))
-        c = int(self.clearance_pair[k])
-        if self.too_close[k] and not self.colliding[k, c]:
-            a, b = self.pair_names[c]
-            out.append(ClearanceViolation(a, b, float(self.clearance[k]), self.min_clearance))
+        ok = not out
+        if self.clearance is not None:
+            c = int(self.clearance_pair[k])
+            close = bool(self.clearance[k] < self.min_clearance)
+            ok = ok and not close
+            if close and c not in hit:
+                a, b = self.pair_names[c]
+                out.append(ClearanceViolation(a, b, float(self.clearance[k]), self.min_clearance))
         return Reachability(
-            ok=bool(self.ok[k]),
+            ok=ok,
             reasons=tuple(out),
             q=self.q[k].copy(),
             tilt=float(self.tilt[k]),
@@ -275,19 +312,69 @@ class BatchReachability:
 
             raise InvalidInputError("cannot concatenate an empty list of batches")
         first = parts[0]
+        offsets = np.cumsum([0, *(len(p) for p in parts[:-1])])
+        asked = [p.clearance is not None for p in parts]
+
+        def clear(p: BatchReachability, name: str, fill: float) -> NDArray:
+            v = getattr(p, name)
+            return np.full(len(p), fill, dtype=np.int64 if fill == -1 else float) if v is None else v
+
         return cls(
             q=np.concatenate([p.q for p in parts]),
             tilt=np.concatenate([p.tilt for p in parts]),
             limit_violated=np.concatenate([p.limit_violated for p in parts]),
-            penetration=np.concatenate([p.penetration for p in parts]),
             collision_checked=np.concatenate([p.collision_checked for p in parts]),
             limits=first.limits,
             pair_names=first.pair_names,
-            clearance=np.concatenate([p.clearance for p in parts]),
-            clearance_pair=np.concatenate([p.clearance_pair for p in parts]),
+            collision_rows=np.concatenate([p.collision_rows + o for p, o in zip(parts, offsets.tolist())]),
+            collision_pairs=np.concatenate([p.collision_pairs for p in parts]),
+            collision_depths=np.concatenate([p.collision_depths for p in parts]),
+            clearance=np.concatenate([clear(p, "clearance", np.nan) for p in parts]) if any(asked) else None,
+            clearance_pair=(np.concatenate([clear(p, "clearance_pair", -1) for p in parts])
+                            if any(asked) else None),
             min_clearance=first.min_clearance,
             pair_basis=first.pair_basis,
         )
+
+
+#: Poses per chunk of :meth:`PoseEvaluator.clearances` (its temporaries a few MB).
+CLEARANCE_CHUNK = 256
+
+#: The limits' comparison bounds in plain floats and the names of the nine joints (:func:`limit_bounds`).
+LimitBounds = tuple[list[float], list[float], list[str], list[str]]
+
+
+def limit_bounds(limits: Limits) -> LimitBounds:
+    """The bounds the limit checks compare with (:attr:`Limits.accept_lower`, ``accept_upper``),
+    row-major plain floats, and the leg and joint names of the nine joints."""
+    legs = [leg for leg in limits.leg_names for _ in limits.joint_names]
+    joints = [j for _ in limits.leg_names for j in limits.joint_names]
+    return limits.accept_lower.ravel().tolist(), limits.accept_upper.ravel().tolist(), legs, joints
+
+
+def judge_limits(limits: Limits, bounds: LimitBounds, q: NDArray, R: NDArray) -> tuple[list[Reason], float]:
+    """The violated limits of one pose (joints ``q`` (3, 3) [m], rotation ``R``) and its tilt [rad], in
+    plain floats: the batch's comparisons (:meth:`PoseEvaluator.evaluate_rigid`), the same floats."""
+    alo, ahi, legs, joints = bounds
+    reasons: list[Reason] = []
+    for k, v in enumerate(q.ravel().tolist()):
+        if v < alo[k]:
+            reasons.append(LimitViolation(legs[k], joints[k], v, float(limits.lower.flat[k]), "lower", "m",
+                                          limits.basis_of(k % 3)))
+        elif v > ahi[k]:
+            reasons.append(LimitViolation(legs[k], joints[k], v, float(limits.upper.flat[k]), "upper", "m",
+                                          limits.basis_of(k % 3)))
+    tilt = math.acos(max(-1.0, min(1.0, float(R[2, 2]))))  # the batch's arccos(clip(R_zz)), in floats
+    if tilt > limits.accept_tilt:
+        reasons.append(LimitViolation("", "rotule_tilt", tilt, limits.rotule_tilt_max, "upper", "rad",
+                                      limits.tilt_basis))
+    return reasons, tilt
+
+
+def limits_only(limits: Limits, bounds: LimitBounds, q: NDArray, R: NDArray) -> Reachability:
+    """The :class:`Reachability` of one pose judged on its limits only (``collisions="none"``)."""
+    reasons, tilt = judge_limits(limits, bounds, q, R)
+    return Reachability(ok=not reasons, reasons=tuple(reasons), q=q, tilt=tilt, collisions_checked=False)
 
 
 class PoseEvaluator:
@@ -348,64 +435,56 @@ class PoseEvaluator:
 
         The platform free-flyer is the placement of ``P`` relative to its home placement
         :math:`H`: :math:`H^{-1} (R, R E_0 + p)`.
+        Elementwise, each entry summed left to right (no BLAS), so :meth:`configuration_one`
+        gives a pose's row bit for bit.
         """
         n = Q.shape[0]
         q_pin = np.zeros((n, self.nq))
         q_pin[:, self.leg_idx_q.ravel()] = Q.reshape(n, 9)
         k = self.platform_idx_q
-        Rrel = np.einsum("ji,njk->nik", self.H, R)  # H^T R
-        t = np.einsum("nij,j->ni", R, self.E0) + p - self.E0
-        q_pin[:, k : k + 3] = t @ self.H
+        r = R.reshape(n, 9)
+        h = self.H.ravel().tolist()
+        e = self.E0.tolist()
+        t = [((r[:, 3 * i] * e[0] + r[:, 3 * i + 1] * e[1]) + r[:, 3 * i + 2] * e[2]) + p[:, i] - e[i]
+             for i in range(3)]  # R E0 + p - E0
+        for j in range(3):  # t H
+            q_pin[:, k + j] = (t[0] * h[j] + t[1] * h[3 + j]) + t[2] * h[6 + j]
+        Rrel = np.empty((n, 3, 3))  # H^T R
+        for i in range(3):
+            for c in range(3):
+                Rrel[:, i, c] = (h[i] * r[:, c] + h[3 + i] * r[:, 3 + c]) + h[6 + i] * r[:, 6 + c]
         q_pin[:, k + 3 : k + 7] = quaternions(Rrel)  # (x, y, z, w) as Pinocchio
         return q_pin
 
+    def configuration_one(self, q: NDArray, R: NDArray, p: NDArray) -> NDArray:
+        """:meth:`configurations` of one pose (joints ``q`` (3, 3), motion ``R``, ``p``), in plain floats."""
+        q_pin = np.zeros(self.nq)
+        q_pin[self.leg_idx_q.ravel()] = q.ravel()
+        k = self.platform_idx_q
+        r = R.ravel().tolist()
+        pf = p.tolist()
+        h = self.H.ravel().tolist()
+        e = self.E0.tolist()
+        t = [((r[3 * i] * e[0] + r[3 * i + 1] * e[1]) + r[3 * i + 2] * e[2]) + pf[i] - e[i] for i in range(3)]
+        q_pin[k : k + 3] = [(t[0] * h[j] + t[1] * h[3 + j]) + t[2] * h[6 + j] for j in range(3)]
+        m = [(h[i] * r[c] + h[3 + i] * r[3 + c]) + h[6 + i] * r[6 + c] for i in range(3) for c in range(3)]
+        q_pin[k + 3 : k + 7] = quaternion_entries(m)
+        return q_pin
+
     def evaluate_rigid(
-        self, R: NDArray, p: NDArray, collisions: str = "all", min_clearance: float = 0.0
+        self, R: NDArray, p: NDArray, collisions: str = "all", min_clearance: float = 0.0,
+        workers: int | None = None,
     ) -> BatchReachability:
         """Judge the rigid motions ``v -> R v + p``: ``R`` (N, 3, 3), ``p`` (N, 3) [m].
 
         A limit is violated beyond its tolerance (:data:`~smarpod_pin.limits.LIMIT_TOL`,
         :data:`~smarpod_pin.limits.TILT_TOL`); :meth:`BatchReachability.reasons` reports
-        the true value and limit.
+        the true value and limit. A chunk of rows at a time (:data:`~smarpod_pin.compiled.CHUNK_ROWS`)
+        on ``workers`` threads; the results do not depend on either.
         """
-        option("collisions", collisions, COLLISION_MODES)
-        qj = self.maps.joints_batch(R, p)  # (N, 3, 3)
-        lim = self.limits
-        n = qj.shape[0]
-        viol = np.empty((n, 19), dtype=bool)
-        # Within the shared tolerance: violated beyond lower - LIMIT_TOL, upper + LIMIT_TOL [m].
-        viol[:, :18] = np.stack([qj < lim.accept_lower, qj > lim.accept_upper], axis=-1).reshape(n, 18)
-        tilt = np.arccos(np.clip(R[:, 2, 2], -1.0, 1.0))
-        viol[:, 18] = tilt > lim.accept_tilt  # rotule_tilt_max + TILT_TOL [rad]
-        if collisions == "none":
-            checked = np.zeros(n, dtype=bool)
-        elif collisions == "feasible":
-            checked = ~viol.any(axis=1)
-        else:
-            checked = np.ones(n, dtype=bool)
-        # the batch verdicts first, coal's depths for the colliding poses only
-        pen = np.full((n, self.checker.n_pairs), np.nan)
-        clear = np.full(n, np.nan)
-        pair = np.full(n, -1, dtype=np.int64)
-        if checked.any():
-            rows = np.flatnonzero(checked)
-            qp = self.configurations(qj[rows], R[rows], p[rows])
-            pen[rows] = self.checker.penetrations_batch(qp)
-            if min_clearance > 0.0 and self.checker.scene_pairs:
-                clear[rows], pair[rows] = self.checker.clearance_batch(qp)
-        return BatchReachability(
-            q=qj,
-            tilt=tilt,
-            limit_violated=viol,
-            penetration=pen,
-            collision_checked=checked,
-            limits=lim,
-            pair_names=self.checker.pair_names,
-            clearance=clear,
-            clearance_pair=pair,
-            min_clearance=float(min_clearance),
-            pair_basis=self.checker.pair_basis,
-        )
+        R, p = np.asarray(R), np.asarray(p)
+        return self._judge(R.shape[0], lambda a, b: (native_rows(R[a:b]), native_rows(p[a:b])), collisions,
+                           min_clearance, workers)
 
     def evaluate(
         self,
@@ -413,14 +492,99 @@ class PoseEvaluator:
         options: PoseOptions = DEFAULT_POSE_OPTIONS,
         collisions: str = "all",
         min_clearance: float = 0.0,
+        workers: int | None = None,
     ) -> BatchReachability:
         """Judge poses (N, 6) [m, rad] read in ``options`` (convention and pivot, as in ``Pose``).
 
         ``min_clearance`` [m]: a pose whose scene clearance is below it is refused
-        (:class:`ClearanceViolation`); 0: only contacts count (as collisions).
+        (:class:`ClearanceViolation`); 0: only contacts count (as collisions). The poses are
+        read a chunk of rows at a time (a memory-mapped or strided array is never copied
+        whole); ``workers``: threads over row ranges.
         """
-        R, p = rigid_motions(poses, self.E0, options)
-        return self.evaluate_rigid(R, p, collisions, min_clearance)
+        P = poses_array(poses)
+        return self._judge(P.shape[0], lambda a, b: rigid_motions(native_rows(P[a:b]), self.E0, options),
+                           collisions, min_clearance, workers)
+
+    def _judge(
+        self, n: int, motions: Callable[[int, int], tuple[NDArray, NDArray]], collisions: str,
+        min_clearance: float, workers: int | None,
+    ) -> BatchReachability:
+        """:meth:`evaluate_rigid` of the motions ``motions(a, b)`` of rows ``a:b``, chunk by chunk."""
+        option("collisions", collisions, COLLISION_MODES)
+        lim = self.limits
+        ch = self.checker
+        q = np.empty((n, 3, 3))
+        tilt = np.empty(n)
+        viol = np.empty((n, 19), dtype=bool)
+        checked = np.empty(n, dtype=bool)
+        asked = min_clearance > 0.0
+        clear = np.full(n, np.nan) if asked else None
+        pair = np.full(n, -1, dtype=np.int64) if asked else None
+        entries: dict[int, tuple[NDArray, ...]] = {}
+
+        def run(a: int, b: int) -> None:
+            for s, e in chunk_ranges(a, b):
+                R, p = motions(s, e)
+                m = e - s
+                qj = q[s:e]
+                qj[:] = self.maps.joints_batch(R, p)
+                # Within the shared tolerance: violated beyond lower - LIMIT_TOL, upper + LIMIT_TOL [m].
+                v = viol[s:e]
+                v[:, :18] = np.stack([qj < lim.accept_lower, qj > lim.accept_upper], axis=-1).reshape(m, 18)
+                tilt[s:e] = np.arccos(np.clip(R[:, 2, 2], -1.0, 1.0))
+                v[:, 18] = tilt[s:e] > lim.accept_tilt  # rotule_tilt_max + TILT_TOL [rad]
+                c = checked[s:e]
+                c[:] = ~v.any(axis=1) if collisions == "feasible" else collisions == "all"
+                if not c.any():
+                    continue
+                rows = np.flatnonzero(c)
+                # the batch verdicts first, coal's depths for the colliding poses only
+                qp = self.configurations(qj[rows], R[rows], p[rows])
+                r, k, d = ch.penetration_entries(qp)
+                entries[s] = (rows[r] + s, k, d)
+                if asked and ch.scene_pairs:
+                    clear[s + rows], pair[s + rows] = ch.clearance_batch(qp)  # type: ignore[index]
+
+        in_chunks(n, workers, run)
+        parts = [entries[k] for k in sorted(entries)]
+
+        def cat(i: int, dtype: Any) -> NDArray:
+            return np.concatenate([x[i] for x in parts]) if parts else np.zeros(0, dtype=dtype)
+
+        return BatchReachability(
+            q=q,
+            tilt=tilt,
+            limit_violated=viol,
+            collision_checked=checked,
+            limits=lim,
+            pair_names=ch.pair_names,
+            collision_rows=cat(0, np.int64),
+            collision_pairs=cat(1, np.int64),
+            collision_depths=cat(2, float),
+            clearance=clear,
+            clearance_pair=pair,
+            min_clearance=float(min_clearance),
+            pair_basis=ch.pair_basis,
+        )
+
+    def clearances(
+        self, poses: ArrayLike, options: PoseOptions = DEFAULT_POSE_OPTIONS, workers: int | None = None
+    ) -> NDArray:
+        """Clearances (N,) [m] of poses (N, 6) [m, rad] to the scene
+        (:meth:`CollisionChecker.clearance_batch`), a chunk of rows at a time on ``workers`` threads."""
+        P = poses_array(poses)
+        out = np.empty(P.shape[0])
+
+        def run(a: int, b: int) -> None:
+            # Small chunks: the pairs' bounds of a chunk are (rows, scene pairs) arrays, its answer
+            # one float per pose, and coal's loop over the poses sets the pace anyway.
+            for s, e in chunk_ranges(a, b, CLEARANCE_CHUNK):
+                R, p = rigid_motions(native_rows(P[s:e]), self.E0, options)
+                qp = self.configurations(self.maps.joints_batch(R, p), R, p)
+                out[s:e] = self.checker.clearance_batch(qp)[0]
+
+        in_chunks(P.shape[0], workers, run)
+        return out
 
     def evaluate_one(
         self, R: NDArray, p: NDArray, collisions: str = "all", min_clearance: float = 0.0
@@ -428,4 +592,38 @@ class PoseEvaluator:
         """The :class:`Reachability` of one rigid motion ``R`` (3, 3), ``p`` (3,) [m]."""
         R = finite_array("R", R, (3, 3), "(3, 3)")
         p = finite_array("p", p, (3,), "(3,) [m]")
-        return self.evaluate_rigid(R[None], p[None], collisions, min_clearance).reasons(0)
+        return self.judge_one(self.maps.joints(R, p), R, p, collisions, min_clearance)
+
+    @cached_property
+    def _accept(self) -> LimitBounds:
+        return limit_bounds(self.limits)
+
+    def judge_one(
+        self, q: NDArray, R: NDArray, p: NDArray | None, collisions: str = "all", min_clearance: float = 0.0
+    ) -> Reachability:
+        """:meth:`evaluate_one` of joints ``q`` (3, 3) [m] (the exact IGM of ``R``, ``p``), checked
+        values: the single-pose path, in plain floats for the limits (:func:`judge_limits`) and
+        with one call of the collision kernel (coal only for pairs it leaves undecided or finds
+        colliding); the batch path (:meth:`evaluate_rigid`) without the kernel or with a
+        clearance asked for. The same verdicts and values as the batch path. ``p`` may be
+        ``None`` with ``collisions="none"``.
+        """
+        option("collisions", collisions, COLLISION_MODES)
+        reasons, tilt = judge_limits(self.limits, self._accept, q, R)
+        checked = collisions == "all" or (collisions == "feasible" and not reasons)
+        if checked:
+            ch = self.checker
+            kern = ch._path(1)[1]
+            if p is None or kern is None or min_clearance > 0.0:
+                if p is None:
+                    raise ValueError("judge_one needs p to check collisions")  # pragma: no cover
+                return self.evaluate_rigid(R[None], p[None], collisions, min_clearance).reasons(0)
+            qp = self.configuration_one(q, R, p)[None]
+            states = ch._states(qp, np.ones(1, dtype=bool), False, kern)
+            if (states != FREE).any():  # coal: the undecided pairs' verdicts, the colliding ones' depths
+                pen = ch.penetrations_batch(qp)[0]
+                for k in np.flatnonzero(~np.isnan(pen)).tolist():
+                    a, b = ch.pair_names[k]
+                    reasons.append(Collision(a, b, float(pen[k]), basis=ch.pair_basis[k]))
+        ok = not reasons
+        return Reachability(ok=ok, reasons=tuple(reasons), q=q, tilt=tilt, collisions_checked=checked)

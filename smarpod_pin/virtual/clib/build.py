@@ -4,8 +4,8 @@ The library is the vendor's C interface (:mod:`smarpod_pin.virtual.clib.api`) in
 :mod:`smarpod_pin.virtual.smarpod`. cffi writes the C source of an embedded Python module
 whose ``extern "Python"`` functions :mod:`smarpod_pin.virtual.clib.bridge` answers; this
 module adds the exported C functions (each one starts Python if needed, then calls its
-Python twin), compiles both with the system compiler (``$CC``, else ``cc`` or ``gcc``) and
-keeps the result in a cache folder:
+Python twin), compiles both with the system compiler (:func:`smarpod_pin.cbuild.compiler`) and
+keeps the result in a folder of the package's cache (:func:`smarpod_pin.cbuild.cache_root`):
 
 ``$SMARPOD_PIN_CACHE/libsmarpod/KEY/`` (default ``$XDG_CACHE_HOME/smarpod-pin``, else
 ``~/.cache/smarpod-pin``), holding ``libsmarpod.so.1``, ``libsmarpod.so`` (a link to it),
@@ -49,6 +49,7 @@ import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
+from ...cbuild import CACHE_ENV, cache_root, compiler
 from ...exceptions import SmarPodError
 from . import api
 
@@ -57,8 +58,6 @@ SONAME: str = "libsmarpod.so.1"
 LINKNAME: str = "libsmarpod.so"
 #: The header written beside the library.
 HEADER: str = "SmarPod.h"
-#: Environment variable naming the cache root (default ``$XDG_CACHE_HOME/smarpod-pin``).
-CACHE_ENV: str = "SMARPOD_PIN_CACHE"
 #: Name of the embedded Python module (the cffi module inside the library).
 MODULE: str = "_smarpod_pin_clib"
 
@@ -139,27 +138,6 @@ def _libpython() -> str:
     so = sysconfig.get_config_var("INSTSONAME") or ""
     path = Path(sysconfig.get_config_var("LIBDIR") or "") / so
     return str(path) if so.startswith(name + ".so") and path.is_file() else ""
-
-
-def cache_root() -> Path:
-    """The cache root: ``$SMARPOD_PIN_CACHE``, else ``$XDG_CACHE_HOME/smarpod-pin``, else
-    ``~/.cache/smarpod-pin``."""
-    env = os.environ.get(CACHE_ENV)
-    if env:
-        return Path(env).expanduser().resolve()
-    xdg = os.environ.get("XDG_CACHE_HOME")
-    base = Path(xdg).expanduser() if xdg else Path.home() / ".cache"
-    return (base / "smarpod-pin").resolve()
-
-
-def compiler() -> str | None:
-    """The C compiler: ``$CC`` (its first word), else ``cc``, else ``gcc``; ``None`` if none is found."""
-    cc = os.environ.get("CC", "").split()
-    for name in ([cc[0]] if cc else []) + ["cc", "gcc"]:
-        found = shutil.which(name)
-        if found:
-            return found
-    return None
 
 
 # -- the C source -----------------------------------------------------------------------------
@@ -340,7 +318,7 @@ def build_library(folder: str | os.PathLike[str] | None = None, *, force: bool =
     from ... import __version__
 
     interp = Interpreter.current()
-    root = Path(folder).expanduser().resolve() if folder is not None else cache_root()
+    root = (Path(folder).expanduser() if folder is not None else cache_root()).resolve()
     source = c_source()
     key = _key(interp, __version__, [cdef(), source, _HOST_C, init_code(interp, __version__),
                                      api.header(), cffi.__version__])
