@@ -230,14 +230,14 @@ def test_not_utf8_and_missing_files(tmp_path):
 
 def test_a_nested_geometry_error_names_both_files(tmp_path):
     data = _files(tmp_path)
-    text = (data / "robot.toml").read_text().replace("[limits]", "[limits]\nbogus = 1", 1)
+    text = (data / "robot.toml").read_text().replace("[assembly]", "[assembly]\nbogus = 1", 1)
     (data / "robot.toml").write_text(text)
     path = _write(tmp_path, 'schema = 1\n[defaults]\ngeometry = "data/robot.toml"\n')
     with pytest.raises(ConfigFileError) as ei:
         read_config(path)
     message = str(ei.value)
     assert str(path) in message and "defaults.geometry" in message
-    assert "robot.toml" in message and "limits.bogus" in message
+    assert "robot.toml" in message and "assembly.bogus" in message
 
 
 def test_a_bad_file_is_an_error_code_printed_once_never_a_crash(tmp_path, monkeypatch, capfd):

@@ -108,7 +108,8 @@ def true_joints(robot: SmarPod, poses: ArrayLike, convention: str = "thesis") ->
     """The robot's true joint values (N, 3, 3) [m] at ``poses`` (N, 6): the geometric IGM of its maps
     (what :meth:`SmarPod.igm_batch` computes, without any sensor model)."""
     _robot(robot)
-    return closed_form_batch(robot.maps, poses, robot.home_position, PoseOptions.make(convention))
+    P = poses_in_range(poses, "poses")
+    return closed_form_batch(robot.maps, P, robot.home_position, PoseOptions.make(convention))
 
 
 def readings(robot: SmarPod, q: NDArray) -> NDArray:
