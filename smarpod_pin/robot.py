@@ -851,7 +851,7 @@ class SmarPod:
         else:
             margin = _margin(min_clearance)
         q, R = closed_form(self.maps, pose, self._E0)  # the exact IGM (its floats: maps.joints(R, p))
-        if type(collisions) is str and collisions == "none" and margin == 0.0:  # limits only: no checker built
+        if type(collisions) is str and collisions == "none" and margin == 0.0:  # limits only: no checker
             return _reach.limits_only(self.limits, self._limit_bounds, q, R)
         return self.pose_evaluator.judge_one(q, R, pose._motion(self._E0)[1], collisions, margin)
 
