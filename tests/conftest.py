@@ -69,3 +69,18 @@ def random_poses_within_travel(robot: SmarPod, n: int, seed: int = 0, scale: flo
         Q = robot.igm_batch(P)
         out.append(P[robot.limits.within(Q)])
     return np.concatenate(out)[:n]
+
+
+def virtual_devices(time_scale: float = 0.0):
+    """A fixture body for the virtual controller's tests: no configured locator before and after,
+    ``"sim:"`` on a clock of ``time_scale``, every handle the test opened closed at its end."""
+    import smarpod_pin.virtual as virtual
+    import smarpod_pin.virtual.smarpod as smarpod
+
+    virtual.unconfigure()
+    virtual.configure("sim:", time_scale=time_scale)
+    before = set(virtual.handles())
+    yield
+    for h in set(virtual.handles()) - before:
+        smarpod.Close(h)
+    virtual.unconfigure()

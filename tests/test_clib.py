@@ -28,6 +28,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import virtual_devices
 
 import smarpod_pin
 import smarpod_pin.virtual as virtual
@@ -66,13 +67,8 @@ def lib(lib_dir):
 
 @pytest.fixture(autouse=True)
 def _clean():
-    virtual.unconfigure()
-    virtual.configure("sim:", time_scale=0)
-    before = set(virtual.handles())
-    yield
-    for h in set(virtual.handles()) - before:
-        smarpod.Close(h)
-    virtual.unconfigure()
+    """Every test starts with no configured locator and leaves none (nor an open handle)."""
+    yield from virtual_devices()
 
 
 def _open(lib, locator: bytes = b"sim:") -> c_uint:

@@ -15,6 +15,7 @@ import types
 from enum import IntEnum
 
 import pytest
+from conftest import virtual_devices
 
 import smarpod_pin.virtual as virtual
 import smarpod_pin.virtual.smarpod as smarpod
@@ -25,13 +26,7 @@ from smarpod_pin.virtual.smarpod import Error, ErrorCode, Pose, Property
 @pytest.fixture(autouse=True)
 def _clean():
     """Every test starts with no configured locator and leaves none (nor an open handle)."""
-    virtual.unconfigure()
-    virtual.configure("sim:", time_scale=0)
-    before = set(virtual.handles())
-    yield
-    for h in set(virtual.handles()) - before:
-        smarpod.Close(h)
-    virtual.unconfigure()
+    yield from virtual_devices()
 
 
 def _code(excinfo) -> ErrorCode:

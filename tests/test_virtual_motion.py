@@ -12,6 +12,7 @@ import math
 import numpy as np
 import pinocchio as pin
 import pytest
+from conftest import virtual_devices
 
 import smarpod_pin.virtual as virtual
 import smarpod_pin.virtual.smarpod as smarpod
@@ -26,13 +27,8 @@ DEG = math.pi / 180
 
 @pytest.fixture(autouse=True)
 def _clean():
-    virtual.unconfigure()
-    virtual.configure("sim:", time_scale=0)
-    before = set(virtual.handles())
-    yield
-    for h in set(virtual.handles()) - before:
-        smarpod.Close(h)
-    virtual.unconfigure()
+    """Every test starts with no configured locator and leaves none (nor an open handle)."""
+    yield from virtual_devices()
 
 
 def _ready(locator: str = "sim:") -> int:

@@ -11,6 +11,7 @@ import time
 
 import numpy as np
 import pytest
+from conftest import virtual_devices
 
 import smarpod_pin.virtual as virtual
 import smarpod_pin.virtual.smarpod as smarpod
@@ -24,13 +25,8 @@ SCALE = np.array([1e-3, 1e-3, 1e-3, 1.0, 1.0, 1.0])
 
 @pytest.fixture(autouse=True)
 def _clean():
-    virtual.unconfigure()
-    virtual.configure("sim:", time_scale=0.05)
-    before = set(virtual.handles())
-    yield
-    for h in set(virtual.handles()) - before:
-        smarpod.Close(h)
-    virtual.unconfigure()
+    """Every test starts with no configured locator and leaves none (nor an open handle)."""
+    yield from virtual_devices(0.05)
 
 
 def _ready(time_scale: float = 0.05) -> int:
