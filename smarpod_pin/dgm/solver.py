@@ -23,6 +23,7 @@ global, not an attribute).
 
 from __future__ import annotations
 
+import threading
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -74,6 +75,16 @@ _KERNEL_FAILURES = {
     LINE_SEARCH: "DGM Newton (line search)",
 }
 _F8 = np.dtype(np.float64)  # native float64 (a big-endian array is converted first)
+_SCRATCH = threading.local()  # each thread's buffers of DGMSolver.newton (its own: thread-safe)
+
+
+def _newton_buffers(kern: Kernels) -> tuple[Any, Any]:
+    """This thread's C buffers of :meth:`DGMSolver.newton`: the nine line coefficients and the
+    five outputs, made once per thread (allocating them per call cost more than the solve)."""
+    bufs = getattr(_SCRATCH, "newton", None)
+    if bufs is None or bufs[0] is not kern.ffi:
+        bufs = _SCRATCH.newton = (kern.ffi, kern.ffi.new("double[9]"), kern.ffi.new("double[5]"))
+    return bufs[1], bufs[2]
 
 
 class DGMSolver(DGMEquations):
@@ -155,11 +166,10 @@ class DGMSolver(DGMEquations):
         got = self._kernels()
         if got is not None:
             kern, Kp = got
-            out = kern.ffi.new("double[5]")
-            status = kern.lib.newton(
-                Kp, kern.ffi.new("double[9]", [float(v) for v in b]), float(s[0]), float(s[1]), float(s[2]),
-                float(tol), int(max_iter), out,
-            )
+            lines, out = _newton_buffers(kern)
+            lines[0:9] = b  # cffi converts each entry to a C double (a TypeError for a non-number)
+            status = kern.lib.newton(Kp, lines, float(s[0]), float(s[1]), float(s[2]), float(tol),
+                                     int(max_iter), out)
             x, y, z, it, err = out
             if status:
                 raise ConvergenceError(_KERNEL_FAILURES[status], err, tol, int(it))
