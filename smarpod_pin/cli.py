@@ -22,14 +22,12 @@ A bad scene file is a bad request (exit 2), its one line naming the file and the
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import re
 import sys
-import traceback
 from collections.abc import Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, NoReturn
+from typing import TYPE_CHECKING, Any, NoReturn
 
 import numpy as np
 
@@ -116,6 +114,8 @@ def _output(args: argparse.Namespace, flag: str, path: Path, *read: object) -> P
 
 def _json(doc: object, **kwargs: object) -> str:
     """``doc`` as strict JSON (NaN or an infinity raises instead of printing what no JSON reader takes)."""
+    import json  # start-up: loaded when JSON is printed
+
     return json.dumps(doc, allow_nan=False, **kwargs)  # type: ignore[arg-type]
 
 
@@ -566,10 +566,23 @@ def _global_options(parser: argparse.ArgumentParser, defaults: bool) -> None:
 CALIBRATE_HELP = "identify the robot's geometry from measurements; write a calibrated geometry TOML"
 
 
+class _Unused:
+    """The parser of a subcommand the command line does not use: what is added to it is dropped."""
+
+    def __getattr__(self, name: str) -> Any:
+        return self._drop
+
+    def _drop(self, *args: Any, **kwargs: Any) -> _Unused:
+        return self
+
+
+_UNUSED = _Unused()
+
+
 def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
-    """The ``smarpod-pin`` parser; with ``argv``, ``calibrate``'s own options (and the calibration
-    package, start-up) are loaded only if ``argv`` may use them (it names ``calibrate`` or asks for
-    help); otherwise ``calibrate`` is listed with its help line only."""
+    """The ``smarpod-pin`` parser; with ``argv``, a subcommand's options (and, for ``calibrate``,
+    the calibration package) are built only if ``argv`` may use them (it names the subcommand or
+    asks for help); the others are listed with their help line only (start-up)."""
     parser = _Parser(
         prog="smarpod-pin", description="SmarAct SmarPod kinematics on Pinocchio.", epilog=EPILOG,
     )
@@ -579,7 +592,12 @@ def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
     _global_options(common, defaults=False)
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
+    listed_only = argv is not None and not any(a in ("-h", "--help") for a in argv)
+
     def add(name: str, help: str) -> argparse.ArgumentParser:
+        if listed_only and name not in argv:  # start-up: only the options of the command used are built
+            sub.add_parser(name, help=help)
+            return _UNUSED  # type: ignore[return-value]
         return sub.add_parser(name, help=help, parents=[common], epilog=EPILOG)
 
     p = add("demo", "joint values along the thesis' experimental protocol")
@@ -735,6 +753,8 @@ def _one_line(text: str) -> str:
 def _say(args: argparse.Namespace, exc: BaseException) -> None:
     """One line on stderr for ``exc`` (and its traceback with ``--debug``)."""
     if getattr(args, "debug", False):
+        import traceback
+
         traceback.print_exception(exc, file=sys.stderr)
     what = "" if isinstance(exc, SmarPodError) else f"{type(exc).__name__}: "
     print(f"smarpod-pin {getattr(args, 'command', '')}: error: {what}{_one_line(str(exc))}", file=sys.stderr)

@@ -16,7 +16,6 @@ Lengths are printed in mm, angles in deg; ``--json`` gives SI values with their 
 from __future__ import annotations
 
 import argparse
-import json
 import math
 from collections.abc import Callable
 from pathlib import Path
@@ -24,6 +23,13 @@ from typing import Any
 
 from . import dimensions as dims
 from .geometry import Geometry
+
+
+def _json(doc: object) -> str:
+    """``doc`` as strict JSON (``json`` loaded when JSON is printed: start-up)."""
+    import json
+
+    return json.dumps(doc, allow_nan=False)
 
 _MM, _DEG = 1e-3, math.pi / 180.0
 
@@ -61,7 +67,7 @@ def cmd_dimensions(args: argparse.Namespace) -> int:
                  "plausible": list(dims.SPEC[k].plausible)}
                 for k in dims.KEYS for q in (g.quantities[f"dimensions.{k}"],)]
         out = {k: {"value": v, "unit": u, "from": w} for k, (v, u, w) in derived.items()}
-        print(json.dumps({"geometry": g.name, "path": g.path, "dimensions": rows, "derived": out}))
+        print(_json({"geometry": g.name, "path": g.path, "dimensions": rows, "derived": out}))
         return 0
     from .workspace.sensitivity import where
 
@@ -118,7 +124,7 @@ def cmd_sensitivity(args: argparse.Namespace) -> int:
         print(f"{args.update_page}: {'updated' if changed else 'unchanged'}")
         return 0
     if args.json:
-        print(json.dumps({"geometry": s.geometry.name, "nominal": _verdicts_json(s.nominal),
+        print(_json({"geometry": s.geometry.name, "nominal": _verdicts_json(s.nominal),
                           "variants": [{"key": v.key, "value": v.value, "error": v.error,
                                         "verdicts": v.verdicts and _verdicts_json(v.verdicts)}
                                        for v in s.variants]}))
@@ -133,7 +139,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
 
     c = compare(_geometry(args), Geometry.from_file(args.other), args.urdf, **_study_kwargs(args))
     if args.json:
-        print(json.dumps({
+        print(_json({
             "first": c.first.path, "second": c.second.path,
             "changed": [{"key": k, "first": {"value": a.value, "status": a.status, "source": a.source},
                          "second": {"value": b.value, "status": b.status, "source": b.source}}
