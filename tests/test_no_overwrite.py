@@ -129,7 +129,7 @@ def _library_writers(world):
         "Preview.save_html": (robot.preview().save_html, ("geometry", "urdf", "scene mesh")),
         "Scene.to_toml": (robot.scene.to_toml, ("scene mesh",)),
         "save_measurements": (lambda p: save_measurements(p, mset), ("measurements",)),
-        "IdentificationResult.save": (result.save, ("geometry", "urdf")),
+        "IdentificationResult.save": (result.save, ("geometry", "urdf", "measurements")),
     }
 
 

@@ -617,6 +617,8 @@ class CalibrationResult:
         scale_refreshes: Residual-scale refreshes of the robust fit after the first.
         sensor_selection: The sensor-model selection (``None`` without one).
         urdf: The one-leg URDF of the fit (``None``: the packaged one), for :meth:`validate`.
+        measurement_files: The files the measurements were read from (``MeasurementSet.source``),
+            which :meth:`save` refuses to replace.
     """
 
     geometry: Geometry
@@ -643,6 +645,7 @@ class CalibrationResult:
     scale_refreshes: int = 0
     sensor_selection: SensorSelection | None = None
     urdf: Any = None
+    measurement_files: tuple[str, ...] = ()
 
     @property
     def std(self) -> NDArray:
@@ -727,11 +730,12 @@ class CalibrationResult:
         return write_text(target, self.geometry.to_toml())
 
     def input_files(self) -> tuple[Path, ...]:
-        """The files the fit read (:mod:`smarpod_pin.inputs`): the base geometry's file, the URDF
-        and its meshes (the measurement files are the caller's: ``MeasurementSet.input_files``)."""
-        from ..inputs import files_read
+        """The files the fit read (:mod:`smarpod_pin.inputs`): the measurement files, the base
+        geometry's file and the URDF."""
+        from ..inputs import existing_files, files_read
 
-        return files_read(self.parameters.base, self.geometry, urdf_files(self.urdf))
+        return (*existing_files(self.measurement_files),
+                *files_read(self.parameters.base, self.geometry, urdf_files(self.urdf)))
 
     def validate(self, measurements: MeasurementSet, robust: bool = False,
                  outlier_alpha: float | None = None) -> Validation:
@@ -1117,9 +1121,11 @@ def identify(
     lossf = None if loss == "none" else Loss.make(loss, loss_scale)
     spec = SensorSpec.parse(sensor_model) if sensor_model is not None else SensorSpec()
     with _blas_threads(blas_threads):
-        return _identify(measurements, base, estimate, fix, parameters, rtol, tol, max_iter, progress, name,
-                         urdf, analyse_at, auto_fix, spec, sensor_selection, lossf, alpha, gauge, folds,
-                         seed, robust_scale)
+        result = _identify(measurements, base, estimate, fix, parameters, rtol, tol, max_iter, progress,
+                           name, urdf, analyse_at, auto_fix, spec, sensor_selection, lossf, alpha, gauge,
+                           folds, seed, robust_scale)
+    # the files the measurements were read from: save() never replaces one (smarpod_pin.inputs)
+    return replace(result, measurement_files=tuple(str(f) for f in measurements.input_files()))
 
 
 def _identify(
