@@ -562,10 +562,6 @@ def _global_options(parser: argparse.ArgumentParser, defaults: bool) -> None:
                         **({"default": False} if defaults else kw))
 
 
-#: One-line help of ``calibrate`` (its full parser is built only when it may be used).
-CALIBRATE_HELP = "identify the robot's geometry from measurements; write a calibrated geometry TOML"
-
-
 class _Unused:
     """The parser of a subcommand the command line does not use: what is added to it is dropped."""
 
@@ -578,11 +574,17 @@ class _Unused:
 
 _UNUSED = _Unused()
 
+#: The subcommands, in the order of the help.
+COMMANDS: tuple[str, ...] = (
+    "demo", "igm", "dgm", "reachable", "clearance", "path", "tilt-range", "workspace", "calibrate",
+    "dimensions", "sensitivity", "compare-geometry", "preview", "serve", "virtual-lib",
+)
+
 
 def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
-    """The ``smarpod-pin`` parser; with ``argv``, a subcommand's options (and, for ``calibrate``,
-    the calibration package) are built only if ``argv`` may use them (it names the subcommand or
-    asks for help); the others are listed with their help line only (start-up)."""
+    """The ``smarpod-pin`` parser; with an ``argv`` that names subcommands (:data:`COMMANDS`) and
+    asks for no help, only those are built (start-up: their options, and for ``calibrate`` the
+    calibration package); else every one."""
     parser = _Parser(
         prog="smarpod-pin", description="SmarAct SmarPod kinematics on Pinocchio.", epilog=EPILOG,
     )
@@ -592,11 +594,13 @@ def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
     _global_options(common, defaults=False)
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
-    listed_only = argv is not None and not any(a in ("-h", "--help") for a in argv)
+    # Start-up: for a command line that names a subcommand (and asks for no help), only the
+    # subcommands it names are built; otherwise every one (their list, the help, the errors).
+    helped = argv is None or any(a in ("-h", "--help") for a in argv)
+    named = [] if helped else [a for a in argv if a in COMMANDS]
 
     def add(name: str, help: str) -> argparse.ArgumentParser:
-        if listed_only and name not in argv:  # start-up: only the options of the command used are built
-            sub.add_parser(name, help=help)
+        if named and name not in named:
             return _UNUSED  # type: ignore[return-value]
         return sub.add_parser(name, help=help, parents=[common], epilog=EPILOG)
 
@@ -678,12 +682,10 @@ def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="JSON output (mm, mm^3, deg)")
     p.set_defaults(func=cmd_workspace)
 
-    if argv is None or "calibrate" in argv or any(a in ("-h", "--help") for a in argv):
+    if not named or "calibrate" in named:
         from .calibration.cli import add_subparser as add_calibrate
 
         add_calibrate(sub, parents=[common], epilog=EPILOG)
-    else:
-        sub.add_parser("calibrate", help=CALIBRATE_HELP, parents=[common], epilog=EPILOG)
 
     from .dimensions_cli import add_commands as add_dimension_commands
 

@@ -214,14 +214,24 @@ def test_debug_shows_the_traceback():
     assert out.returncode == 2 and "Traceback" in out.stderr
 
 
-def test_calibrate_stub_help_is_the_full_parsers():
-    """Without `calibrate` on the line its parser is a stub (start-up): the same help line."""
+def test_a_command_line_builds_the_subcommands_it_names_only():
+    """Start-up: `igm ...` builds the igm parser alone; without a subcommand, or asking for help,
+    every one is built, in the order of `COMMANDS`, and a line naming none is refused listing them."""
     import argparse
+    import contextlib
+    import io
 
-    from smarpod_pin.cli import CALIBRATE_HELP, build_parser
+    from smarpod_pin.cli import COMMANDS, build_parser, main
 
-    def help_of(parser: argparse.ArgumentParser) -> str:
+    def choices(parser: argparse.ArgumentParser) -> list[str]:
         sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
-        return next(c.help for c in sub._choices_actions if c.dest == "calibrate")
+        return list(sub.choices)
 
-    assert help_of(build_parser(["igm"])) == help_of(build_parser(["calibrate"])) == CALIBRATE_HELP
+    assert choices(build_parser(["igm", "--z-mm", "-1"])) == ["igm"]
+    assert choices(build_parser(["--geometry", "g.toml", "calibrate", "m.json"])) == ["calibrate"]
+    assert choices(build_parser(None)) == choices(build_parser(["igm", "--help"])) == list(COMMANDS)
+    assert choices(build_parser(["bogus"])) == list(COMMANDS)
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err), pytest.raises(SystemExit):
+        main(["bogus"])
+    assert "invalid choice: 'bogus'" in err.getvalue() and "virtual-lib" in err.getvalue()
