@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -20,7 +22,7 @@ from smarpod_pin.calibration import (
 )
 from smarpod_pin.calibration import synthetic as syn
 from smarpod_pin.calibration.design import logdet_information
-from smarpod_pin.exceptions import CalibrationError, InvalidInputError
+from smarpod_pin.exceptions import CalibrationError, InvalidInputError, OutOfRangeError
 from smarpod_pin.limits import rotule_tilt
 from smarpod_pin.pose import rigid_motions
 
@@ -81,6 +83,13 @@ def test_measurements_needed(design):
     assert not measurements_needed(d, 0.1, parameter_std(d)).extrapolated
     with pytest.raises(InvalidInputError):
         measurements_needed(d, 0.0, metric)
+    # the smallest normal float as a target: the repeats overflow a float (was OverflowError)
+    with pytest.raises(OutOfRangeError, match=r"target must be in \[[0-9.e-]+, inf\)") as exc:
+        measurements_needed(d, 2.2250738585072014e-308, metric)
+    smallest = float(exc.value.valid[1:].split(",")[0])  # printed to 6 digits: just above the limit
+    assert measurements_needed(d, smallest * (1 + 1e-5), metric).n > 1e300
+    with pytest.raises(CalibrationError, match="still inf after all"):
+        measurements_needed(d, 1.0, lambda cov: math.inf)  # never determined: nothing to extrapolate
     with pytest.raises(InvalidInputError):
         d_optimal(d.candidates, 501)
 

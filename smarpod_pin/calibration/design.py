@@ -28,6 +28,7 @@ for :math:`k` repetitions, so :math:`n \approx n_{max}\, (m(n_{max})/\text{targe
 from __future__ import annotations
 
 import math
+import sys
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
@@ -35,7 +36,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .._validate import finite_array, flag, integer, length_array, positive
-from ..exceptions import ArgumentTypeError, CalibrationError, ShapeError
+from ..exceptions import ArgumentTypeError, CalibrationError, OutOfRangeError, ShapeError
 from ..pose import poses_in_range, rigid_motions
 from ..progress import tqdm
 from ..robot import SmarPod
@@ -390,7 +391,8 @@ def measurements_needed(
 
     Raises:
         ArgumentTypeError: ``design`` not a :class:`Design`, ``metric`` not callable, ``target`` not
-            a number. OutOfRangeError: ``target`` not positive.
+            a number. OutOfRangeError: ``target`` not positive, or so small that the repeats it needs
+            overflow a float. CalibrationError: the design never determines every parameter.
     """
     instance("design", design, Design, "a Design")
     target = positive("target", target, "(the metric's unit)")
@@ -400,5 +402,19 @@ def measurements_needed(
     if ok.size:
         return MeasurementCount(int(ok[0]) + 1, False, curve, float(target))
     n_max = len(curve)
+    if not math.isfinite(curve[-1]):
+        raise CalibrationError(
+            f"the metric is still {curve[-1]} after all the design's {n_max} picks (parameters left "
+            "undetermined): no number of repeats reaches a target"
+        )
+    # n = n_max (c / target)^2 (the standard deviation falls as 1/sqrt(repeats)); it stays a finite
+    # float only for target >= c sqrt(n_max / float max)
+    smallest = float(curve[-1]) * math.sqrt(n_max / sys.float_info.max)
+    if target < smallest:
+        raise OutOfRangeError(
+            "target", float(target),
+            f"[{smallest:.6g}, inf) (the metric's unit; a smaller target needs more repeats of the "
+            "design than a float counts)",
+        )
     n = math.ceil(n_max * (curve[-1] / target) ** 2)
     return MeasurementCount(max(n, n_max + 1), True, curve, float(target))
