@@ -42,7 +42,7 @@ import sys
 import sysconfig
 import threading
 import zlib
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -143,12 +143,17 @@ def _api_mode() -> bool:
     return (Path(sysconfig.get_paths()["include"]) / "Python.h").is_file()
 
 
-def _key(lib: CLibrary, cc: str, api: bool) -> str:
-    """64 bits (CRC-32 and Adler-32) of everything the build depends on: a changed source, flag or
-    compiler gives another file name (start-up: zlib, not hashlib)."""
-    parts = (lib.name, lib.cdef, lib.source(), " ".join(CFLAGS), cc, "api" if api else "abi")
-    data = "\0".join(parts).encode()
+def digest(*parts: str) -> str:
+    """A cache key: 16 hex digits, the CRC-32 and Adler-32 (64 bits) of ``parts`` joined by ``NUL``
+    (UTF-8, undecodable path bytes kept; start-up: zlib, not hashlib)."""
+    data = "\0".join(parts).encode("utf-8", "surrogateescape")
     return f"{zlib.crc32(data):08x}{zlib.adler32(data):08x}"
+
+
+def _key(lib: CLibrary, cc: str, api: bool) -> str:
+    """:func:`digest` of everything the build depends on: a changed source, flag or compiler gives
+    another file name."""
+    return digest(lib.name, lib.cdef, lib.source(), " ".join(CFLAGS), cc, "api" if api else "abi")
 
 
 def _paths(lib: CLibrary, cc: str, api: bool) -> tuple[str, Path]:
@@ -167,18 +172,35 @@ def _link_flags() -> list[str]:
     return ["-shared"]
 
 
+@contextlib.contextmanager
+def staging(parent: Path, prefix: str) -> Iterator[Path]:
+    """A fresh temporary folder inside ``parent`` (made if needed), removed at the end with what
+    is left in it: a build writes there and renames its result into place (atomic, on the same
+    file system), so that no other process ever sees a half-written file.
+
+    Args:
+        parent: The folder of the build's result.
+        prefix: The start of the temporary folder's name (a dot: hidden).
+    """
+    import shutil
+    import tempfile
+
+    parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=prefix, dir=parent))
+    try:
+        yield tmp
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+
+
 def _compile(lib: CLibrary, cc: str, api: bool, module: str, target: Path) -> None:
     """Build ``lib`` into ``target`` (through a temporary folder, renamed into place)."""
     import io
-    import shutil
     import subprocess
-    import tempfile
 
     import cffi  # build time only: loading a built API-mode module needs no cffi import
 
-    target.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{module}-", dir=target.parent))
-    try:
+    with staging(target.parent, f".{module}-") as tmp:
         if api:
             ffi = cffi.FFI()
             ffi.cdef(lib.cdef)
@@ -197,8 +219,6 @@ def _compile(lib: CLibrary, cc: str, api: bool, module: str, target: Path) -> No
         if run.returncode != 0:
             raise BuildError(f"{' '.join(cmd)}\n{run.stderr.strip()}")
         os.replace(out, target)
-    finally:
-        shutil.rmtree(tmp, ignore_errors=True)
 
 
 class BuildError(RuntimeError):

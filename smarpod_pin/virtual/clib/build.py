@@ -11,8 +11,9 @@ keeps the result in a folder of the package's cache (:func:`smarpod_pin.cbuild.c
 ``~/.cache/smarpod-pin``), holding ``libsmarpod.so.1``, ``libsmarpod.so`` (a link to it),
 ``SmarPod.h`` and ``build.json``. ``KEY`` names the package version and the interpreter
 (version, ``sys.executable``) and hashes everything the library is made of, so a new version
-of either builds a new library and an unchanged pair reuses the old one. A build runs in a
-temporary folder beside the final one, renamed onto it at the end: concurrent builds never
+of either builds a new library and an unchanged pair reuses the old one (the hash:
+:func:`smarpod_pin.cbuild.digest`). A build runs in a temporary folder beside the final one
+(:func:`smarpod_pin.cbuild.staging`), renamed onto it at the end: concurrent builds never
 see each other's half-written files, the first rename wins and the others use its result.
 
 Two cases:
@@ -37,7 +38,6 @@ In both cases a library loaded into a Python process of another version refuses 
 from __future__ import annotations
 
 import contextlib
-import hashlib
 import io
 import json
 import os
@@ -45,10 +45,10 @@ import shutil
 import subprocess
 import sys
 import sysconfig
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
+from ... import cbuild
 from ...cbuild import CACHE_ENV, cache_root, compiler
 from ...exceptions import SmarPodError
 from . import api
@@ -269,10 +269,9 @@ lib.smarpod_mark_ready()
 
 
 def _key(interp: Interpreter, version: str, parts: list[str]) -> str:
-    h = hashlib.sha256()
-    for p in [version, interp.executable, interp.version, str(interp.shared), interp.libpython, *parts]:
-        h.update(p.encode("utf-8", "surrogateescape") + b"\0")
-    return f"{version}-py{interp.major_minor}-{h.hexdigest()[:16]}"
+    digest = cbuild.digest(version, interp.executable, interp.version, str(interp.shared), interp.libpython,
+                           *parts)
+    return f"{version}-py{interp.major_minor}-{digest}"
 
 
 def _defines(interp: Interpreter) -> list[str]:
@@ -331,9 +330,7 @@ def build_library(folder: str | os.PathLike[str] | None = None, *, force: bool =
     if not (Path(interp.include) / "Python.h").is_file():
         raise LibraryBuildError(f"no Python.h in {interp.include} (install the Python headers: "
                                 f"apt-get install python{interp.major_minor}-dev)")
-    final.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{key}.", dir=final.parent))
-    try:
+    with cbuild.staging(final.parent, f".{key}.") as tmp:
         ffi = cffi.FFI()
         ffi.embedding_api("")  # the exported functions are the wrappers of c_source()
         ffi.cdef(cdef())
@@ -361,9 +358,6 @@ def build_library(folder: str | os.PathLike[str] | None = None, *, force: bool =
             if not (final / SONAME).is_file():
                 raise
             # another process renamed its build first: use it
-    finally:
-        if tmp.exists():
-            shutil.rmtree(tmp, ignore_errors=True)
     return final
 
 
