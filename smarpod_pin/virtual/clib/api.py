@@ -5,7 +5,7 @@ These are the facts of the vendor's C header (API 1.11): each function returns a
 through pointers, and takes the device handle (``unsigned int``) first where it has one.
 :data:`FUNCTIONS` drives everything the library build writes: the header ``SmarPod.h``
 (:func:`header`), the C functions it exports and the Python functions that answer them
-(:mod:`smarpod_pin.virtual.clib.bridge` has one per entry).
+(:mod:`smarpod_pin.virtual.clib.bridge` answers every entry).
 """
 
 from __future__ import annotations

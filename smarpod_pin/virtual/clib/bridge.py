@@ -118,7 +118,19 @@ class Bridge:
         out.positionX, out.positionY, out.positionZ = pose.positionX, pose.positionY, pose.positionZ
         out.rotationX, out.rotationY, out.rotationZ = pose.rotationX, pose.rotationY, pose.rotationZ
 
-    # -- the functions (C name less "Smarpod_") ------------------------------------------------
+    @staticmethod
+    def _forward(name: str) -> Callable[..., int]:
+        """The C function of a ``smarpod`` function ``name`` whose parameters are no pointers (a
+        handle, codes, numbers): its arguments passed on as they are, ``SMARPOD_OK`` once it returns."""
+        fn = getattr(smarpod, name)
+
+        def forward(*args: Any) -> int:
+            fn(*args)
+            return _OK
+
+        return forward
+
+    # -- the functions (C name less "Smarpod_"; those without pointers are forwarded) --------------
     def GetDLLVersion(self, major: Any, minor: Any, update: Any) -> int:
         self._need("major, minor or update", major, minor, update)
         v = smarpod.GetDLLVersion()
@@ -168,83 +180,40 @@ class Bridge:
     def GetSystemLocator(self, h: int, locator: Any, size: Any) -> int:
         return self._write_text(smarpod.GetSystemLocator(h), locator, size)
 
-    def ConfigureSystem(self, h: int) -> int:
-        smarpod.ConfigureSystem(h)
-        return _OK
-
     def ConfigureController(self, model: int, locator: Any, options: Any) -> int:
         self._need("locator", locator)
         smarpod.ConfigureController(model, self._read_text(locator, api.MAX_LOCATOR))
         return _OK
 
-    def Set_ui(self, h: int, prop: int, value: int) -> int:
-        smarpod.Set_ui(h, prop, value)
-        return _OK
-
-    def Set_i(self, h: int, prop: int, value: int) -> int:
-        smarpod.Set_i(h, prop, value)
-        return _OK
-
-    def Set_d(self, h: int, prop: int, value: float) -> int:
-        smarpod.Set_d(h, prop, value)
-        return _OK
-
-    def _get(self, getter: Callable[[int, int], Any], h: int, prop: int, out: Any) -> int:
-        self._need("value", out)
-        out[0] = getter(h, prop)
+    def _get(self, name: str, out: Any, getter: Callable[..., Any], *args: Any) -> int:
+        """``*out = getter(*args)`` (``out``, the parameter ``name``, checked first)."""
+        self._need(name, out)
+        out[0] = getter(*args)
         return _OK
 
     def Get_ui(self, h: int, prop: int, out: Any) -> int:
-        return self._get(smarpod.Get_ui, h, prop, out)
+        return self._get("value", out, smarpod.Get_ui, h, prop)
 
     def Get_i(self, h: int, prop: int, out: Any) -> int:
-        return self._get(smarpod.Get_i, h, prop, out)
+        return self._get("value", out, smarpod.Get_i, h, prop)
 
     def Get_d(self, h: int, prop: int, out: Any) -> int:
-        return self._get(smarpod.Get_d, h, prop, out)
-
-    def SetSensorMode(self, h: int, mode: int) -> int:
-        smarpod.SetSensorMode(h, mode)
-        return _OK
+        return self._get("value", out, smarpod.Get_d, h, prop)
 
     def GetSensorMode(self, h: int, mode: Any) -> int:
-        self._need("mode", mode)
-        mode[0] = smarpod.GetSensorMode(h)
-        return _OK
-
-    def SetMaxFrequency(self, h: int, hz: int) -> int:
-        smarpod.SetMaxFrequency(h, hz)
-        return _OK
+        return self._get("mode", mode, smarpod.GetSensorMode, h)
 
     def GetMaxFrequency(self, h: int, hz: Any) -> int:
-        self._need("frequency", hz)
-        hz[0] = smarpod.GetMaxFrequency(h)
-        return _OK
-
-    def SetSpeed(self, h: int, control: int, speed: float) -> int:
-        smarpod.SetSpeed(h, control, speed)
-        return _OK
+        return self._get("frequency", hz, smarpod.GetMaxFrequency, h)
 
     def GetSpeed(self, h: int, control: Any, speed: Any) -> int:
         self._need("speedControl or speed", control, speed)
         control[0], speed[0] = smarpod.GetSpeed(h)
         return _OK
 
-    def SetAcceleration(self, h: int, control: int, accel: float) -> int:
-        smarpod.SetAcceleration(h, control, accel)
-        return _OK
-
     def GetAcceleration(self, h: int, control: Any, accel: Any) -> int:
         self._need("accelControl or acceleration", control, accel)
         control[0], accel[0] = smarpod.GetAcceleration(h)
-        return _OK
-
-    def FindReferenceMarks(self, h: int) -> int:
-        smarpod.FindReferenceMarks(h)
-        return _OK
-
-    def Calibrate(self, h: int) -> int:
-        smarpod.Calibrate(h)
         return _OK
 
     def IsReferenced(self, h: int, out: Any) -> int:
@@ -273,25 +242,11 @@ class Bridge:
         return _OK
 
     def GetMoveStatus(self, h: int, out: Any) -> int:
-        self._need("status", out)
-        out[0] = smarpod.GetMoveStatus(h)
-        return _OK
+        return self._get("status", out, smarpod.GetMoveStatus, h)
 
     def Move(self, h: int, pose: Any, hold: int, wait: int) -> int:
         self._need("pose", pose)
         smarpod.Move(h, self._pose(pose), hold, 1 if wait else 0)
-        return _OK
-
-    def Stop(self, h: int) -> int:
-        smarpod.Stop(h)
-        return _OK
-
-    def StopAndHold(self, h: int, hold: int) -> int:
-        smarpod.StopAndHold(h, hold)
-        return _OK
-
-    def Standby(self, h: int) -> int:
-        smarpod.Standby(h)
         return _OK
 
     def SetCoordinateSystem(self, h: int, pose: Any) -> int:
@@ -302,14 +257,6 @@ class Bridge:
     def GetCoordinateSystem(self, h: int, out: Any) -> int:
         self._need("csys", out)
         self._put_pose(out, smarpod.GetCoordinateSystem(h))
-        return _OK
-
-    def SetCurrentPoseAsZero(self, h: int) -> int:
-        smarpod.SetCurrentPoseAsZero(h)
-        return _OK
-
-    def SetAxesOrientation(self, h: int, rx: float, ry: float, rz: float) -> int:
-        smarpod.SetAxesOrientation(h, rx, ry, rz)
         return _OK
 
     def GetAxesOrientation(self, h: int, rx: Any, ry: Any, rz: Any) -> int:
@@ -338,6 +285,16 @@ class Bridge:
         return _OK
 
     # -- every call ----------------------------------------------------------------------------
+    def function(self, f: api.Function) -> Callable[..., int]:
+        """The Python side of ``f``: its method here, else (no pointer parameter) :meth:`_forward`."""
+        short = f.name.removeprefix("Smarpod_")
+        method = getattr(self, short, None)
+        if method is not None:
+            return method
+        if any(ctype.endswith("*") for ctype, _ in f.params):
+            raise TypeError(f"{f.name} takes pointers: the bridge needs a method {short} for it")
+        return self._forward(short)
+
     def call(self, name: str, fn: Callable[..., int]) -> Callable[..., int]:
         """``fn`` as the C function ``name``: its status, whatever it raises."""
 
@@ -378,8 +335,7 @@ def bind(ffi: Any, lib: Any, version: str) -> Bridge:
              "(smarpod-pin virtual-lib)")
     bridge = Bridge(ffi)
     for f in api.FUNCTIONS:
-        short = f.name.removeprefix("Smarpod_")
-        ffi.def_extern(name=api.PY_PREFIX + f.name, error=_OTHER)(bridge.call(f.name, getattr(bridge, short)))
+        ffi.def_extern(name=api.PY_PREFIX + f.name, error=_OTHER)(bridge.call(f.name, bridge.function(f)))
     return bridge
 
 
