@@ -77,7 +77,7 @@ from .codes import (
     Refusal,
     SensorPowerMode,
 )
-from .config import MAX_LOCATOR_LENGTH, locator_problem
+from .config import MAX_LOCATOR_LENGTH
 
 #: The interface version ``(major, minor, update)`` (the vendor's API 1.11 this module mirrors).
 api_version: tuple[int, int, int] = API_VERSION
@@ -166,14 +166,6 @@ def _float(name: str, value: Any, unit: str) -> float:
 #: The longest locator ``Open`` and ``ConfigureController`` take [characters] (the C interface's
 #: locator buffer of 1024 bytes, less its terminating ``NUL``).
 MAX_LOCATOR: int = MAX_LOCATOR_LENGTH
-
-
-def _locator(value: Any) -> str:
-    """A locator (:func:`smarpod_pin.virtual.config.locator_problem`), else ``INVALID_SYSTEM_LOCATOR``."""
-    problem = locator_problem(value)
-    if problem is not None:
-        raise Refusal(ErrorCode.INVALID_SYSTEM_LOCATOR, problem)
-    return value
 
 
 def _switch(name: str, value: Any) -> int:
@@ -282,7 +274,7 @@ def ConfigureController(model: int, locator: str) -> None:
     and a calibration should follow; here it only records the code.
     """
     code = _uint("model", model)
-    registry.set_model(code, _locator(locator))
+    registry.set_model(code, locator)  # the registry checks the locator
 
 
 @_api
@@ -307,7 +299,7 @@ def Open(model: int, locator: str) -> int:
             configuration file), ``INVALID_PARAMETER``.
     """
     code = _uint("model", model)
-    return registry.open_device(code, _locator(locator))
+    return registry.open_device(code, locator)  # the registry checks the locator
 
 
 @_api
