@@ -207,6 +207,12 @@ def _forget(b: Binding | None) -> None:
             del _robots[key]
 
 
+def _no_system(cfg: Config, locator: str) -> Refusal:
+    """``NO_SYSTEMS_FOUND``: ``locator`` is not among the locators ``cfg`` lists."""
+    return Refusal(ErrorCode.NO_SYSTEMS_FOUND, f"no virtual system at {locator!r}: the configuration "
+                   f"{cfg.path} lists {', '.join(map(repr, cfg.listed or ()))}")
+
+
 def _lookup_settings(locator: str) -> tuple[Config, Binding | None, Settings]:
     """The configuration, the binding and the file's settings of ``locator``, or a refusal
     (``NO_SYSTEMS_FOUND``, ``SYSTEM_CONFIGURATION``)."""
@@ -216,8 +222,7 @@ def _lookup_settings(locator: str) -> tuple[Config, Binding | None, Settings]:
     s = cfg.settings(locator)
     if s is None:
         if b is None:
-            raise Refusal(ErrorCode.NO_SYSTEMS_FOUND, f"no virtual system at {locator!r}: the configuration "
-                          f"{cfg.path} lists {', '.join(map(repr, cfg.listed or ()))}")
+            raise _no_system(cfg, locator)
         s = cfg.defaults
     return cfg, b, s
 
@@ -379,8 +384,7 @@ def set_model(model: int, locator: str) -> None:
     with _lock:
         b = _bindings.get(locator)
         if b is None and cfg.settings(locator) is None:
-            raise Refusal(ErrorCode.NO_SYSTEMS_FOUND, f"no virtual system at {locator!r}: the configuration "
-                          f"{cfg.path} lists {', '.join(map(repr, cfg.listed or ()))}")
+            raise _no_system(cfg, locator)
         b = b or Binding(locator)
         _bindings[locator] = Binding(locator, b.robot, b.scene, b.time_scale, model)
 
