@@ -239,12 +239,12 @@ class Server:
             task.add_done_callback(self._tasks.discard)
             return
         if call.mode == "thread":
-            lines = await asyncio.get_running_loop().run_in_executor(self._pool, call.run)
+            await self._later(call, writer, session)
         else:
-            lines = call.run()
-        await self._reply(writer, session, lines)
+            await self._reply(writer, session, call.run())
 
     async def _later(self, call: Call, writer: asyncio.StreamWriter, session: Session) -> None:
+        """Run ``call`` on a worker thread, then reply."""
         lines = await asyncio.get_running_loop().run_in_executor(self._pool, call.run)
         await self._reply(writer, session, lines)
 
