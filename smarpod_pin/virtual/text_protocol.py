@@ -258,22 +258,17 @@ def _piv(c: _Line) -> list[str]:
     return _OK
 
 
-def _pvm_query(c: _Line) -> list[str]:
-    _count(c.args, 0, "pvm?")
-    return c.numbers(smarpod.Get_ui(c.h, Property.PIVOT_MODE))
-
-
 def _pvm(c: _Line) -> list[str]:
     _count(c.args, 1, "pvm N")
     smarpod.Set_ui(c.h, Property.PIVOT_MODE, parse_integer(c.args[0]))  # the device checks 0 or 1
     return _OK
 
 
-def _query(fn: Callable[[int], object], usage: str) -> Callable[[_Line], list[str]]:
+def _query(fn: Callable[[int], float | int], usage: str) -> Callable[[_Line], list[str]]:
+    """A query without arguments: the one value ``fn(handle)`` (a ``bool`` written ``1`` or ``0``)."""
     def run(c: _Line) -> list[str]:
         _count(c.args, 0, usage)
-        value = fn(c.h)
-        return c.numbers(int(value) if isinstance(value, bool) else value)  # type: ignore[arg-type]
+        return c.numbers(fn(c.h))
 
     return run
 
@@ -385,7 +380,7 @@ COMMANDS: dict[str, tuple[str, Callable[[_Line], list[str]]]] = {
     "rea?": (_IN_THREAD, _rea),
     "piv?": (_ANSWER_NOW, _piv_query),
     "piv": (_ANSWER_NOW, _piv),
-    "pvm?": (_ANSWER_NOW, _pvm_query),
+    "pvm?": (_ANSWER_NOW, _query(lambda h: smarpod.Get_ui(h, Property.PIVOT_MODE), "pvm?")),
     "pvm": (_ANSWER_NOW, _pvm),
     "mst?": (_ANSWER_NOW, _query(smarpod.GetMoveStatus, "mst?")),
     "stop": (_ANSWER_NOW, _command(smarpod.Stop, "stop")),
