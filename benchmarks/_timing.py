@@ -17,6 +17,16 @@ def best_of(fn: Callable[[], object], repeat: int = 5, number: int = 1) -> float
     return best
 
 
+def samples(fn: Callable[[], object], n: int) -> list[float]:
+    """Wall time of each of ``n`` calls of ``fn``, in order [s] (for medians and percentiles)."""
+    out = []
+    for _ in range(n):
+        t0 = time.perf_counter()
+        fn()
+        out.append(time.perf_counter() - t0)
+    return out
+
+
 def fmt_time(t: float) -> str:
     """Seconds as a readable string."""
     if t < 1e-6:

@@ -18,12 +18,11 @@ import socket
 import statistics
 import subprocess
 import sys
-import time
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
-from _timing import fmt_time
+from _timing import fmt_time, samples
 
 import smarpod_pin.virtual as virtual
 import smarpod_pin.virtual.smarpod as smarpod
@@ -46,15 +45,6 @@ class _Line:
             self.buf += chunk
         reply, _, self.buf = self.buf.partition(b"\n")
         return reply.decode().rstrip("\r")
-
-
-def _times(fn, n: int) -> list[float]:
-    out = []
-    for _ in range(n):
-        t0 = time.perf_counter()
-        fn()
-        out.append(time.perf_counter() - t0)
-    return out
 
 
 def _start() -> tuple[subprocess.Popen, int]:
@@ -91,8 +81,8 @@ def measure(n: int = 2000) -> dict[str, tuple[float, float, float, float]]:
                 for _ in range(50):  # warm both
                     c.ask(query)
                     call()
-                tcp = _times(lambda q=query: c.ask(q), n)
-                py = _times(call, n)
+                tcp = samples(lambda q=query: c.ask(q), n)
+                py = samples(call, n)
                 out[f"{query} {state}"] = (statistics.median(tcp), min(tcp), statistics.median(py), min(py))
             if state == "moving":
                 assert c.ask("mst?") == "2" and smarpod.GetMoveStatus(h) == 2  # measured mid-move
