@@ -56,6 +56,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from .. import toml_writer
 from .._validate import path_arg
 from ..exceptions import ConfigFileError, GeometryFileError
 from ..geometry import Geometry, did_you_mean, kind_of, nesting_too_deep, read_toml, shown
@@ -80,7 +81,6 @@ _TOP_KEYS: tuple[str, ...] = ("schema", "defaults", "locators")
 _SETTING_KEYS: tuple[str, ...] = ("geometry", "scene", "time_scale", "model")
 _MAX_DEPTH = 3  # file > [locators] > [locators."x"] (values are scalars)
 _LOCATOR = re.compile(r"[A-Za-z][A-Za-z0-9_.+-]*:[\x21-\x7e]*")
-_BARE_KEY = re.compile(r"[A-Za-z0-9_-]+")
 
 
 def locator_problem(value: Any) -> str | None:
@@ -171,10 +171,7 @@ NO_CONFIG = Config(None)
 
 def _key(locator: str) -> str:
     """The dotted key of a locator's table (the locator quoted unless it is a bare TOML key)."""
-    if _BARE_KEY.fullmatch(locator):
-        return f"locators.{locator}"
-    escaped = locator.replace("\\", "\\\\").replace('"', '\\"')
-    return f'locators."{escaped}"'
+    return f"locators.{toml_writer.key(locator)}"
 
 
 def _reject_unknown(path: Path, table: dict[str, Any], where: str, valid: tuple[str, ...], what: str) -> None:
