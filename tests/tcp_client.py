@@ -8,6 +8,15 @@ import time
 TIMEOUT = 30.0  # [s] longest wait for one reply line (a loaded machine)
 
 
+def listen_on(port: int) -> None:
+    """Listen on loopback ``port`` and close at once: raises (``OSError``) unless the port is free,
+    so that a new server may listen on it (``SO_REUSEADDR``, as servers do: closed connections wait)."""
+    with socket.socket() as s:
+        s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        s.bind(("127.0.0.1", port))
+        s.listen()
+
+
 class Client:
     """One TCP connection; :meth:`ask` sends a line and reads ``n`` reply lines."""
 

@@ -17,7 +17,7 @@ import threading
 from pathlib import Path
 
 import pytest
-from tcp_client import Client
+from tcp_client import Client, listen_on
 
 STARTUP = 120.0  # [s] imports and the first robot on a loaded machine
 EXIT = 60.0  # [s] a clean stop
@@ -78,10 +78,7 @@ def _gone_and_port_free(serve: Serve, port: int) -> None:
     assert serve.proc.poll() is not None
     with pytest.raises(ProcessLookupError):
         os.kill(serve.proc.pid, 0)  # reaped: nothing of it left running
-    with socket.socket() as s:
-        s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
-        s.bind(("127.0.0.1", port))
-        s.listen()
+    listen_on(port)
 
 
 @pytest.fixture

@@ -8,13 +8,12 @@ Python call on the unit's handle in the same instant. Clocks run fast (``time_sc
 
 from __future__ import annotations
 
-import socket
 import threading
 import time
 from pathlib import Path
 
 import pytest
-from tcp_client import TIMEOUT, Client
+from tcp_client import TIMEOUT, Client, listen_on
 
 import smarpod_pin.virtual as virtual
 import smarpod_pin.virtual.smarpod as smarpod
@@ -282,10 +281,7 @@ def test_closing_the_server_closes_its_devices_threads_and_port(tmp_path):
     c.close()
     assert set(virtual.handles()) == before  # the unit's device was closed
     assert not [t for t in threading.enumerate() if t.name.startswith("smarpod-serve")]
-    with socket.socket() as s:  # the port is free again: a new server may listen on it
-        s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)  # as servers do (closed connections wait)
-        s.bind(("127.0.0.1", port))
-        s.listen()
+    listen_on(port)  # the port is free again: a new server may listen on it
 
 
 def test_a_bad_configuration_file_fails_to_start(tmp_path, monkeypatch):
