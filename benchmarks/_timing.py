@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterable, Mapping
 
 
 def best_of(fn: Callable[[], object], repeat: int = 5, number: int = 1) -> float:
@@ -36,3 +36,13 @@ def fmt_time(t: float) -> str:
     if t < 1:
         return f"{t * 1e3:.2f} ms"
     return f"{t:.2f} s"
+
+
+def print_rows(rows: Iterable[Mapping[str, object]]) -> None:
+    """Print rows of the performance table, one line each:
+    ``what: figure (baseline) ratio target TARGET`` (no ``target`` part without one), ``MISSED``
+    after a row whose target is missed (``ok`` false)."""
+    for r in rows:
+        target = f" target {r['target']}" if r.get("target") else ""
+        missed = "" if r["ok"] else " MISSED"
+        print(f"{r['what']}: {r['figure']} ({r['baseline']}) {r['ratio']}{target}{missed}")

@@ -22,7 +22,7 @@ import sys
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
-from _timing import fmt_time, samples
+from _timing import fmt_time, print_rows, samples
 
 import smarpod_pin.virtual as virtual
 import smarpod_pin.virtual.smarpod as smarpod
@@ -114,9 +114,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--n", type=int, default=2000, help="round trips per figure (default 2000)")
     args = parser.parse_args()
-    for r in results(args.n):
-        print(f"{r['what']}: {r['figure']} ({r['baseline']}) {r['ratio']} target {r['target']}"
-              f"{'' if r['ok'] else ' MISSED'}")
+    print_rows(results(args.n))
 
 
 if __name__ == "__main__":
