@@ -202,6 +202,18 @@ def native_rows(a: NDArray) -> NDArray:
     return np.ascontiguousarray(a, dtype=np.float64)
 
 
+def for_chunks(n: int, workers: int | None, fn: Callable[[int, int], None], rows: int | None = None) -> None:
+    """``fn(start, stop)`` over the chunks of at most ``rows`` (default :data:`CHUNK_ROWS`) rows of
+    ``[0, n)``: ``workers`` threads over row ranges (:func:`smarpod_pin.workers.in_chunks`), the
+    chunks of a range in order (:func:`chunk_ranges`)."""
+
+    def run(a: int, b: int) -> None:
+        for s, e in chunk_ranges(a, b, rows):
+            fn(s, e)
+
+    in_chunks(n, workers, run)
+
+
 def map_rows(
     inputs: NDArray,
     row_shape: tuple[int, ...],
@@ -216,35 +228,40 @@ def map_rows(
     machine's byte order (:func:`native_rows`: a strided, big-endian or memory-mapped
     input is converted one chunk at a time); ``out_rows`` the matching rows of the output
     (``with_start``: ``chunk(rows, out_rows, start)``, ``start`` the chunk's first row).
-    ``workers`` threads over row ranges (:func:`smarpod_pin.workers.in_chunks`).
+    ``workers`` threads over row ranges (:func:`for_chunks`).
     """
     n = inputs.shape[0]
     out = np.empty((n, *row_shape), dtype=dtype)
 
-    def run(a: int, b: int) -> None:
-        for s, e in chunk_ranges(a, b):
-            if with_start:
-                chunk(native_rows(inputs[s:e]), out[s:e], s)
-            else:
-                chunk(native_rows(inputs[s:e]), out[s:e])
+    def one(s: int, e: int) -> None:
+        if with_start:
+            chunk(native_rows(inputs[s:e]), out[s:e], s)
+        else:
+            chunk(native_rows(inputs[s:e]), out[s:e])
 
-    in_chunks(n, workers, run)
+    for_chunks(n, workers, one)
     return out
 
 
-def run_pose_loop(
-    kern: Kernels,
+def pose_batch(
     name: str,
+    twin: Callable[[NDArray, NDArray], None],
     maps: LegAffineMaps,
     poses: NDArray,
     e_home: NDArray,
     options: PoseOptions,
     workers: int | None,
     row_shape: tuple[int, ...],
+    compiled: bool | None = None,
 ) -> NDArray:
-    """Output ``(N, *row_shape)`` of the pose kernel ``name`` over ``poses`` (N, 6) [m, rad] read in
-    ``options``: the robot's constants (:attr:`LegAffineMaps.kernel_constants`), the pose codes
-    (:func:`pose_codes`), chunks of rows (:func:`map_rows`) on ``workers`` threads."""
+    """Output ``(N, *row_shape)`` over ``poses`` (N, 6) [m, rad] read in ``options``: the C pose
+    kernel ``name`` when the pose kernels load (:func:`pose_kernels` of ``compiled``), else its
+    numpy twin ``twin(rows, out_rows)``; either a chunk of rows at a time (:func:`map_rows`) on
+    ``workers`` threads. The kernel reads the robot's constants
+    (:attr:`LegAffineMaps.kernel_constants`) and the pose codes (:func:`pose_codes`)."""
+    kern = pose_kernels(compiled)
+    if kern is None:
+        return map_rows(poses, row_shape, workers, twin)
     fn = getattr(kern.lib, name)
     C = kern.ptr(maps.kernel_array)
     codes = pose_codes(options, e_home)
@@ -253,4 +270,3 @@ def run_pose_loop(
         fn(C, kern.ptr(P), P.shape[0], *codes, kern.ptr(out))
 
     return map_rows(poses, row_shape, workers, chunk)
-

@@ -32,7 +32,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from .assembly import Assembly
 from .closure import ClosureEquations, ClosureWorkspace
-from .compiled import map_rows, pose_kernels, run_pose_loop
+from .compiled import pose_batch, pose_kernels
 from .exceptions import ConvergenceError
 from .leg_maps import LegAffineMaps
 from .pose import DEFAULT_POSE_OPTIONS, Pose, PoseOptions, rigid_motions
@@ -80,16 +80,12 @@ def closed_form_batch(
     Both read ``poses`` a chunk of rows at a time (:func:`smarpod_pin.compiled.map_rows`).
     ``workers``: threads over row ranges (:mod:`smarpod_pin.workers`).
     """
-    P = np.asarray(poses)
-    kern = pose_kernels(compiled)
-    if kern is not None:
-        return run_pose_loop(kern, "igm_batch", maps, P, e_home, options, workers, (9,)).reshape(-1, 3, 3)
 
-    def chunk(rows: NDArray, out: NDArray) -> None:
+    def twin(rows: NDArray, out: NDArray) -> None:
         R, p = rigid_motions(rows, e_home, options)
         out[:] = maps.joints_batch(R, p)
 
-    return map_rows(P, (3, 3), workers, chunk)
+    return pose_batch("igm_batch", twin, maps, np.asarray(poses), e_home, options, workers, (3, 3), compiled)
 
 
 @dataclass(frozen=True)

@@ -59,12 +59,11 @@ from numpy.typing import ArrayLike, NDArray
 from ._validate import finite_array
 from .assembly import Assembly
 from .closure import ClosureEquations
-from .compiled import chunk_ranges, map_rows, native_rows, pose_codes, pose_kernels, run_pose_loop
+from .compiled import for_chunks, native_rows, pose_batch, pose_codes, pose_kernels
 from .exceptions import SingularPoseError
 from .leg_maps import LegAffineMaps
 from .pose import DEFAULT_POSE_OPTIONS, Pose, PoseOptions, poses_array, rigid_motions
 from .rotations import check_convention, matrices
-from .workers import in_chunks
 
 #: Order of the twist components (columns of the Jacobian).
 TWIST_COMPONENTS: tuple[str, ...] = ("vx", "vy", "vz", "wx", "wy", "wz")
@@ -226,17 +225,13 @@ def offsets_batch(
     :func:`rigid_motions`, :func:`reference_points` and :func:`rotule_offsets`: the same
     floats (``compiled``: :mod:`smarpod_pin.compiled`), a chunk of rows at a time.
     """
-    P = np.asarray(poses)
     E0 = np.asarray(e_home, dtype=float)
-    kern = pose_kernels(compiled)
-    if kern is not None:
-        return run_pose_loop(kern, "offsets_batch", maps, P, E0, options, workers, (9,)).reshape(-1, 3, 3)
 
-    def chunk(rows: NDArray, out: NDArray) -> None:
+    def twin(rows: NDArray, out: NDArray) -> None:
         R, p = rigid_motions(rows, E0, options)
         out[:] = rotule_offsets(maps, R, p, reference_points(rows, E0, options))
 
-    return map_rows(P, (3, 3), workers, chunk)
+    return pose_batch("offsets_batch", twin, maps, np.asarray(poses), E0, options, workers, (3, 3), compiled)
 
 
 def closed_form_batch(
@@ -253,17 +248,12 @@ def closed_form_batch(
     else :func:`offsets_batch` and :func:`joint_rate_matrices` vectorised: the same floats
     (``compiled``: :mod:`smarpod_pin.compiled`; ``workers``: threads), a chunk of rows at a time.
     """
-    P = np.asarray(poses)
     E0 = np.asarray(e_home, dtype=float)
-    kern = pose_kernels(compiled)
-    if kern is None:
 
-        def chunk(rows: NDArray, out: NDArray) -> None:
-            out[:] = joint_rate_matrices(maps, offsets_batch(maps, rows, E0, options, compiled=False))
+    def twin(rows: NDArray, out: NDArray) -> None:
+        out[:] = joint_rate_matrices(maps, offsets_batch(maps, rows, E0, options, compiled=False))
 
-        G = map_rows(P, (3, 3, 6), workers, chunk)
-    else:
-        G = run_pose_loop(kern, "jacobian_batch", maps, P, E0, options, workers, (3, 3, 6))
+    G = pose_batch("jacobian_batch", twin, maps, np.asarray(poses), E0, options, workers, (3, 3, 6), compiled)
     return G[:, :, :2, :].reshape(-1, 6, 6), G[:, :, 2, :]
 
 
@@ -286,21 +276,19 @@ def each_chunk(
     P = np.asarray(poses)
     E0 = np.asarray(e_home, dtype=float)
     kern = pose_kernels(compiled)
+    C, codes = (None, ()) if kern is None else (kern.ptr(maps.kernel_array), pose_codes(options, E0))
 
-    def run(a: int, b: int) -> None:
-        for s, e in chunk_ranges(a, b):
-            rows = native_rows(P[s:e])
-            if kern is None:
-                G = joint_rate_matrices(maps, offsets_batch(maps, rows, E0, options, compiled=False))
-                J = G[:, :, :2, :].reshape(-1, 6, 6)
-            else:
-                J = np.empty((e - s, 6, 6))
-                kern.lib.inverse_jacobian_batch(
-                    kern.ptr(maps.kernel_array), kern.ptr(rows), e - s, *pose_codes(options, E0), kern.ptr(J)
-                )
-            fn(J, s, e)
+    def one(s: int, e: int) -> None:
+        rows = native_rows(P[s:e])
+        if kern is None:
+            G = joint_rate_matrices(maps, offsets_batch(maps, rows, E0, options, compiled=False))
+            J = G[:, :, :2, :].reshape(-1, 6, 6)
+        else:
+            J = np.empty((e - s, 6, 6))
+            kern.lib.inverse_jacobian_batch(C, kern.ptr(rows), e - s, *codes, kern.ptr(J))
+        fn(J, s, e)
 
-    in_chunks(P.shape[0], workers, run)
+    for_chunks(P.shape[0], workers, one)
 
 
 def inverse_batch(

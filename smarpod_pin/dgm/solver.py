@@ -32,12 +32,11 @@ import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
 from ..assembly import Assembly
-from ..compiled import DGM, Kernels, chunk_ranges, kernels, native_rows
+from ..compiled import DGM, Kernels, for_chunks, kernels, native_rows
 from ..exceptions import ConvergenceError, InvalidInputError
 from ..leg_maps import LegAffineMaps
 from ..limits import Limits
 from ..pose import DEFAULT_POSE_OPTIONS, PoseOptions
-from ..workers import in_chunks
 from . import newton as _newton
 from . import placement, rows
 from .equations import MAX_ITER, TOL, DGMEquations
@@ -319,17 +318,16 @@ class DGMSolver(DGMEquations):
         K = self._K
         S_all = np.broadcast_to(S, (n, 3))
 
-        def run(a: int, b: int) -> None:
-            for c, e in chunk_ranges(a, b):
-                oc = out[c:e] if out is not None else np.zeros((e - c, OUT_SIZE))
-                sc = (st[c:e] if st is not None else np.zeros(e - c, dtype=np.int64)) if status else None
-                tail = (oc,) if sc is None else (oc, sc)
-                Qc, Sc = native_rows(Q[c:e]), native_rows(S_all[c:e])
-                fn(K, Qc, Sc, *before, conv, fixed, k[0], k[1], k[2], *tail)
-                if sink is not None:
-                    sink(oc, sc, c, e)
+        def one(c: int, e: int) -> None:
+            oc = out[c:e] if out is not None else np.zeros((e - c, OUT_SIZE))
+            sc = (st[c:e] if st is not None else np.zeros(e - c, dtype=np.int64)) if status else None
+            tail = (oc,) if sc is None else (oc, sc)
+            Qc, Sc = native_rows(Q[c:e]), native_rows(S_all[c:e])
+            fn(K, Qc, Sc, *before, conv, fixed, k[0], k[1], k[2], *tail)
+            if sink is not None:
+                sink(oc, sc, c, e)
 
-        in_chunks(n, workers, run)
+        for_chunks(n, workers, one)
         return out, st
 
     def _pose_codes(self, options: PoseOptions) -> tuple[int, bool, tuple[float, float, float]]:

@@ -43,13 +43,12 @@ from numpy.typing import ArrayLike, NDArray
 
 from .._validate import finite_array, option
 from ..assembly import Assembly
-from ..compiled import chunk_ranges, native_rows
+from ..compiled import for_chunks, native_rows
 from ..exceptions import LimitViolation
 from ..leg_maps import LegAffineMaps
 from ..limits import Limits
 from ..pose import DEFAULT_POSE_OPTIONS, PoseOptions, poses_array, rigid_motions
 from ..rotations import quaternion_entries, quaternions
-from ..workers import in_chunks
 from .collision_shapes import FREE
 from .collisions import Collision, CollisionChecker
 
@@ -522,30 +521,29 @@ class PoseEvaluator:
         pair = np.full(n, -1, dtype=np.int64) if asked else None
         entries: dict[int, tuple[NDArray, ...]] = {}
 
-        def run(a: int, b: int) -> None:
-            for s, e in chunk_ranges(a, b):
-                R, p = motions(s, e)
-                m = e - s
-                qj = q[s:e]
-                qj[:] = self.maps.joints_batch(R, p)
-                # Within the shared tolerance: violated beyond lower - LIMIT_TOL, upper + LIMIT_TOL [m].
-                v = viol[s:e]
-                v[:, :18] = np.stack([qj < lim.accept_lower, qj > lim.accept_upper], axis=-1).reshape(m, 18)
-                tilt[s:e] = np.arccos(np.clip(R[:, 2, 2], -1.0, 1.0))
-                v[:, 18] = tilt[s:e] > lim.accept_tilt  # rotule_tilt_max + TILT_TOL [rad]
-                c = checked[s:e]
-                c[:] = ~v.any(axis=1) if collisions == "feasible" else collisions == "all"
-                if not c.any():
-                    continue
-                rows = np.flatnonzero(c)
-                # the batch verdicts first, coal's depths for the colliding poses only
-                qp = self.configurations(qj[rows], R[rows], p[rows])
-                r, k, d = ch.penetration_entries(qp)
-                entries[s] = (rows[r] + s, k, d)
-                if asked and ch.scene_pairs:
-                    clear[s + rows], pair[s + rows] = ch.clearance_batch(qp)  # type: ignore[index]
+        def one(s: int, e: int) -> None:
+            R, p = motions(s, e)
+            m = e - s
+            qj = q[s:e]
+            qj[:] = self.maps.joints_batch(R, p)
+            # Within the shared tolerance: violated beyond lower - LIMIT_TOL, upper + LIMIT_TOL [m].
+            v = viol[s:e]
+            v[:, :18] = np.stack([qj < lim.accept_lower, qj > lim.accept_upper], axis=-1).reshape(m, 18)
+            tilt[s:e] = np.arccos(np.clip(R[:, 2, 2], -1.0, 1.0))
+            v[:, 18] = tilt[s:e] > lim.accept_tilt  # rotule_tilt_max + TILT_TOL [rad]
+            c = checked[s:e]
+            c[:] = ~v.any(axis=1) if collisions == "feasible" else collisions == "all"
+            if not c.any():
+                return
+            rows = np.flatnonzero(c)
+            # the batch verdicts first, coal's depths for the colliding poses only
+            qp = self.configurations(qj[rows], R[rows], p[rows])
+            r, k, d = ch.penetration_entries(qp)
+            entries[s] = (rows[r] + s, k, d)
+            if asked and ch.scene_pairs:
+                clear[s + rows], pair[s + rows] = ch.clearance_batch(qp)  # type: ignore[index]
 
-        in_chunks(n, workers, run)
+        for_chunks(n, workers, one)
         parts = [entries[k] for k in sorted(entries)]
 
         def cat(i: int, dtype: Any) -> NDArray:
@@ -575,15 +573,14 @@ class PoseEvaluator:
         P = poses_array(poses)
         out = np.empty(P.shape[0])
 
-        def run(a: int, b: int) -> None:
-            # Small chunks: the pairs' bounds of a chunk are (rows, scene pairs) arrays, its answer
-            # one float per pose, and coal's loop over the poses sets the pace anyway.
-            for s, e in chunk_ranges(a, b, CLEARANCE_CHUNK):
-                R, p = rigid_motions(native_rows(P[s:e]), self.E0, options)
-                qp = self.configurations(self.maps.joints_batch(R, p), R, p)
-                out[s:e] = self.checker.clearance_batch(qp)[0]
+        def one(s: int, e: int) -> None:
+            R, p = rigid_motions(native_rows(P[s:e]), self.E0, options)
+            qp = self.configurations(self.maps.joints_batch(R, p), R, p)
+            out[s:e] = self.checker.clearance_batch(qp)[0]
 
-        in_chunks(P.shape[0], workers, run)
+        # Small chunks: the pairs' bounds of a chunk are (rows, scene pairs) arrays, its answer
+        # one float per pose, and coal's loop over the poses sets the pace anyway.
+        for_chunks(P.shape[0], workers, one, CLEARANCE_CHUNK)
         return out
 
     def evaluate_one(
