@@ -19,7 +19,7 @@ converted (copied) one chunk at a time, never whole.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from types import ModuleType
 from typing import TYPE_CHECKING, Any
@@ -27,7 +27,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
-from .cbuild import CLibrary, register
+from .cbuild import REGISTRY, CLibrary, register
 from .cbuild import load as load_library
 from .dgm import kernel_layout
 from .pose import PoseOptions
@@ -38,8 +38,6 @@ if TYPE_CHECKING:
 
 _CSRC = Path(__file__).resolve().parent / "csrc"
 
-#: Convention codes of the kernels.
-CONVENTION_CODES: dict[str, int] = {"thesis": 0, "smaract": 1}
 #: Rows a batch converts and hands to a kernel at once (a few MB of input and output).
 CHUNK_ROWS = 16384
 
@@ -138,12 +136,11 @@ class Kernels:
         return _kernels_named, (self.name,)
 
 
-_LIBRARIES: dict[str, CLibrary] = {"pose": POSE, "dgm": DGM, "collision": COLLISION}
 _KERNELS: dict[str, Kernels | None] = {}
 
 
 def _kernels_named(name: str) -> Kernels | None:
-    return kernels(_LIBRARIES[name])
+    return kernels(REGISTRY[name])
 
 
 def kernels(library: CLibrary, compiled: bool | None = None) -> Kernels | None:
@@ -156,7 +153,6 @@ def kernels(library: CLibrary, compiled: bool | None = None) -> Kernels | None:
         return None
     name = library.name
     if name not in _KERNELS:
-        _LIBRARIES.setdefault(name, library)
         got = load_library(library)
         _KERNELS[name] = None if got is None else Kernels(name, *got)
     kern = _KERNELS[name]
@@ -169,8 +165,9 @@ def kernels(library: CLibrary, compiled: bool | None = None) -> Kernels | None:
 
 
 def load_all() -> dict[str, bool]:
-    """Load (building first if needed) every library of the package: ``{name: loaded}``."""
-    return {name: kernels(lib) is not None for name, lib in _LIBRARIES.items()}
+    """Load (building first if needed) every library of the package (:data:`smarpod_pin.cbuild.REGISTRY`):
+    ``{name: loaded}``."""
+    return {name: kernels(lib) is not None for name, lib in REGISTRY.items()}
 
 
 def pose_kernels(compiled: bool | None = None) -> Kernels | None:
@@ -181,13 +178,15 @@ def pose_kernels(compiled: bool | None = None) -> Kernels | None:
     return kernels(POSE, compiled)
 
 
-def pose_codes(options: PoseOptions, e_home: NDArray) -> tuple[int, int, float, float, float]:
+def pose_codes(
+    options: PoseOptions, e_home: NDArray | Sequence[float]
+) -> tuple[int, int, float, float, float]:
     """``(convention code, fixed pivot, c0, c1, c2)`` of ``options``: the pivot ``c`` at home [m]."""
     if options.pivot is None:
         c0, c1, c2 = (float(v) for v in e_home)
     else:
         c0, c1, c2 = options.pivot
-    return CONVENTION_CODES[options.convention], int(options.pivot_mode == "fixed"), c0, c1, c2
+    return kernel_layout.CONVENTIONS[options.convention], int(options.pivot_mode == "fixed"), c0, c1, c2
 
 
 def chunk_ranges(a: int, b: int, rows: int | None = None) -> Iterator[tuple[int, int]]:

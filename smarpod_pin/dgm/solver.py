@@ -32,7 +32,7 @@ import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
 from ..assembly import Assembly
-from ..compiled import DGM, Kernels, for_chunks, kernels, native_rows
+from ..compiled import DGM, Kernels, for_chunks, kernels, native_rows, pose_codes
 from ..exceptions import ConvergenceError, InvalidInputError
 from ..leg_maps import LegAffineMaps
 from ..limits import Limits
@@ -42,7 +42,6 @@ from . import placement, rows
 from .equations import MAX_ITER, TOL, DGMEquations
 from .equations import kernel_constants as constants
 from .kernel_layout import (
-    CONVENTIONS,
     LINE_SEARCH,
     NON_FINITE,
     OK,
@@ -114,7 +113,7 @@ class DGMSolver(DGMEquations):
         # The constants packed for the kernel and its numpy twin (smarpod_pin.dgm.rows).
         self._K = constants(self)
         self._K.flags.writeable = False
-        self._default_codes = self._pose_codes(DEFAULT_POSE_OPTIONS)
+        self._default_codes = pose_codes(DEFAULT_POSE_OPTIONS, self._e0f)
 
     def __getstate__(self) -> dict[str, Any]:
         # Without the C pointer of the constants (it means nothing in another process).
@@ -314,7 +313,7 @@ class DGMSolver(DGMEquations):
         keep = sink is None
         out = np.zeros((n, OUT_SIZE)) if keep else None
         st = np.zeros(n, dtype=np.int64) if status and keep else None
-        conv, fixed, k = self._pose_codes(options)
+        codes = self._pose_codes(options)
         K = self._K
         S_all = np.broadcast_to(S, (n, 3))
 
@@ -323,20 +322,17 @@ class DGMSolver(DGMEquations):
             sc = (st[c:e] if st is not None else np.zeros(e - c, dtype=np.int64)) if status else None
             tail = (oc,) if sc is None else (oc, sc)
             Qc, Sc = native_rows(Q[c:e]), native_rows(S_all[c:e])
-            fn(K, Qc, Sc, *before, conv, fixed, k[0], k[1], k[2], *tail)
+            fn(K, Qc, Sc, *before, *codes, *tail)
             if sink is not None:
                 sink(oc, sc, c, e)
 
         for_chunks(n, workers, one)
         return out, st
 
-    def _pose_codes(self, options: PoseOptions) -> tuple[int, bool, tuple[float, float, float]]:
-        """The kernel's convention code, fixed-pivot flag and pivot [m] for ``options``."""
-        if options is DEFAULT_POSE_OPTIONS and "_default_codes" in self.__dict__:
-            return self._default_codes
-        k = self._e0f if options.pivot is None else options.pivot
-        pivot = (float(k[0]), float(k[1]), float(k[2]))
-        return CONVENTIONS[options.convention], options.pivot_mode == "fixed", pivot
+    def _pose_codes(self, options: PoseOptions) -> tuple[int, int, float, float, float]:
+        """The kernel's convention code, fixed-pivot flag and pivot [m] for ``options``
+        (:func:`smarpod_pin.compiled.pose_codes`; the default options' made once)."""
+        return self._default_codes if options is DEFAULT_POSE_OPTIONS else pose_codes(options, self._e0f)
 
     def solve(
         self,
@@ -403,11 +399,11 @@ class DGMSolver(DGMEquations):
                 # Raises the typed error; an object array of real numbers is accepted, as floats.
                 raw = np.asarray(self.actuators(q_active, check_travel))
             arr = np.ascontiguousarray(raw, dtype=np.float64)
-        conv, fixed, k = self._pose_codes(options)
+        codes = self._pose_codes(options)
         out = np.empty(OUT_SIZE)  # per call (thread safety); indices below: OUT_*
         status = kern.lib.track(
-            Kp, kern.ptr(arr), float(s0[0]), float(s0[1]), float(s0[2]), tol, max_iter, check_travel, conv,
-            fixed, k[0], k[1], k[2], kern.ptr(out),
+            Kp, kern.ptr(arr), float(s0[0]), float(s0[1]), float(s0[2]), tol, max_iter, check_travel, *codes,
+            kern.ptr(out),
         )
         if status != OK:
             if status in (NON_FINITE, OUT_OF_TRAVEL):
