@@ -139,6 +139,8 @@ def real(
 
 def positive(name: str, value: Any, unit: str = "", hi: float | None = None) -> float:
     """A finite float in ``(0, hi]``."""
+    if type(value) is float and 0.0 < value < math.inf and (hi is None or value <= hi):
+        return value  # the common case, checked in full (NaN fails every comparison)
     return real(name, value, unit, lo=0.0, lo_open=True, hi=hi)
 
 
@@ -158,6 +160,8 @@ def integer(name: str, value: Any, *, lo: int | None = None, hi: int | None = No
 
 def flag(name: str, value: Any) -> bool:
     """``value`` if it is a bool (Python or numpy), else :class:`ArgumentTypeError`."""
+    if value is True or value is False:  # the common case first
+        return value
     if not isinstance(value, (bool, np.bool_)):
         raise ArgumentTypeError(name, value, "True or False")
     return bool(value)

@@ -78,6 +78,8 @@ def _scene_arg(scene: Any) -> Scene | None:
 
 
 def _margin(min_clearance: Any) -> float:
+    if type(min_clearance) is float and 0.0 <= min_clearance <= 1.0:  # the common case, checked in full
+        return min_clearance
     return real("min_clearance", min_clearance, "m", lo=0.0, hi=1.0)
 
 
@@ -93,14 +95,7 @@ TOL_MAX: float = 1e-6
 
 
 def _tol(value: Any, name: str = "tol") -> float:
-    if type(value) is float and 0.0 < value <= TOL_MAX:  # the common case, checked in full (NaN fails)
-        return value
     return positive(name, value, "m", hi=TOL_MAX)
-
-
-def _flag(name: str, value: Any) -> bool:
-    """:func:`~smarpod_pin._validate.flag` with the common case (a bool) first."""
-    return value if value is True or value is False else flag(name, value)
 
 
 def _options_from(kwargs: dict[str, Any]) -> dict[str, Any]:
@@ -376,7 +371,7 @@ class SmarPod:
                 violated limit (travel, rotule tilt) instead of returning.
         """
         pose = _pose_arg(pose)
-        strict = _flag("strict", strict)
+        strict = flag("strict", strict)
         q, R = closed_form(self.maps, pose, self._E0)
         if strict:
             self.limits.check(q, R, strict=True, context=f"IGM of {pose}")
@@ -485,7 +480,7 @@ class SmarPod:
             :class:`~smarpod_pin.dgm.DGMResult` (pose, q, residual, iterations, feasible, mode).
         """
         options = PoseOptions.make(convention, pivot, pivot_mode)
-        ct = _flag("check_travel", check_travel)
+        ct = flag("check_travel", check_travel)
         if not self._ideal_sensors:
             q_active = joints_from_readings(self.geometry.sensors, q_active)  # readings -> the model's joints
         return _selection.solve(self._dgm, self._modes, q_active, guess, select, options, _tol(tol), ct)
@@ -846,10 +841,7 @@ class SmarPod:
         (:class:`~smarpod_pin.workspace.reachability.ClearanceViolation`).
         """
         pose = _pose_arg(pose)
-        if type(min_clearance) is float and 0.0 <= min_clearance <= 1.0:  # the common case, in full
-            margin = min_clearance
-        else:
-            margin = _margin(min_clearance)
+        margin = _margin(min_clearance)
         q, R = closed_form(self.maps, pose, self._E0)  # the exact IGM (its floats: maps.joints(R, p))
         if type(collisions) is str and collisions == "none" and margin == 0.0:  # limits only: no checker
             return _reach.limits_only(self.limits, self._limit_bounds, q, R)
