@@ -123,6 +123,16 @@ class Collision:
                 f"{basis_note(self.basis)}")
 
 
+def pair_collision(
+    names: tuple[tuple[str, str], ...], basis: tuple[tuple[tuple[str, str], ...], ...], k: int, depth: float
+) -> Collision:
+    """The :class:`Collision` of pair ``k`` (``names[k]``) at penetration ``depth`` [m], carrying
+    what the pair rests on (``basis[k]``, :attr:`CollisionChecker.pair_basis`; none if ``basis``
+    is empty): the reason of the single-pose and the batch paths alike."""
+    a, b = names[k]
+    return Collision(a, b, depth, basis=basis[k] if basis else ())
+
+
 @dataclass(frozen=True)
 class PairDistance:
     """The signed distance of one scene pair (negative: penetration depth).
@@ -445,11 +455,12 @@ class CollisionChecker:
 
     def collisions(self, q_pin: ArrayLike) -> list[Collision]:
         """Every colliding checked pair in configuration ``q_pin`` (nq,), with its penetration [m]."""
-        pen = self.penetrations(q_pin)
-        return [
-            Collision(self.pairs[k].first, self.pairs[k].second, float(pen[k]), basis=self.pair_basis[k])
-            for k in np.flatnonzero(~np.isnan(pen))
-        ]
+        return self.collisions_of(self.penetrations(q_pin))
+
+    def collisions_of(self, penetrations: NDArray) -> list[Collision]:
+        """The :class:`Collision` of every pair with a depth in ``penetrations`` (P,) [m] (``nan``: none)."""
+        return [pair_collision(self.pair_names, self.pair_basis, k, float(penetrations[k]))
+                for k in np.flatnonzero(~np.isnan(penetrations)).tolist()]
 
     # -- clearance: signed distances of the scene's pairs -----------------------------------
     def clearance(self, q_pin: ArrayLike) -> Clearance:

@@ -50,7 +50,7 @@ from ..limits import Limits
 from ..pose import DEFAULT_POSE_OPTIONS, PoseOptions, poses_array, rigid_motions
 from ..rotations import quaternion_entries, quaternions
 from .collision_shapes import FREE
-from .collisions import Collision, CollisionChecker
+from .collisions import Collision, CollisionChecker, pair_collision
 
 #: How collisions are checked in a batch: every pose, only those within every
 #: limit (the others' collision reasons are then not known), or none.
@@ -267,26 +267,20 @@ class BatchReachability:
         lim = self.limits
         out: list[Reason] = []
         flags = self.limit_violated[k]
-        for i, leg in enumerate(lim.leg_names):
-            for j, joint in enumerate(lim.joint_names):
-                v = float(self.q[k, i, j])
-                basis = lim.basis_of(j)
+        for i in range(len(lim.leg_names)):
+            for j in range(len(lim.joint_names)):
                 if flags[6 * i + 2 * j]:
-                    out.append(LimitViolation(leg, joint, v, float(lim.lower[i, j]), "lower", "m", basis))
+                    out.append(_travel_violation(lim, i, j, float(self.q[k, i, j]), "lower"))
                 if flags[6 * i + 2 * j + 1]:
-                    out.append(LimitViolation(leg, joint, v, float(lim.upper[i, j]), "upper", "m", basis))
+                    out.append(_travel_violation(lim, i, j, float(self.q[k, i, j]), "upper"))
         if flags[18]:
-            tilt = float(self.tilt[k])
-            out.append(LimitViolation("", "rotule_tilt", tilt, lim.rotule_tilt_max, "upper", "rad",
-                                      lim.tilt_basis))
+            out.append(_tilt_violation(lim, float(self.tilt[k])))
         lo, hi = np.searchsorted(self.collision_rows, [k, k + 1]).tolist()
         hit = set()
         for e in range(lo, hi):
             p = int(self.collision_pairs[e])
             hit.add(p)
-            a, b = self.pair_names[p]
-            out.append(Collision(a, b, float(self.collision_depths[e]),
-                                 basis=self.pair_basis[p] if self.pair_basis else ()))
+            out.append(pair_collision(self.pair_names, self.pair_basis, p, float(self.collision_depths[e])))
         ok = not out
         if self.clearance is not None:
             c = int(self.clearance_pair[k])
@@ -339,34 +333,44 @@ class BatchReachability:
 #: Poses per chunk of :meth:`PoseEvaluator.clearances` (its temporaries a few MB).
 CLEARANCE_CHUNK = 256
 
-#: The limits' comparison bounds in plain floats and the names of the nine joints (:func:`limit_bounds`).
-LimitBounds = tuple[list[float], list[float], list[str], list[str]]
+#: The limits' comparison bounds in plain floats, row-major (:func:`limit_bounds`).
+LimitBounds = tuple[list[float], list[float]]
 
 
 def limit_bounds(limits: Limits) -> LimitBounds:
     """The bounds the limit checks compare with (:attr:`Limits.accept_lower`, ``accept_upper``),
-    row-major plain floats, and the leg and joint names of the nine joints."""
-    legs = [leg for leg in limits.leg_names for _ in limits.joint_names]
-    joints = [j for _ in limits.leg_names for j in limits.joint_names]
-    return limits.accept_lower.ravel().tolist(), limits.accept_upper.ravel().tolist(), legs, joints
+    row-major plain floats."""
+    return limits.accept_lower.ravel().tolist(), limits.accept_upper.ravel().tolist()
+
+
+def _travel_violation(limits: Limits, leg: int, joint: int, value: float, side: str) -> LimitViolation:
+    """The violation of the travel of joint ``joint`` of leg ``leg`` at ``value`` [m], beyond its
+    ``side`` (``"lower"``, ``"upper"``) limit: the true limit, and what the travel rests on."""
+    bound = limits.lower if side == "lower" else limits.upper
+    return LimitViolation(limits.leg_names[leg], limits.joint_names[joint], value, float(bound[leg, joint]),
+                          side, "m", limits.basis_of(joint))
+
+
+def _tilt_violation(limits: Limits, tilt: float) -> LimitViolation:
+    """The violation of the rotule tilt limit at ``tilt`` [rad] (the true limit, what it rests on)."""
+    return LimitViolation("", "rotule_tilt", tilt, limits.rotule_tilt_max, "upper", "rad", limits.tilt_basis)
 
 
 def judge_limits(limits: Limits, bounds: LimitBounds, q: NDArray, R: NDArray) -> tuple[list[Reason], float]:
     """The violated limits of one pose (joints ``q`` (3, 3) [m], rotation ``R``) and its tilt [rad], in
-    plain floats: the batch's comparisons (:meth:`PoseEvaluator.evaluate_rigid`), the same floats."""
-    alo, ahi, legs, joints = bounds
+    plain floats: the batch's comparisons (:meth:`PoseEvaluator.evaluate_rigid`), the same floats,
+    and the batch's reasons (:meth:`BatchReachability.reasons`)."""
+    alo, ahi = bounds
+    n = len(limits.joint_names)
     reasons: list[Reason] = []
     for k, v in enumerate(q.ravel().tolist()):
         if v < alo[k]:
-            reasons.append(LimitViolation(legs[k], joints[k], v, float(limits.lower.flat[k]), "lower", "m",
-                                          limits.basis_of(k % 3)))
+            reasons.append(_travel_violation(limits, k // n, k % n, v, "lower"))
         elif v > ahi[k]:
-            reasons.append(LimitViolation(legs[k], joints[k], v, float(limits.upper.flat[k]), "upper", "m",
-                                          limits.basis_of(k % 3)))
+            reasons.append(_travel_violation(limits, k // n, k % n, v, "upper"))
     tilt = math.acos(max(-1.0, min(1.0, float(R[2, 2]))))  # the batch's arccos(clip(R_zz)), in floats
     if tilt > limits.accept_tilt:
-        reasons.append(LimitViolation("", "rotule_tilt", tilt, limits.rotule_tilt_max, "upper", "rad",
-                                      limits.tilt_basis))
+        reasons.append(_tilt_violation(limits, tilt))
     return reasons, tilt
 
 
@@ -596,14 +600,13 @@ class PoseEvaluator:
         return limit_bounds(self.limits)
 
     def judge_one(
-        self, q: NDArray, R: NDArray, p: NDArray | None, collisions: str = "all", min_clearance: float = 0.0
+        self, q: NDArray, R: NDArray, p: NDArray, collisions: str = "all", min_clearance: float = 0.0
     ) -> Reachability:
         """:meth:`evaluate_one` of joints ``q`` (3, 3) [m] (the exact IGM of ``R``, ``p``), checked
         values: the single-pose path, in plain floats for the limits (:func:`judge_limits`) and
         with one call of the collision kernel (coal only for pairs it leaves undecided or finds
         colliding); the batch path (:meth:`evaluate_rigid`) without the kernel or with a
-        clearance asked for. The same verdicts and values as the batch path. ``p`` may be
-        ``None`` with ``collisions="none"``.
+        clearance asked for. The same verdicts and values as the batch path.
         """
         option("collisions", collisions, COLLISION_MODES)
         reasons, tilt = judge_limits(self.limits, self._accept, q, R)
@@ -611,16 +614,11 @@ class PoseEvaluator:
         if checked:
             ch = self.checker
             kern = ch._path(1)[1]
-            if p is None or kern is None or min_clearance > 0.0:
-                if p is None:
-                    raise ValueError("judge_one needs p to check collisions")  # pragma: no cover
+            if kern is None or min_clearance > 0.0:
                 return self.evaluate_rigid(R[None], p[None], collisions, min_clearance).reasons(0)
             qp = self.configuration_one(q, R, p)[None]
             states = ch._states(qp, np.ones(1, dtype=bool), False, kern)
             if (states != FREE).any():  # coal: the undecided pairs' verdicts, the colliding ones' depths
-                pen = ch.penetrations_batch(qp)[0]
-                for k in np.flatnonzero(~np.isnan(pen)).tolist():
-                    a, b = ch.pair_names[k]
-                    reasons.append(Collision(a, b, float(pen[k]), basis=ch.pair_basis[k]))
+                reasons += ch.collisions_of(ch.penetrations_batch(qp)[0])
         ok = not reasons
         return Reachability(ok=ok, reasons=tuple(reasons), q=q, tilt=tilt, collisions_checked=checked)
