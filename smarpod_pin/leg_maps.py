@@ -74,9 +74,6 @@ class LegAffineMaps:
         # Without the C pointer a single call caches (it means nothing in another process).
         return {k: v for k, v in self.__dict__.items() if k != "_kptr"}
 
-    def __setstate__(self, state: dict[str, object]) -> None:
-        self.__dict__.update(state)
-
     @classmethod
     def from_assembly(cls, asm: Assembly) -> LegAffineMaps:
         """Read rotule home points and joint axes from the model at ``q = 0``."""

@@ -119,9 +119,6 @@ class DGMSolver(DGMEquations):
         # Without the C pointer of the constants (it means nothing in another process).
         return {k: v for k, v in self.__dict__.items() if k != "_Kp"}
 
-    def __setstate__(self, state: dict[str, Any]) -> None:
-        self.__dict__.update(state)
-
     @property
     def uses_kernel(self) -> bool:
         """``True`` when the compiled kernels are used (``kernel=None``: whenever they load)."""
