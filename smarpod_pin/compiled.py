@@ -19,7 +19,7 @@ converted (copied) one chunk at a time, never whole.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from types import ModuleType
 from typing import TYPE_CHECKING, Any
@@ -27,7 +27,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
-from .cbuild import CLibrary, register
+from .cbuild import REGISTRY, CLibrary, register
 from .cbuild import load as load_library
 from .dgm import kernel_layout
 from .pose import PoseOptions
@@ -38,8 +38,6 @@ if TYPE_CHECKING:
 
 _CSRC = Path(__file__).resolve().parent / "csrc"
 
-#: Convention codes of the kernels.
-CONVENTION_CODES: dict[str, int] = {"thesis": 0, "smaract": 1}
 #: Rows a batch converts and hands to a kernel at once (a few MB of input and output).
 CHUNK_ROWS = 16384
 
@@ -138,12 +136,11 @@ class Kernels:
         return _kernels_named, (self.name,)
 
 
-_LIBRARIES: dict[str, CLibrary] = {"pose": POSE, "dgm": DGM, "collision": COLLISION}
 _KERNELS: dict[str, Kernels | None] = {}
 
 
 def _kernels_named(name: str) -> Kernels | None:
-    return kernels(_LIBRARIES[name])
+    return kernels(REGISTRY[name])
 
 
 def kernels(library: CLibrary, compiled: bool | None = None) -> Kernels | None:
@@ -156,7 +153,6 @@ def kernels(library: CLibrary, compiled: bool | None = None) -> Kernels | None:
         return None
     name = library.name
     if name not in _KERNELS:
-        _LIBRARIES.setdefault(name, library)
         got = load_library(library)
         _KERNELS[name] = None if got is None else Kernels(name, *got)
     kern = _KERNELS[name]
@@ -169,8 +165,9 @@ def kernels(library: CLibrary, compiled: bool | None = None) -> Kernels | None:
 
 
 def load_all() -> dict[str, bool]:
-    """Load (building first if needed) every library of the package: ``{name: loaded}``."""
-    return {name: kernels(lib) is not None for name, lib in _LIBRARIES.items()}
+    """Load (building first if needed) every library of the package (:data:`smarpod_pin.cbuild.REGISTRY`):
+    ``{name: loaded}``."""
+    return {name: kernels(lib) is not None for name, lib in REGISTRY.items()}
 
 
 def pose_kernels(compiled: bool | None = None) -> Kernels | None:
@@ -181,13 +178,15 @@ def pose_kernels(compiled: bool | None = None) -> Kernels | None:
     return kernels(POSE, compiled)
 
 
-def pose_codes(options: PoseOptions, e_home: NDArray) -> tuple[int, int, float, float, float]:
+def pose_codes(
+    options: PoseOptions, e_home: NDArray | Sequence[float]
+) -> tuple[int, int, float, float, float]:
     """``(convention code, fixed pivot, c0, c1, c2)`` of ``options``: the pivot ``c`` at home [m]."""
     if options.pivot is None:
         c0, c1, c2 = (float(v) for v in e_home)
     else:
         c0, c1, c2 = options.pivot
-    return CONVENTION_CODES[options.convention], int(options.pivot_mode == "fixed"), c0, c1, c2
+    return kernel_layout.CONVENTIONS[options.convention], int(options.pivot_mode == "fixed"), c0, c1, c2
 
 
 def chunk_ranges(a: int, b: int, rows: int | None = None) -> Iterator[tuple[int, int]]:
@@ -200,6 +199,18 @@ def chunk_ranges(a: int, b: int, rows: int | None = None) -> Iterator[tuple[int,
 def native_rows(a: NDArray) -> NDArray:
     """``a`` as a C-contiguous float64 array in the machine's byte order (a copy only if it is not)."""
     return np.ascontiguousarray(a, dtype=np.float64)
+
+
+def for_chunks(n: int, workers: int | None, fn: Callable[[int, int], None], rows: int | None = None) -> None:
+    """``fn(start, stop)`` over the chunks of at most ``rows`` (default :data:`CHUNK_ROWS`) rows of
+    ``[0, n)``: ``workers`` threads over row ranges (:func:`smarpod_pin.workers.in_chunks`), the
+    chunks of a range in order (:func:`chunk_ranges`)."""
+
+    def run(a: int, b: int) -> None:
+        for s, e in chunk_ranges(a, b, rows):
+            fn(s, e)
+
+    in_chunks(n, workers, run)
 
 
 def map_rows(
@@ -216,35 +227,40 @@ def map_rows(
     machine's byte order (:func:`native_rows`: a strided, big-endian or memory-mapped
     input is converted one chunk at a time); ``out_rows`` the matching rows of the output
     (``with_start``: ``chunk(rows, out_rows, start)``, ``start`` the chunk's first row).
-    ``workers`` threads over row ranges (:func:`smarpod_pin.workers.in_chunks`).
+    ``workers`` threads over row ranges (:func:`for_chunks`).
     """
     n = inputs.shape[0]
     out = np.empty((n, *row_shape), dtype=dtype)
 
-    def run(a: int, b: int) -> None:
-        for s, e in chunk_ranges(a, b):
-            if with_start:
-                chunk(native_rows(inputs[s:e]), out[s:e], s)
-            else:
-                chunk(native_rows(inputs[s:e]), out[s:e])
+    def one(s: int, e: int) -> None:
+        if with_start:
+            chunk(native_rows(inputs[s:e]), out[s:e], s)
+        else:
+            chunk(native_rows(inputs[s:e]), out[s:e])
 
-    in_chunks(n, workers, run)
+    for_chunks(n, workers, one)
     return out
 
 
-def run_pose_loop(
-    kern: Kernels,
+def pose_batch(
     name: str,
+    twin: Callable[[NDArray, NDArray], None],
     maps: LegAffineMaps,
     poses: NDArray,
     e_home: NDArray,
     options: PoseOptions,
     workers: int | None,
     row_shape: tuple[int, ...],
+    compiled: bool | None = None,
 ) -> NDArray:
-    """Output ``(N, *row_shape)`` of the pose kernel ``name`` over ``poses`` (N, 6) [m, rad] read in
-    ``options``: the robot's constants (:attr:`LegAffineMaps.kernel_constants`), the pose codes
-    (:func:`pose_codes`), chunks of rows (:func:`map_rows`) on ``workers`` threads."""
+    """Output ``(N, *row_shape)`` over ``poses`` (N, 6) [m, rad] read in ``options``: the C pose
+    kernel ``name`` when the pose kernels load (:func:`pose_kernels` of ``compiled``), else its
+    numpy twin ``twin(rows, out_rows)``; either a chunk of rows at a time (:func:`map_rows`) on
+    ``workers`` threads. The kernel reads the robot's constants
+    (:attr:`LegAffineMaps.kernel_constants`) and the pose codes (:func:`pose_codes`)."""
+    kern = pose_kernels(compiled)
+    if kern is None:
+        return map_rows(poses, row_shape, workers, twin)
     fn = getattr(kern.lib, name)
     C = kern.ptr(maps.kernel_array)
     codes = pose_codes(options, e_home)
@@ -253,4 +269,3 @@ def run_pose_loop(
         fn(C, kern.ptr(P), P.shape[0], *codes, kern.ptr(out))
 
     return map_rows(poses, row_shape, workers, chunk)
-
