@@ -63,7 +63,7 @@ Values are written in SI with ``repr`` (an exact round trip).
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from decimal import Decimal
 from functools import lru_cache
@@ -847,18 +847,31 @@ def utf8_reason(raw: bytes, exc: UnicodeDecodeError, kind: str) -> str:
     )
 
 
-def _reject_unknown(path: str, table: dict[str, Any], where: str, valid: Sequence[str], what: str) -> None:
-    """Raise on the keys of ``table`` not in ``valid``, suggesting the nearest valid name."""
+def reject_unknown(
+    table: Mapping[Any, Any], valid: Sequence[str], what: str, fail: Callable[[str, str], Exception],
+    where: str = "", *, listed: bool = False,
+) -> None:
+    """Raise ``fail(key, reason)`` if ``table`` has keys not in ``valid`` (the file readers' check).
+
+    The first unknown key in sorted order is the one named: ``key`` is ``where.<it>`` (``<it>`` at
+    the top level); the reason is ``"unknown <what> <it>"`` (with ``listed``: the list of every
+    unknown key, then ``" in [<where>]"``), the nearest valid name (:func:`did_you_mean`) and the
+    valid ones.
+    """
     unknown = sorted(str(k) for k in table if k not in valid)
     if not unknown:
         return
-    at = f"{where}.{unknown[0]}" if where else unknown[0]
-    inside = f" in [{where}]" if where else ""
-    raise GeometryFileError(
-        path, at,
-        f"unknown {what} {unknown}{inside}{did_you_mean(unknown[0], valid)}; "
-        f"expected one of: {', '.join(valid)}",
+    named = (f"{unknown}" + (f" in [{where}]" if where else "")) if listed else repr(unknown[0])
+    raise fail(
+        f"{where}.{unknown[0]}" if where else unknown[0],
+        f"unknown {what} {named}{did_you_mean(unknown[0], valid)}; expected one of: {', '.join(valid)}",
     )
+
+
+def _reject_unknown(path: str, table: dict[str, Any], where: str, valid: Sequence[str], what: str) -> None:
+    """:func:`reject_unknown` for the geometry file (every unknown key listed)."""
+    reject_unknown(table, valid, what, lambda key, reason: GeometryFileError(path, key, reason), where,
+                   listed=True)
 
 
 def _section_keys(section: str) -> tuple[str, ...]:

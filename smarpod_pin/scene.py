@@ -111,7 +111,7 @@ from .exceptions import (
     ShapeError,
     UnknownOptionError,
 )
-from .geometry import did_you_mean, nesting_too_deep, read_toml
+from .geometry import did_you_mean, nesting_too_deep, read_toml, reject_unknown
 from .geometry import kind_of as _kind
 from .geometry import shown as _show
 from .inputs import check_output
@@ -740,7 +740,7 @@ class Scene:
         if deep is not None:
             raise SceneFileError(path, deep, f"tables or arrays nested deeper than the format's {MAX_DEPTH} "
                                              "levels (file > [[body]] array > body table > value array)")
-        _reject_unknown(path, data, "", _TOP_KEYS, "top-level key", "")
+        reject_unknown(data, _TOP_KEYS, "top-level key", lambda key, why: SceneFileError(path, key, why))
         schema = data.get("schema")
         if type(schema) is not int or schema != SCHEMA_VERSION:
             raise SceneFileError(path, "schema", f"expected schema = {SCHEMA_VERSION} (an integer), got "
@@ -964,27 +964,16 @@ def _mesh_path_text(path: str, folder: Path | None) -> str:
     return path
 
 
-def _reject_unknown(path: str, table: dict[str, Any], where: str, valid: Sequence[str], what: str,
-                    body: str) -> None:
-    """Raise on the keys of ``table`` not in ``valid``, suggesting the nearest valid name."""
-    unknown = sorted(str(k) for k in table if k not in valid)
-    if unknown:
-        at = f"{where}.{unknown[0]}" if where else unknown[0]
-        raise SceneFileError(
-            path, at, f"unknown {what} {unknown[0]!r}{did_you_mean(unknown[0], valid)}; "
-            f"expected one of: {', '.join(valid)}", body,
-        )
-
-
 def _read_body(path: str, folder: Path, i: int, t: dict[str, Any]) -> SceneBody:
     """Body ``i`` of the file: known keys, a valid name, frame and shape, its dimensions and placement."""
     where = f"body[{i}]"
     raw_name = t.get("name")
     name = raw_name if isinstance(raw_name, str) else ""
-    _reject_unknown(path, t, where, _ALL_KEYS, "key", name)
 
     def fail(key: str, reason: str) -> SceneFileError:
         return SceneFileError(path, f"{where}.{key}" if key else where, reason, name)
+
+    reject_unknown(t, _ALL_KEYS, "key", fail)
 
     if raw_name is None:
         raise fail("name", "missing key 'name' (a string)")
