@@ -98,12 +98,11 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from .units import DEG as _DEG
+from .units import MM as _MM
+
 #: The statuses a dimension may have: a placeholder, a measurement on the robot, a vendor document.
 STATUSES: tuple[str, ...] = ("assumed", "measured", "datasheet")
-#: One millimetre [m] and one degree [rad] (here, not from :mod:`smarpod_pin.units`: this module
-#: is read by the geometry loader at start-up).
-_MM = 1e-3
-_DEG = math.pi / 180.0
 
 
 @dataclass(frozen=True)

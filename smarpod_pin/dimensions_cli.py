@@ -16,13 +16,14 @@ Lengths are printed in mm, angles in deg; ``--json`` gives SI values with their 
 from __future__ import annotations
 
 import argparse
-import math
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 from . import dimensions as dims
 from .geometry import Geometry
+from .units import DEG as _DEG
+from .units import MM as _MM
 
 
 def _json(doc: object) -> str:
@@ -30,8 +31,6 @@ def _json(doc: object) -> str:
     import json
 
     return json.dumps(doc, allow_nan=False)
-
-_MM, _DEG = 1e-3, math.pi / 180.0
 
 
 def _geometry(args: argparse.Namespace) -> Geometry:

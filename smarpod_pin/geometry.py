@@ -77,26 +77,29 @@ from numpy.typing import NDArray
 from . import dimensions as dims
 from . import resources, toml_writer
 from ._validate import path_arg
+from .bounds import MAX_ANGLE
 from .exceptions import GeometryFileError, GeometryRangeError
 from .sensors import ACTUATORS, ActuatorSensor, SensorModel, SensorModelError
+from .units import DEG as _DEG
 from .units import FACTORS
+from .units import MM as _MM
 
 #: Unit name -> factor to SI (:data:`smarpod_pin.units.FACTORS`).
 UNITS: dict[str, float] = FACTORS
 
-#: Dimension expected for each key: the units it may be written in.
+#: Dimension expected for each key: the units it may be written in, SI first (the unit written).
 _LENGTH = ("m", "mm", "um", "nm")
 _ANGLE = ("rad", "deg", "urad")
 _SPEED = ("m/s", "mm/s")
 _MASS = ("kg", "g")
+#: A dimension's kind -> its units.
 _KIND_UNITS = {"length": _LENGTH, "angle": _ANGLE}
-_MM, _DEG = 1e-3, math.pi / 180.0
 
 # (section, key, allowed units, expected length or None for a scalar, plausible range (lo, hi) in SI
 # of each value). The ranges are wide (a SmarPod-like positioner from a millimetre to a metre):
 # they catch a typo or a unit mistake, not a design choice.
 _SCHEMA: tuple[tuple[str, str, tuple[str, ...], int | None, tuple[float, float]], ...] = (
-    ("assembly", "leg_azimuths", _ANGLE, 3, (-4.0 * math.pi, 4.0 * math.pi)),
+    ("assembly", "leg_azimuths", _ANGLE, 3, (-MAX_ANGLE, MAX_ANGLE)),
     ("assembly", "rotule_circumradius", _LENGTH, None, (1 * _MM, 100 * _MM)),
     ("assembly", "home_height", _LENGTH, None, (1 * _MM, 100 * _MM)),
     *(("dimensions", s.key, _KIND_UNITS[s.kind], s.count, s.plausible) for s in dims.SPECS),
@@ -168,9 +171,9 @@ def plausible_ranges() -> dict[str, tuple[tuple[float, float], str]]:
     ``deviations.*.key``, ``sensors.*.<actuator>_key``. Checked for every value when a file is
     read (:class:`~smarpod_pin.exceptions.GeometryRangeError`).
     """
-    si = {_LENGTH: "m", _ANGLE: "rad", _SPEED: "m/s", _MASS: "kg"}
-    out = {f"{sec}.{key}": (rng, si[units]) for sec, key, units, _, rng in _SCHEMA}
-    out.update({f"deviations.*.{key}": (rng, si[units]) for key, units, _, rng in _DEVIATION_SCHEMA
+    # the first unit of each key's is SI
+    out = {f"{sec}.{key}": (rng, units[0]) for sec, key, units, _, rng in _SCHEMA}
+    out.update({f"deviations.*.{key}": (rng, units[0]) for key, units, _, rng in _DEVIATION_SCHEMA
                 if rng is not None})
     out.update({f"sensors.*.{a}_{k}": (rng, "m") for a in ACTUATORS for k, rng in _SENSOR_RANGES.items()})
     return out
@@ -385,7 +388,7 @@ class Geometry:
             arr = finite_array(f"values[{key!r}]", v, () if spec.count is None else (spec.count,),
                                "a number" if spec.count is None else f"({spec.count},)")
             full = f"dimensions.{key}"
-            unit = "m" if spec.kind == "length" else "rad"
+            unit = _KIND_UNITS[spec.kind][0]
             _check_range(self.path, full, np.atleast_1d(arr), spec.plausible, unit, 1.0,
                          spec.count is not None)
             value = float(arr) if spec.count is None else tuple(arr.tolist())
@@ -798,7 +801,7 @@ def _from_schema_1(data: dict[str, Any], path: str) -> dict[str, Any]:
             dimensions[key] = moved[key]
         else:
             q = nominal.quantities[f"dimensions.{key}"]
-            unit = "m" if dims.SPEC[key].kind == "length" else "rad"
+            unit = _KIND_UNITS[dims.SPEC[key].kind][0]
             value = list(q.value) if isinstance(q.value, tuple) else q.value
             source = f"not in this schema-1 file: the packaged nominal value ({q.source})"
             dimensions[key] = {"value": value, "unit": unit, "status": "assumed", "source": source}
