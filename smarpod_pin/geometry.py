@@ -347,7 +347,7 @@ class Geometry:
         quantities: dict[str, Quantity] = {}
         for section, key, units, length, rng in _SCHEMA:
             quantities[f"{section}.{key}"] = _quantity(data, path, section, key, units, length, plausible=rng)
-        _check_dimensions(path, {k: quantities[f"dimensions.{k}"].value for k in dims.KEYS})
+        _check_dimensions(path, quantities)
         _check_azimuths(path, names, quantities["assembly.leg_azimuths"])
         deviations = _deviations(data, path, names)
         sensors = _sensors(data, path, names)
@@ -393,7 +393,7 @@ class Geometry:
                          spec.count is not None)
             value = float(arr) if spec.count is None else tuple(arr.tolist())
             quantities[full] = Quantity(value, unit, source or "with_dimensions", status)
-        _check_dimensions(self.path, {k: quantities[f"dimensions.{k}"].value for k in dims.KEYS})
+        _check_dimensions(self.path, quantities)
         return replace(self, quantities=quantities, name=self.name if name is None else name)
 
     def with_deviations(self, deviations: tuple[LegDeviation, ...], name: str | None = None) -> Geometry:
@@ -446,7 +446,7 @@ class Geometry:
     @property
     def dimensions(self) -> dict[str, Any]:
         """Every named dimension (:mod:`smarpod_pin.dimensions`): key -> SI value (float or tuple)."""
-        return {k: self.quantities[f"dimensions.{k}"].value for k in dims.KEYS}
+        return _dimension_values(self.quantities)
 
     def status(self, key: str) -> str:
         """Status of the dimension ``key`` (``"assumed"``, ``"measured"`` or ``"datasheet"``)."""
@@ -749,9 +749,15 @@ def _check_range(path: str, key: str, values: NDArray, plausible: tuple[float, f
             raise GeometryRangeError(path, at, v, lo / factor, hi / factor, unit)
 
 
-def _check_dimensions(path: str, values: Mapping[str, Any]) -> None:
-    """The first of :func:`smarpod_pin.dimensions.problems` as a :class:`GeometryFileError`."""
-    found = dims.problems(values)
+def _dimension_values(quantities: Mapping[str, Quantity]) -> dict[str, Any]:
+    """The dimensions of ``quantities`` (``"dimensions.<key>"`` -> :class:`Quantity`): key -> SI value."""
+    return {k: quantities[f"dimensions.{k}"].value for k in dims.KEYS}
+
+
+def _check_dimensions(path: str, quantities: Mapping[str, Quantity]) -> None:
+    """The first of :func:`smarpod_pin.dimensions.problems` of the dimensions of ``quantities`` as a
+    :class:`GeometryFileError`."""
+    found = dims.problems(_dimension_values(quantities))
     if found:
         key, reason = found[0]
         raise GeometryFileError(path, f"dimensions.{key}", reason)
