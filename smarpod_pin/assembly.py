@@ -44,6 +44,7 @@ from __future__ import annotations
 
 import re
 import xml.etree.ElementTree as ET
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -135,9 +136,10 @@ class Assembly:
     def input_files(self) -> tuple[Path, ...]:
         """The files it was built from (:mod:`smarpod_pin.inputs`): its geometry file, the URDF and
         nothing else (the shapes are made from the geometry's dimensions, not read from meshes)."""
-        geometry, urdf = (self.source[0], self.source[1]) if self.source is not None else (None, None)
-        files = urdf_files(urdf) if urdf is not None else ()
-        return (*(geometry.input_files() if geometry is not None else ()), *files)
+        if self.source is None:
+            return ()
+        geometry, urdf, _ = self.source
+        return (*geometry.input_files(), *urdf_files(urdf))
 
     def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:
         if self.source is None:
@@ -618,11 +620,12 @@ def dressed_leg(
     return model, collision, visual
 
 
-def _basis(geometry: Geometry, collision: pin.GeometryModel) -> dict[str, tuple[tuple[str, str], ...]]:
-    """Geometry object name -> ``(dimension, status)`` of the dimensions that size it; the limits
-    ``"passive"`` and ``"rotule_tilt"`` -> theirs (:data:`smarpod_pin.dimensions.LIMIT_KEYS`)."""
-    keys = {p.name: p.keys for p in dims.leg_parts(geometry.dimensions, geometry.home_height, np.eye(3))}
-    keys.update({p.name: p.keys for p in dims.platform_parts(geometry.dimensions, (1.0, 1.0))})
+def _basis(geometry: Geometry, collision: pin.GeometryModel, parts: Sequence[dims.Part]
+           ) -> dict[str, tuple[tuple[str, str], ...]]:
+    """Geometry object name -> ``(dimension, status)`` of the dimensions that size it (``parts``: a
+    leg's, the platform disc and the base plate); the limits ``"passive"`` and ``"rotule_tilt"`` ->
+    theirs (:data:`smarpod_pin.dimensions.LIMIT_KEYS`)."""
+    keys = {p.name: p.keys for p in parts}
     out = {}
     for go in collision.geometryObjects:
         own = next((go.name[len(leg) + 1:] for leg in geometry.leg_names if go.name.startswith(f"{leg}_")
@@ -682,7 +685,8 @@ def build_assembly(
         )
     _append_part(collision, visual, disc, PLATFORM_DISC, jp, fp, pin.SE3(disc.rotation, disc.centre))
     # the sockets, on the platform at the rotule points (without their deviations: micrometres)
-    sock = next(p for p in dims.leg_parts(d, geometry.home_height, axes) if p.name == SOCKET)
+    parts = dims.leg_parts(d, geometry.home_height, axes)
+    sock = next(p for p in parts if p.name == SOCKET)
     for name, phi, r in zip(geometry.leg_names, geometry.leg_azimuths, radial):
         Rz = rot_z(float(phi))
         _append_part(collision, visual, sock, f"{name}_{SOCKET}", jp, fp,
@@ -724,5 +728,5 @@ def build_assembly(
         home_placement=home,
         name=geometry.name,
         source=(geometry, str(urdf), Path(urdf).read_text(encoding="utf-8")),
-        basis=_basis(geometry, collision),
+        basis=_basis(geometry, collision, (*parts, disc, base)),
     )
