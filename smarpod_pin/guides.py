@@ -61,42 +61,42 @@ def guide_margins(assembly: Assembly, geometry: Geometry, q_pins: ArrayLike) -> 
     opening = dims.socket(geometry.dimensions).opening_radius
     ring = np.linspace(0.0, 2.0 * math.pi, RIM_POINTS, endpoint=False)
     circle = np.stack([np.cos(ring), np.sin(ring), np.zeros_like(ring)], axis=1) * opening
-    out: dict[str, NDArray] = {}
+    # per leg and guide, once: its key, rule, the two geometry objects (for the ball: its socket and
+    # its neck) and the joint between them
+    checks = []
     for leg in assembly.legs:
         for g in dims.guides():
-            key = f"{leg.name} {g.carriage} on {g.guide}"
-            out[key] = np.empty(len(Q))
+            if g.rule == "seated":
+                first, second, axis = SOCKET, "rotule_neck_0", None
+            else:
+                j = leg.joint_ids[JOINTS.index(g.joint)]
+                first, second, axis = g.carriage, g.guide, (j, prismatic_axis(model.joints[j]))
+            ids = tuple(gm.getGeometryId(f"{leg.name}_{part}") for part in (first, second))
+            checks.append((f"{leg.name} {g.carriage} on {g.guide}", g.rule, ids, axis))
+    out = {key: np.empty(len(Q)) for key, _, _, _ in checks}
     for n, q in enumerate(Q):
         pin.updateGeometryPlacements(model, data, gm, gdata, q)
-        for leg in assembly.legs:
-            def placed(part: str, leg_name: str = leg.name) -> tuple[pin.GeometryObject, pin.SE3]:
-                gid = gm.getGeometryId(f"{leg_name}_{part}")
-                return gm.geometryObjects[gid], gdata.oMg[gid]
-
-            for g in dims.guides():
-                key = f"{leg.name} {g.carriage} on {g.guide}"
-                if g.rule == "seated":
-                    sock, Ms = placed(SOCKET)
-                    neck, Mn = placed("rotule_neck_0")
-                    rim = Ms.translation + Ms.rotation @ np.array([0.0, 0.0, -sock.geometry.halfLength])
-                    pts = rim + circle @ Ms.rotation.T
-                    axis = Mn.rotation[:, 2]
-                    rel = pts - Mn.translation
-                    dist = np.linalg.norm(rel - np.outer(rel @ axis, axis), axis=1)
-                    out[key][n] = float(dist.min() - neck.geometry.radius)
-                    continue
-                j = leg.joint_ids[JOINTS.index(g.joint)]
-                a = data.oMi[j].rotation @ prismatic_axis(model.joints[j])
-                a = a / np.linalg.norm(a)
-                part, Mp = placed(g.carriage)
-                guide, Mg = placed(g.guide)
-                lp, cp, up = _extent(part, Mp, a)
-                lg, _, ug = _extent(guide, Mg, a)
-                if g.rule == "supported":
-                    out[key][n] = min(cp - lg, ug - cp)
-                else:  # contained: the shorter within the longer
-                    (ls, us), (ll, ul) = sorted(((lp, up), (lg, ug)), key=lambda e: e[1] - e[0])
-                    out[key][n] = min(ls - ll, ul - us)
+        for key, rule, (i1, i2), axis in checks:
+            go1, M1 = gm.geometryObjects[i1], gdata.oMg[i1]
+            go2, M2 = gm.geometryObjects[i2], gdata.oMg[i2]
+            if axis is None:  # seated: go1 the socket, go2 the neck
+                rim = M1.translation + M1.rotation @ np.array([0.0, 0.0, -go1.geometry.halfLength])
+                pts = rim + circle @ M1.rotation.T
+                n_axis = M2.rotation[:, 2]
+                rel = pts - M2.translation
+                dist = np.linalg.norm(rel - np.outer(rel @ n_axis, n_axis), axis=1)
+                out[key][n] = float(dist.min() - go2.geometry.radius)
+                continue
+            j, local = axis
+            a = data.oMi[j].rotation @ local
+            a = a / np.linalg.norm(a)
+            lp, cp, up = _extent(go1, M1, a)  # the moving part
+            lg, _, ug = _extent(go2, M2, a)  # its guide
+            if rule == "supported":
+                out[key][n] = min(cp - lg, ug - cp)
+            else:  # contained: the shorter within the longer
+                (ls, us), (ll, ul) = sorted(((lp, up), (lg, ug)), key=lambda e: e[1] - e[0])
+                out[key][n] = min(ls - ll, ul - us)
     return out
 
 
