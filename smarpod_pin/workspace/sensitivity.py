@@ -45,7 +45,8 @@ from .. import dimensions as dims
 from .. import resources
 from .._validate import integer, option
 from ..assembly import build_assembly, dressed_leg, load_leg
-from ..exceptions import LimitViolation
+from ..atomic import write_text
+from ..exceptions import GeometryFileError, InvalidInputError, LimitViolation
 from ..geometry import Geometry
 from ..leg_maps import LegAffineMaps
 from ..limits import Limits
@@ -53,7 +54,7 @@ from ..units import DEG, MM
 from .collisions import Collision, CollisionChecker
 from .ranges import AXES, UNITS, axis_range
 from .reachability import PoseEvaluator, Reachability
-from .sampling import estimate_volume, sample_box
+from .sampling import _check_box, estimate_volume, sample_box
 
 #: Default box of the 6-D sample (6, 2) [m, rad]: just beyond the actuators' reach along each axis
 #: (x, y +-6.5 mm, z +-3.6 mm, rx, ry +-14 deg, rz +-23 deg).
@@ -165,8 +166,6 @@ class Verdicts:
         for r in self.ranges:
             if r.axis == name:
                 return r
-        from ..exceptions import InvalidInputError
-
         have = [r.axis for r in self.ranges]
         raise InvalidInputError(f"no range of {name!r} in these verdicts (axes: {have})")
 
@@ -204,10 +203,7 @@ class _Sample:
 def _sample(box: ArrayLike | None, samples: int, seed: int) -> _Sample | None:
     if samples == 0:
         return None
-    b = DEFAULT_BOX if box is None else np.asarray(box, dtype=float)
-    from .._validate import finite_array
-
-    b = finite_array("box", b, (6, 2), "(6, 2) [m, m, m, rad, rad, rad]")
+    b = _check_box("box", DEFAULT_BOX if box is None else box, 6, "m, m, m, rad, rad, rad")
     pts, rep, _ = sample_box(b, samples, "sobol", seed)
     return _Sample(pts, rep, float(np.prod(b[:, 1] - b[:, 0])))
 
@@ -372,8 +368,6 @@ def study(
     run = _setup(urdf, axes, samples, seed, box)
     nominal = run.verdicts(geometry)
     out = []
-    from ..exceptions import GeometryFileError
-
     for key in chosen:
         for value in dims.SPEC[key].study:
             try:
@@ -561,15 +555,11 @@ def update_page(page: str | Path, s: Study) -> bool:
     p = Path(page)
     text = p.read_text(encoding="utf-8")
     if START not in text or END not in text:
-        from ..exceptions import InvalidInputError
-
         raise InvalidInputError(f"{p} has no {START} ... {END} markers")
     head, rest = text.split(START, 1)
     _, tail = rest.split(END, 1)
     new = f"{head}{START}\n{s.markdown()}{END}{tail}"
     if new != text:
-        from ..atomic import write_text
-
         write_text(p, new)
     return new != text
 
