@@ -76,9 +76,9 @@ from numpy.typing import NDArray
 
 from . import dimensions as dims
 from . import resources, toml_writer
-from ._validate import path_arg
+from ._validate import finite_array, option, path_arg
 from .bounds import MAX_ANGLE
-from .exceptions import GeometryFileError, GeometryRangeError
+from .exceptions import ArgumentTypeError, GeometryFileError, GeometryRangeError, InvalidInputError
 from .sensors import ACTUATORS, ActuatorSensor, SensorModel, SensorModelError
 from .units import DEG as _DEG
 from .units import FACTORS
@@ -378,8 +378,6 @@ class Geometry:
             GeometryRangeError: a value outside its plausible range.
             GeometryFileError: the dimensions that result disagree (:func:`smarpod_pin.dimensions.problems`).
         """
-        from ._validate import finite_array, option
-
         option("status", status, dims.STATUSES)
         quantities = dict(self.quantities)
         for key, v in values.items():
@@ -403,8 +401,6 @@ class Geometry:
     def with_sensors(self, sensors: SensorModel, name: str | None = None) -> Geometry:
         """A copy with other actuator sensor models (and optionally another name)."""
         if not isinstance(sensors, SensorModel):
-            from .exceptions import ArgumentTypeError
-
             raise ArgumentTypeError("sensors", sensors, "a smarpod_pin.sensors.SensorModel")
         return replace(self, sensors=sensors, name=self.name if name is None else name)
 
@@ -520,8 +516,6 @@ class Geometry:
         try:  # what is written must load: refuse, before writing, what the reader would refuse
             Geometry.from_dict(tomllib.loads(text), path="<geometry to write>")
         except GeometryFileError as exc:
-            from .exceptions import InvalidInputError
-
             raise InvalidInputError(f"geometry {self.name!r} cannot be written as a file that loads: "
                                     f"[{exc.key}] {exc.reason}") from exc
         return text
