@@ -433,9 +433,10 @@ def compare(
     """
     run = _setup(urdf, axes, samples, seed, box, min_samples=1)
     va, vb = run.verdicts(first), run.verdicts(second)
+    da, db = first.dimensions, second.dimensions
     changed = tuple(
         (k, first.quantities[f"dimensions.{k}"], second.quantities[f"dimensions.{k}"]) for k in dims.KEYS
-        if (first.dimensions[k], first.status(k)) != (second.dimensions[k], second.status(k))
+        if (da[k], first.status(k)) != (db[k], second.status(k))
     )
     lost = np.flatnonzero(va.ok & ~vb.ok)
     gained = np.flatnonzero(vb.ok & ~va.ok)
