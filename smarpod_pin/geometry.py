@@ -117,8 +117,6 @@ _SCHEMA: tuple[tuple[str, str, tuple[str, ...], int | None, tuple[float, float]]
 )
 
 SCHEMA_VERSION = 2
-#: Schema versions the loader reads (1 is upgraded on reading: module docstring).
-READABLE_SCHEMAS: tuple[int, ...] = (1, 2)
 
 #: Sections holding ``{value, unit, source}`` entries.
 _SECTIONS: tuple[str, ...] = ("assembly", "dimensions", "datasheet")
