@@ -63,7 +63,7 @@ Values are written in SI with ``repr`` (an exact round trip).
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from decimal import Decimal
 from functools import lru_cache
@@ -76,27 +76,30 @@ from numpy.typing import NDArray
 
 from . import dimensions as dims
 from . import resources, toml_writer
-from ._validate import path_arg
-from .exceptions import GeometryFileError, GeometryRangeError
+from ._validate import finite_array, option, path_arg
+from .bounds import MAX_ANGLE
+from .exceptions import ArgumentTypeError, GeometryFileError, GeometryRangeError, InvalidInputError
 from .sensors import ACTUATORS, ActuatorSensor, SensorModel, SensorModelError
+from .units import DEG as _DEG
 from .units import FACTORS
+from .units import MM as _MM
 
 #: Unit name -> factor to SI (:data:`smarpod_pin.units.FACTORS`).
 UNITS: dict[str, float] = FACTORS
 
-#: Dimension expected for each key: the units it may be written in.
+#: Dimension expected for each key: the units it may be written in, SI first (the unit written).
 _LENGTH = ("m", "mm", "um", "nm")
 _ANGLE = ("rad", "deg", "urad")
 _SPEED = ("m/s", "mm/s")
 _MASS = ("kg", "g")
+#: A dimension's kind -> its units.
 _KIND_UNITS = {"length": _LENGTH, "angle": _ANGLE}
-_MM, _DEG = 1e-3, math.pi / 180.0
 
 # (section, key, allowed units, expected length or None for a scalar, plausible range (lo, hi) in SI
 # of each value). The ranges are wide (a SmarPod-like positioner from a millimetre to a metre):
 # they catch a typo or a unit mistake, not a design choice.
 _SCHEMA: tuple[tuple[str, str, tuple[str, ...], int | None, tuple[float, float]], ...] = (
-    ("assembly", "leg_azimuths", _ANGLE, 3, (-4.0 * math.pi, 4.0 * math.pi)),
+    ("assembly", "leg_azimuths", _ANGLE, 3, (-MAX_ANGLE, MAX_ANGLE)),
     ("assembly", "rotule_circumradius", _LENGTH, None, (1 * _MM, 100 * _MM)),
     ("assembly", "home_height", _LENGTH, None, (1 * _MM, 100 * _MM)),
     *(("dimensions", s.key, _KIND_UNITS[s.kind], s.count, s.plausible) for s in dims.SPECS),
@@ -114,8 +117,6 @@ _SCHEMA: tuple[tuple[str, str, tuple[str, ...], int | None, tuple[float, float]]
 )
 
 SCHEMA_VERSION = 2
-#: Schema versions the loader reads (1 is upgraded on reading: module docstring).
-READABLE_SCHEMAS: tuple[int, ...] = (1, 2)
 
 #: Sections holding ``{value, unit, source}`` entries.
 _SECTIONS: tuple[str, ...] = ("assembly", "dimensions", "datasheet")
@@ -168,9 +169,9 @@ def plausible_ranges() -> dict[str, tuple[tuple[float, float], str]]:
     ``deviations.*.key``, ``sensors.*.<actuator>_key``. Checked for every value when a file is
     read (:class:`~smarpod_pin.exceptions.GeometryRangeError`).
     """
-    si = {_LENGTH: "m", _ANGLE: "rad", _SPEED: "m/s", _MASS: "kg"}
-    out = {f"{sec}.{key}": (rng, si[units]) for sec, key, units, _, rng in _SCHEMA}
-    out.update({f"deviations.*.{key}": (rng, si[units]) for key, units, _, rng in _DEVIATION_SCHEMA
+    # the first unit of each key's is SI
+    out = {f"{sec}.{key}": (rng, units[0]) for sec, key, units, _, rng in _SCHEMA}
+    out.update({f"deviations.*.{key}": (rng, units[0]) for key, units, _, rng in _DEVIATION_SCHEMA
                 if rng is not None})
     out.update({f"sensors.*.{a}_{k}": (rng, "m") for a in ACTUATORS for k, rng in _SENSOR_RANGES.items()})
     return out
@@ -344,7 +345,7 @@ class Geometry:
         quantities: dict[str, Quantity] = {}
         for section, key, units, length, rng in _SCHEMA:
             quantities[f"{section}.{key}"] = _quantity(data, path, section, key, units, length, plausible=rng)
-        _check_dimensions(path, {k: quantities[f"dimensions.{k}"].value for k in dims.KEYS})
+        _check_dimensions(path, quantities)
         _check_azimuths(path, names, quantities["assembly.leg_azimuths"])
         deviations = _deviations(data, path, names)
         sensors = _sensors(data, path, names)
@@ -375,8 +376,6 @@ class Geometry:
             GeometryRangeError: a value outside its plausible range.
             GeometryFileError: the dimensions that result disagree (:func:`smarpod_pin.dimensions.problems`).
         """
-        from ._validate import finite_array, option
-
         option("status", status, dims.STATUSES)
         quantities = dict(self.quantities)
         for key, v in values.items():
@@ -385,12 +384,12 @@ class Geometry:
             arr = finite_array(f"values[{key!r}]", v, () if spec.count is None else (spec.count,),
                                "a number" if spec.count is None else f"({spec.count},)")
             full = f"dimensions.{key}"
-            unit = "m" if spec.kind == "length" else "rad"
+            unit = _KIND_UNITS[spec.kind][0]
             _check_range(self.path, full, np.atleast_1d(arr), spec.plausible, unit, 1.0,
                          spec.count is not None)
             value = float(arr) if spec.count is None else tuple(arr.tolist())
             quantities[full] = Quantity(value, unit, source or "with_dimensions", status)
-        _check_dimensions(self.path, {k: quantities[f"dimensions.{k}"].value for k in dims.KEYS})
+        _check_dimensions(self.path, quantities)
         return replace(self, quantities=quantities, name=self.name if name is None else name)
 
     def with_deviations(self, deviations: tuple[LegDeviation, ...], name: str | None = None) -> Geometry:
@@ -400,8 +399,6 @@ class Geometry:
     def with_sensors(self, sensors: SensorModel, name: str | None = None) -> Geometry:
         """A copy with other actuator sensor models (and optionally another name)."""
         if not isinstance(sensors, SensorModel):
-            from .exceptions import ArgumentTypeError
-
             raise ArgumentTypeError("sensors", sensors, "a smarpod_pin.sensors.SensorModel")
         return replace(self, sensors=sensors, name=self.name if name is None else name)
 
@@ -443,7 +440,7 @@ class Geometry:
     @property
     def dimensions(self) -> dict[str, Any]:
         """Every named dimension (:mod:`smarpod_pin.dimensions`): key -> SI value (float or tuple)."""
-        return {k: self.quantities[f"dimensions.{k}"].value for k in dims.KEYS}
+        return _dimension_values(self.quantities)
 
     def status(self, key: str) -> str:
         """Status of the dimension ``key`` (``"assumed"``, ``"measured"`` or ``"datasheet"``)."""
@@ -517,8 +514,6 @@ class Geometry:
         try:  # what is written must load: refuse, before writing, what the reader would refuse
             Geometry.from_dict(tomllib.loads(text), path="<geometry to write>")
         except GeometryFileError as exc:
-            from .exceptions import InvalidInputError
-
             raise InvalidInputError(f"geometry {self.name!r} cannot be written as a file that loads: "
                                     f"[{exc.key}] {exc.reason}") from exc
         return text
@@ -746,9 +741,15 @@ def _check_range(path: str, key: str, values: NDArray, plausible: tuple[float, f
             raise GeometryRangeError(path, at, v, lo / factor, hi / factor, unit)
 
 
-def _check_dimensions(path: str, values: Mapping[str, Any]) -> None:
-    """The first of :func:`smarpod_pin.dimensions.problems` as a :class:`GeometryFileError`."""
-    found = dims.problems(values)
+def _dimension_values(quantities: Mapping[str, Quantity]) -> dict[str, Any]:
+    """The dimensions of ``quantities`` (``"dimensions.<key>"`` -> :class:`Quantity`): key -> SI value."""
+    return {k: quantities[f"dimensions.{k}"].value for k in dims.KEYS}
+
+
+def _check_dimensions(path: str, quantities: Mapping[str, Quantity]) -> None:
+    """The first of :func:`smarpod_pin.dimensions.problems` of the dimensions of ``quantities`` as a
+    :class:`GeometryFileError`."""
+    found = dims.problems(_dimension_values(quantities))
     if found:
         key, reason = found[0]
         raise GeometryFileError(path, f"dimensions.{key}", reason)
@@ -798,7 +799,7 @@ def _from_schema_1(data: dict[str, Any], path: str) -> dict[str, Any]:
             dimensions[key] = moved[key]
         else:
             q = nominal.quantities[f"dimensions.{key}"]
-            unit = "m" if dims.SPEC[key].kind == "length" else "rad"
+            unit = _KIND_UNITS[dims.SPEC[key].kind][0]
             value = list(q.value) if isinstance(q.value, tuple) else q.value
             source = f"not in this schema-1 file: the packaged nominal value ({q.source})"
             dimensions[key] = {"value": value, "unit": unit, "status": "assumed", "source": source}
@@ -847,18 +848,31 @@ def utf8_reason(raw: bytes, exc: UnicodeDecodeError, kind: str) -> str:
     )
 
 
-def _reject_unknown(path: str, table: dict[str, Any], where: str, valid: Sequence[str], what: str) -> None:
-    """Raise on the keys of ``table`` not in ``valid``, suggesting the nearest valid name."""
+def reject_unknown(
+    table: Mapping[Any, Any], valid: Sequence[str], what: str, fail: Callable[[str, str], Exception],
+    where: str = "", *, listed: bool = False,
+) -> None:
+    """Raise ``fail(key, reason)`` if ``table`` has keys not in ``valid`` (the file readers' check).
+
+    The first unknown key in sorted order is the one named: ``key`` is ``where.<it>`` (``<it>`` at
+    the top level); the reason is ``"unknown <what> <it>"`` (with ``listed``: the list of every
+    unknown key, then ``" in [<where>]"``), the nearest valid name (:func:`did_you_mean`) and the
+    valid ones.
+    """
     unknown = sorted(str(k) for k in table if k not in valid)
     if not unknown:
         return
-    at = f"{where}.{unknown[0]}" if where else unknown[0]
-    inside = f" in [{where}]" if where else ""
-    raise GeometryFileError(
-        path, at,
-        f"unknown {what} {unknown}{inside}{did_you_mean(unknown[0], valid)}; "
-        f"expected one of: {', '.join(valid)}",
+    named = (f"{unknown}" + (f" in [{where}]" if where else "")) if listed else repr(unknown[0])
+    raise fail(
+        f"{where}.{unknown[0]}" if where else unknown[0],
+        f"unknown {what} {named}{did_you_mean(unknown[0], valid)}; expected one of: {', '.join(valid)}",
     )
+
+
+def _reject_unknown(path: str, table: dict[str, Any], where: str, valid: Sequence[str], what: str) -> None:
+    """:func:`reject_unknown` for the geometry file (every unknown key listed)."""
+    reject_unknown(table, valid, what, lambda key, reason: GeometryFileError(path, key, reason), where,
+                   listed=True)
 
 
 def _section_keys(section: str) -> tuple[str, ...]:
