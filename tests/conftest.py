@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+import importlib.util
 import os
 import shutil
 import tempfile
+from pathlib import Path
+from types import ModuleType
 
 import numpy as np
 import pytest
@@ -84,3 +87,11 @@ def virtual_devices(time_scale: float = 0.0):
     for h in set(virtual.handles()) - before:
         smarpod.Close(h)
     virtual.unconfigure()
+
+
+def load_module(name: str, path: Path) -> ModuleType:
+    """The Python file ``path`` (a script, not a package module) loaded as module ``name``."""
+    spec = importlib.util.spec_from_file_location(name, path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module

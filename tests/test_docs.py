@@ -41,6 +41,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
+from conftest import load_module
 
 ROOT = Path(__file__).resolve().parents[1]
 DOCS = ROOT / "docs"
@@ -158,17 +159,8 @@ def console(body: str) -> list[tuple[str, str, str]]:
     return out
 
 
-def _execute_module():
-    """``notebooks/execute.py``: how notebooks are executed and what their outputs may not hold."""
-    import importlib.util
-
-    spec = importlib.util.spec_from_file_location("notebooks_execute", NOTEBOOKS / "execute.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
-EXECUTE = _execute_module()
+#: ``notebooks/execute.py``: how notebooks are executed and what their outputs may not hold.
+EXECUTE = load_module("notebooks_execute", NOTEBOOKS / "execute.py")
 
 
 def _lines_match(exp: list[str], act: list[str]) -> bool:

@@ -11,7 +11,6 @@
 
 from __future__ import annotations
 
-import importlib.util
 import re
 import subprocess
 import sys
@@ -19,6 +18,7 @@ from html.parser import HTMLParser
 from pathlib import Path
 
 import pytest
+from conftest import load_module
 
 ROOT = Path(__file__).resolve().parents[1]
 DOCS = ROOT / "docs"
@@ -72,17 +72,10 @@ def offline_problems(site: Path) -> list[str]:
     return problems
 
 
-def _docs_conf():
-    spec = importlib.util.spec_from_file_location("smarpod_docs_conf", DOCS / "conf.py")
-    conf = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(conf)
-    return conf
-
-
 def test_a_site_built_with_the_docs_extensions_loads_nothing_from_the_network(tmp_path):
     pytest.importorskip("sphinx")
     pytest.importorskip("myst_nb")
-    conf = _docs_conf()
+    conf = load_module("smarpod_docs_conf", DOCS / "conf.py")
     src, out = tmp_path / "src", tmp_path / "html"
     src.mkdir()
     settings = {k: getattr(conf, k) for k in dir(conf) if k.startswith(("mathjax", "myst_", "nb_"))}

@@ -10,7 +10,6 @@
 
 from __future__ import annotations
 
-import importlib.util
 import shutil
 import subprocess
 import sys
@@ -18,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import load_module
 
 from smarpod_pin import SmarPod
 from smarpod_pin.calibration import load_measurements, pose_prediction_errors
@@ -83,9 +83,7 @@ def test_calibrated_geometry_example_predicts_the_measured_poses():
 
 
 def test_make_examples_regenerates_the_measurement_files(tmp_path):
-    spec = importlib.util.spec_from_file_location("make_examples", EXAMPLES / "make_examples.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
+    module = load_module("make_examples", EXAMPLES / "make_examples.py")
     assert module.make(tmp_path) == 0
     for name in MEASUREMENTS:
         new, old = load_measurements(tmp_path / name), load_measurements(EXAMPLES / name)
