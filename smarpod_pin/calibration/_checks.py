@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from .._validate import integer, real
+from .._validate import integer, positive, real
 from ..exceptions import ArgumentTypeError, OutOfRangeError, PlacementError, ShapeError
 
 #: Largest defect of orthonormality of a rotation, ``max |R^T R - I|`` [-] (as a scene's placements).
@@ -144,7 +144,7 @@ def typical(name: str, value: Any) -> dict[str, float] | None:
     out = {}
     for k, v in value.items():
         text(f"{name} key", k)
-        out[k] = real(f"{name}[{k!r}]", v, k, lo=0.0, lo_open=True)
+        out[k] = positive(f"{name}[{k!r}]", v, k)
     return out
 
 
