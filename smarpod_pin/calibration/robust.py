@@ -261,11 +261,12 @@ def robust_fit(
             last[key] = fun(z)
         return last[key]
 
-    def measure(r: NDArray) -> NDArray:
-        return np.array([s.scale for s in block_scales(r, g, kinds, dof)])
+    def measure(r: NDArray) -> tuple[tuple[ResidualScale, ...], NDArray]:
+        scales = block_scales(r, g, kinds, dof, stated)
+        return scales, np.array([sc.scale for sc in scales])
 
     z = np.asarray(z0, dtype=float)
-    s = measure(cached(z)[0]) if estimate_scale else np.ones(len(kinds))
+    s = measure(cached(z)[0])[1] if estimate_scale else np.ones(len(kinds))
     iterations, history = 0, []
     loose = estimate_scale and tol < SCALE_STEP_TOL  # the runs between refreshes stop at SCALE_STEP_TOL
     for refresh in range(MAX_REFRESHES + 1):
@@ -275,11 +276,10 @@ def robust_fit(
         iterations += sol.iterations
         history += list(sol.history)
         z = sol.z
-        new = measure(sol.residual)
+        scales, new = measure(sol.residual)
         change = float(np.max(np.abs(new / s - 1.0)))
         if not estimate_scale or (change <= SCALE_RTOL and not loose):
             out = replace(sol, iterations=iterations, history=tuple(history))
-            scales = block_scales(sol.residual, g, kinds, dof, stated)
             return RobustSolution(out, scales, refresh)
         loose = loose and change > SCALE_RTOL  # settled: the last run to ``tol`` (at the settled scale)
         s = new
