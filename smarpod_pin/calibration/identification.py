@@ -118,6 +118,7 @@ from __future__ import annotations
 
 import math
 import warnings
+from collections import Counter
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -954,16 +955,16 @@ def _fit(prob: Problem, params: ParameterSet, rtol: float, tol: float, max_iter:
                 refreshes)
 
 
-def _outliers(report: ResidualReport, alpha: float, scales: Sequence[ResidualScale] = (),
-              use_scale: bool = True) -> tuple[Outlier, ...]:
-    """Rows whose squared whitened residual norm exceeds the block's scale squared times the chi2_m
-    quantile 1 - alpha / rows (:func:`~.robust.outlier_threshold`; ``use_scale=False``: scale 1)."""
+def _outliers(report: ResidualReport, alpha: float, scales: Sequence[ResidualScale] = ()
+              ) -> tuple[Outlier, ...]:
+    """Rows whose squared whitened residual norm exceeds the block's scale squared (1 for a block
+    without one in ``scales``) times the chi2_m quantile 1 - alpha / rows
+    (:func:`~.robust.outlier_threshold`)."""
     n_rows = sum(b.rows for b in report.blocks)
     by_kind = {sc.kind: sc.scale for sc in scales}
     out = []
     for b in report.blocks:
-        scale = by_kind.get(b.kind, 1.0) if use_scale else 1.0
-        thr = outlier_threshold(b.size // b.rows, n_rows, alpha, scale)
+        thr = outlier_threshold(b.size // b.rows, n_rows, alpha, by_kind.get(b.kind, 1.0))
         c = b.row_chi2()
         for k in np.flatnonzero(c > thr):
             out.append(Outlier(b.kind, int(b.row_index[k]), float(c[k]), thr, b.values[k].copy()))  # type: ignore[index]
@@ -988,12 +989,9 @@ def _robust_fit(prob: Problem, params: ParameterSet, loss: Loss | None, alpha: f
     if loss is None:
         return _fit(prob, params, **kw), None, ()
     first = _fit(prob, params, loss=loss, robust_scale=robust_scale, **kw)
-    outliers = _outliers(first.after, alpha, first.scales, use_scale=robust_scale == "mad")
-    flagged: dict[str, int] = {}
-    for o in outliers:
-        flagged[o.kind] = flagged.get(o.kind, 0) + 1
-    check_breakdown(flagged, {b.kind: b.rows for b in first.after.blocks}, first.scales,
-                    stated=robust_scale == "stated")
+    outliers = _outliers(first.after, alpha, first.scales if robust_scale == "mad" else ())
+    check_breakdown(Counter(o.kind for o in outliers), {b.kind: b.rows for b in first.after.blocks},
+                    first.scales, stated=robust_scale == "stated")
     prob.use_rows(_masks(prob, outliers))
     final = _fit(prob, params, start=first.full, **kw)
     return final, first, outliers
