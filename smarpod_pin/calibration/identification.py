@@ -1119,11 +1119,9 @@ def identify(
     lossf = None if loss == "none" else Loss.make(loss, loss_scale)
     spec = SensorSpec.parse(sensor_model) if sensor_model is not None else SensorSpec()
     with _blas_threads(blas_threads):
-        result = _identify(measurements, base, estimate, fix, parameters, rtol, tol, max_iter, progress,
-                           name, urdf, analyse_at, auto_fix, spec, sensor_selection, lossf, alpha, gauge,
-                           folds, seed, robust_scale)
-    # the files the measurements were read from: save() never replaces one (smarpod_pin.inputs)
-    return replace(result, measurement_files=tuple(str(f) for f in measurements.input_files()))
+        return _identify(measurements, base, estimate, fix, parameters, rtol, tol, max_iter, progress, name,
+                         urdf, analyse_at, auto_fix, spec, sensor_selection, lossf, alpha, gauge, folds,
+                         seed, robust_scale)
 
 
 def _identify(
@@ -1230,6 +1228,8 @@ def _identify(
         scale_refreshes=0 if robust is None else robust.refreshes,
         sensor_selection=chosen,
         urdf=urdf,
+        # the files the measurements were read from: save() never replaces one (smarpod_pin.inputs)
+        measurement_files=tuple(str(f) for f in measurements.input_files()),
     )
     for note in (*(sc.note() for sc in result.residual_scales), result.variance_factor_note()):
         if note is not None:
