@@ -258,9 +258,6 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     The output is checked first (writable, none of the inputs), so a bad output path fails
     before the fit, and nothing is written when the calibration is refused.
     """
-    # Start-up: the fit's modules (scipy, the robot) load when the command runs, not with the CLI.
-    from .identification import identify
-
     _check(args)
     validate = list(args.validate or [])
     urdf = getattr(args, "urdf", None)
@@ -276,7 +273,7 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     check_output(args.output_toml, "--output-toml", inputs, base, urdf_files(urdf))
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", CalibrationWarning)
-        result, validation = _fit(args, identify, mset, base, held_out)
+        result, validation = _fit(args, mset, base, held_out)
     notes = []
     for w in caught:  # the calibration's warnings: one line each, without the source line
         if issubclass(w.category, CalibrationWarning):
@@ -284,6 +281,7 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
         else:
             warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
     out = result.save(args.output_toml)
+    report = ""
     if args.json:
         print(json.dumps({**_summary(result, out, counts, validation), "warnings": notes}, indent=2,
                          allow_nan=False))
@@ -297,15 +295,17 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
             print("\n".join(validation.lines()))
         print(f"calibrated geometry written to {out}")
     sys.stdout.flush()
-    for note in notes:
-        if args.json or f"warning: {note}" not in report:
+    for note in notes:  # those the report does not already say
+        if f"warning: {note}" not in report:
             print(f"smarpod-pin calibrate: warning: {note}", file=sys.stderr)
     return 0
 
 
-def _fit(args: argparse.Namespace, identify: Any, mset: Any, base: Geometry, held_out: Any
-         ) -> tuple[Any, Any]:
+def _fit(args: argparse.Namespace, mset: Any, base: Geometry, held_out: Any) -> tuple[Any, Any]:
     """The calibration of ``args`` and its validation on ``held_out`` (``None``: none)."""
+    # Start-up: the fit's modules (scipy, the robot) load when the command runs, not with the CLI.
+    from .identification import identify
+
     result = identify(
         mset, base,
         estimate=tuple(args.estimate) if args.estimate else ("*",),
