@@ -108,7 +108,11 @@ def true_joints(robot: SmarPod, poses: ArrayLike, convention: str = "thesis") ->
     """The robot's true joint values (N, 3, 3) [m] at ``poses`` (N, 6): the geometric IGM of its maps
     (what :meth:`SmarPod.igm_batch` computes, without any sensor model)."""
     _robot(robot)
-    P = poses_in_range(poses, "poses")
+    return _true_joints(robot, poses_in_range(poses, "poses"), convention)
+
+
+def _true_joints(robot: SmarPod, P: NDArray, convention: str) -> NDArray:
+    """:func:`true_joints` of poses already checked (the simulations check theirs first)."""
     return closed_form_batch(robot.maps, P, robot.home_position, PoseOptions.make(convention))
 
 
@@ -213,7 +217,7 @@ def simulate_poses(
     check_convention(convention)
     rng = _rng(seed, noise)
     n = len(P)
-    q = readings(robot, true_joints(robot, P, convention)) + rng.normal(0.0, sigma_actuator, (n, 3, 2))
+    q = readings(robot, _true_joints(robot, P, convention)) + rng.normal(0.0, sigma_actuator, (n, 3, 2))
     R, p = rigid_motions(P, robot.home_position, PoseOptions.make(convention))
     if instrument is None:
         E = p + R @ robot.home_position + rng.normal(0.0, sigma_translation, (n, 3))
@@ -291,7 +295,7 @@ def simulate_joint_displacements(
     legs, joints = indices("leg", leg, len(A), 3), indices("joint", joint, len(A), 3)
     rng = _rng(seed, noise)
     n = np.arange(len(A))
-    dq = (true_joints(robot, B, convention) - true_joints(robot, A, convention))[n, legs, joints]
+    dq = (_true_joints(robot, B, convention) - _true_joints(robot, A, convention))[n, legs, joints]
     d = np.linalg.norm(robot.maps.axes[legs, :, joints], axis=1) * dq
     out = JointDisplacementMeasurements(A, B, legs, joints, d, np.full(len(A), sigma), convention,
                                         estimate_cosine_error=cosine_error is not None)
@@ -329,7 +333,7 @@ def simulate_distances(
     def target(P: NDArray, t: NDArray) -> tuple[NDArray, NDArray]:
         R, p = rigid_motions(P, E0, PoseOptions.make(convention))
         x = p + R @ E0 + np.einsum("nij,nj->ni", R, t)
-        qa = readings(robot, true_joints(robot, P, convention))
+        qa = readings(robot, _true_joints(robot, P, convention))
         return x, qa + rng.normal(0.0, sigma_actuator, (n, 3, 2))
 
     xa, qa = target(Pa, ta)
