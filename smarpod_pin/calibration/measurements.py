@@ -484,8 +484,7 @@ class _Reader:
         for k, x in enumerate(v):
             if not _finite_number(x):
                 raise self.fail(f"{w}[{k}]", f"must be a finite number, got {_show(x)}", x)
-        factors = [factor] * n if isinstance(factor, Decimal) else list(factor)
-        return [_si(x, f, f"{w}[{k}]", self) for k, (x, f) in enumerate(zip(v, factors))]
+        return [_si(x, f, f"{w}[{k}]", self) for k, (x, f) in enumerate(zip(v, _each(factor, n)))]
 
     def boolean(self, obj: dict, key: str, where: str) -> bool:
         v = obj[key]
@@ -737,8 +736,12 @@ def _typical(values: NDArray) -> float:
 def _fs(values: NDArray, factor: Decimal | Sequence[Decimal]) -> list[Decimal]:
     """:func:`_f` of each of ``values`` (one factor for all, or one each)."""
     v = np.asarray(values, dtype=float).ravel().tolist()
-    factors = [factor] * len(v) if isinstance(factor, Decimal) else list(factor)
-    return [du.exact(x, f) for x, f in zip(v, factors)]
+    return [_f(x, f) for x, f in zip(v, _each(factor, len(v)))]
+
+
+def _each(factor: Decimal | Sequence[Decimal], n: int) -> list[Decimal]:
+    """The factors of ``n`` values: ``factor`` for all, or one each."""
+    return [factor] * n if isinstance(factor, Decimal) else list(factor)
 
 
 def _dumps(obj: Any, level: int = 0) -> str:
