@@ -466,10 +466,9 @@ def test_stored_notebook_outputs_are_clean(path):
     """No absolute path, address, time, progress bar, stderr or error in the stored outputs, and
     the stored form is what ``notebooks/execute.py`` stores (no timings, merged streams)."""
     nbformat = pytest.importorskip("nbformat")
-    ex = EXECUTE
     nb = nbformat.read(path, as_version=4)
-    assert not ex.problems(nb, path.name)
-    assert nbformat.writes(ex.clean(nbformat.read(path, as_version=4))) == nbformat.writes(nb), (
+    assert not EXECUTE.problems(nb, path.name)
+    assert nbformat.writes(EXECUTE.clean(nbformat.read(path, as_version=4))) == nbformat.writes(nb), (
         f"{path.name} is not stored as notebooks/execute.py stores it: run python notebooks/execute.py")
 
 
@@ -480,17 +479,16 @@ def _outputs(nb) -> list[str]:
 def test_notebook_reexecution_is_deterministic(tmp_path):
     """The fastest notebook, executed twice: the same stored outputs, byte for byte (figures too)."""
     pytest.importorskip("nbclient")
-    ex = EXECUTE
     path = NOTEBOOKS / "thesis_reproduction.ipynb"
     runs = []
     for tag in ("first", "second"):
         (tmp_path / tag).mkdir()
-        runs.append(ex.execute(path, tmp_path / tag, timeout=300))
+        runs.append(EXECUTE.execute(path, tmp_path / tag, timeout=300))
     first, second = (_outputs(nb) for nb in runs)
     assert len(first) == len(second)
     for k, (a, b) in enumerate(zip(first, second)):
         assert a == b, f"code cell {k} differs between two executions"
-    assert not ex.problems(runs[0], path.name)
+    assert not EXECUTE.problems(runs[0], path.name)
 
 
 # -- maintenance -----------------------------------------------------------------------------------
