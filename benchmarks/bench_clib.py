@@ -24,7 +24,7 @@ import time
 from pathlib import Path
 
 import numpy as np
-from _timing import best_of, fmt_time
+from _timing import best_of, fmt_time, print_rows
 
 import smarpod_pin.virtual as virtual
 import smarpod_pin.virtual.smarpod as smarpod
@@ -145,9 +145,7 @@ def main() -> None:
     if build.compiler() is None:
         sys.exit("no C compiler: the library cannot be built")
     virtual.configure("sim:", time_scale=1.0)
-    for row in results(args.number):
-        print(f"{row['what']}: {row['figure']}  (baseline {row['baseline']}; {row['ratio'] or '-'}; "
-              f"target {row['target']}: {'ok' if row['ok'] else 'MISSED'})")
+    print_rows(results(args.number))
 
 
 if __name__ == "__main__":

@@ -23,6 +23,7 @@ import sys
 import tempfile
 
 import numpy as np
+from _timing import print_rows
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
@@ -181,9 +182,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=5)
     args = parser.parse_args()
-    for r in results(args.runs):
-        print(f"{r['what']}: {r['figure']} ({r['baseline']}) {r['ratio']} {r['target']}"
-              f"{'' if r['ok'] else ' MISSED'}")
+    print_rows(results(args.runs))
 
 
 if __name__ == "__main__":

@@ -19,7 +19,7 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import numpy as np
-from _timing import best_of, fmt_time
+from _timing import best_of, fmt_time, print_rows
 
 from smarpod_pin import Pose, SmarPod
 from smarpod_pin.compiled import pose_kernels
@@ -89,9 +89,7 @@ def results(n: int = 1_000_000) -> list[dict[str, object]]:
 
 
 def main() -> None:
-    for r in results():
-        print(f"{r['what']}: {r['figure']} ({r['baseline']}) {r['ratio']} "
-              f"{('target ' + str(r['target'])) if r['target'] else ''}{'' if r['ok'] else ' MISSED'}")
+    print_rows(results())
     robot = SmarPod.nominal()
     pose = Pose.from_mm_deg(x=0.5, y=-0.2, z=-1.0, rx=2.0, ry=-1.0, rz=3.0)
     t_single = best_of(lambda: robot.igm(pose), repeat=7, number=20000)

@@ -15,6 +15,8 @@ import os
 import subprocess
 import sys
 
+from _timing import print_rows
+
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
@@ -100,8 +102,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--n", type=float, default=1e6)
     args = parser.parse_args()
-    for r in results(int(args.n)):
-        print(f"{r['what']}: {r['figure']} ({r['baseline']}) {r['ratio']} {'' if r['ok'] else 'MISSED'}")
+    print_rows(results(int(args.n)))
 
 
 if __name__ == "__main__":

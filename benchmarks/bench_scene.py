@@ -27,7 +27,7 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import numpy as np
 import pinocchio as pin
-from _timing import best_of, fmt_time
+from _timing import best_of, fmt_time, print_rows
 
 from smarpod_pin import Box, Cylinder, Pose, Scene, SmarPod
 
@@ -107,9 +107,7 @@ def results() -> list[dict[str, object]]:
 
 
 def main() -> None:
-    for r in results():
-        print(f"{r['what']}: {r['figure']} ({r['baseline']}) {r['ratio']} "
-              f"{('target ' + str(r['target'])) if r['target'] else ''}{'' if r['ok'] else ' MISSED'}")
+    print_rows(results())
     robot = holder_robot()
     a, b = Pose.from_mm_deg(-3, -3, -1, -4, -4, -6), Pose.from_mm_deg(3, 3, 1, 4, 4, 6)
     for tol in (1e-6, 1e-8):

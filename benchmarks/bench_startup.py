@@ -21,6 +21,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from _timing import print_rows
+
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
@@ -82,9 +84,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=15)
     args = parser.parse_args()
-    for r in results(args.runs):
-        print(f"{r['what']}: {r['figure']} (baseline {r['baseline']}): {r['ratio']} "
-              f"{('target ' + str(r['target'])) if r['target'] else ''} {'' if r['ok'] else 'MISSED'}")
+    print_rows(results(args.runs))
 
 
 if __name__ == "__main__":
