@@ -69,12 +69,17 @@ class CLibrary:
         sources: Paths of the C files, compiled as one translation unit (in this order).
         prelude: C text put before them (``#define`` lines of constants the Python side owns),
             or a function returning it (called when the source is needed).
+        extension: The sources are a CPython extension module of their own (they define
+            ``PyInit__smarpod_<name>``, and may use NumPy's C API): compiled as written with
+            the Python and NumPy headers, without cffi (``cdef`` empty); :func:`load` returns
+            ``(None, module)``. Built only where the Python headers are installed.
     """
 
     name: str
     cdef: str
     sources: tuple[Path, ...]
     prelude: str | Callable[[], str] = ""
+    extension: bool = False
 
     def source(self) -> str:
         """The C source: the prelude, then the files, concatenated."""
@@ -150,10 +155,18 @@ def digest(*parts: str) -> str:
     return f"{zlib.crc32(data):08x}{zlib.adler32(data):08x}"
 
 
+def _numpy_headers() -> tuple[str, str]:
+    """NumPy's C headers folder and version (an extension is built against the NumPy installed)."""
+    import numpy
+
+    return numpy.get_include(), numpy.__version__
+
+
 def _key(lib: CLibrary, cc: str, api: bool) -> str:
-    """:func:`digest` of everything the build depends on: a changed source, flag or compiler gives
-    another file name."""
-    return digest(lib.name, lib.cdef, lib.source(), " ".join(CFLAGS), cc, "api" if api else "abi")
+    """:func:`digest` of everything the build depends on: a changed source, flag, compiler (or, for
+    an extension, NumPy) gives another file name."""
+    extra = _numpy_headers() if lib.extension else ()
+    return digest(lib.name, lib.cdef, lib.source(), " ".join(CFLAGS), cc, "api" if api else "abi", *extra)
 
 
 def _paths(lib: CLibrary, cc: str, api: bool) -> tuple[str, Path]:
@@ -198,10 +211,14 @@ def _compile(lib: CLibrary, cc: str, api: bool, module: str, target: Path) -> No
     import io
     import subprocess
 
-    import cffi  # build time only: loading a built API-mode module needs no cffi import
-
     with staging(target.parent, f".{module}-") as tmp:
-        if api:
+        if lib.extension:
+            c_file = tmp / f"{module}.c"
+            c_file.write_text(lib.source())
+            includes = ["-I", sysconfig.get_paths()["include"], "-I", _numpy_headers()[0]]
+        elif api:
+            import cffi  # build time only: loading a built API-mode module needs no cffi import
+
             ffi = cffi.FFI()
             ffi.cdef(lib.cdef)
             ffi.set_source(module, lib.source())
@@ -229,12 +246,14 @@ def _open(lib: CLibrary, api: bool, module: str, path: Path) -> tuple[Any, Any]:
     if api:
         import importlib.util
 
-        spec = importlib.util.spec_from_file_location(module, path)
+        # An extension's init function is named after the library, not after its file.
+        name = f"_smarpod_{lib.name}" if lib.extension else module
+        spec = importlib.util.spec_from_file_location(name, path)
         if spec is None or spec.loader is None:  # pragma: no cover - a file we built
             raise ImportError(f"cannot load {path}")
         mod = importlib.util.module_from_spec(spec)
         spec.loader.exec_module(mod)
-        return mod.ffi, mod.lib
+        return (None, mod) if lib.extension else (mod.ffi, mod.lib)
     import cffi
 
     ffi = cffi.FFI()
@@ -252,6 +271,8 @@ def build(lib: CLibrary, quiet: bool = False) -> Path:
     if cc is None:
         raise BuildError("no C compiler found ($CC, cc, gcc or clang)")
     api = _api_mode()
+    if lib.extension and not api:
+        raise BuildError(f"'{lib.name}' is a CPython extension: it needs the Python headers (Python.h)")
     module, path = _paths(lib, cc, api)
     failed = path.with_name(path.name + ".failed")
     import time
@@ -296,6 +317,8 @@ def _load(lib: CLibrary) -> tuple[Any, Any] | None:
     if cc is None:
         return None
     api = _api_mode()
+    if lib.extension and not api:
+        return None  # no Python headers: the callers' other paths run
     module, path = _paths(lib, cc, api)
     if not path.is_file():
         if path.with_name(path.name + ".failed").is_file():
@@ -320,6 +343,8 @@ def status(lib: CLibrary) -> str:
     cc = compiler()
     if cc is None:
         return f"{lib.name}: no C compiler"
+    if lib.extension and not _api_mode():
+        return f"{lib.name}: not built (a CPython extension; the Python headers are not installed)"
     _, path = _paths(lib, cc, _api_mode())
     if path.is_file():
         return f"{lib.name}: built, {path}"
@@ -344,7 +369,10 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     code = 0
     for lib in REGISTRY.values():
-        if not args.status and (args.force or not status(lib).startswith(f"{lib.name}: built")):
+        line = status(lib)
+        if not args.status and (args.force or not line.startswith(f"{lib.name}: built")) and not (
+            lib.extension and not _api_mode()
+        ):
             try:
                 build(lib)
             except BuildError as exc:

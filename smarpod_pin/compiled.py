@@ -90,6 +90,20 @@ DGM = register(CLibrary(
 ))
 
 
+def _track_prelude() -> str:
+    return "#include <Python.h>\n" + _defines(kernel_layout)
+
+
+#: The warm single DGM as one CPython function (``csrc/dgm_track.c`` after ``csrc/dgm.c``): a
+#: CPython extension of its own that returns the finished result objects, so that
+#: ``robot.dgm(q, guess=previous)`` costs about the kernel's own time (a cffi call and the result
+#: built in Python cost several times the solve). Where it cannot be built (no Python headers),
+#: the cffi kernel serves, with the same floats.
+DGM_TRACK = register(CLibrary(
+    "dgm_track", "", (_CSRC / "dgm.c", _CSRC / "dgm_track.c"), _track_prelude, extension=True,
+))
+
+
 def _collision_codes() -> str:
     from .workspace import collision_shapes  # start-up: imported when the collision kernels are
 

@@ -92,6 +92,8 @@ def _pose_arg(pose: Pose, name: str = "pose") -> Pose:
 
 #: Largest stopping tolerance [m] the solvers accept: above it a "converged" answer means nothing.
 TOL_MAX: float = 1e-6
+#: The defaults of :meth:`SmarPod.dgm` (its warm fast path compares its arguments with these objects).
+_THESIS, _RELATIVE, _DGM_TOL = "thesis", "relative", 1e-15
 
 
 def _tol(value: Any, name: str = "tol") -> float:
@@ -457,10 +459,10 @@ class SmarPod:
         guess: object = None,
         *,
         select: str | None = None,
-        convention: str = "thesis",
+        convention: str = _THESIS,
         pivot: ArrayLike | None = None,
-        pivot_mode: str = "relative",
-        tol: float = 1e-15,
+        pivot_mode: str = _RELATIVE,
+        tol: float = _DGM_TOL,
         check_travel: bool = True,
     ) -> DGMResult:
         """Direct geometric model: platform pose from the six actuator values (:mod:`smarpod_pin.dgm`).
@@ -479,6 +481,13 @@ class SmarPod:
         Returns:
             :class:`~smarpod_pin.dgm.DGMResult` (pose, q, residual, iterations, feasible, mode).
         """
+        if (  # the warm call with every default (a control loop's): one compiled call, if it serves
+            select is None and pivot is None and check_travel is True and tol is _DGM_TOL
+            and convention is _THESIS and pivot_mode is _RELATIVE and self._ideal_sensors
+        ):  # (identity with the defaults: any other object, even an equal one, takes the checked path)
+            res = self._dgm.warm(q_active, guess)
+            if res is not None:
+                return res
         options = PoseOptions.make(convention, pivot, pivot_mode)
         ct = flag("check_travel", check_travel)
         if not self._ideal_sensors:

@@ -62,6 +62,32 @@ def test_without_python_headers_a_plain_library_is_opened(cache, monkeypatch, ne
     assert cbuild.status(lib).endswith((".so", ".dylib"))
 
 
+EXTENSION = """
+static PyObject *twice(PyObject *self, PyObject *x)
+{
+    return PyFloat_FromDouble(FACTOR * PyFloat_AsDouble(x));
+}
+static PyMethodDef METHODS[] = {{"twice", twice, METH_O, NULL}, {NULL, NULL, 0, NULL}};
+static struct PyModuleDef MODULE = {PyModuleDef_HEAD_INIT, "_smarpod_ext_probe", NULL, -1, METHODS,
+                                    NULL, NULL, NULL, NULL};
+PyMODINIT_FUNC PyInit__smarpod_ext_probe(void) { return PyModule_Create(&MODULE); }
+"""
+
+
+def test_an_extension_is_built_as_written_and_needs_the_python_headers(cache, monkeypatch, needs_compiler):
+    src = cache / "ext_probe.c"
+    src.write_text(EXTENSION)
+    lib = cbuild.CLibrary("ext_probe", "", (src,), "#include <Python.h>\n#define FACTOR 2.0", extension=True)
+    ffi, mod = cbuild._load(lib)  # the module itself, no cffi
+    assert ffi is None and mod.twice(1.25) == 2.5 and mod.__name__ == "_smarpod_ext_probe"
+    assert cbuild.status(lib).startswith("ext_probe: built, ")
+    monkeypatch.setattr(cbuild, "_api_mode", lambda: False)  # no Python.h
+    assert cbuild._load(lib) is None
+    assert "the Python headers are not installed" in cbuild.status(lib)
+    with pytest.raises(cbuild.BuildError, match=r"needs the Python headers \(Python.h\)"):
+        cbuild.build(lib)
+
+
 def test_a_failed_build_falls_back_and_is_not_retried(cache, capsys, needs_compiler):
     lib = _library(cache, "double twice(double x) { return x +; }\n", "broken")
     assert cbuild._load(lib) is None

@@ -316,7 +316,7 @@ def write_rows(res: DGMBatchResult, rows: slice | NDArray, out: NDArray, iterati
 # checks of every value, option checks, rotation matrix) are skipped. The objects are
 # the same as the checked constructors give (tests/test_dgm.py compares them).
 _POSE_FIELDS = ("x", "y", "z", "rx", "ry", "rz", "convention", "pivot", "pivot_mode", "_R")
-_FAST_POSE = tuple(f.name for f in fields(Pose)) == _POSE_FIELDS
+FAST_POSE = tuple(f.name for f in fields(Pose)) == _POSE_FIELDS
 
 
 def new_result(
@@ -347,7 +347,7 @@ def new_pose(
     ``Pose.__post_init__`` would compute). Falls back to the checked constructor for
     non-finite values (which raises) or if :class:`Pose` has other fields than expected.
     """
-    if not _FAST_POSE or not math.isfinite(x + y + z + rx + ry + rz):
+    if not FAST_POSE or not math.isfinite(x + y + z + rx + ry + rz):
         return Pose(x, y, z, rx, ry, rz, options.convention, options.pivot, options.pivot_mode)
     p = object.__new__(Pose)
     p.__dict__.update(

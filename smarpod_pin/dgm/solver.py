@@ -11,20 +11,26 @@ the Python path).
 Speed
 -----
 The warm call (:meth:`DGMSolver.track`: checks, lines, Newton, placement, residual,
-feasibility, mode and pose) is a few hundred float operations. Results and poses of the
-hot path are built without re-validating what the solver computed itself
-(:func:`~smarpod_pin.dgm.result.new_result`). ``benchmarks/bench_dgm.py`` prints the
-figures of both paths.
+feasibility, mode and pose) is a few hundred float operations, about 0.4 us in C. Results and
+poses of the hot path are built without re-validating what the solver computed itself
+(:func:`~smarpod_pin.dgm.result.new_result`); where the CPython extension
+:data:`~smarpod_pin.compiled.DGM_TRACK` loads (``csrc/dgm_track.c``), one C call reads the
+actuator array, solves and builds the result objects (:meth:`DGMSolver.track`, and
+:meth:`DGMSolver.warm`, the default warm call ``SmarPod.dgm`` takes), several times faster than
+the cffi kernel with its result built in Python. ``benchmarks/bench_dgm.py`` prints the figures
+of every path.
 
-State: nothing is written after construction, and every call allocates its own output
-buffer, so one solver serves any number of threads; it pickles (the kernel is a module
-global, not an attribute).
+State: nothing is written after construction but the lazily looked-up kernels (the same for
+every thread), and every call allocates its own output buffer, so one solver serves any number
+of threads; it pickles (the kernels, the extension's bound function and the C pointers are
+dropped, and looked up again in the other process).
 """
 
 from __future__ import annotations
 
 import threading
 from collections.abc import Callable, Sequence
+from functools import partial
 from typing import Any
 
 import numpy as np
@@ -32,11 +38,11 @@ import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
 from ..assembly import Assembly
-from ..compiled import DGM, Kernels, for_chunks, kernels, native_rows, pose_codes
+from ..compiled import DGM, DGM_TRACK, Kernels, for_chunks, kernels, native_rows, pose_codes
 from ..exceptions import ConvergenceError, InvalidInputError
 from ..leg_maps import LegAffineMaps
 from ..limits import Limits
-from ..pose import DEFAULT_POSE_OPTIONS, PoseOptions
+from ..pose import DEFAULT_POSE_OPTIONS, Pose, PoseOptions
 from . import newton as _newton
 from . import placement, rows
 from .equations import MAX_ITER, TOL, DGMEquations
@@ -51,7 +57,7 @@ from .kernel_layout import (
     SINGULAR,
 )
 from .kernel_layout import MAX_ITER as MAX_ITER_CODE
-from .result import DGMBatchResult, DGMResult, batch_result, new_pose, new_result
+from .result import FAST_POSE, DGMBatchResult, DGMResult, batch_result, new_pose, new_result
 
 
 def kernel_module() -> Kernels | None:
@@ -85,6 +91,11 @@ def _newton_buffers(kern: Kernels) -> tuple[Any, Any]:
     return bufs[1], bufs[2]
 
 
+def _no_warm(q_active: ArrayLike, guess: object) -> None:
+    """:meth:`DGMSolver.warm` where the compiled function does not load: always the general path."""
+    return None
+
+
 class DGMSolver(DGMEquations):
     """The DGM of one robot: Newton in the passive values and the pose recovery.
 
@@ -116,8 +127,9 @@ class DGMSolver(DGMEquations):
         self._default_codes = pose_codes(DEFAULT_POSE_OPTIONS, self._e0f)
 
     def __getstate__(self) -> dict[str, Any]:
-        # Without the C pointer of the constants (it means nothing in another process).
-        return {k: v for k, v in self.__dict__.items() if k != "_Kp"}
+        # Without the C pointer of the constants and the loaded extension's function (they mean
+        # nothing in another process; looked up again there on the first call).
+        return {k: v for k, v in self.__dict__.items() if k not in ("_Kp", "_track_fn", "warm")}
 
     @property
     def uses_kernel(self) -> bool:
@@ -136,6 +148,47 @@ class DGMSolver(DGMEquations):
             return None
         got = self.__dict__["_Kp"] = (kern, kern.ptr(self._K))
         return got
+
+    def _track_one(self) -> tuple[Any, tuple[Any, ...], tuple[Any, ...]] | None:
+        """``(module, ctx, default options)`` of the compiled warm DGM
+        (:data:`smarpod_pin.compiled.DGM_TRACK`, ``csrc/dgm_track.c``), or ``None`` where it does
+        not load (then the cffi kernel or the Python path runs): looked up once per solver."""
+        got = self.__dict__.get("_track_fn", False)
+        if got is not False:
+            return got
+        ext = None if self._kernel_choice is False or not FAST_POSE else kernels(DGM_TRACK)
+        got = None
+        if ext is not None:
+            ctx = (self._K, DGMResult, Pose, self.frame)
+            got = (ext.lib, ctx, self._track_options(DEFAULT_POSE_OPTIONS))
+        self.__dict__["_track_fn"] = got
+        return got
+
+    def warm(self, q_active: ArrayLike, guess: object) -> DGMResult | None:
+        """The default warm DGM from a previous result, when the compiled function serves it.
+
+        What :func:`smarpod_pin.dgm.selection.solve` returns for ``guess`` a :class:`DGMResult`
+        and every other argument at its default (``select="track"``, :data:`TOL`,
+        :data:`MAX_ITER`, the default pose options, travel checked): Newton from the guess's
+        passive values, in one call of ``warm_one`` (``csrc/dgm_track.c``). ``None`` in every
+        other case (no compiled function, another guess, Newton failed, bad actuator values:
+        the caller's general path then runs, and falls back or raises the typed error).
+
+        The first call binds ``warm_one`` to this solver's constants as the instance's own
+        ``warm`` (a :func:`functools.partial`, dropped when the solver pickles), so that later
+        calls go straight to C.
+        """
+        one = self._track_one()
+        if one is None:
+            self.__dict__["warm"] = _no_warm
+            return None
+        ext, ctx, default = one
+        fn = self.__dict__["warm"] = partial(ext.warm_one, ctx, TOL, MAX_ITER, default)
+        return fn(q_active, guess)
+
+    def _track_options(self, options: PoseOptions) -> tuple[Any, ...]:
+        """``opts`` of ``track_one``: ``options``, its kernel codes and its three fields."""
+        return (options, *self._pose_codes(options), options.convention, options.pivot, options.pivot_mode)
 
     # -- Newton and the result, compiled or in Python --------------------------------------
     def newton(
@@ -367,6 +420,20 @@ class DGMSolver(DGMEquations):
             ShapeError, NonFiniteInputError, ActuatorLimitError: bad actuator values
                 (as :meth:`actuators`).
         """
+        one = self._track_one()
+        if one is not None:
+            ext, ctx, default = one
+            opts = default if options is DEFAULT_POSE_OPTIONS else self._track_options(options)
+            res = ext.track_one(
+                ctx, q_active, s0[0], s0[1], s0[2], tol, max_iter, check_travel, require_certificate, opts
+            )
+            if res is None or type(res) is DGMResult:
+                return res
+            if res is not NotImplemented:  # NON_FINITE or OUT_OF_TRAVEL: actuators() names the values
+                self.actuators(q_active, check_travel)
+                raise InvalidInputError(f"DGM kernel rejected q_active (status {res})")  # unreachable
+            # NotImplemented: q_active is not a native float array (3, 2) or (6,), or the pose is
+            # not finite: the cffi kernel's path converts it, or raises the typed error
         got = self._kernels()
         if got is None:
             qa = self.actuators(q_active, check_travel)
