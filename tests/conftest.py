@@ -11,8 +11,16 @@ from types import ModuleType
 
 import numpy as np
 import pytest
+from hypothesis import settings
 
 from smarpod_pin import SmarPod
+
+# Hypothesis draws the same examples on every run and every machine (the README's test command
+# gives one verdict, CI included); `pytest --hypothesis-profile=explore --hypothesis-seed=N` draws
+# new ones, to look for more input classes that crash (the four property-based test files).
+settings.register_profile("repeatable", derandomize=True)
+settings.register_profile("explore", derandomize=False)
+settings.load_profile("repeatable")
 
 # The virtual controller reads its configuration file from the environment; the tests set their own.
 os.environ.pop("SMARPOD_PIN_CONFIG", None)
