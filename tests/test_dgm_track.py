@@ -19,12 +19,12 @@ from dataclasses import fields
 import numpy as np
 import pytest
 from conftest import random_poses_within_travel
+from test_dgm import _perturbed_robot
 
 from smarpod_pin import ActuatorLimitError, NonFiniteInputError, Pose, SmarPod
 from smarpod_pin.compiled import DGM_TRACK, kernels
 from smarpod_pin.dgm import DGMResult, DGMSolver, solve
 from smarpod_pin.dgm.equations import TOL
-from smarpod_pin.geometry import Geometry, LegDeviation
 from smarpod_pin.pose import DEFAULT_POSE_OPTIONS, PoseOptions
 
 BITWISE = 0.0  # the paths do the same float operations (see the module docstring)
@@ -64,20 +64,9 @@ def _assert_same(a: DGMResult | None, b: DGMResult | None) -> None:
         assert _state(a) == _state(b)
 
 
-def _perturbed() -> SmarPod:
-    rng = np.random.default_rng(5)
-    devs = tuple(
-        LegDeviation.from_vector(np.concatenate([
-            rng.normal(0, 50e-6, 3), rng.normal(0, 2e-3, 6), rng.normal(0, 1e-2, 2), rng.normal(0, 50e-6, 3)
-        ]))
-        for _ in range(3)
-    )
-    return SmarPod(Geometry.nominal().with_deviations(devs, name="perturbed"))
-
-
 @pytest.mark.parametrize("which", ["nominal", "perturbed"])
 def test_three_paths_agree_bitwise(extension, robot, which):
-    bot = robot if which == "nominal" else _perturbed()
+    bot = robot if which == "nominal" else _perturbed_robot()
     ext, cffi, py = _solvers(bot)
     P = random_poses_within_travel(bot, 400, seed=21)
     Q = bot.igm_batch(P)
