@@ -25,10 +25,10 @@ How it is built
 - **Safely**: each build runs in a fresh temporary folder inside the cache and its result
   is renamed into place (:func:`os.replace`, atomic), so concurrent processes never load
   a half-written file; a failed build leaves a ``.failed`` note with the compiler's
-  message, and later processes do not retry it (``python -m smarpod_pin.cbuild`` does).
-- **Ahead of time**: ``python -m smarpod_pin.cbuild`` builds every registered library not
-  built yet (a failed one again; ``--force``: all) and prints where (``--status`` only
-  reports); ``SMARPOD_PIN_COMPILED=0`` disables compiled code altogether (the Python and
+  message, and later processes do not retry it (``smarpod-pin kernels`` does).
+- **Ahead of time**: ``smarpod-pin kernels`` (or ``python -m smarpod_pin.cbuild``) builds every
+  registered library not built yet (a failed one again; ``--force``: all) and prints where
+  (``--status`` only reports); ``SMARPOD_PIN_COMPILED=0`` disables compiled code altogether (the Python and
   numpy paths run).
 
 Calls through cffi release the GIL, so threads over disjoint row ranges run in parallel.
@@ -328,7 +328,7 @@ def _load(lib: CLibrary) -> tuple[Any, Any] | None:
         except BuildError as exc:
             first = str(exc).splitlines()[-1] if str(exc) else "unknown error"
             print(f"smarpod-pin: the C kernels '{lib.name}' did not compile ({first}); the numpy paths "
-                  f"run instead (same results). `python -m smarpod_pin.cbuild` retries.", file=sys.stderr)
+                  f"run instead (same results). `smarpod-pin kernels` retries.", file=sys.stderr)
             return None
     try:
         return _open(lib, api, module, path)

@@ -529,6 +529,12 @@ def cmd_virtual_lib(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_kernels(args: argparse.Namespace) -> int:
+    from .cbuild import main as build_kernels
+
+    return build_kernels(["--status"] * args.status + ["--force"] * args.force)
+
+
 #: A negative number as a value, exponent included (``--rz-deg -1e-5``): argparse before Python 3.13
 #: takes ``-1e-5`` for an option.
 NEGATIVE_NUMBER = re.compile(r"^-(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?$|^-(inf|infinity|nan)$", re.I)
@@ -577,7 +583,7 @@ _UNUSED = _Unused()
 #: The subcommands, in the order of the help.
 COMMANDS: tuple[str, ...] = (
     "demo", "igm", "dgm", "reachable", "clearance", "path", "tilt-range", "workspace", "calibrate",
-    "dimensions", "sensitivity", "compare-geometry", "preview", "serve", "virtual-lib",
+    "dimensions", "sensitivity", "compare-geometry", "preview", "serve", "virtual-lib", "kernels",
 )
 
 
@@ -719,6 +725,12 @@ def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
                    help="cache root (default: $SMARPOD_PIN_CACHE, else $XDG_CACHE_HOME/smarpod-pin)")
     p.add_argument("--force", action="store_true", help="build again even if the cache holds a build")
     p.set_defaults(func=cmd_virtual_lib)
+
+    p = add("kernels", "build the compiled kernels not built yet, and say where each one is (exit 1 if one "
+                       "fails)")
+    p.add_argument("--status", action="store_true", help="only say what is built, where, or why not")
+    p.add_argument("--force", action="store_true", help="build every one again")
+    p.set_defaults(func=cmd_kernels)
     return parser
 
 

@@ -1,11 +1,12 @@
 """The package's C kernels (:mod:`smarpod_pin.cbuild`) and how a call chooses them.
 
-Three libraries, each built on its first use (or ahead: ``python -m smarpod_pin.cbuild``)
+Four libraries, each built on its first use (or ahead: ``smarpod-pin kernels``)
 and loaded in about a millisecond afterwards: :data:`POSE` (the IGM, the Jacobians, the
 rotule offsets, the singularity measures; ``csrc/pose.c``), :data:`DGM` (Newton, the
-placement and the pose of the DGM; ``csrc/dgm.c``) and :data:`COLLISION` (the exact
-collision tests; ``csrc/collision.c``). Each has a numpy (batch) and a Python (single
-call) twin that gives the same floats.
+placement and the pose of the DGM; ``csrc/dgm.c``), :data:`DGM_TRACK` (the warm single DGM as
+one CPython function; ``csrc/dgm_track.c``) and :data:`COLLISION` (the exact collision tests;
+``csrc/collision.c``). Each has a numpy (batch) and a Python (single call) twin that gives the
+same floats.
 
 ``compiled=None`` (the default everywhere) runs the C kernel when it builds or is in the
 cache, the twin otherwise; ``True`` requires it (``ImportError`` without a C compiler),
@@ -172,8 +173,8 @@ def kernels(library: CLibrary, compiled: bool | None = None) -> Kernels | None:
     kern = _KERNELS[name]
     if compiled and kern is None:
         raise ImportError(
-            f"the compiled '{name}' kernels need a C compiler (cc, gcc or clang; see `python -m "
-            "smarpod_pin.cbuild --status`)"
+            f"the compiled '{name}' kernels need a C compiler (cc, gcc or clang; see `smarpod-pin "
+            "kernels --status`)"
         )
     return kern
 

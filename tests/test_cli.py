@@ -235,3 +235,32 @@ def test_a_command_line_builds_the_subcommands_it_names_only():
     with contextlib.redirect_stderr(err), pytest.raises(SystemExit):
         main(["bogus"])
     assert "invalid choice: 'bogus'" in err.getvalue() and "virtual-lib" in err.getvalue()
+
+
+def test_kernels_builds_into_the_cache_and_says_where(tmp_path):
+    """`kernels` builds every library not built yet into the cache and says where (one line each);
+    `--status` builds nothing; without a compiler each line says so (exit 0: nothing failed)."""
+    import os
+
+    from smarpod_pin import cbuild, compiled
+
+    env = {**os.environ, cbuild.CACHE_ENV: str(tmp_path)}
+    names = list(cbuild.REGISTRY)
+    assert {"pose", "dgm", "dgm_track", "collision"} <= set(names) and compiled.DGM_TRACK.extension
+    cli = [sys.executable, "-m", "smarpod_pin", "kernels"]
+    status = subprocess.run([*cli, "--status"], capture_output=True, text=True, env=env, check=True)
+    lines = status.stdout.splitlines()
+    assert [line.split(":")[0] for line in lines] == names
+    if cbuild.compiler() is None:
+        assert all(line.endswith("no C compiler") for line in lines)
+        return
+    # an extension needs the Python headers; without them it is said not built, and never tried
+    skipped = [n for n in names if cbuild.REGISTRY[n].extension and not cbuild._api_mode()]
+    for name, line in zip(names, lines):
+        assert ("the Python headers are not installed" if name in skipped else ": not built yet (") in line
+    built = subprocess.run(cli, capture_output=True, text=True, env=env, check=True)
+    for name, line in zip(names, built.stdout.splitlines()):
+        assert name in skipped or ": built, " + str(tmp_path) in line, built.stdout
+    assert built.stderr.count("compiled in") == len(names) - len(skipped)
+    again = subprocess.run(cli, capture_output=True, text=True, env=env, check=True)
+    assert again.stdout == built.stdout and again.stderr == ""  # nothing to build the second time
