@@ -130,7 +130,15 @@ class Pose:
             object.__setattr__(self, name, real(name, getattr(self, name), "rad", lo=-a, hi=a))
         # Convention, pivot mode and pivot: checked (and the pivot normalised) as PoseOptions does.
         object.__setattr__(self, "pivot", PoseOptions(self.convention, self.pivot, self.pivot_mode).pivot)
-        object.__setattr__(self, "_R", rotations.matrix(self.rx, self.ry, self.rz, self.convention))
+
+    def __getattr__(self, name: str) -> NDArray:
+        # The rotation matrix is made on first use (rotations.matrix of the angles), then kept: a
+        # pose that is only read, printed, compared or pickled never pays for it.
+        if name == "_R":
+            R = rotations.matrix(self.rx, self.ry, self.rz, self.convention)
+            object.__setattr__(self, "_R", R)
+            return R
+        raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
 
     # -- construction ------------------------------------------------------------------
     @classmethod

@@ -109,3 +109,20 @@ def test_mm_deg_constructor_is_explicit():
     p = Pose.from_mm_deg(1, 2, 3, 4, 5, 6)
     np.testing.assert_allclose(p.as_array(), [1e-3, 2e-3, 3e-3, *np.radians([4, 5, 6])], atol=1e-18)
     np.testing.assert_allclose(p.to_mm_deg(), [1, 2, 3, 4, 5, 6], atol=1e-12)
+
+
+def test_the_rotation_matrix_is_made_on_first_use():
+    import pickle
+
+    for conv in ("thesis", "smaract"):
+        p = Pose(1e-4, 0.0, -1e-3, 0.02, -0.01, 0.05, conv)
+        assert "_R" not in vars(p)  # not made by the constructor
+        fresh = pickle.loads(pickle.dumps(p))
+        expected = rotations.matrix(0.02, -0.01, 0.05, conv)
+        assert p.rotation.tolist() == expected.tolist() and "_R" in vars(p)  # made once, then kept
+        assert p._R is vars(p)["_R"]
+        again = pickle.loads(pickle.dumps(p))  # with it, or without (fresh): the same pose
+        assert again == fresh == p
+        assert again.rotation.tolist() == fresh.rotation.tolist() == expected.tolist()
+    with pytest.raises(AttributeError, match="'Pose' object has no attribute 'nothing'"):
+        Pose().nothing  # noqa: B018 - the lookup is the test

@@ -1,7 +1,7 @@
 /* The warm DGM as one CPython function: track() of dgm.c (concatenated before this file) called
  * on the caller's actuator buffer, and its result built as the DGMResult and Pose objects the
  * Python path builds (smarpod_pin.dgm.result.new_result, new_pose): the same fields, the same
- * floats. A CPython extension module of its own (_smarpod_dgm_track), built and loaded by
+ * floats (but the pose's rotation matrix, which the Pose makes on first use). A CPython extension module of its own (_smarpod_dgm_track), built and loaded by
  * smarpod_pin.cbuild (smarpod_pin.compiled.DGM_TRACK); called by DGMSolver.track and .warm
  * (smarpod_pin.dgm.solver).
  *
@@ -23,7 +23,7 @@
 static PyObject *EMPTY;
 static PyObject *K_RESIDUAL, *K_ITERATIONS, *K_FEASIBLE, *K_MODE, *K_JOINTS, *K_PLATFORM, *K_OPTIONS,
     *K_FRAME, *K_POSE, *K_X, *K_Y, *K_Z, *K_RX, *K_RY, *K_RZ, *K_CONVENTION, *K_PIVOT,
-    *K_PIVOT_MODE, *K_R;
+    *K_PIVOT_MODE;
 
 static PyObject *float_tuple(const double *v, int n)
 {
@@ -113,22 +113,18 @@ static PyObject *track_one(PyObject *self, PyObject *const *args, Py_ssize_t nar
     for (int i = 0; i < 6; i++)
         if (!isfinite(p[i]))
             Py_RETURN_NOTIMPLEMENTED;
-    npy_intp dims[2] = {3, 3};
-    PyObject *R = PyArray_SimpleNew(2, dims, NPY_DOUBLE);
-    if (R == NULL)
-        return NULL;
-    memcpy(PyArray_DATA((PyArrayObject *)R), out + OUT_POSE_R, 9 * sizeof(double));
     PyObject *options = PyTuple_GET_ITEM(opts, 0), *convention = PyTuple_GET_ITEM(opts, 6),
              *pivot = PyTuple_GET_ITEM(opts, 7), *pivot_mode = PyTuple_GET_ITEM(opts, 8);
-    PyObject *pose_keys[10] = {K_X, K_Y, K_Z, K_RX, K_RY, K_RZ, K_CONVENTION, K_PIVOT, K_PIVOT_MODE, K_R};
+    /* no _R: the pose makes its rotation matrix on first use (Pose.__getattr__) */
+    PyObject *pose_keys[9] = {K_X, K_Y, K_Z, K_RX, K_RY, K_RZ, K_CONVENTION, K_PIVOT, K_PIVOT_MODE};
     Py_INCREF(convention);
     Py_INCREF(pivot);
     Py_INCREF(pivot_mode);
-    PyObject *pose_values[10] = {
+    PyObject *pose_values[9] = {
         PyFloat_FromDouble(p[0]), PyFloat_FromDouble(p[1]), PyFloat_FromDouble(p[2]), PyFloat_FromDouble(p[3]),
-        PyFloat_FromDouble(p[4]), PyFloat_FromDouble(p[5]), convention, pivot, pivot_mode, R,
+        PyFloat_FromDouble(p[4]), PyFloat_FromDouble(p[5]), convention, pivot, pivot_mode,
     };
-    PyObject *pose = new_instance(PyTuple_GET_ITEM(ctx, 2), 10, pose_keys, pose_values);
+    PyObject *pose = new_instance(PyTuple_GET_ITEM(ctx, 2), 9, pose_keys, pose_values);
     if (pose == NULL)
         return NULL;
     PyObject *frame = PyTuple_GET_ITEM(ctx, 3);
@@ -202,7 +198,7 @@ PyMODINIT_FUNC PyInit__smarpod_dgm_track(void)
         || !intern(&K_POSE, "pose") || !intern(&K_X, "x") || !intern(&K_Y, "y") || !intern(&K_Z, "z")
         || !intern(&K_RX, "rx") || !intern(&K_RY, "ry") || !intern(&K_RZ, "rz")
         || !intern(&K_CONVENTION, "convention") || !intern(&K_PIVOT, "pivot")
-        || !intern(&K_PIVOT_MODE, "pivot_mode") || !intern(&K_R, "_R"))
+        || !intern(&K_PIVOT_MODE, "pivot_mode"))
         return NULL;
     return PyModule_Create(&MODULE);
 }
