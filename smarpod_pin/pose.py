@@ -20,7 +20,8 @@ is ``E`` at home.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -93,6 +94,24 @@ def _home(e_home: ArrayLike) -> NDArray:
     return length_array("e_home", e_home, (3,), "(3,) [m]: the robot's home_position")
 
 
+class _Rotation:
+    """``Pose._R``: the rotation matrix (3, 3) of the pose's angles (:func:`~smarpod_pin.rotations.matrix`),
+    made on first use and kept: a pose that is only read, printed, compared or pickled never pays
+    for it.
+
+    Stored with ``object.__setattr__`` as an ordinary attribute, which then shadows this
+    (non-data) descriptor. Not ``functools.cached_property``, whose ``__dict__`` write, nor
+    ``__getattr__``, whose hook, would slow every later attribute read of the pose.
+    """
+
+    def __get__(self, pose: Pose | None, owner: type | None = None) -> Any:
+        if pose is None:
+            return self
+        R = rotations.matrix(pose.rx, pose.ry, pose.rz, pose.convention)
+        object.__setattr__(pose, "_R", R)
+        return R
+
+
 @dataclass(frozen=True)
 class Pose:
     """Platform displacement from home.
@@ -120,7 +139,6 @@ class Pose:
     convention: str = "thesis"
     pivot: tuple[float, float, float] | None = None
     pivot_mode: str = "relative"
-    _R: NDArray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         t, a = MAX_TRANSLATION, MAX_ANGLE
@@ -131,14 +149,7 @@ class Pose:
         # Convention, pivot mode and pivot: checked (and the pivot normalised) as PoseOptions does.
         object.__setattr__(self, "pivot", PoseOptions(self.convention, self.pivot, self.pivot_mode).pivot)
 
-    def __getattr__(self, name: str) -> NDArray:
-        # The rotation matrix is made on first use (rotations.matrix of the angles), then kept: a
-        # pose that is only read, printed, compared or pickled never pays for it.
-        if name == "_R":
-            R = rotations.matrix(self.rx, self.ry, self.rz, self.convention)
-            object.__setattr__(self, "_R", R)
-            return R
-        raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
+    _R = _Rotation()
 
     # -- construction ------------------------------------------------------------------
     @classmethod

@@ -315,7 +315,7 @@ def write_rows(res: DGMBatchResult, rows: slice | NDArray, out: NDArray, iterati
 # (frozen: one object.__setattr__ per field) and Pose.__post_init__ (float and finite
 # checks of every value, option checks, rotation matrix) are skipped. The objects are
 # the same as the checked constructors give (tests/test_dgm.py compares them).
-_POSE_FIELDS = ("x", "y", "z", "rx", "ry", "rz", "convention", "pivot", "pivot_mode", "_R")
+_POSE_FIELDS = ("x", "y", "z", "rx", "ry", "rz", "convention", "pivot", "pivot_mode")
 FAST_POSE = tuple(f.name for f in fields(Pose)) == _POSE_FIELDS
 
 
