@@ -75,9 +75,6 @@ class LibraryBuildError(SmarPodError):
         self.output = output
         super().__init__(reason)
 
-    def __str__(self) -> str:
-        return self.reason
-
 
 @dataclass(frozen=True)
 class Interpreter:
@@ -318,9 +315,8 @@ def build_library(folder: str | os.PathLike[str] | None = None, *, force: bool =
 
     interp = Interpreter.current()
     root = (Path(folder).expanduser() if folder is not None else cache_root()).resolve()
-    source = c_source()
-    key = _key(interp, __version__, [cdef(), source, _HOST_C, init_code(interp, __version__),
-                                     api.header(), cffi.__version__])
+    source, declarations, init, header = c_source(), cdef(), init_code(interp, __version__), api.header()
+    key = _key(interp, __version__, [declarations, source, _HOST_C, init, header, cffi.__version__])
     final = root / "libsmarpod" / key
     if not force and (final / SONAME).is_file():
         return final
@@ -333,9 +329,9 @@ def build_library(folder: str | os.PathLike[str] | None = None, *, force: bool =
     with cbuild.staging(final.parent, f".{key}.") as tmp:
         ffi = cffi.FFI()
         ffi.embedding_api("")  # the exported functions are the wrappers of c_source()
-        ffi.cdef(cdef())
+        ffi.cdef(declarations)
         ffi.set_source(MODULE, source)
-        ffi.embedding_init_code(init_code(interp, __version__))
+        ffi.embedding_init_code(init)
         module_c = tmp / f"{MODULE}.c"
         with contextlib.redirect_stdout(io.StringIO()):  # cffi says "generating ..."
             ffi.emit_c_code(str(module_c))
@@ -343,7 +339,7 @@ def build_library(folder: str | os.PathLike[str] | None = None, *, force: bool =
         host_c.write_text(_HOST_C, encoding="utf-8")
         _compile(tmp, interp, cc, module_c, host_c)
         (tmp / LINKNAME).symlink_to(SONAME)
-        (tmp / HEADER).write_text(api.header(), encoding="utf-8")
+        (tmp / HEADER).write_text(header, encoding="utf-8")
         info = {"smarpod_pin": __version__, "python": interp.version, "executable": interp.executable,
                 "libpython": "shared" if interp.shared else "static", "libpython_path": interp.libpython,
                 "site_dirs": list(interp.site_dirs), "cffi": cffi.__version__, "compiler": cc}
