@@ -218,7 +218,6 @@ def _pose(args: list[str], usage: str) -> smarpod.Pose:
 class _Line:
     """One parsed line in the context it runs in."""
 
-    word: str
     args: list[str]
     rest: str  # the text after the command word, leading blanks removed
     session: Session
@@ -421,7 +420,7 @@ def prepare(line: str, session: Session, host: Host) -> Call:
     if spec is None:
         return Call(word, _ANSWER_NOW, _refused(ErrorCode.FEATURE_UNAVAILABLE))
     mode, fn = spec
-    parsed = _Line(word, tail.split(), text[len(head):].lstrip(" \t"), session, host,
+    parsed = _Line(tail.split(), text[len(head):].lstrip(" \t"), session, host,
                    host.units[session.unit].handle)
 
     def run() -> list[str]:
