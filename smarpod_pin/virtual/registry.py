@@ -331,22 +331,18 @@ def locators() -> list[str]:
         return first + [loc for loc in _bindings if loc not in first]
 
 
-def _codes() -> tuple[set[int], bool]:
-    """The model codes configured, and whether some locator takes any code."""
-    cfg = _config()
+def _codes(cfg: Config) -> tuple[set[int], bool]:
+    """The model codes configured (``cfg`` and :func:`configure`), and whether some locator takes any code."""
     with _lock:
         bound = list(_bindings.values())
-    codes = {b.model for b in bound if b.model is not None}
-    codes |= {s.model for s in cfg.all_settings() if s.model is not None}
-    any_code = cfg.listed is None and cfg.defaults.model is None
-    if not any_code:
-        any_code = any(s.model is None for s in cfg.all_settings())
-    return codes, any_code
+    settings = cfg.all_settings()  # [defaults] without a [locators] table
+    codes = {m for m in [*(b.model for b in bound), *(s.model for s in settings)] if m is not None}
+    return codes, any(s.model is None for s in settings)
 
 
 def models() -> list[int]:
     """``GetModels``: the virtual model code and every configured one, sorted."""
-    codes, _ = _codes()
+    codes, _ = _codes(_config())
     return sorted({VIRTUAL_MODEL, *codes})
 
 
@@ -356,9 +352,9 @@ def model_name(model: int) -> str | None:
     :data:`VIRTUAL_MODEL` and the codes a locator takes whatever its model (no ``model``
     configured) are named by the default geometry; a configured code by its locator's geometry.
     """
-    codes, any_code = _codes()
+    cfg = _config()
+    codes, any_code = _codes(cfg)
     if model in codes:
-        cfg = _config()
         with _lock:
             bound = [b for b in _bindings.values() if b.model == model]
         if bound:
@@ -369,7 +365,7 @@ def model_name(model: int) -> str | None:
             if s.model == model:
                 return f"{_geometry(s).name} (virtual, smarpod_pin{', ' + loc if loc else ''})"
     if model == VIRTUAL_MODEL or any_code:
-        return f"{_geometry(_config().defaults).name} (virtual, smarpod_pin)"
+        return f"{_geometry(cfg.defaults).name} (virtual, smarpod_pin)"
     return None
 
 
