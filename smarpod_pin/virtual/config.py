@@ -160,10 +160,6 @@ class Config:
         """The settings of every locator the file names (the defaults when it names none)."""
         return [self.defaults] if self.locators is None else list(self.locators.values())
 
-    def describe(self, key: str) -> str:
-        """``path [key]`` for a message."""
-        return f"{self.path} [{key}]" if key else str(self.path)
-
 
 #: No configuration: every well-formed locator opens the nominal robot, no scene, real time.
 NO_CONFIG = Config(None)

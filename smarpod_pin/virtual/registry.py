@@ -315,12 +315,6 @@ def unconfigure(locator: str | None = None) -> None:
             _forget(_bindings.pop(gone, None))
 
 
-def binding(locator: str) -> Binding | None:
-    """The binding of ``locator`` by :func:`configure`, or ``None``."""
-    with _lock:
-        return _bindings.get(locator)
-
-
 # -- what the interface asks -----------------------------------------------------------------------
 def locators() -> list[str]:
     """``FindSystems``: the configuration's locators (``"sim:"`` when it lists none), then those
