@@ -32,6 +32,7 @@ from smarpod_pin.virtual.clib import build
 
 TIMER_C = r"""
 #include <stdio.h>
+#include <stdlib.h>
 #include <time.h>
 #include "SmarPod.h"
 static double now(void) {
@@ -50,7 +51,7 @@ int main(int argc, char **argv) {
     printf("%.9g %.9g\n", best_pose, best_status);
     return Smarpod_Close(id);
 }
-""".replace("#include <time.h>", "#include <stdlib.h>\n#include <time.h>")
+"""
 
 
 class _Pose(ctypes.Structure):
