@@ -10,6 +10,8 @@ from .._validate import real
 
 #: Longest real wait [s] of one blocking step: a blocked call looks again at least this often.
 WAIT_SLICE: float = 0.05
+#: Largest ``time_scale`` [real s per virtual s] (a virtual second lasts at most this long).
+MAX_TIME_SCALE: float = 1000.0
 
 
 class VirtualClock:
@@ -39,7 +41,7 @@ class VirtualClock:
 
     @staticmethod
     def _check(value: float) -> float:
-        return real("time_scale", value, "real s per virtual s", lo=0.0, hi=1000.0)
+        return real("time_scale", value, "real s per virtual s", lo=0.0, hi=MAX_TIME_SCALE)
 
     def _now(self) -> float:
         if self._scale == 0.0:

@@ -61,6 +61,7 @@ from .._validate import path_arg
 from ..exceptions import ConfigFileError, GeometryFileError
 from ..geometry import Geometry, did_you_mean, kind_of, nesting_too_deep, read_toml, shown
 from ..scene import Scene
+from .clocks import MAX_TIME_SCALE  # the limit VirtualClock checks
 
 #: The environment variable that names the configuration file.
 ENV_VAR: str = "SMARPOD_PIN_CONFIG"
@@ -70,8 +71,6 @@ SCHEMA_VERSION: int = 1
 MAX_LOCATOR_LENGTH: int = 1023
 #: Largest model code (an unsigned 32-bit integer).
 MAX_MODEL: int = 0xFFFF_FFFF
-#: Largest ``time_scale`` [real s per virtual s] (as :class:`~smarpod_pin.virtual.VirtualClock`).
-MAX_TIME_SCALE: float = 1000.0
 #: ``geometry = "nominal"``: the packaged nominal geometry.
 NOMINAL: str = "nominal"
 #: ``scene = "none"``: no scene.
