@@ -54,8 +54,8 @@ class Binding:
 
     Attributes:
         locator: The locator.
-        robot: The robot (its own scene unless ``scene`` is given).
-        scene: The scene.
+        robot: The robot, with its scene (:func:`configure` applies a scene given with it).
+        scene: The scene, given without a robot (applied to the configuration's robot).
         time_scale: The devices' clock ``time_scale`` (real s per virtual s) when opened.
         model: The model code ``Open`` must be given.
     """
@@ -235,7 +235,7 @@ def _resolve(locator: str) -> Resolved:
     """What ``Open`` of ``locator`` gets, or a refusal (``NO_SYSTEMS_FOUND``, ``SYSTEM_CONFIGURATION``)."""
     cfg, b, s = _lookup_settings(locator)
     if b is not None and b.robot is not None:
-        robot = b.robot if b.scene is None else b.robot.with_scene(b.scene)
+        robot = b.robot  # its scene applied already (configure)
     else:
         try:
             robot = _build(s if b is None or b.scene is None else Settings(s.geometry, b.scene))
