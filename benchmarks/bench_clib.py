@@ -28,6 +28,7 @@ from _timing import best_of, fmt_time, print_rows
 
 import smarpod_pin.virtual as virtual
 import smarpod_pin.virtual.smarpod as smarpod
+from smarpod_pin import cbuild
 from smarpod_pin.virtual.clib import build
 
 TIMER_C = r"""
@@ -69,7 +70,7 @@ def from_c(folder: Path, number: int) -> tuple[float, float]:
     with tempfile.TemporaryDirectory() as tmp:
         src, exe = Path(tmp) / "timer.c", Path(tmp) / "timer"
         src.write_text(TIMER_C)
-        subprocess.run([build.compiler() or "cc", "-O2", f"-I{folder}", str(src), "-o", str(exe),
+        subprocess.run([cbuild.compiler() or "cc", "-O2", f"-I{folder}", str(src), "-o", str(exe),
                         f"-L{folder}", "-lsmarpod"], check=True, timeout=120)
         env = dict(os.environ, LD_LIBRARY_PATH=str(folder))
         out = subprocess.run([str(exe), str(number)], env=env, capture_output=True, text=True, timeout=300,
@@ -143,7 +144,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--number", type=int, default=20000, help="calls per timed loop")
     args = parser.parse_args()
-    if build.compiler() is None:
+    if cbuild.compiler() is None:
         sys.exit("no C compiler: the library cannot be built")
     virtual.configure("sim:", time_scale=1.0)
     print_rows(results(args.number))

@@ -33,12 +33,13 @@ from conftest import virtual_devices
 import smarpod_pin
 import smarpod_pin.virtual as virtual
 import smarpod_pin.virtual.smarpod as smarpod
+from smarpod_pin import cbuild
 from smarpod_pin.virtual.clib import api, build
 from smarpod_pin.virtual.smarpod import ErrorCode, MoveStatus, Pose
 
 ROOT = Path(__file__).resolve().parents[1]
 SMARPOD_PIN = Path(sys.executable).with_name("smarpod-pin")
-needs_cc = pytest.mark.skipif(build.compiler() is None,
+needs_cc = pytest.mark.skipif(cbuild.compiler() is None,
                               reason="no C compiler (cc or gcc): .ci/run installs Debian's gcc")
 
 
@@ -55,7 +56,7 @@ def _values(p) -> np.ndarray:
 
 @pytest.fixture(scope="module")
 def lib_dir() -> Path:
-    if build.compiler() is None:
+    if cbuild.compiler() is None:
         pytest.skip("no C compiler (cc or gcc): .ci/run installs Debian's gcc")
     return build.build_library()  # the session's cache (conftest): the build the docs load too
 
@@ -397,7 +398,7 @@ def test_deprecated_functions(lib):
 
 # -- C programs and other processes --------------------------------------------------------------
 def _compile(source: Path, exe: Path, lib_dir: Path, *extra: str) -> None:
-    subprocess.run([build.compiler() or "cc", "-Wall", "-Wextra", "-Werror", f"-I{lib_dir}", str(source),
+    subprocess.run([cbuild.compiler() or "cc", "-Wall", "-Wextra", "-Werror", f"-I{lib_dir}", str(source),
                     "-o", str(exe), *extra], check=True, timeout=120)
 
 
@@ -476,7 +477,7 @@ def test_a_python_host_loads_it_by_name_and_shares_its_interpreter(lib_dir):
 # -- the build -----------------------------------------------------------------------------------
 @needs_cc
 def test_virtual_lib_builds_once_per_version_and_interpreter(tmp_path, monkeypatch):
-    env = dict(os.environ, **{build.CACHE_ENV: str(tmp_path / "cache")})
+    env = dict(os.environ, **{cbuild.CACHE_ENV: str(tmp_path / "cache")})
     cmd = [str(SMARPOD_PIN), "virtual-lib"]
     first = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=300)
     assert first.returncode == 0, first.stderr
@@ -516,7 +517,7 @@ def test_concurrent_builds_do_not_corrupt_each_other(tmp_path):
 
 
 def test_without_a_compiler_virtual_lib_says_so_in_one_line(tmp_path):
-    env = dict(os.environ, PATH=str(tmp_path), CC="", **{build.CACHE_ENV: str(tmp_path / "cache")})
+    env = dict(os.environ, PATH=str(tmp_path), CC="", **{cbuild.CACHE_ENV: str(tmp_path / "cache")})
     run = subprocess.run([str(SMARPOD_PIN), "virtual-lib"], env=env, capture_output=True, text=True,
                          timeout=120)
     assert run.returncode == 2 and run.stdout == ""

@@ -49,7 +49,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ... import cbuild
-from ...cbuild import CACHE_ENV, cache_root, compiler
+from ...cbuild import cache_root, compiler
 from ...exceptions import SmarPodError
 from . import api
 
@@ -358,7 +358,6 @@ def build_library(folder: str | os.PathLike[str] | None = None, *, force: bool =
 
 
 __all__ = [
-    "CACHE_ENV",
     "HEADER",
     "LINKNAME",
     "MODULE",
@@ -367,8 +366,6 @@ __all__ = [
     "LibraryBuildError",
     "build_library",
     "c_source",
-    "cache_root",
     "cdef",
-    "compiler",
     "init_code",
 ]
