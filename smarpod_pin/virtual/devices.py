@@ -257,7 +257,6 @@ class _Verdict:
 
     profile: Profile | None = None
     q_start: NDArray | None = None
-    code: ErrorCode = ErrorCode.POSE_UNREACHABLE
     reason: str = ""
     violation: Any = None
 
@@ -497,9 +496,7 @@ class VirtualDevice:
         vmax = self.robot.actuator_max_speed
         with contextlib.suppress(SmarPodError):  # a robot the checks refuse: nothing to warm
             self.robot.reachable(near)
-            check_path = getattr(self.robot, "check_path", None)
-            if check_path is not None:
-                check_path(home, near)
+            self.robot.check_path(home, near)
             self._profile(home, near, vmax, None)
             self.robot.igm(home)
             self._to_user(home)
@@ -982,11 +979,7 @@ class VirtualDevice:
         if not reach.ok:
             return _Verdict(reason=f"target {_fmt(plan.user)} {reach}")
         if plan.check_path:
-            check_path = getattr(self.robot, "check_path", None)
-            if check_path is None:
-                return _Verdict(code=ErrorCode.FEATURE_UNAVAILABLE, reason="this smarpod_pin has no path "
-                                "check (SmarPod.check_path); set Property.SIM_CHECK_PATH to 0")
-            check = check_path(plan.start, plan.target, min_clearance=plan.clearance)
+            check = self.robot.check_path(plan.start, plan.target, min_clearance=plan.clearance)
             if not check.ok:
                 return _Verdict(violation=check.first_violation)
         return _Verdict(profile=self._profile(plan.start, plan.target, plan.speed, plan.acceleration),
@@ -1010,7 +1003,7 @@ class VirtualDevice:
                             f"the reachable set at fraction {v.fraction:.6g}, pose {where}: "
                             + "; ".join(str(r) for r in v.reasons))
             else:
-                r = Refusal(verdict.code, verdict.reason)
+                r = Refusal(ErrorCode.POSE_UNREACHABLE, verdict.reason)
             self._record(now, "refuse", f"{r.code.name}: {r.message}")
             raise r
         profile = verdict.profile
