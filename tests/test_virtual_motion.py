@@ -16,12 +16,10 @@ from conftest import virtual_devices
 
 import smarpod_pin.virtual as virtual
 import smarpod_pin.virtual.smarpod as smarpod
-from smarpod_pin import Cylinder, Scene, SmarPod, Sphere
+from smarpod_pin import Cylinder, Scene, Sphere
 from smarpod_pin import Pose as ModelPose
 from smarpod_pin.virtual.smarpod import Error, ErrorCode, MoveStatus, Pose, Property
 
-needs_check_path = pytest.mark.skipif(not hasattr(SmarPod, "check_path"),
-                                      reason="check_path not available yet")
 DEG = math.pi / 180
 
 
@@ -87,7 +85,6 @@ def test_unreachable_moves_are_refused_and_nothing_moves():
     assert "tilt" in ei.value.message
 
 
-@needs_check_path
 def test_a_move_through_a_collision_is_refused_naming_the_first_violation(pin_scene):
     virtual.configure("sim:chamber", scene=pin_scene, time_scale=0)
     h = _ready("sim:chamber")
@@ -115,7 +112,6 @@ def test_a_move_through_a_collision_is_refused_naming_the_first_violation(pin_sc
     assert smarpod.GetPose(h).positionX == pytest.approx(4e-3, abs=1e-15)
 
 
-@needs_check_path
 def test_min_clearance_property(pin_scene):
     virtual.configure("sim:chamber", scene=pin_scene, time_scale=0)
     h = _ready("sim:chamber")
@@ -128,7 +124,6 @@ def test_min_clearance_property(pin_scene):
     assert ei.value.code == ErrorCode.POSE_UNREACHABLE and "clearance" in ei.value.message
 
 
-@needs_check_path
 def test_move_refuses_exactly_the_paths_the_model_refuses(pin_scene):
     """Random moves in the pin's scene: ``Move`` refuses a move iff ``robot.check_path`` does, and
     names its first violation."""
