@@ -15,11 +15,11 @@ from dataclasses import dataclass
 from ..codes import API_VERSION, HOLDTIME_INFINITE, ErrorCode, MoveStatus
 from ..smarpod import MAX_LOCATOR as _MAX_LOCATOR
 
-#: Default buffer sizes of the header's notes (``FindSystems``; the locator and the model list).
-FIND_SYSTEMS_BUFFER: int = 256
-LOCATOR_BUFFER: int = 1024
 #: The longest locator ``Smarpod_Open`` takes [characters] (a locator buffer, less its ``NUL``).
 MAX_LOCATOR: int = _MAX_LOCATOR
+#: Default buffer sizes of the header's notes (``FindSystems``; the locator and the model list).
+FIND_SYSTEMS_BUFFER: int = 256
+LOCATOR_BUFFER: int = MAX_LOCATOR + 1
 #: The largest handle of the deprecated interface (``SMARPOD_MAX_ID``).
 MAX_ID: int = 7
 #: Prefix of the Python twin (cffi ``extern "Python"``) of each exported C function.
