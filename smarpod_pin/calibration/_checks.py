@@ -5,8 +5,9 @@ real ``int`` or ``float``, never a bool or a string; a flag is ``True`` or ``Fal
 calibration's own kinds of argument are checked here: its objects (a
 :class:`~.measurements.MeasurementSet` where measurements go: a file path is refused with the
 function that reads it), sequences of names and glob patterns (a bare string, which Python would
-iterate letter by letter, is refused), row selections, labels, seeds, and the tolerances (a
-measurement set is checked by :func:`.measurements.measurement_set`).
+iterate letter by letter, is refused), row selections, labels, seeds, and the numbers in (0, 1)
+(tolerances and probabilities; a measurement set is checked by
+:func:`.measurements.measurement_set`).
 """
 
 from __future__ import annotations
@@ -62,8 +63,8 @@ def seed(name: str, value: Any) -> int:
     return integer(name, value, lo=0)
 
 
-def rtol(name: str, value: Any) -> float:
-    """A relative tolerance in (0, 1) [-]."""
+def fraction(name: str, value: Any) -> float:
+    """A number in (0, 1) [-]: a relative tolerance, a probability."""
     return real(name, value, "(dimensionless)", lo=0.0, hi=1.0, lo_open=True, hi_open=True)
 
 

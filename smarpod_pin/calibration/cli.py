@@ -134,15 +134,16 @@ def add_subparser(subparsers: Any, **kwargs: Any) -> argparse.ArgumentParser:
 def _check(args: argparse.Namespace) -> None:
     """The numbers' ranges, as :func:`~smarpod_pin.calibration.identification.identify` checks them (typed
     errors naming the option: exit 2, one line), before any file is read."""
-    from .._validate import integer, positive, real
+    from .._validate import integer, positive
+    from ._checks import fraction
     from .identification import MAX_ITER
 
-    real("--rank-rtol", args.rank_rtol, "(dimensionless)", lo=0.0, hi=1.0, lo_open=True, hi_open=True)
+    fraction("--rank-rtol", args.rank_rtol)
     positive("--step-tol-sigma", args.step_tol_sigma, "standard deviations")
     integer("--max-iter", args.max_iter, lo=1, hi=MAX_ITER)
     if args.loss_scale_sigma is not None:
         positive("--loss-scale-sigma", args.loss_scale_sigma, "standard deviations")
-    real("--outlier-alpha", args.outlier_alpha, "(dimensionless)", lo=0.0, hi=1.0, lo_open=True, hi_open=True)
+    fraction("--outlier-alpha", args.outlier_alpha)
     integer("--cv-folds", args.cv_folds, lo=2, hi=1000)
     if args.sensor_model:
         from ..sensors import SensorSpec

@@ -40,8 +40,7 @@ from ..exceptions import ArgumentTypeError, CalibrationError, OutOfRangeError, S
 from ..pose import poses_in_range, rigid_motions
 from ..progress import tqdm
 from ..robot import SmarPod
-from ._checks import function, instance, strings
-from ._checks import rtol as check_rtol
+from ._checks import fraction, function, instance, strings
 from .identifiability import RANK_RTOL, Identifiability, analyse
 from .identification import nominal_sensitivity
 from .measurements import MeasurementSet
@@ -261,7 +260,7 @@ def d_optimal(
     distinct = flag("distinct", distinct)
     progress = flag("progress", progress)
     n = integer("n", n, lo=1, hi=K if distinct else None)
-    rtol = check_rtol("rtol", rtol)
+    rtol = fraction("rtol", rtol)
     if identifiable is not None:
         identifiable = strings("identifiable", identifiable, "parameter names")
         if not identifiable:

@@ -38,8 +38,7 @@ from numpy.typing import NDArray
 
 from .._validate import finite_array
 from ..exceptions import CalibrationError
-from ._checks import instance
-from ._checks import rtol as check_rtol
+from ._checks import fraction, instance
 from .parameters import ParameterSet
 
 #: Default relative threshold on the singular values of the scaled Jacobian.
@@ -133,7 +132,7 @@ def analyse(jacobian: NDArray, params: ParameterSet, rtol: float = RANK_RTOL) ->
         CalibrationError: nothing identifiable.
     """
     instance("params", params, ParameterSet, "a ParameterSet")
-    rtol = check_rtol("rtol", rtol)
+    rtol = fraction("rtol", rtol)
     n = len(params)
     J = finite_array("jacobian", jacobian, (None, n), f"(m, {n}) [1/unit of each parameter]")
     Js = J * params.typical

@@ -128,7 +128,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.special import gammaincinv
 
-from .._validate import finite_array, flag, integer, option, path_arg, positive, real
+from .._validate import finite_array, flag, integer, option, path_arg, positive
 from ..assembly import urdf_files
 from ..atomic import write_text
 from ..blas import blas_threads as _blas_threads
@@ -137,8 +137,7 @@ from ..geometry import Geometry
 from ..robot import SmarPod
 from ..rotations import angles
 from ..sensors import SensorModel, SensorModelError, SensorSpec
-from ._checks import instance, strings, text
-from ._checks import rtol as check_rtol
+from ._checks import fraction, instance, strings, text
 from ._checks import seed as check_seed
 from .identifiability import RANK_RTOL, Identifiability, analyse
 from .kinematics import KinematicsEvaluator
@@ -439,7 +438,7 @@ class Problem:
                 (singular values about :math:`|\theta|\, s_1`), as weak as they are misleading.
             params: Candidates other than the problem's (same base and references).
         """
-        rtol = check_rtol("rtol", rtol)
+        rtol = fraction("rtol", rtol)
         option("at", at, ("nominal", "base"))
         ps = self.parameters if params is None else instance("params", params, ParameterSet, "a ParameterSet")
         use = self.nominal_parameters(ps) if at == "nominal" else ps
@@ -765,8 +764,7 @@ class CalibrationResult:
 
         measurements = measurement_set("measurements", measurements)
         robust = flag("robust", robust)
-        alpha = self.outlier_alpha if outlier_alpha is None else real(
-            "outlier_alpha", outlier_alpha, lo=0.0, hi=1.0, lo_open=True, hi_open=True)
+        alpha = self.outlier_alpha if outlier_alpha is None else fraction("outlier_alpha", outlier_alpha)
         if not len(measurements):
             raise CalibrationError("no validation measurements")
         # the fit's references, and its held quantities (those of the data beyond the candidates)
@@ -1094,7 +1092,7 @@ def identify(
     estimate = strings("estimate", estimate, "glob patterns of parameter names")
     fix = strings("fix", fix, "glob patterns of parameter names")
     parameters = instance("parameters", parameters, ParameterSet, "a ParameterSet", optional=True)
-    rtol = check_rtol("rtol", rtol)
+    rtol = fraction("rtol", rtol)
     tol = positive("tol", tol, "standard deviations")
     max_iter = integer("max_iter", max_iter, lo=1, hi=MAX_ITER)
     progress = flag("progress", progress)
@@ -1111,7 +1109,7 @@ def identify(
     option("sensor_selection", sensor_selection, SELECTIONS)
     option("gauge", gauge, ("auto", "none"))
     option("robust_scale", robust_scale, SCALES)
-    alpha = real("outlier_alpha", outlier_alpha, lo=0.0, hi=1.0, lo_open=True, hi_open=True)
+    alpha = fraction("outlier_alpha", outlier_alpha)
     folds = integer("cv_folds", cv_folds, lo=2, hi=1000)
     seed = check_seed("seed", seed)
     if loss_scale is not None:  # checked even without a loss: a bad value is a bad request

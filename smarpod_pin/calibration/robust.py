@@ -68,6 +68,7 @@ from scipy.special import gammainccinv, ndtri
 
 from .._validate import finite_array, integer, positive, real, real_array
 from ..exceptions import CalibrationError, InvalidInputError, ResidualScaleConvergenceError, ShapeError
+from ._checks import fraction
 from .solver import SCALES, LMResult, Loss, levenberg_marquardt
 
 #: Consistency factor of the MAD for normal residuals, :math:`1/\Phi^{-1}(3/4)`.
@@ -112,7 +113,7 @@ def scale_range(size: int, level: float = SCALE_LEVEL) -> tuple[float, float]:
     r"""Two-sided ``level`` range of :math:`\hat s/\sigma` from ``size`` normal residuals:
     :math:`1 \pm z\,\kappa/\sqrt{n}` (module docstring)."""
     size = integer("size", size, lo=1)
-    level = real("level", level, "(dimensionless)", lo=0.0, hi=1.0, lo_open=True, hi_open=True)
+    level = fraction("level", level)
     half = float(ndtri(0.5 + level / 2.0)) * MAD_SPREAD / math.sqrt(max(1, size))
     return max(0.0, 1.0 - half), 1.0 + half
 
@@ -121,7 +122,7 @@ def outlier_threshold(m: int, rows: int, alpha: float, scale: float = 1.0) -> fl
     r""":math:`s^2\,\chi^2_m(1 - \alpha/N)`: the squared whitened norm beyond which one of ``rows`` rows of
     ``m`` residuals is an outlier (module docstring) [-]."""
     m, rows = integer("m", m, lo=1), integer("rows", rows, lo=1)
-    alpha = real("alpha", alpha, "(dimensionless)", lo=0.0, hi=1.0, lo_open=True, hi_open=True)
+    alpha = fraction("alpha", alpha)
     scale = positive("scale", scale, "stated sigmas")
     return scale**2 * float(2.0 * gammainccinv(m / 2.0, alpha / rows))
 
