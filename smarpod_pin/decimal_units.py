@@ -5,8 +5,8 @@ A file in millimetres holds decimals; the library holds SI floats. Converting in
 of the floats are then not the conversion of any float in mm: no text would read back to
 them. So the readers of the scene TOML (:mod:`smarpod_pin.scene`) and of the measurement
 JSON (:mod:`smarpod_pin.calibration.measurements`) convert in decimal arithmetic
-(:func:`to_si`: the decimal as written times the unit's factor, exactly, rounded once to the
-nearest float), and their writers write, for each SI float, the shortest decimal that
+(:func:`to_si`: the decimal as written, :func:`as_decimal`, times the unit's factor, exactly,
+rounded once to the nearest float), and their writers write, for each SI float, the shortest decimal that
 :func:`to_si` reads back to it exactly (:func:`exact_text`): a round trip is the identity.
 
 The factors are decimals: :data:`MM`, :data:`UM`, :data:`NM`, :data:`ONE` exactly, and
@@ -35,6 +35,14 @@ DEG = CONTEXT.divide(PI, 180)
 URAD = Decimal("0.000001")
 
 
+def as_decimal(v: int | float | Decimal) -> Decimal:
+    """A number of a parsed file as the decimal written: a decimal or an int as it is, a float (a
+    reader that parsed it as one) as its shortest ``repr``, the decimal that reads back to it."""
+    if isinstance(v, Decimal):
+        return v
+    return Decimal(repr(v)) if isinstance(v, float) else Decimal(v)
+
+
 def to_si(d: Decimal, factor: Decimal) -> float:
     """``d`` (in a unit) times ``factor`` (SI per unit), rounded once to the nearest float."""
     return float(CONTEXT.multiply(d, factor))
@@ -55,4 +63,5 @@ def exact_text(x: float, factor: Decimal) -> str:
     return literal(exact(x, factor))
 
 
-__all__ = ["CONTEXT", "DEG", "MM", "NM", "ONE", "PI", "UM", "URAD", "exact", "exact_text", "to_si"]
+__all__ = ["CONTEXT", "DEG", "MM", "NM", "ONE", "PI", "UM", "URAD", "as_decimal", "exact", "exact_text",
+           "to_si"]

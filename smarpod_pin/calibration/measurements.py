@@ -519,7 +519,7 @@ def _finite_number(v: Any) -> bool:
 
 def _si(v: int | float | Decimal, factor: Decimal, where: str, rd: _Reader) -> float:
     """``v`` (a unit) times ``factor`` (SI per unit), exact (one rounding); finite or refused."""
-    x = du.to_si(v if isinstance(v, Decimal) else Decimal(repr(v) if isinstance(v, float) else v), factor)
+    x = du.to_si(du.as_decimal(v), factor)
     if not math.isfinite(x):
         raise rd.fail(where, f"must be a finite number, got {_show(v)}", v)
     return x
