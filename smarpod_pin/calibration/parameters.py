@@ -461,9 +461,8 @@ class ParameterSet:
         return ParameterSet.from_names(self.base, names, self._typical(), self.sensors, self.nuisance)
 
     def with_base(self, base: Geometry, sensors: SensorModel | None = None) -> ParameterSet:
-        """The same names, sensor terms and nuisance on another base geometry (and sensor coefficients)."""
-        instance("base", base, Geometry, "a Geometry")
-        instance("sensors", sensors, SensorModel, "a SensorModel", optional=True)
+        """The same names, sensor terms and nuisance on another base geometry (and sensor coefficients);
+        the arguments checked by :meth:`from_names`."""
         return ParameterSet.from_names(base, self.names, self._typical(),
                                        self.sensors if sensors is None else sensors, self.nuisance)
 
@@ -496,8 +495,8 @@ class ParameterSet:
         return g
 
     def geometry(self, theta: ArrayLike, name: str | None = None) -> Geometry:
-        """The base geometry with the estimated deviations and sensor coefficients set to ``theta`` (n,)."""
-        text("name", name, optional=True)
+        """The base geometry with the estimated deviations and sensor coefficients set to ``theta`` (n,)
+        (``name`` checked by :meth:`geometry_of_full`)."""
         return self.geometry_of_full(self.full_vector(theta), name=name)
 
     def corrections(self, theta: ArrayLike) -> NDArray:
