@@ -188,9 +188,12 @@ def block_scales(r: NDArray, groups: NDArray, kinds: Sequence[str], dof_factor: 
                  stated: Sequence[dict[str, float]] | None = None) -> tuple[ResidualScale, ...]:
     """The :class:`ResidualScale` of each block: ``groups`` (m,) gives each residual's block in ``kinds``
     (``stated``: each block's stated sigmas, :func:`stated_sigmas`)."""
-    return tuple(ResidualScale(k, mad_scale(r[groups == b], dof_factor), int(np.sum(groups == b)),
-                               {} if stated is None else dict(stated[b]))
-                 for b, k in enumerate(kinds))
+    out = []
+    for b, k in enumerate(kinds):
+        part = r[groups == b]
+        out.append(ResidualScale(k, mad_scale(part, dof_factor), part.size,
+                                 {} if stated is None else dict(stated[b])))
+    return tuple(out)
 
 
 def stated_sigmas(meas: Any) -> dict[str, float]:
