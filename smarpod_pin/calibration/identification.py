@@ -773,7 +773,7 @@ class CalibrationResult:
         _, J, cal = prob.evaluate(self.theta, ps, jacobian=True)
         _, _, base = prob.evaluate(self.start, ps, jacobian=False)
         inflation = np.einsum("ij,ij->i", J @ self.covariance, J)  # diag(J C J^T) per residual
-        stated = {m.kind: stated_sigmas(m.meas) for m in prob.models}
+        stated = {m.kind: stated_sigmas(m.meas) for m in prob.models} if robust else None
         return validation_of(cal, base, inflation, measurements.source, robust, alpha, stated)
 
     def parameter_lines(self) -> list[str]:
