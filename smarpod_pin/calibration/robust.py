@@ -156,9 +156,8 @@ class ResidualScale:
         return lo <= self.scale <= hi
 
     def stated_text(self) -> str:
-        """The stated sigmas, e.g. ``"1 um, 20 urad, actuators 1 nm"``."""
-        unit = {"translation_um": "um", "rotation_urad": "urad", "sigma_um": "um", "actuator_nm": "nm"}
-        return ", ".join(f"{'actuators ' if k == 'actuator_nm' else ''}{v:.3g} {unit[k]}"
+        """The stated sigmas, e.g. ``"1 um, 20 urad, actuators 1 nm"`` (each key ends with its unit)."""
+        return ", ".join(f"{'actuators ' if k == 'actuator_nm' else ''}{v:.3g} {k.rsplit('_', 1)[1]}"
                          for k, v in self.stated.items())
 
     def line(self) -> str:

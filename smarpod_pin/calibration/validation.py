@@ -119,11 +119,9 @@ def _robust_figures(kind: str, values: NDArray) -> dict[str, float]:
     return {name: robust_rms(values[:, cols]) * f for name, cols, f in FIGURES[kind]}
 
 
-_UNITS = {"rms_translation_um": "um", "rms_rotation_urad": "urad", "rms_um": "um"}
-
-
 def _text(figures: dict[str, float]) -> str:
-    return ", ".join(f"{k[4:].split('_')[0]} {v:.4g} {_UNITS[k]}" for k, v in figures.items())
+    """``"translation 1.2 um, rotation 20 urad"``: each key ``rms_<what>_<unit>``."""
+    return ", ".join(f"{k[4:].split('_')[0]} {v:.4g} {k.rsplit('_', 1)[1]}" for k, v in figures.items())
 
 
 @dataclass(frozen=True)
