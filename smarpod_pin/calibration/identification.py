@@ -1100,8 +1100,6 @@ def identify(
     urdf = None if urdf is None else path_arg("urdf", urdf)
     option("analyse_at", analyse_at, ("nominal", "base"))
     auto_fix = flag("auto_fix", auto_fix)
-    if blas_threads is not None:
-        integer("blas_threads", blas_threads, lo=1, hi=4096)
     if sensor_model is not None and not isinstance(sensor_model, str):
         sensor_model = strings("sensor_model", sensor_model, "sensor terms like 'poly:3'")
     loss = "none" if loss is None else loss
@@ -1116,7 +1114,7 @@ def identify(
         loss_scale = positive("loss_scale", loss_scale, "standard deviations")
     lossf = None if loss == "none" else Loss.make(loss, loss_scale)
     spec = SensorSpec.parse(sensor_model) if sensor_model is not None else SensorSpec()
-    with _blas_threads(blas_threads):
+    with _blas_threads(blas_threads):  # which checks blas_threads (an integer in [1, 4096])
         return _identify(measurements, base, estimate, fix, parameters, rtol, tol, max_iter, progress, name,
                          urdf, analyse_at, auto_fix, spec, sensor_selection, lossf, alpha, gauge, folds,
                          seed, robust_scale)
