@@ -243,7 +243,7 @@ def _summary(result: Any, out: Path, counts: dict[str, list[tuple[str, int]]], v
             "outlier_alpha": result.outlier_alpha, "outliers": outl,
             "residual_scale": {sc.kind: {"scale_sigma": sc.scale, "range": list(sc.range),
                                          "residuals": sc.size, "stated": sc.stated, "agrees": sc.agrees,
-                                         **({"note": sc.note()} if sc.note() else {})}
+                                         **({"note": note} if (note := sc.note()) else {})}
                                for sc in result.residual_scales},
             "scale_refreshes": result.scale_refreshes,
             "iterations": result.robust.iterations if result.robust is not None else 0,
