@@ -68,6 +68,7 @@ from scipy.special import gammainccinv, ndtri
 
 from .._validate import finite_array, integer, positive, real, real_array
 from ..exceptions import CalibrationError, InvalidInputError, ResidualScaleConvergenceError, ShapeError
+from ._checks import fraction
 from .solver import SCALES, LMResult, Loss, levenberg_marquardt
 
 #: Consistency factor of the MAD for normal residuals, :math:`1/\Phi^{-1}(3/4)`.
@@ -112,7 +113,7 @@ def scale_range(size: int, level: float = SCALE_LEVEL) -> tuple[float, float]:
     r"""Two-sided ``level`` range of :math:`\hat s/\sigma` from ``size`` normal residuals:
     :math:`1 \pm z\,\kappa/\sqrt{n}` (module docstring)."""
     size = integer("size", size, lo=1)
-    level = real("level", level, "(dimensionless)", lo=0.0, hi=1.0, lo_open=True, hi_open=True)
+    level = fraction("level", level)
     half = float(ndtri(0.5 + level / 2.0)) * MAD_SPREAD / math.sqrt(max(1, size))
     return max(0.0, 1.0 - half), 1.0 + half
 
@@ -121,7 +122,7 @@ def outlier_threshold(m: int, rows: int, alpha: float, scale: float = 1.0) -> fl
     r""":math:`s^2\,\chi^2_m(1 - \alpha/N)`: the squared whitened norm beyond which one of ``rows`` rows of
     ``m`` residuals is an outlier (module docstring) [-]."""
     m, rows = integer("m", m, lo=1), integer("rows", rows, lo=1)
-    alpha = real("alpha", alpha, "(dimensionless)", lo=0.0, hi=1.0, lo_open=True, hi_open=True)
+    alpha = fraction("alpha", alpha)
     scale = positive("scale", scale, "stated sigmas")
     return scale**2 * float(2.0 * gammainccinv(m / 2.0, alpha / rows))
 
@@ -155,9 +156,8 @@ class ResidualScale:
         return lo <= self.scale <= hi
 
     def stated_text(self) -> str:
-        """The stated sigmas, e.g. ``"1 um, 20 urad, actuators 1 nm"``."""
-        unit = {"translation_um": "um", "rotation_urad": "urad", "sigma_um": "um", "actuator_nm": "nm"}
-        return ", ".join(f"{'actuators ' if k == 'actuator_nm' else ''}{v:.3g} {unit[k]}"
+        """The stated sigmas, e.g. ``"1 um, 20 urad, actuators 1 nm"`` (each key ends with its unit)."""
+        return ", ".join(f"{'actuators ' if k == 'actuator_nm' else ''}{v:.3g} {k.rsplit('_', 1)[1]}"
                          for k, v in self.stated.items())
 
     def line(self) -> str:
@@ -187,9 +187,12 @@ def block_scales(r: NDArray, groups: NDArray, kinds: Sequence[str], dof_factor: 
                  stated: Sequence[dict[str, float]] | None = None) -> tuple[ResidualScale, ...]:
     """The :class:`ResidualScale` of each block: ``groups`` (m,) gives each residual's block in ``kinds``
     (``stated``: each block's stated sigmas, :func:`stated_sigmas`)."""
-    return tuple(ResidualScale(k, mad_scale(r[groups == b], dof_factor), int(np.sum(groups == b)),
-                               {} if stated is None else dict(stated[b]))
-                 for b, k in enumerate(kinds))
+    out = []
+    for b, k in enumerate(kinds):
+        part = r[groups == b]
+        out.append(ResidualScale(k, mad_scale(part, dof_factor), part.size,
+                                 {} if stated is None else dict(stated[b])))
+    return tuple(out)
 
 
 def stated_sigmas(meas: Any) -> dict[str, float]:
