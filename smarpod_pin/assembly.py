@@ -581,7 +581,7 @@ def _append_part(collision: pin.GeometryModel, visual: pin.GeometryModel, part: 
 
 
 def _leg_home(model: pin.Model) -> tuple[pin.Data, NDArray, NDArray]:
-    """The leg at ``q = 0``: its data, the rotule centre :math:`\rho` in ``L`` (3,) [m] and the unit
+    r"""The leg at ``q = 0``: its data, the rotule centre :math:`\rho` in ``L`` (3,) [m] and the unit
     joint axes in ``L`` (3, 3), rows radial, tangential, passive."""
     data = model.createData()
     pin.framesForwardKinematics(model, data, pin.neutral(model))
@@ -601,6 +601,14 @@ def dressed_leg(
     the socket excepted: it is the platform's), each placed on its joint so that at ``q = 0`` it
     is where the layout frame ``K`` (origin the rotule centre, axes of ``L``) puts it.
     """
+    return _dress(geometry, leg)[0]
+
+
+def _dress(
+    geometry: Geometry, leg: tuple[pin.Model, pin.GeometryModel, pin.GeometryModel]
+) -> tuple[tuple[pin.Model, pin.GeometryModel, pin.GeometryModel], NDArray, tuple[dims.Part, ...]]:
+    r""":func:`dressed_leg`, and what it derived on the way: the rotule centre :math:`\rho` in ``L``
+    (3,) [m] and the leg's parts (:func:`smarpod_pin.dimensions.leg_parts`, the socket included)."""
     model = leg[0].copy()
     d = geometry.dimensions
     idx = model.joints[len(JOINTS)].idx_q
@@ -611,13 +619,14 @@ def dressed_leg(
     frames = {j: next(i for i, f in enumerate(model.frames) if f.parentJoint == j and f.type == pin.BODY)
               for j in _LEG_BODY_JOINT.values()}
     collision, visual = pin.GeometryModel(), pin.GeometryModel()
-    for part in dims.leg_parts(d, geometry.home_height, axes):
+    parts = dims.leg_parts(d, geometry.home_height, axes)
+    for part in parts:
         if part.body == "platform":
             continue
         j = _LEG_BODY_JOINT[part.body]
         placement = data.oMi[j].actInv(pin.SE3(part.rotation, rho + part.centre))
         _append_part(collision, visual, part, part.name, j, frames[j], placement)
-    return model, collision, visual
+    return (model, collision, visual), rho, parts
 
 
 def _basis(geometry: Geometry, collision: pin.GeometryModel, parts: Sequence[dims.Part]
@@ -646,8 +655,12 @@ def build_assembly(
     ``leg``: :func:`dressed_leg` of the geometry and of :func:`load_leg` of ``urdf``, when the
     caller already has it (not modified).
     """
-    leg_model, leg_collision, leg_visual = dressed_leg(geometry, load_leg(urdf)) if leg is None else leg
-    _, rho, axes = _leg_home(leg_model)
+    if leg is None:  # dressed here: its rotule centre and parts as derived on the way
+        (leg_model, leg_collision, leg_visual), rho, parts = _dress(geometry, load_leg(urdf))
+    else:
+        leg_model, leg_collision, leg_visual = leg
+        _, rho, axes = _leg_home(leg_model)
+        parts = dims.leg_parts(geometry.dimensions, geometry.home_height, axes)
 
     E0 = geometry.home_position
     e = geometry.rotule_circumradius
@@ -685,7 +698,6 @@ def build_assembly(
         )
     _append_part(collision, visual, disc, PLATFORM_DISC, jp, fp, pin.SE3(disc.rotation, disc.centre))
     # the sockets, on the platform at the rotule points (without their deviations: micrometres)
-    parts = dims.leg_parts(d, geometry.home_height, axes)
     sock = next(p for p in parts if p.name == SOCKET)
     for name, phi, r in zip(geometry.leg_names, geometry.leg_azimuths, radial):
         Rz = rot_z(float(phi))
