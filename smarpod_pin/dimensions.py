@@ -188,6 +188,19 @@ ROTULE_PARTS: tuple[str, ...] = ("rotule_0", "rotule_neck_0")
 LIMIT_KEYS: dict[str, tuple[str, ...]] = {"passive": ("passive_travel",), "rotule_tilt": ("rotule_tilt_max",)}
 
 
+#: The unit a report shows a dimension of each kind in, and its factor [SI per unit].
+SHOWN_UNITS: dict[str, tuple[str, float]] = {"length": ("mm", _MM), "angle": ("deg", _DEG)}
+
+
+def value_text(key: str, value: float | tuple[float, ...]) -> str:
+    """The SI ``value`` of dimension ``key`` as reports show it, in mm or deg (:data:`SHOWN_UNITS`,
+    ``:g``): ``"4.62 mm"``, ``"[-7, 7] mm"``."""
+    unit, f = SHOWN_UNITS[SPEC[key].kind]
+    if isinstance(value, tuple):
+        return "[" + ", ".join(f"{v / f:g}" for v in value) + f"] {unit}"
+    return f"{value / f:g} {unit}"
+
+
 # -- derived values --------------------------------------------------------------------------
 @dataclass(frozen=True)
 class Socket:
@@ -418,6 +431,7 @@ __all__ = [
     "LIMIT_KEYS",
     "RAIL_TURN",
     "ROTULE_PARTS",
+    "SHOWN_UNITS",
     "SPEC",
     "SPECS",
     "STATUSES",
@@ -433,4 +447,5 @@ __all__ = [
     "rail_length",
     "socket",
     "tilt_from_socket",
+    "value_text",
 ]

@@ -37,13 +37,6 @@ def _geometry(args: argparse.Namespace) -> Geometry:
     return Geometry.nominal() if args.geometry is None else Geometry.from_file(args.geometry)
 
 
-def _shown(key: str, value: Any) -> tuple[str, float]:
-    unit, f = ("mm", _MM) if dims.SPEC[key].kind == "length" else ("deg", _DEG)
-    if isinstance(value, tuple):
-        return "[" + ", ".join(f"{v / f:g}" for v in value) + f"] {unit}", f
-    return f"{value / f:g} {unit}", f
-
-
 def cmd_dimensions(args: argparse.Namespace) -> int:
     """List the dimensions and what derives from them."""
     g = _geometry(args)
@@ -74,7 +67,7 @@ def cmd_dimensions(args: argparse.Namespace) -> int:
     width = max(len(k) for k in (*dims.KEYS, *derived))
     for k in dims.KEYS:
         q = g.quantities[f"dimensions.{k}"]
-        text, f = _shown(k, q.value)
+        text, (_, f) = dims.value_text(k, q.value), dims.SHOWN_UNITS[dims.SPEC[k].kind]
         plo, phi = dims.SPEC[k].plausible
         print(f"  {k:<{width}}  {text:<20} {q.status:<9} sizes {', '.join(dims.SPEC[k].sizes)}; "
               f"plausible {plo / f:g} .. {phi / f:g}; {q.source}")

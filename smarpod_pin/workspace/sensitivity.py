@@ -304,13 +304,6 @@ class Variant:
     error: str = ""
 
 
-def _value_text(key: str, value: float | tuple[float, ...]) -> str:
-    f, u = (1 / MM, "mm") if dims.SPEC[key].kind == "length" else (1 / DEG, "deg")
-    if isinstance(value, tuple):
-        return "[" + ", ".join(f"{v * f:g}" for v in value) + f"] {u}"
-    return f"{value * f:g} {u}"
-
-
 @dataclass(frozen=True, eq=False)
 class Study:
     """The verdicts of a geometry and of each assumed dimension varied (:func:`study`).
@@ -331,7 +324,7 @@ class Study:
     def rows(self) -> list[tuple[str, str, Verdicts | None, str]]:
         """``(dimension, value text, verdicts, error)``: the geometry's row first, then each variant's."""
         out: list[tuple[str, str, Verdicts | None, str]] = [("(the file's values)", "", self.nominal, "")]
-        out += [(v.key, _value_text(v.key, v.value), v.verdicts, v.error) for v in self.variants]
+        out += [(v.key, dims.value_text(v.key, v.value), v.verdicts, v.error) for v in self.variants]
         return out
 
     def markdown(self) -> str:
@@ -518,8 +511,8 @@ def comparison_text(c: Comparison) -> str:
     if c.changed:
         lines.append("dimensions that differ:")
         for key, qa, qb in c.changed:
-            lines.append(f"  {key}: {_value_text(key, qa.value)} ({qa.status}) -> "
-                         f"{_value_text(key, qb.value)} ({qb.status}; {qb.source})")
+            lines.append(f"  {key}: {dims.value_text(key, qa.value)} ({qa.status}) -> "
+                         f"{dims.value_text(key, qb.value)} ({qb.status}; {qb.source})")
     else:
         lines.append("no dimension differs")
     for label, v in (("first", a), ("second", b)):
