@@ -225,14 +225,15 @@ def _verdicts(ev: PoseEvaluator, axes: Sequence[str], sample: _Sample | None) ->
     res = ev.evaluate(sample.poses, collisions="none")
     labels = res.labels
     cols = _columns(labels)
-    inside = ~res.violated[:, cols["actuators"]].any(axis=1)
+    v = res.violated  # a property that builds a new array: read once (here and below)
+    inside = ~v[:, cols["actuators"]].any(axis=1)
     near = ev.evaluate(sample.poses[inside], collisions="all")
-    v = res.violated.copy()
-    v[inside] = near.violated
+    v_in = near.violated
+    v[inside] = v_in
     ok = np.zeros(len(v), dtype=bool)
     ok[inside] = near.ok
     n_in = int(inside.sum())
-    excluded = {k: float(v[inside][:, cols[k]].any(axis=1).mean()) if n_in else math.nan for k in LIMITS}
+    excluded = {k: float(v_in[:, cols[k]].any(axis=1).mean()) if n_in else math.nan for k in LIMITS}
     est = estimate_volume(ok, sample.box_volume, "sobol", "m^3 rad^3", sample.replicate)
     return Verdicts(tuple(str(r) for r in home.reasons), tuple(ranges), (est.value, est.error), n_in,
                     excluded, ok, v, labels)
