@@ -12,7 +12,7 @@ The rules, the same for every public function:
   are (N, 6) arrays. A tuple or array where a ``Pose`` is required is refused (build one
   with ``Pose(*values)`` or ``Pose.from_array(values)``);
 - a **length** or an **angle** is at most :data:`~smarpod_pin.bounds.MAX_LENGTH` [m] or
-  :data:`~smarpod_pin.bounds.MAX_ANGLE` [rad] in magnitude (:func:`length`, :func:`angle`,
+  :data:`~smarpod_pin.bounds.MAX_ANGLE` [rad] in magnitude (:func:`length`,
   :func:`length_array`, :func:`angle_array`), checked before any arithmetic that could
   overflow; a **direction** is a finite non-zero vector, normalised without overflow
   (:func:`direction`).
@@ -186,21 +186,16 @@ def path_arg(name: str, value: Any) -> Path:
     raise ArgumentTypeError(name, value, "a file path (str or pathlib.Path, without NUL characters)")
 
 
-def length(name: str, value: Any, *, positive: bool = False, hi: float = MAX_LENGTH) -> float:
-    """A length [m]: a finite real within +-``hi`` (default :data:`~smarpod_pin.bounds.MAX_LENGTH`),
-    or in ``(0, hi]`` with ``positive``.
+def length(name: str, value: Any, *, positive: bool = False) -> float:
+    """A length [m]: a finite real within +-:data:`~smarpod_pin.bounds.MAX_LENGTH`, or in
+    ``(0, MAX_LENGTH]`` with ``positive``.
 
     Raises:
         ArgumentTypeError, NonFiniteInputError, OutOfRangeError: as :func:`real`.
     """
     if positive:
-        return real(name, value, "m", lo=0.0, lo_open=True, hi=hi)
-    return real(name, value, "m", lo=-hi, hi=hi)
-
-
-def angle(name: str, value: Any, *, hi: float = MAX_ANGLE) -> float:
-    """An angle [rad]: a finite real within +-``hi`` (default :data:`~smarpod_pin.bounds.MAX_ANGLE`)."""
-    return real(name, value, "rad", lo=-hi, hi=hi)
+        return real(name, value, "m", lo=0.0, lo_open=True, hi=MAX_LENGTH)
+    return real(name, value, "m", lo=-MAX_LENGTH, hi=MAX_LENGTH)
 
 
 def within(name: str, arr: NDArray, bound: float, unit: str) -> NDArray:
@@ -227,8 +222,8 @@ def angle_array(name: str, value: ArrayLike, shape: Sequence[int | None], expect
     return within(name, finite_array(name, value, shape, expected), MAX_ANGLE, "rad")
 
 
-def direction(name: str, value: ArrayLike, size: int = 3) -> NDArray:
-    """A unit vector (``size``,) along ``value``: finite, not zero, normalised without overflow or
+def direction(name: str, value: ArrayLike) -> NDArray:
+    """A unit vector (3,) along ``value``: finite, not zero, normalised without overflow or
     underflow (scaled by its largest entry first), so ``(1e200, 1e200, 1e200)`` and
     ``(1e-300, 0, 0)`` are directions like any other.
 
@@ -236,7 +231,7 @@ def direction(name: str, value: ArrayLike, size: int = 3) -> NDArray:
         ArgumentTypeError, ShapeError, NonFiniteInputError: as :func:`finite_array`.
         OutOfRangeError: the zero vector (no direction).
     """
-    a = finite_array(name, value, (size,), f"({size},) [-], a direction")
+    a = finite_array(name, value, (3,), "(3,) [-], a direction")
     top = float(np.abs(a).max())
     if top == 0.0:
         raise OutOfRangeError(f"norm of {name}", 0.0, "(0, inf) (a direction: a non-zero vector)")

@@ -1,8 +1,8 @@
 """The largest magnitudes the model accepts: one bound per kind of quantity, checked where values enter.
 
 Every length and angle a public function takes is checked against these before any arithmetic
-(by the helpers of ``smarpod_pin._validate``: ``length``, ``angle``, ``length_array``,
-``angle_array``, ``direction``): a value beyond them is refused with
+(by the helpers of ``smarpod_pin._validate``: ``length``, ``length_array``, ``angle_array``,
+``direction``): a value beyond them is refused with
 :class:`~smarpod_pin.exceptions.OutOfRangeError` naming the argument, the value, the bound
 and the unit. Beyond them nothing is physically meaningful for a SmarPod in an SEM chamber,
 and the arithmetic would overflow (a squared 1e155 m is infinite) or lose every digit to
