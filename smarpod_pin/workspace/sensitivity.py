@@ -225,14 +225,15 @@ def _verdicts(ev: PoseEvaluator, axes: Sequence[str], sample: _Sample | None) ->
     res = ev.evaluate(sample.poses, collisions="none")
     labels = res.labels
     cols = _columns(labels)
-    inside = ~res.violated[:, cols["actuators"]].any(axis=1)
+    v = res.violated  # a property that builds a new array: read once (here and below)
+    inside = ~v[:, cols["actuators"]].any(axis=1)
     near = ev.evaluate(sample.poses[inside], collisions="all")
-    v = res.violated.copy()
-    v[inside] = near.violated
+    v_in = near.violated
+    v[inside] = v_in
     ok = np.zeros(len(v), dtype=bool)
     ok[inside] = near.ok
     n_in = int(inside.sum())
-    excluded = {k: float(v[inside][:, cols[k]].any(axis=1).mean()) if n_in else math.nan for k in LIMITS}
+    excluded = {k: float(v_in[:, cols[k]].any(axis=1).mean()) if n_in else math.nan for k in LIMITS}
     est = estimate_volume(ok, sample.box_volume, "sobol", "m^3 rad^3", sample.replicate)
     return Verdicts(tuple(str(r) for r in home.reasons), tuple(ranges), (est.value, est.error), n_in,
                     excluded, ok, v, labels)
@@ -304,13 +305,6 @@ class Variant:
     error: str = ""
 
 
-def _value_text(key: str, value: float | tuple[float, ...]) -> str:
-    f, u = (1 / MM, "mm") if dims.SPEC[key].kind == "length" else (1 / DEG, "deg")
-    if isinstance(value, tuple):
-        return "[" + ", ".join(f"{v * f:g}" for v in value) + f"] {u}"
-    return f"{value * f:g} {u}"
-
-
 @dataclass(frozen=True, eq=False)
 class Study:
     """The verdicts of a geometry and of each assumed dimension varied (:func:`study`).
@@ -331,7 +325,7 @@ class Study:
     def rows(self) -> list[tuple[str, str, Verdicts | None, str]]:
         """``(dimension, value text, verdicts, error)``: the geometry's row first, then each variant's."""
         out: list[tuple[str, str, Verdicts | None, str]] = [("(the file's values)", "", self.nominal, "")]
-        out += [(v.key, _value_text(v.key, v.value), v.verdicts, v.error) for v in self.variants]
+        out += [(v.key, dims.value_text(v.key, v.value), v.verdicts, v.error) for v in self.variants]
         return out
 
     def markdown(self) -> str:
@@ -518,8 +512,8 @@ def comparison_text(c: Comparison) -> str:
     if c.changed:
         lines.append("dimensions that differ:")
         for key, qa, qb in c.changed:
-            lines.append(f"  {key}: {_value_text(key, qa.value)} ({qa.status}) -> "
-                         f"{_value_text(key, qb.value)} ({qb.status}; {qb.source})")
+            lines.append(f"  {key}: {dims.value_text(key, qa.value)} ({qa.status}) -> "
+                         f"{dims.value_text(key, qb.value)} ({qb.status}; {qb.source})")
     else:
         lines.append("no dimension differs")
     for label, v in (("first", a), ("second", b)):
