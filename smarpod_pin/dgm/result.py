@@ -20,7 +20,7 @@ from numpy.typing import NDArray
 from ..exceptions import LimitViolation
 from ..limits import LIMIT_TOL
 from ..pose import DEFAULT_POSE_OPTIONS, Pose, PoseOptions
-from ..rotations import angles_of_entries, matrix_entries
+from ..rotations import angles_of_entries
 from .kernel_layout import OUT_FEASIBLE, OUT_JOINTS, OUT_MODE, OUT_PLATFORM, OUT_POSE, OUT_RESIDUAL
 
 
@@ -106,8 +106,7 @@ class ResultFrame:
             y = m01 * d0 + m11 * d1 + m21 * d2 + k1
             z = m02 * d0 + m12 * d1 + m22 * d2 + k2
         rx, ry, rz = angles_of_entries(R, options.convention)
-        Rm = np.array(matrix_entries(rx, ry, rz, options.convention)).reshape(3, 3)
-        return new_pose(x, y, z, rx, ry, rz, options, Rm)
+        return new_pose(x, y, z, rx, ry, rz, options)  # its rotation matrix made on first use
 
     def violations_of(self, q: NDArray, Rzz: float) -> tuple[LimitViolation, ...]:
         """Violated limits of joint values ``q`` (3, 3) [m] with motion ``R_zz`` (passive, tilt, height).
@@ -314,9 +313,7 @@ def write_rows(res: DGMBatchResult, rows: slice | NDArray, out: NDArray, iterati
 # The solver builds its results from floats it computed itself: the dataclass __init__
 # (frozen: one object.__setattr__ per field) and Pose.__post_init__ (float and finite
 # checks of every value, option checks, rotation matrix) are skipped. The objects are
-# the same as the checked constructors give (tests/test_dgm.py compares them).
-_POSE_FIELDS = ("x", "y", "z", "rx", "ry", "rz", "convention", "pivot", "pivot_mode")
-FAST_POSE = tuple(f.name for f in fields(Pose)) == _POSE_FIELDS
+# the same as the checked constructors give (tests/test_dgm.py compares them, field by field).
 
 
 def new_result(
@@ -339,19 +336,22 @@ def new_result(
 
 
 def new_pose(
-    x: float, y: float, z: float, rx: float, ry: float, rz: float, options: PoseOptions, R: NDArray
+    x: float, y: float, z: float, rx: float, ry: float, rz: float, options: PoseOptions,
+    R: NDArray | None = None,
 ) -> Pose:
-    """``Pose(x, ..., rz, *options)`` from floats and its rotation ``R`` (3, 3), owned by the pose.
+    """``Pose(x, ..., rz, *options)`` from floats, with its rotation ``R`` (3, 3) if known (owned by
+    the pose; else the pose makes it on first use, ``Pose._R``).
 
-    ``R`` must be :func:`smarpod_pin.rotations.matrix` of the angles (what
-    ``Pose.__post_init__`` would compute). Falls back to the checked constructor for
-    non-finite values (which raises) or if :class:`Pose` has other fields than expected.
+    ``R`` must be :func:`smarpod_pin.rotations.matrix` of the angles (what the pose would
+    compute). Falls back to the checked constructor for non-finite values (which raises).
     """
-    if not FAST_POSE or not math.isfinite(x + y + z + rx + ry + rz):
+    if not math.isfinite(x + y + z + rx + ry + rz):
         return Pose(x, y, z, rx, ry, rz, options.convention, options.pivot, options.pivot_mode)
     p = object.__new__(Pose)
     p.__dict__.update(
         x=x, y=y, z=z, rx=rx, ry=ry, rz=rz, convention=options.convention, pivot=options.pivot,
-        pivot_mode=options.pivot_mode, _R=R,
+        pivot_mode=options.pivot_mode,
     )
+    if R is not None:
+        p.__dict__["_R"] = R
     return p

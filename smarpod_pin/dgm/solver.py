@@ -57,7 +57,7 @@ from .kernel_layout import (
     SINGULAR,
 )
 from .kernel_layout import MAX_ITER as MAX_ITER_CODE
-from .result import FAST_POSE, DGMBatchResult, DGMResult, batch_result, new_pose, new_result
+from .result import DGMBatchResult, DGMResult, batch_result, new_pose, new_result
 
 
 def kernel_module() -> Kernels | None:
@@ -156,7 +156,7 @@ class DGMSolver(DGMEquations):
         got = self.__dict__.get("_track_fn", False)
         if got is not False:
             return got
-        ext = None if self._kernel_choice is False or not FAST_POSE else kernels(DGM_TRACK)
+        ext = None if self._kernel_choice is False else kernels(DGM_TRACK)
         got = None
         if ext is not None:
             ctx = (self._K, DGMResult, Pose, self.frame)
