@@ -1,9 +1,9 @@
 /* The warm DGM as one CPython function: track() of dgm.c (concatenated before this file) called
  * on the caller's actuator buffer, and its result built as the DGMResult and Pose objects the
  * Python path builds (smarpod_pin.dgm.result.new_result, new_pose): the same fields, the same
- * floats (but the pose's rotation matrix, which the Pose makes on first use). A CPython extension module of its own (_smarpod_dgm_track), built and loaded by
- * smarpod_pin.cbuild (smarpod_pin.compiled.DGM_TRACK); called by DGMSolver.track and .warm
- * (smarpod_pin.dgm.solver).
+ * floats (the pose's rotation matrix made on first use, Pose._R). A CPython extension module of
+ * its own (_smarpod_dgm_track), built and loaded by smarpod_pin.cbuild (smarpod_pin.compiled.DGM_TRACK);
+ * called by DGMSolver.track and .warm (smarpod_pin.dgm.solver).
  *
  * track_one(ctx, q, x, y, z, tol, max_iter, check_travel, require_certificate, opts) with
  *   ctx  = (K, DGMResult, Pose, frame): K the kernel constants (a native float64 ndarray, see
@@ -115,7 +115,7 @@ static PyObject *track_one(PyObject *self, PyObject *const *args, Py_ssize_t nar
             Py_RETURN_NOTIMPLEMENTED;
     PyObject *options = PyTuple_GET_ITEM(opts, 0), *convention = PyTuple_GET_ITEM(opts, 6),
              *pivot = PyTuple_GET_ITEM(opts, 7), *pivot_mode = PyTuple_GET_ITEM(opts, 8);
-    /* no _R: the pose makes its rotation matrix on first use (Pose.__getattr__) */
+    /* no _R: the pose makes its rotation matrix on first use (the descriptor Pose._R) */
     PyObject *pose_keys[9] = {K_X, K_Y, K_Z, K_RX, K_RY, K_RZ, K_CONVENTION, K_PIVOT, K_PIVOT_MODE};
     Py_INCREF(convention);
     Py_INCREF(pivot);

@@ -31,7 +31,7 @@ from __future__ import annotations
 import threading
 from collections.abc import Callable, Sequence
 from functools import partial
-from typing import Any
+from typing import Any, NoReturn
 
 import numpy as np
 import pinocchio as pin
@@ -429,9 +429,8 @@ class DGMSolver(DGMEquations):
             )
             if res is None or type(res) is DGMResult:
                 return res
-            if res is not NotImplemented:  # NON_FINITE or OUT_OF_TRAVEL: actuators() names the values
-                self.actuators(q_active, check_travel)
-                raise InvalidInputError(f"DGM kernel rejected q_active (status {res})")  # unreachable
+            if res is not NotImplemented:  # NON_FINITE or OUT_OF_TRAVEL
+                self._refused(q_active, check_travel, res)
             # NotImplemented: q_active is not a native float array (3, 2) or (6,), or the pose is
             # not finite: the cffi kernel's path converts it, or raises the typed error
         got = self._kernels()
@@ -471,9 +470,7 @@ class DGMSolver(DGMEquations):
         )
         if status != OK:
             if status in (NON_FINITE, OUT_OF_TRAVEL):
-                # The same checks as actuators(), which raises the typed error with the values.
-                self.actuators(q_active, check_travel)
-                raise InvalidInputError(f"DGM kernel rejected q_active (status {status})")  # unreachable
+                self._refused(q_active, check_travel, status)
             return None
         if require_certificate and out[OUT_CERT] == 0.0:
             return None
@@ -485,6 +482,13 @@ class DGMSolver(DGMEquations):
         R = out[31:40].reshape(3, 3)
         res.__dict__["pose"] = new_pose(o[25], o[26], o[27], o[28], o[29], o[30], options, R)
         return res
+
+
+    def _refused(self, q_active: ArrayLike, check_travel: bool, status: int) -> NoReturn:
+        """Raise the typed error of actuator values a kernel refused (``NON_FINITE``,
+        ``OUT_OF_TRAVEL``): :meth:`actuators` makes the same checks and names the values."""
+        self.actuators(q_active, check_travel)
+        raise InvalidInputError(f"DGM kernel rejected q_active (status {status})")  # unreachable
 
 
 def _c_rows(got: tuple[Kernels, Any], name: str) -> Callable[..., None]:
