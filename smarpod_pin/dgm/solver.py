@@ -83,8 +83,9 @@ _SCRATCH = threading.local()  # each thread's buffers of DGMSolver.newton (its o
 
 
 def _newton_buffers(kern: Kernels) -> tuple[Any, Any]:
-    """This thread's C buffers of :meth:`DGMSolver.newton`: the nine line coefficients and the
-    five outputs, made once per thread (allocating them per call cost more than the solve)."""
+    """This thread's C buffers of :meth:`DGMSolver.newton` and :meth:`DGMSolver.result`: the nine
+    line coefficients and Newton's five outputs, made once per thread (allocating them per call
+    cost more than the solve)."""
     bufs = getattr(_SCRATCH, "newton", None)
     if bufs is None or bufs[0] is not kern.ffi:
         bufs = _SCRATCH.newton = (kern.ffi, kern.ffi.new("double[9]"), kern.ffi.new("double[5]"))
@@ -244,8 +245,9 @@ class DGMSolver(DGMEquations):
             kern, Kp = got
             sA, sB, sC = s
             out = np.empty(OUT_SIZE)
-            b9 = kern.ffi.new("double[9]", [float(v) for v in b])
-            kern.lib.result(Kp, b9, float(sA), float(sB), float(sC), kern.ptr(out))
+            lines, _ = _newton_buffers(kern)
+            lines[0:9] = b  # cffi converts each entry to a C double (a TypeError for a non-number)
+            kern.lib.result(Kp, lines, float(sA), float(sB), float(sC), kern.ptr(out))
             o = out.tolist()
             return new_result(
                 o[21], iterations, o[23] != 0.0, int(o[24]),
