@@ -54,8 +54,8 @@ def _state(r: DGMResult) -> tuple:
     d = {f.name: getattr(r, f.name) for f in fields(DGMResult)}
     assert "pose" in vars(r)  # built by the solver, not on first access
     p = dict(vars(r.pose))
-    p.pop("_R", None)  # the cffi and Python paths give it (computed anyway); the extension leaves
-    R = r.pose.rotation  # it to the pose, which makes it on first use: the same floats
+    p.pop("_R", None)  # the cffi path gives it (its kernel computes it anyway); the extension and
+    R = r.pose.rotation  # the Python path leave it to the pose, which makes it on first use: the same floats
     return d, p, R.tolist(), R.dtype, R.shape, R.flags.c_contiguous
 
 
