@@ -148,6 +148,12 @@ def _api_mode() -> bool:
     return (Path(sysconfig.get_paths()["include"]) / "Python.h").is_file()
 
 
+def _headerless(lib: CLibrary) -> bool:
+    """``lib`` is a CPython extension and the Python headers are not installed: it is never built
+    nor tried (:func:`load` gives ``None``, :func:`build` refuses, ``main`` skips it)."""
+    return lib.extension and not _api_mode()
+
+
 def digest(*parts: str) -> str:
     """A cache key: 16 hex digits, the CRC-32 and Adler-32 (64 bits) of ``parts`` joined by ``NUL``
     (UTF-8, undecodable path bytes kept; start-up: zlib, not hashlib)."""
@@ -270,9 +276,9 @@ def build(lib: CLibrary, quiet: bool = False) -> Path:
     cc = compiler()
     if cc is None:
         raise BuildError("no C compiler found ($CC, cc, gcc or clang)")
-    api = _api_mode()
-    if lib.extension and not api:
+    if _headerless(lib):
         raise BuildError(f"'{lib.name}' is a CPython extension: it needs the Python headers (Python.h)")
+    api = _api_mode()
     module, path = _paths(lib, cc, api)
     failed = path.with_name(path.name + ".failed")
     import time
@@ -316,9 +322,9 @@ def _load(lib: CLibrary) -> tuple[Any, Any] | None:
     cc = compiler()
     if cc is None:
         return None
-    api = _api_mode()
-    if lib.extension and not api:
+    if _headerless(lib):
         return None  # no Python headers: the callers' other paths run
+    api = _api_mode()
     module, path = _paths(lib, cc, api)
     if not path.is_file():
         if path.with_name(path.name + ".failed").is_file():
@@ -343,7 +349,7 @@ def status(lib: CLibrary) -> str:
     cc = compiler()
     if cc is None:
         return f"{lib.name}: no C compiler"
-    if lib.extension and not _api_mode():
+    if _headerless(lib):
         return f"{lib.name}: not built (a CPython extension; the Python headers are not installed)"
     _, path = _paths(lib, cc, _api_mode())
     if path.is_file():
@@ -370,9 +376,8 @@ def main(argv: list[str] | None = None) -> int:
     code = 0
     for lib in REGISTRY.values():
         line = status(lib)
-        if not args.status and (args.force or not line.startswith(f"{lib.name}: built")) and not (
-            lib.extension and not _api_mode()
-        ):
+        built = line.startswith(f"{lib.name}: built")
+        if not args.status and not _headerless(lib) and (args.force or not built):
             try:
                 build(lib)
             except BuildError as exc:
