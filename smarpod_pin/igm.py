@@ -47,10 +47,18 @@ def closed_form(
     One C call (``igm_one``) when the pose kernels load, else plain floats
     (:meth:`Pose._motion`, :meth:`LegAffineMaps.joints`): the same operations.
     """
+    return closed_form_joints(maps, pose, e_home, compiled), pose._R
+
+
+def closed_form_joints(
+    maps: LegAffineMaps, pose: Pose, e_home: NDArray, compiled: bool | None = None
+) -> NDArray:
+    """The joint values (3, 3) [m] of :func:`closed_form` alone: the compiled path does not make the
+    pose's rotation matrix (``Pose._R``, made on first use) when the caller does not need it."""
     kern = pose_kernels(compiled)
     if kern is None:
         R, p = pose._motion(e_home)
-        return maps.joints(R, p), R
+        return maps.joints(R, p)
     if pose.pivot is None:
         c0, c1, c2 = e_home.tolist()
     else:
@@ -60,7 +68,7 @@ def closed_form(
         maps.kernel_pointer(kern), pose.x, pose.y, pose.z, pose.rx, pose.ry, pose.rz,
         0 if pose.convention == "thesis" else 1, pose.pivot_mode == "fixed", c0, c1, c2, kern.ptr(out),
     )
-    return out, pose._R
+    return out
 
 
 def closed_form_batch(

@@ -28,7 +28,7 @@ from .assembly import PLATFORM_DISC, Assembly, build_assembly
 from .closure import ClosureEquations
 from .exceptions import ArgumentTypeError, InvalidInputError
 from .geometry import Geometry
-from .igm import ProjectionResult, ProjectionSolver, closed_form, closed_form_batch
+from .igm import ProjectionResult, ProjectionSolver, closed_form, closed_form_batch, closed_form_joints
 from .leg_maps import LegAffineMaps
 from .limits import Limits
 from .pose import Pose, PoseOptions, poses_in_range, rigid_motions
@@ -374,9 +374,9 @@ class SmarPod:
         """
         pose = _pose_arg(pose)
         strict = flag("strict", strict)
-        q, R = closed_form(self.maps, pose, self._E0)
-        if strict:
-            self.limits.check(q, R, strict=True, context=f"IGM of {pose}")
+        q = closed_form_joints(self.maps, pose, self._E0)
+        if strict:  # the rotation closed_form returns: the pose's own (made on first use)
+            self.limits.check(q, pose._R, strict=True, context=f"IGM of {pose}")
         if self._ideal_sensors:
             return q
         return readings_from_joints(self.geometry.sensors, q)  # the sensors' readings
@@ -415,7 +415,7 @@ class SmarPod:
 
     def configuration(self, pose: Pose) -> NDArray:
         """Full Pinocchio configuration (nq,) at ``pose``: legs from the IGM, platform free-flyer."""
-        q, _ = closed_form(self.maps, _pose_arg(pose), self._E0)  # the model's joints, not the readings
+        q = closed_form_joints(self.maps, _pose_arg(pose), self._E0)  # the model's joints, not the readings
         return self.assembly.configuration(q, self.pose_to_se3(pose))
 
     def configuration_from(self, q: ArrayLike, placement: pin.SE3) -> NDArray:
