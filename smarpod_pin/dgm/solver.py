@@ -413,10 +413,14 @@ class DGMSolver(DGMEquations):
     ) -> DGMResult | None:
         """The warm DGM: :meth:`solve` with its pose built, ``None`` when Newton fails.
 
-        One call of the compiled kernel (``track`` of ``csrc/dgm.c``) once
-        loaded, else :meth:`actuators`, :meth:`lines`, :meth:`newton`, :meth:`result`
-        and :meth:`pose_of` in Python. ``require_certificate``: also ``None`` unless the
-        root is certified the nearest real root to ``s0`` (:func:`.newton.certified`).
+        One call of ``track_one`` (the CPython extension, ``csrc/dgm_track.c``) where it loads
+        and ``q_active`` is a native float64 array (3, 2) or (6,); else one call of the cffi
+        kernel (``track`` of ``csrc/dgm.c``, ``q_active`` converted first); else, without the
+        kernels, :meth:`actuators`, :meth:`lines`, Newton (:func:`.newton.newton`), the
+        placement (:func:`.placement.result`) and the pose (:meth:`ResultFrame.pose_of
+        <smarpod_pin.dgm.result.ResultFrame.pose_of>`) in Python: the same floats.
+        ``require_certificate``: also ``None`` unless the root is certified the nearest real
+        root to ``s0`` (:func:`.newton.certified`).
 
         Raises:
             ShapeError, NonFiniteInputError, ActuatorLimitError: bad actuator values
