@@ -132,7 +132,9 @@ COLLISION = register(CLibrary(
 
 
 class Kernels:
-    """A loaded C library: its ``ffi`` and ``lib`` (cffi), and pointers to arrays.
+    """A loaded C library: its ``ffi`` and ``lib`` (cffi), and pointers to arrays. For a CPython
+    extension (:attr:`CLibrary.extension <smarpod_pin.cbuild.CLibrary.extension>`, e.g.
+    :data:`DGM_TRACK`), ``ffi`` is ``None`` and ``lib`` the extension module itself.
 
     Not pickled (a pointer means nothing in another process): the objects that hold
     one drop it when they pickle and look it up again.
