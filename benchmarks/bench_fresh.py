@@ -5,7 +5,7 @@ Run: ``.venv/bin/python benchmarks/bench_fresh.py`` (``--runs N`` fresh processe
 state, default 5; medians). Each fresh process builds a robot, then times the first call of
 each path in turn (no batch call before the single calls) and then its warm calls (median
 of 2000 for single calls, best of 5 for batches of 1e4 poses), and says which path ran
-(compiled C or numpy / Python). The warm cache is the user's (``python -m smarpod_pin.cbuild``
+(compiled C or numpy / Python). The warm cache is the user's (``smarpod-pin kernels``
 fills it); the cold one an empty folder (``SMARPOD_PIN_CACHE``), so the first call of
 each library compiles it, as on a fresh install. Targets: a first call within 150 ms of a
 warm one (warm cache) and within 2 s (cold cache); single calls: ``igm`` <= 4x the floor,

@@ -96,7 +96,7 @@ _LOCK = threading.Lock()
 
 
 def register(library: CLibrary) -> CLibrary:
-    """Add ``library`` to :data:`REGISTRY` (what ``python -m smarpod_pin.cbuild`` builds)."""
+    """Add ``library`` to :data:`REGISTRY` (what ``smarpod-pin kernels`` builds)."""
     REGISTRY[library.name] = library
     return library
 
