@@ -311,8 +311,8 @@ def write_rows(res: DGMBatchResult, rows: slice | NDArray, out: NDArray, iterati
 
 # -- trusted constructors of the hot path ------------------------------------------------
 # The solver builds its results from floats it computed itself: the dataclass __init__
-# (frozen: one object.__setattr__ per field) and Pose.__post_init__ (float and finite
-# checks of every value, option checks, rotation matrix) are skipped. The objects are
+# (frozen: one object.__setattr__ per field) and Pose.__post_init__ (float, finite and range
+# checks of every value, option checks) are skipped. The objects are
 # the same as the checked constructors give (tests/test_dgm.py compares them, field by field).
 
 
