@@ -178,16 +178,6 @@ class CollisionTables:
         """Number of checked pairs."""
         return int(self.pair_kind.shape[0])
 
-    def kernel_arguments(self) -> tuple[NDArray, ...]:
-        """The box's edge tables and these arrays, in the order of the C ``pair_states``
-        (``csrc/collision.c``)."""
-        return (
-            EDGE_START, EDGE_END, FACE_EDGES, self.joint_parent, self.joint_type, self.joint_axis,
-            self.joint_idx_q, self.joint_rotation, self.joint_translation, self.geom_joint,
-            self.geom_rotation, self.geom_translation, self.geom_kind, self.geom_size, self.geom_radius,
-            self.geom_centre, self.pair_first, self.pair_second, self.pair_kind, self.pair_band,
-        )
-
 
 def _joint_rows(model: pin.Model) -> tuple[NDArray, NDArray] | None:
     """``(type, axis in the joint frame)`` of every joint, or ``None`` if one has no table."""

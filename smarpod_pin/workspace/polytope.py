@@ -74,10 +74,6 @@ EMPTY_RADIUS = 1e-12
 AXIS_NAMES: tuple[str, ...] = ("x", "y", "z")
 
 
-def _pivot(robot_home: NDArray, pivot: ArrayLike | None) -> NDArray:
-    return robot_home.copy() if pivot is None else length_array("pivot", pivot, (3,), "(3,) [m]")
-
-
 def _box(box: ArrayLike) -> NDArray:
     b = length_array("box", box, (3, 2), "(3, 2) [m]: rows x, y, z; columns min, max")
     if np.any(b[:, 0] >= b[:, 1]):
