@@ -31,7 +31,7 @@ from __future__ import annotations
 import threading
 from collections.abc import Callable, Sequence
 from functools import partial
-from typing import Any
+from typing import Any, NoReturn
 
 import numpy as np
 import pinocchio as pin
@@ -57,7 +57,7 @@ from .kernel_layout import (
     SINGULAR,
 )
 from .kernel_layout import MAX_ITER as MAX_ITER_CODE
-from .result import FAST_POSE, DGMBatchResult, DGMResult, batch_result, new_pose, new_result
+from .result import DGMBatchResult, DGMResult, batch_result, new_pose, new_result
 
 
 def kernel_module() -> Kernels | None:
@@ -83,8 +83,9 @@ _SCRATCH = threading.local()  # each thread's buffers of DGMSolver.newton (its o
 
 
 def _newton_buffers(kern: Kernels) -> tuple[Any, Any]:
-    """This thread's C buffers of :meth:`DGMSolver.newton`: the nine line coefficients and the
-    five outputs, made once per thread (allocating them per call cost more than the solve)."""
+    """This thread's C buffers of :meth:`DGMSolver.newton` and :meth:`DGMSolver.result`: the nine
+    line coefficients and Newton's five outputs, made once per thread (allocating them per call
+    cost more than the solve)."""
     bufs = getattr(_SCRATCH, "newton", None)
     if bufs is None or bufs[0] is not kern.ffi:
         bufs = _SCRATCH.newton = (kern.ffi, kern.ffi.new("double[9]"), kern.ffi.new("double[5]"))
@@ -156,7 +157,7 @@ class DGMSolver(DGMEquations):
         got = self.__dict__.get("_track_fn", False)
         if got is not False:
             return got
-        ext = None if self._kernel_choice is False or not FAST_POSE else kernels(DGM_TRACK)
+        ext = None if self._kernel_choice is False else kernels(DGM_TRACK)
         got = None
         if ext is not None:
             ctx = (self._K, DGMResult, Pose, self.frame)
@@ -244,8 +245,9 @@ class DGMSolver(DGMEquations):
             kern, Kp = got
             sA, sB, sC = s
             out = np.empty(OUT_SIZE)
-            b9 = kern.ffi.new("double[9]", [float(v) for v in b])
-            kern.lib.result(Kp, b9, float(sA), float(sB), float(sC), kern.ptr(out))
+            lines, _ = _newton_buffers(kern)
+            lines[0:9] = b  # cffi converts each entry to a C double (a TypeError for a non-number)
+            kern.lib.result(Kp, lines, float(sA), float(sB), float(sC), kern.ptr(out))
             o = out.tolist()
             return new_result(
                 o[21], iterations, o[23] != 0.0, int(o[24]),
@@ -411,10 +413,14 @@ class DGMSolver(DGMEquations):
     ) -> DGMResult | None:
         """The warm DGM: :meth:`solve` with its pose built, ``None`` when Newton fails.
 
-        One call of the compiled kernel (``track`` of ``csrc/dgm.c``) once
-        loaded, else :meth:`actuators`, :meth:`lines`, :meth:`newton`, :meth:`result`
-        and :meth:`pose_of` in Python. ``require_certificate``: also ``None`` unless the
-        root is certified the nearest real root to ``s0`` (:func:`.newton.certified`).
+        One call of ``track_one`` (the CPython extension, ``csrc/dgm_track.c``) where it loads
+        and ``q_active`` is a native float64 array (3, 2) or (6,); else one call of the cffi
+        kernel (``track`` of ``csrc/dgm.c``, ``q_active`` converted first); else, without the
+        kernels, :meth:`actuators`, :meth:`lines`, Newton (:func:`.newton.newton`), the
+        placement (:func:`.placement.result`) and the pose (:meth:`ResultFrame.pose_of
+        <smarpod_pin.dgm.result.ResultFrame.pose_of>`) in Python: the same floats.
+        ``require_certificate``: also ``None`` unless the root is certified the nearest real
+        root to ``s0`` (:func:`.newton.certified`).
 
         Raises:
             ShapeError, NonFiniteInputError, ActuatorLimitError: bad actuator values
@@ -429,9 +435,8 @@ class DGMSolver(DGMEquations):
             )
             if res is None or type(res) is DGMResult:
                 return res
-            if res is not NotImplemented:  # NON_FINITE or OUT_OF_TRAVEL: actuators() names the values
-                self.actuators(q_active, check_travel)
-                raise InvalidInputError(f"DGM kernel rejected q_active (status {res})")  # unreachable
+            if res is not NotImplemented:  # NON_FINITE or OUT_OF_TRAVEL
+                self._refused(q_active, check_travel, res)
             # NotImplemented: q_active is not a native float array (3, 2) or (6,), or the pose is
             # not finite: the cffi kernel's path converts it, or raises the typed error
         got = self._kernels()
@@ -471,9 +476,7 @@ class DGMSolver(DGMEquations):
         )
         if status != OK:
             if status in (NON_FINITE, OUT_OF_TRAVEL):
-                # The same checks as actuators(), which raises the typed error with the values.
-                self.actuators(q_active, check_travel)
-                raise InvalidInputError(f"DGM kernel rejected q_active (status {status})")  # unreachable
+                self._refused(q_active, check_travel, status)
             return None
         if require_certificate and out[OUT_CERT] == 0.0:
             return None
@@ -485,6 +488,13 @@ class DGMSolver(DGMEquations):
         R = out[31:40].reshape(3, 3)
         res.__dict__["pose"] = new_pose(o[25], o[26], o[27], o[28], o[29], o[30], options, R)
         return res
+
+
+    def _refused(self, q_active: ArrayLike, check_travel: bool, status: int) -> NoReturn:
+        """Raise the typed error of actuator values a kernel refused (``NON_FINITE``,
+        ``OUT_OF_TRAVEL``): :meth:`actuators` makes the same checks and names the values."""
+        self.actuators(q_active, check_travel)
+        raise InvalidInputError(f"DGM kernel rejected q_active (status {status})")  # unreachable
 
 
 def _c_rows(got: tuple[Kernels, Any], name: str) -> Callable[..., None]:
