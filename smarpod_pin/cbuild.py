@@ -360,24 +360,18 @@ def status(lib: CLibrary) -> str:
     return f"{lib.name}: not built yet ({path})"
 
 
-def main(argv: list[str] | None = None) -> int:
-    """``python -m smarpod_pin.cbuild [--status] [--force]``: build every registered library not
-    built yet (``--force``: all of them again) and say where each one is."""
-    import argparse
+def build_all(status_only: bool = False, force: bool = False) -> int:
+    """Build every registered library not built yet (``force``: all of them again; ``status_only``:
+    none) and print where each one is, a line each; a failed build's message goes to stderr.
+    Returns the exit status: 1 if a build failed, else 0."""
     import importlib
 
     for name in PROVIDERS:  # the modules that register libraries
         importlib.import_module(name)
-
-    parser = argparse.ArgumentParser(prog="python -m smarpod_pin.cbuild", description=main.__doc__)
-    parser.add_argument("--status", action="store_true", help="only say what is built and where")
-    parser.add_argument("--force", action="store_true", help="build again what is built already")
-    args = parser.parse_args(argv)
     code = 0
     for lib in REGISTRY.values():
-        line = status(lib)
-        built = line.startswith(f"{lib.name}: built")
-        if not args.status and not _headerless(lib) and (args.force or not built):
+        built = status(lib).startswith(f"{lib.name}: built")
+        if not status_only and not _headerless(lib) and (force or not built):
             try:
                 build(lib)
             except BuildError as exc:
@@ -385,6 +379,18 @@ def main(argv: list[str] | None = None) -> int:
                 code = 1
         print(status(lib))
     return code
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m smarpod_pin.cbuild [--status] [--force]``: :func:`build_all` (the command line's
+    ``smarpod-pin kernels``)."""
+    import argparse
+
+    parser = argparse.ArgumentParser(prog="python -m smarpod_pin.cbuild", description=main.__doc__)
+    parser.add_argument("--status", action="store_true", help="only say what is built and where")
+    parser.add_argument("--force", action="store_true", help="build again what is built already")
+    args = parser.parse_args(argv)
+    return build_all(args.status, args.force)
 
 
 if __name__ == "__main__":  # the package's module, not this __main__ copy, holds the registry

@@ -530,9 +530,9 @@ def cmd_virtual_lib(args: argparse.Namespace) -> int:
 
 
 def cmd_kernels(args: argparse.Namespace) -> int:
-    from .cbuild import main as build_kernels
+    from .cbuild import build_all
 
-    return build_kernels(["--status"] * args.status + ["--force"] * args.force)
+    return build_all(args.status, args.force)
 
 
 #: A negative number as a value, exponent included (``--rz-deg -1e-5``): argparse before Python 3.13
