@@ -209,3 +209,16 @@ def test_a_scale_still_moving_is_a_convergence_error(campaign, monkeypatch):
     with pytest.raises(ResidualScaleConvergenceError, match="residual scale still moved by") as e:
         _quiet(measurements=data, loss="huber")
     assert isinstance(e.value, IdentificationConvergenceError) and e.value.residual > e.value.tolerance
+
+
+def test_figures_are_named_by_their_keys():
+    """The robust line's figures: ``rms_<what>_<unit>`` reads ``<what> <value> <unit>``; a kind with one
+    figure (``rms_<unit>``: joint displacements, distances) reads ``<value> <unit>`` (it read
+    ``um 3.1 um``)."""
+    from smarpod_pin.calibration.validation import FIGURES, _text
+
+    pose = _text({"rms_translation_um": 1.2, "rms_rotation_urad": 20.0})
+    assert pose == "translation 1.2 um, rotation 20 urad"
+    assert _text({"rms_um": 3.1}) == "3.1 um"
+    assert {name for kind in FIGURES.values() for name, _, _ in kind} == {
+        "rms_translation_um", "rms_rotation_urad", "rms_um"}

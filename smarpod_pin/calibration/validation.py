@@ -120,8 +120,11 @@ def _robust_figures(kind: str, values: NDArray) -> dict[str, float]:
 
 
 def _text(figures: dict[str, float]) -> str:
-    """``"translation 1.2 um, rotation 20 urad"``: each key ``rms_<what>_<unit>``."""
-    return ", ".join(f"{k[4:].split('_')[0]} {v:.4g} {k.rsplit('_', 1)[1]}" for k, v in figures.items())
+    """``"translation 1.2 um, rotation 20 urad"`` from keys ``rms_<what>_<unit>``, ``"3.1 um"`` from
+    ``rms_<unit>``."""
+    return ", ".join(
+        " ".join([*k.split("_")[1:-1], f"{v:.4g}", k.rsplit("_", 1)[1]]) for k, v in figures.items()
+    )
 
 
 @dataclass(frozen=True)
