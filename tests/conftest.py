@@ -103,3 +103,8 @@ def load_module(name: str, path: Path) -> ModuleType:
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module
+
+
+def vendor_pose_values(p: object) -> np.ndarray:
+    """The six fields of a vendor-style pose (``positionX`` ... ``rotationZ``) as an array [m, rad]."""
+    return np.array([p.positionX, p.positionY, p.positionZ, p.rotationX, p.rotationY, p.rotationZ])

@@ -28,7 +28,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import virtual_devices
+from conftest import vendor_pose_values, virtual_devices
 
 import smarpod_pin
 import smarpod_pin.virtual as virtual
@@ -48,10 +48,6 @@ class SmarpodPose(Structure):
 
     _fields_ = [(n, c_double) for n in ("positionX", "positionY", "positionZ", "rotationX", "rotationY",
                                         "rotationZ")]
-
-
-def _values(p) -> np.ndarray:
-    return np.array([p.positionX, p.positionY, p.positionZ, p.rotationX, p.rotationY, p.rotationZ])
 
 
 @pytest.fixture(scope="module")
@@ -172,7 +168,7 @@ def test_answers_are_the_virtual_controllers(lib):
     pose = SmarpodPose()
     assert lib.Smarpod_GetPose(h, byref(pose)) == 0
     # back from the model's joint values: the pose read is the target, to the DGM's tolerance
-    assert _values(pose) == pytest.approx(_values(target), abs=1e-12)
+    assert vendor_pose_values(pose) == pytest.approx(vendor_pose_values(target), abs=1e-12)
     res = robot.dgm(dev.q[:, :2])  # the joint values now, back through the DGM: the same placement
     solved, now = robot.pose_to_se3(res.pose).homogeneous, robot.pose_to_se3(dev.pose).homogeneous
     np.testing.assert_allclose(solved, now, atol=1e-9)  # Newton stops at 1e-12 m; room for the conditioning
@@ -200,7 +196,7 @@ def test_three_threads_as_odemis_polls(lib):
             s, p = c_uint(), SmarpodPose()
             assert lib.Smarpod_GetMoveStatus(h, byref(s)) == 0
             assert lib.Smarpod_GetPose(h, byref(p)) == 0
-            results["polls"].append((s.value, _values(p)))
+            results["polls"].append((s.value, vendor_pose_values(p)))
             time.sleep(0.002)
 
     def stopper() -> None:
@@ -221,7 +217,7 @@ def test_three_threads_as_odemis_polls(lib):
     assert results["move"] == ErrorCode.STOPPED and results["stop"] == 0
     statuses = [s for s, _ in results["polls"]]
     assert MoveStatus.MOVING in statuses and len(results["polls"]) > 5
-    goal = _values(target)
+    goal = vendor_pose_values(target)
     for _, p in results["polls"]:  # on the segment from home to the target (user = model coordinates)
         k = float(p @ goal / (goal @ goal))
         assert 0.0 <= k <= 1.0 and np.abs(p - k * goal).max() <= 1e-12

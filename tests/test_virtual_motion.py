@@ -12,7 +12,7 @@ import math
 import numpy as np
 import pinocchio as pin
 import pytest
-from conftest import virtual_devices
+from conftest import vendor_pose_values, virtual_devices
 
 import smarpod_pin.virtual as virtual
 import smarpod_pin.virtual.smarpod as smarpod
@@ -33,10 +33,6 @@ def _ready(locator: str = "sim:") -> int:
     h = smarpod.Open(1, locator)
     smarpod.FindReferenceMarks(h)
     return h
-
-
-def _values(p: Pose) -> np.ndarray:
-    return np.array([p.positionX, p.positionY, p.positionZ, p.rotationX, p.rotationY, p.rotationZ])
 
 
 def _model(x=0.0, y=0.0, z=0.0, rx=0.0, ry=0.0, rz=0.0, **kw) -> ModelPose:
@@ -79,7 +75,7 @@ def test_unreachable_moves_are_refused_and_nothing_moves():
         assert ei.value.message
     assert "leg" in str(ei.value) or "range" in str(ei.value)
     assert len(dev.moves) == n and dev.events[-1].kind == "refuse"
-    assert _values(smarpod.GetPose(h)) == pytest.approx([1e-3, 0, 0, 0, 0, 0], abs=1e-15)
+    assert vendor_pose_values(smarpod.GetPose(h)) == pytest.approx([1e-3, 0, 0, 0, 0, 0], abs=1e-15)
     with pytest.raises(Error) as ei:  # the rotule tilt (30 deg) is the model's
         smarpod.Move(h, Pose(0, 0, 0, 31, 0, 0), 0, True)
     assert "tilt" in ei.value.message
@@ -99,11 +95,11 @@ def test_a_move_through_a_collision_is_refused_naming_the_first_violation(pin_sc
     assert "post collides with pin" in err.message and "fraction 0.25" in err.message
     assert "x=1 mm" in err.message  # the first violation's pose, in the user's coordinates
     assert smarpod.GetMoveStatus(h) != MoveStatus.MOVING
-    assert _values(smarpod.GetPose(h)) == pytest.approx(np.zeros(6), abs=1e-15)
+    assert vendor_pose_values(smarpod.GetPose(h)) == pytest.approx(np.zeros(6), abs=1e-15)
     # around it: aside, along, back
     for p in (Pose(0, 2e-3, 0, 0, 0, 0), Pose(4e-3, 2e-3, 0, 0, 0, 0), end):
         smarpod.Move(h, p, 0, True)
-    assert _values(smarpod.GetPose(h)) == pytest.approx([4e-3, 0, 0, 0, 0, 0], abs=1e-15)
+    assert vendor_pose_values(smarpod.GetPose(h)) == pytest.approx([4e-3, 0, 0, 0, 0, 0], abs=1e-15)
     # with the virtual path check off, only the end pose is judged
     for p in (Pose(4e-3, 2e-3, 0, 0, 0, 0), Pose(0, 2e-3, 0, 0, 0, 0), Pose()):
         smarpod.Move(h, p, 0, True)
@@ -229,7 +225,7 @@ def test_a_non_blocking_move_polled_to_completion_then_held():
     assert move.outcome == "arrived" and move.t_end - t0 == pytest.approx(1.0)
     clock.advance_to(move.t_end + 0.45)
     assert smarpod.GetMoveStatus(h) == MoveStatus.HOLDING
-    assert _values(smarpod.GetPose(h)) == pytest.approx([1e-3, 0, 0, 0, 0, 0], abs=1e-15)
+    assert vendor_pose_values(smarpod.GetPose(h)) == pytest.approx([1e-3, 0, 0, 0, 0, 0], abs=1e-15)
     clock.advance_to(move.t_end + 0.55)
     assert smarpod.GetMoveStatus(h) == MoveStatus.STOPPED
     kinds = [e.kind for e in virtual.device(h).events]
@@ -287,7 +283,7 @@ def test_a_second_move_overrides_the_first():
     assert smarpod.GetMoveStatus(h) == MoveStatus.MOVING
     assert "override" in [e.kind for e in dev.events]
     clock.advance(second.duration)
-    assert _values(smarpod.GetPose(h)) == pytest.approx([0.5e-3, 1e-3, 0, 0, 0, 0], abs=1e-15)
+    assert vendor_pose_values(smarpod.GetPose(h)) == pytest.approx([0.5e-3, 1e-3, 0, 0, 0, 0], abs=1e-15)
     # a refused Move leaves the move under way going
     smarpod.Move(h, Pose(), 0, False)
     clock.advance(0.2)
@@ -331,7 +327,7 @@ def test_pivot_and_pivot_mode_follow_the_model(robot):
     smarpod.SetPivot(h, [0, 0, 0])
     assert dev.q == pytest.approx(q, abs=1e-15)
     back = robot.pose_from_se3(robot.pose_to_se3(expected), "smaract")
-    got = _values(smarpod.GetPose(h))
+    got = vendor_pose_values(smarpod.GetPose(h))
     assert got[:3] == pytest.approx(back.translation, abs=1e-15)
     assert got[3:] == pytest.approx(np.degrees(back.angles), abs=1e-12)
 
@@ -340,7 +336,7 @@ def test_coordinate_system_is_a_zero_offset(robot):
     h = _ready()
     dev = virtual.device(h)
     smarpod.SetCoordinateSystem(h, Pose(1e-3, 0, -0.5e-3, 0, 0, 2))
-    assert _values(smarpod.GetPose(h)) == pytest.approx([-1e-3, 0, 0.5e-3, 0, 0, -2], abs=1e-12)
+    assert vendor_pose_values(smarpod.GetPose(h)) == pytest.approx([-1e-3, 0, 0.5e-3, 0, 0, -2], abs=1e-12)
     smarpod.Move(h, Pose(0, 0, 0, 0, 0, 0), 0, True)  # the coordinate system's zero
     assert dev.pose.as_array() == pytest.approx([1e-3, 0, -0.5e-3, 0, 0, 2 * DEG], abs=1e-15)
     smarpod.Move(h, Pose(0.5e-3, 0, 0, 1, 0, 0), 0, True)
@@ -350,8 +346,9 @@ def test_coordinate_system_is_a_zero_offset(robot):
     # the current pose as zero
     smarpod.SetCoordinateSystem(h, Pose())
     smarpod.SetCurrentPoseAsZero(h)
-    assert _values(smarpod.GetPose(h)) == pytest.approx(np.zeros(6), abs=1e-15)
-    assert _values(smarpod.GetCoordinateSystem(h)) == pytest.approx([1.5e-3, 0, -0.5e-3, 1, 0, 2], abs=1e-12)
+    assert vendor_pose_values(smarpod.GetPose(h)) == pytest.approx(np.zeros(6), abs=1e-15)
+    frame = vendor_pose_values(smarpod.GetCoordinateSystem(h))
+    assert frame == pytest.approx([1.5e-3, 0, -0.5e-3, 1, 0, 2], abs=1e-12)
     smarpod.Move(h, Pose(0, 0, 0.5e-3, 0, 0, 0), 0, True)
     assert dev.pose.as_array() == pytest.approx([1.5e-3, 0, 0, DEG, 0, 2 * DEG], abs=1e-15)
 
@@ -364,7 +361,7 @@ def test_axes_orientation_turns_the_users_axes(robot):
     assert dev.pose.as_array() == pytest.approx([0, 1e-3, 0, 0, 0, 0], abs=1e-15)
     smarpod.Move(h, Pose(0, 0, 0, 3, 0, 0), 0, True)  # a turn about the user's x is one about the base's y
     assert dev.pose.as_array() == pytest.approx([0, 0, 0, 0, 3 * DEG, 0], abs=1e-15)
-    assert _values(smarpod.GetPose(h)) == pytest.approx([0, 0, 0, 3, 0, 0], abs=1e-12)
+    assert vendor_pose_values(smarpod.GetPose(h)) == pytest.approx([0, 0, 0, 3, 0, 0], abs=1e-12)
     smarpod.SetPivot(h, [5e-3, 0, 0])  # the pivot in the user's axes: the base's y
     assert dev.pose.pivot == pytest.approx(tuple(robot.home_position + [0, 5e-3, 0]), abs=1e-15)
     # a general one: the same rigid motion seen in turned axes
@@ -377,7 +374,7 @@ def test_axes_orientation_turns_the_users_axes(robot):
     user = _model(1e-3, -0.5e-3, 0.2e-3, 2, -1, 4)
     assert dev.pose.rotation == pytest.approx(A @ user.rotation @ A.T, abs=1e-14)
     assert dev.pose.translation == pytest.approx(A @ user.translation, abs=1e-15)
-    assert _values(smarpod.GetPose(h)) == pytest.approx(_values(target), abs=1e-12)
+    assert vendor_pose_values(smarpod.GetPose(h)) == pytest.approx(vendor_pose_values(target), abs=1e-12)
     smarpod.Move(h, Pose(), 0, True)
     smarpod.SetAxesOrientation(h, 0, 0, 0)
     smarpod.SetCoordinateSystem(h, Pose(1e-3))  # allowed again with a zero orientation
@@ -397,7 +394,7 @@ def test_two_handles_are_independent(pin_scene):
     assert not smarpod.IsPoseReachable(b, Pose(2e-3, 0, 0, 0, 0, 0))  # the pin on "sim:chamber"
     virtual.clock(a).advance(10.0)
     assert virtual.clock(b).now() == virtual.REFERENCING_TIME  # its own clock
-    assert _values(smarpod.GetPose(b)) == pytest.approx(np.zeros(6), abs=1e-15)
+    assert vendor_pose_values(smarpod.GetPose(b)) == pytest.approx(np.zeros(6), abs=1e-15)
     assert smarpod.GetPose(a).positionX == pytest.approx(2e-3, abs=1e-15)
     assert smarpod.GetPivot(a) == [0, 0, 0] and smarpod.GetSpeed(b)[0] == 0
     smarpod.Close(a)

@@ -11,7 +11,7 @@ import time
 
 import numpy as np
 import pytest
-from conftest import virtual_devices
+from conftest import vendor_pose_values, virtual_devices
 
 import smarpod_pin.virtual as virtual
 import smarpod_pin.virtual.smarpod as smarpod
@@ -43,10 +43,6 @@ def _on_ray(values: np.ndarray) -> float:
     k = float(u @ v / (v @ v))
     assert np.abs(u - k * v).max() <= 1e-9, f"pose {values} is not on the ray: a torn read"
     return k
-
-
-def _values(p: Pose) -> np.ndarray:
-    return np.array([p.positionX, p.positionY, p.positionZ, p.rotationX, p.rotationY, p.rotationZ])
 
 
 def _run(target, *args) -> tuple[threading.Thread, list[BaseException]]:
@@ -86,7 +82,7 @@ def test_a_gui_thread_polls_while_a_script_thread_moves():
 
     def gui() -> None:
         while not done.is_set():
-            _on_ray(_values(smarpod.GetPose(h)))
+            _on_ray(vendor_pose_values(smarpod.GetPose(h)))
             status = smarpod.GetMoveStatus(h)
             assert status in (MoveStatus.MOVING, MoveStatus.HOLDING, MoveStatus.STOPPED)
             snap = dev.snapshot()  # status, pose and joint values of one instant
@@ -105,7 +101,7 @@ def test_a_gui_thread_polls_while_a_script_thread_moves():
     gui_thread.join(30)
     assert not script_errors and not gui_errors, (script_errors, gui_errors)
     assert seen["moving"] > 0 and seen["polls"] > seen["moving"]
-    assert _values(smarpod.GetPose(h)) == pytest.approx(np.zeros(6), abs=1e-15)
+    assert vendor_pose_values(smarpod.GetPose(h)) == pytest.approx(np.zeros(6), abs=1e-15)
     assert [m.outcome for m in dev.moves] == ["arrived"] * len(ks)
 
 
@@ -127,7 +123,7 @@ def test_stop_from_another_thread_ends_a_blocking_move():
     assert len(errors) == 1 and isinstance(errors[0], Error)
     assert errors[0].code == ErrorCode.STOPPED and errors[0].func == "Move"
     assert smarpod.GetMoveStatus(h) == MoveStatus.STOPPED
-    k = _on_ray(_values(smarpod.GetPose(h)))
+    k = _on_ray(vendor_pose_values(smarpod.GetPose(h)))
     assert 0.0 < k < 1.0
     m = virtual.device(h).moves[-1]
     assert m.outcome == "stopped" and m.fraction == pytest.approx(k, rel=1e-9)
@@ -144,7 +140,7 @@ def test_a_move_from_another_thread_overrides_a_blocking_one():
     assert smarpod.GetMoveStatus(h) == MoveStatus.MOVING  # the second move goes on
     virtual.clock(h).time_scale = 0.0
     virtual.clock(h).advance(100.0)
-    assert _on_ray(_values(smarpod.GetPose(h))) == pytest.approx(-0.5)
+    assert _on_ray(vendor_pose_values(smarpod.GetPose(h))) == pytest.approx(-0.5)
     assert [m.outcome for m in virtual.device(h).moves] == ["overridden", "arrived"]
 
 
@@ -194,7 +190,7 @@ def test_handles_driven_from_their_own_threads():
         t.join(30)
         assert not errors
     for h, target in zip(handles, targets):
-        assert _values(smarpod.GetPose(h)) == pytest.approx(target, abs=1e-12)
+        assert vendor_pose_values(smarpod.GetPose(h)) == pytest.approx(target, abs=1e-12)
         assert len(virtual.device(h).moves) == 3
 
 
@@ -241,7 +237,7 @@ def test_polls_never_wait_behind_a_path_check(monkeypatch):
     assert not errors
     assert answers["status"] == MoveStatus.STOPPED and answers["pose"] == Pose(0, 0, 0, 0, 0, 0)
     assert answers["reachable"] is True
-    assert _values(smarpod.GetPose(h)) == pytest.approx(0.5 * V, abs=1e-12)
+    assert vendor_pose_values(smarpod.GetPose(h)) == pytest.approx(0.5 * V, abs=1e-12)
 
 
 def test_a_stop_while_a_move_is_judged_comes_first(monkeypatch):
